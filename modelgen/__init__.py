@@ -1,0 +1,26 @@
+"""modelgen: vehicle ride models written once in sympy, linearised, checked against the thesis, and emitted as C."""
+
+from .errors import BuildError, ModelgenError, ParameterError, ShapeError, SimulationError
+from .model import LabelledMatrix, Linearisation, Model
+from .parameters import APPENDIX_A, Catalogue, ParameterSet, ParameterSpec
+
+__all__ = [
+    "APPENDIX_A", "Catalogue", "ParameterSet", "ParameterSpec",
+    "Model", "LabelledMatrix", "Linearisation",
+    "ModelgenError", "ParameterError", "ShapeError", "BuildError", "SimulationError",
+    "vehicle7dof", "quarter_car",
+]
+
+__version__ = "0.1.0"
+
+
+def vehicle7dof():
+    """The 7-DOF ride model of the thesis (see :mod:`modelgen.vehicle`)."""
+    from .vehicle import vehicle7dof as build
+    return build()
+
+
+def quarter_car():
+    """The 2-DOF quarter car (see :mod:`modelgen.quarter_car`)."""
+    from .quarter_car import quarter_car as build
+    return build()

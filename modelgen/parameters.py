@@ -1,0 +1,302 @@
+"""Named model parameters with values, units and validation rules (Appendix A by default)."""
+
+from __future__ import annotations
+
+import difflib
+import json
+import math
+import numbers
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import sympy as sp
+
+from .errors import ParameterError
+
+__all__ = [
+    "ParameterSpec",
+    "Catalogue",
+    "ParameterSet",
+    "APPENDIX_A",
+    "RULES",
+]
+
+#: The validation rules a parameter can carry, with the sentence used when it is broken.
+RULES = {
+    "positive": ("must be positive", lambda v: v > 0),
+    "nonnegative": ("must be non-negative", lambda v: v >= 0),
+    "finite": ("must be finite", lambda v: True),
+}
+
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    """One named parameter: its symbol, default value, unit and rule.
+
+    Parameters
+    ----------
+    name : str
+        The name used in files and on the command line (``k_f``, ``M_s``, ``w2``).
+    value : float
+        The default value.
+    unit : str
+        SI unit, for display.
+    rule : {'positive', 'nonnegative', 'finite'}
+        What a valid value must satisfy (every value must also be finite).
+    description : str
+        One line saying what the parameter is.
+    """
+
+    name: str
+    value: float
+    unit: str
+    rule: str
+    description: str
+
+    def __post_init__(self):
+        if self.rule not in RULES:
+            raise ValueError(f"unknown rule {self.rule!r} for parameter {self.name!r}")
+
+    @property
+    def symbol(self) -> sp.Symbol:
+        """The sympy symbol of this parameter (real; positive where the rule says so)."""
+        return _symbol(self.name, self.rule)
+
+
+def _symbol(name: str, rule: str) -> sp.Symbol:
+    if rule == "positive":
+        return sp.Symbol(name, positive=True)
+    if rule == "nonnegative":
+        return sp.Symbol(name, nonnegative=True)
+    return sp.Symbol(name, real=True)
+
+
+class Catalogue(Mapping):
+    """An ordered, read-only collection of :class:`ParameterSpec`, keyed by name.
+
+    A model owns one catalogue; a :class:`ParameterSet` holds values for it.
+    """
+
+    def __init__(self, title: str, specs):
+        self.title = title
+        self._specs = {}
+        for spec in specs:
+            if spec.name in self._specs:
+                raise ValueError(f"parameter {spec.name!r} is listed twice in {title}")
+            self._specs[spec.name] = spec
+
+    def __getitem__(self, name):
+        return self._specs[name]
+
+    def __iter__(self):
+        return iter(self._specs)
+
+    def __len__(self):
+        return len(self._specs)
+
+    def symbol(self, name: str) -> sp.Symbol:
+        """The sympy symbol of parameter ``name``."""
+        return self[name].symbol
+
+    @property
+    def symbols(self) -> tuple[sp.Symbol, ...]:
+        """All symbols, in catalogue order."""
+        return tuple(spec.symbol for spec in self._specs.values())
+
+    def defaults(self) -> "ParameterSet":
+        """The parameter set holding every default value."""
+        return ParameterSet(self)
+
+    def __repr__(self):
+        return f"Catalogue({self.title!r}, {len(self)} parameters)"
+
+
+class ParameterSet(Mapping):
+    """Validated numeric values for every parameter of a :class:`Catalogue`.
+
+    Values not given take the catalogue's defaults. The set is immutable:
+    :meth:`replace` returns a new, validated set. Every value is checked
+    before the set exists, so a half-valid set is never seen.
+
+    Parameters
+    ----------
+    catalogue : Catalogue
+        The parameters this set gives values for.
+    values : mapping of str to float, optional
+        Values that differ from the defaults.
+    source : str, optional
+        Where the values came from (a file name), used in error messages.
+
+    Raises
+    ------
+    ParameterError
+        If a name is unknown, a value is not a finite real number, or a value
+        breaks the parameter's rule. The message names the parameter and the rule.
+    """
+
+    def __init__(self, catalogue: Catalogue, values: Mapping | None = None, *, source: str | None = None):
+        self.catalogue = catalogue
+        self.source = source
+        merged = {name: float(spec.value) for name, spec in catalogue.items()}
+        prefix = f"{source}: " if source else ""
+        for name, raw in (values or {}).items():
+            if name not in catalogue:
+                raise ParameterError(prefix + _unknown_message(name, catalogue))
+            merged[name] = _checked_value(catalogue[name], raw, prefix)
+        self._values = merged
+
+    # Mapping interface -------------------------------------------------
+    def __getitem__(self, name):
+        return self._values[name]
+
+    def __iter__(self):
+        return iter(self._values)
+
+    def __len__(self):
+        return len(self._values)
+
+    def __repr__(self):
+        changed = {k: v for k, v in self._values.items() if v != self.catalogue[k].value}
+        return f"ParameterSet({self.catalogue.title!r}, changed={changed})"
+
+    def __eq__(self, other):
+        return (
+            isinstance(other, ParameterSet)
+            and other.catalogue is self.catalogue
+            and other._values == self._values
+        )
+
+    def __hash__(self):
+        return hash(tuple(self._values.items()))
+
+    # Construction -----------------------------------------------------
+    def replace(self, **changes) -> "ParameterSet":
+        """A new set with ``changes`` applied on top of this one's values."""
+        values = dict(self._values)
+        values.update(changes)
+        return ParameterSet(self.catalogue, values, source=self.source)
+
+    @classmethod
+    def from_file(cls, path, catalogue: Catalogue) -> "ParameterSet":
+        """Load a TOML (``.toml``) or JSON (``.json``) file listing the values that change.
+
+        The file is one flat table of ``name = value``. Nothing is used unless
+        the whole file is valid.
+
+        Raises
+        ------
+        ParameterError
+            If the file cannot be read or parsed, is not a flat table, or any
+            entry is invalid; the message names the file and the parameter.
+        """
+        path = Path(path)
+        try:
+            text = path.read_bytes()
+        except OSError as exc:
+            raise ParameterError(f"{path}: cannot read parameter file ({exc.strerror})") from None
+        suffix = path.suffix.lower()
+        try:
+            if suffix == ".toml":
+                data = tomllib.loads(text.decode("utf-8"))
+            elif suffix == ".json":
+                data = json.loads(text.decode("utf-8"), object_pairs_hook=_no_duplicates)
+            else:
+                raise ParameterError(
+                    f"{path}: parameter files must end in .toml or .json (got {suffix or 'no suffix'!r})"
+                )
+        except UnicodeDecodeError:
+            raise ParameterError(f"{path}: parameter file is not UTF-8 text") from None
+        except (tomllib.TOMLDecodeError, json.JSONDecodeError) as exc:
+            raise ParameterError(f"{path}: not valid {suffix[1:].upper()}: {exc}") from None
+        except _DuplicateKey as exc:
+            raise ParameterError(f"{path}: parameter {exc.args[0]!r} is given twice") from None
+        if not isinstance(data, dict):
+            raise ParameterError(f"{path}: expected a table of name = value, got {type(data).__name__}")
+        return cls(catalogue, data, source=str(path))
+
+    # Use ---------------------------------------------------------------
+    def symbol_values(self) -> dict:
+        """``{symbol: value}`` for substitution into sympy expressions."""
+        return {self.catalogue.symbol(name): value for name, value in self._values.items()}
+
+    def vector(self, symbols) -> np.ndarray:
+        """The values of ``symbols`` (sympy symbols of this catalogue), as a float array."""
+        by_name = self._values
+        return np.array([by_name[s.name] for s in symbols], dtype=float)
+
+    def changed(self) -> dict:
+        """The entries that differ from the catalogue defaults."""
+        return {k: v for k, v in self._values.items() if v != self.catalogue[k].value}
+
+
+class _DuplicateKey(Exception):
+    pass
+
+
+def _no_duplicates(pairs):
+    seen = {}
+    for key, value in pairs:
+        if key in seen:
+            raise _DuplicateKey(key)
+        seen[key] = value
+    return seen
+
+
+def _unknown_message(name, catalogue) -> str:
+    close = difflib.get_close_matches(str(name), list(catalogue), n=1)
+    hint = f"; did you mean {close[0]!r}?" if close else ""
+    return f"unknown parameter {name!r}{hint} (known: {', '.join(catalogue)})"
+
+
+def _checked_value(spec: ParameterSpec, raw, prefix: str) -> float:
+    if isinstance(raw, bool) or not isinstance(raw, numbers.Real):
+        raise ParameterError(
+            f"{prefix}parameter {spec.name!r} must be a number (got {type(raw).__name__} {raw!r})"
+        )
+    value = float(raw)
+    if not math.isfinite(value):
+        raise ParameterError(f"{prefix}parameter {spec.name!r} must be finite (got {value!r})")
+    sentence, ok = RULES[spec.rule]
+    if not ok(value):
+        raise ParameterError(f"{prefix}parameter {spec.name!r} {sentence} (got {value!r})")
+    return value
+
+
+def _spec(name, value, unit, rule, description):
+    return ParameterSpec(name, float(value), unit, rule, description)
+
+
+#: Appendix A of the thesis: the vehicle, the LQR weights and the observer noise.
+APPENDIX_A = Catalogue(
+    "Appendix A",
+    [
+        _spec("a", 0.945, "m", "positive", "CG to front axle"),
+        _spec("b", 1.718, "m", "positive", "CG to rear axle"),
+        _spec("c_f", 348, "N s/m", "nonnegative", "front damping coefficient"),
+        _spec("c_r", 782, "N s/m", "nonnegative", "rear damping coefficient"),
+        _spec("I_x", 438, "kg m^2", "positive", "sprung-mass roll inertia"),
+        _spec("I_y", 2337, "kg m^2", "positive", "sprung-mass pitch inertia"),
+        _spec("k_f", 12480, "N/m", "positive", "front spring stiffness"),
+        _spec("k_r", 15730, "N/m", "positive", "rear spring stiffness"),
+        _spec("k_t", 240000, "N/m", "positive", "tyre stiffness"),
+        _spec("M_s", 876, "kg", "positive", "sprung mass"),
+        _spec("M_1", 153, "kg", "positive", "left front unsprung mass"),
+        _spec("M_2", 85, "kg", "positive", "left rear unsprung mass"),
+        _spec("M_3", 153, "kg", "positive", "right front unsprung mass"),
+        _spec("M_4", 85, "kg", "positive", "right rear unsprung mass"),
+        _spec("t_f", 1.512, "m", "positive", "front track"),
+        _spec("t_r", 1.470, "m", "positive", "rear track"),
+        _spec("q_1", 10, "1/(m^2 s), 1/(rad^2 s)", "nonnegative", "weight on relative chassis motion"),
+        _spec("q_2", 7.5, "s/m^2, s/rad^2", "nonnegative", "weight on chassis velocity"),
+        _spec("q_3", 50, "1/(m^2 s)", "nonnegative", "weight on tyre compression"),
+        _spec("q_4", 5e-7, "1/(N^2 s)", "nonnegative", "weight on spring force"),
+        _spec("q_5", 5e-7, "1/(N^2 s)", "nonnegative", "weight on damping force"),
+        _spec("q_6", 5e-7, "1/(N^2 s)", "positive", "weight on control force (R = q_6 I)"),
+        _spec("q_7", 1e-10, "-", "nonnegative", "listed without explanation in Appendix A"),
+        _spec("w2", 1e-6, "m^2", "positive", "mean square measurement noise (w-bar squared)"),
+        _spec("zr2", 6.375e-7, "m^2", "nonnegative", "mean square road height (z-bar_r squared)"),
+    ],
+)
