@@ -215,6 +215,10 @@ class ParameterSet(Mapping):
             raise ParameterError(f"{path}: parameter {exc.args[0]!r} is given twice") from None
         if not isinstance(data, dict):
             raise ParameterError(f"{path}: expected a table of name = value, got {type(data).__name__}")
+        for key, value in data.items():
+            if isinstance(value, (dict, list)):
+                raise ParameterError(f"{path}: {key!r} is a {'table' if isinstance(value, dict) else 'list'}; "
+                                     "a parameter file is one flat table of name = value")
         return cls(catalogue, data, source=str(path))
 
     # Use ---------------------------------------------------------------

@@ -1,0 +1,48 @@
+"""``python -m modelgen build``: render the C of every model into generated/ and compile it."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from .. import build as _build
+from ..errors import BuildError
+
+NAME = "build"
+HELP = "generate the C code of the models into generated/ and compile it with cffi (cached)"
+
+
+def add_arguments(parser):
+    parser.add_argument("--check", action="store_true",
+                        help="regenerate into a temporary folder and fail with a diff if generated/ is out of date "
+                             "(writes nothing, compiles nothing)")
+    parser.add_argument("--model", action="append", choices=sorted(_build.MODELS), metavar="NAME",
+                        help=f"only this model (repeatable; default all: {', '.join(_build.MODELS)})")
+    parser.add_argument("--output", metavar="DIR", default=None,
+                        help="where the generated sources go (default: generated/ in the repository)")
+    parser.add_argument("--cache-dir", metavar="DIR", default=None,
+                        help="where compiled extensions are cached (default: .cache/modelgen, or $MODELGEN_CACHE)")
+    parser.add_argument("--no-compile", action="store_true", help="only generate the sources")
+    parser.add_argument("--verbose", action="store_true", help="print the compiler command")
+
+
+def run(args) -> int:
+    output = Path(args.output) if args.output else _build.GENERATED
+    models = args.model or list(_build.MODELS)
+    if args.check:
+        diff = _build.check(models, output)
+        if diff:
+            sys.stdout.write(diff)
+            raise BuildError(f"{output} is out of date with the models and templates "
+                             f"(diff above); run `python -m modelgen build` to update it")
+        print(f"{output}: up to date ({', '.join(models)})")
+        return 0
+    for path, changed in _build.generate(models, output).items():
+        if changed:
+            print(f"wrote {path}")
+    if args.no_compile:
+        return 0
+    for name in models:
+        folder, module, compiled = _build.compile_model(name, output, args.cache_dir, verbose=args.verbose)
+        print(f"{name}: {'compiled' if compiled else 'up to date'} ({folder})")
+    return 0

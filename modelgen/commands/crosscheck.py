@@ -1,0 +1,76 @@
+"""``python -m modelgen crosscheck``: every printed entry of Appendix C that differs from the derived one."""
+
+from __future__ import annotations
+
+import textwrap
+
+from ..cli import emit_json
+from ..crosscheck import MATRICES, crosscheck
+
+NAME = "crosscheck"
+HELP = "compare the derived matrices with the thesis's printed ones and explain every difference"
+
+
+def add_arguments(parser):
+    parser.add_argument("--format", choices=("text", "json"), default="text",
+                        help="text table (default) or a JSON list of records")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the random parameter sets (default 0)")
+
+
+def run(args) -> int:
+    result = crosscheck(seed=args.seed)
+    if args.format == "json":
+        emit_json(result.records())
+        return 0
+    print(render_text(result))
+    return 0
+
+
+def render_text(result) -> str:
+    """The human-readable cross-check report."""
+    out = ["Cross-check of the derived matrices against Appendix C of the thesis", ""]
+    total = sum(result.compared.values())
+    out.append(f"{total} printed entries compared, {len(result.differences)} differ:")
+    for name in MATRICES:
+        n = len(result.by_matrix(name))
+        out.append(f"  {name:<9} {result.compared[name]:4d} compared, {n:2d} differ")
+    out.append("")
+    header = f"{'matrix':<9} {'row':>4} {'col':>4}  {'labels':<16} {'printed':<28} {'derived':<28} verdict"
+    out += [header, "-" * len(header)]
+    for d in result.differences:
+        col = "-" if d.col is None else str(d.col)
+        labels = f"{d.row_label}, {d.col_label}"
+        out.append(f"{d.matrix:<9} {d.row:>4} {col:>4}  {labels:<16} {_cut(d.printed, 28):<28} "
+                   f"{_cut(d.derived, 28):<28} {d.verdict}")
+    out.append("")
+    out.append("Evidence")
+    for d in result.differences:
+        where = f"{d.matrix}({d.row},{'-' if d.col is None else d.col}) [{d.row_label}, {d.col_label}]"
+        out.append(f"* {where}: {d.verdict}")
+        for e in d.evidence:
+            out += textwrap.wrap(e, 100, initial_indent="    - ", subsequent_indent="      ")
+    out.append("")
+    out.append("Natural frequencies (Hz): stated in section 3.3 / chapter 5, and computed")
+    out.append(f"  {'mode':<16} {'stated':>7} {'derived |lambda|':>17} {'derived Im(lambda)':>19} {'printed A_tilde':>16}")
+    for row in result.frequencies:
+        printed = row["printed_undamped_hz"]
+        printed = "no such mode" if printed != printed else f"{printed:.3f}"
+        out.append(f"  {row['mode']:<16} {row['stated_hz']:7.2f} {row['derived_undamped_hz']:17.3f} "
+                   f"{row['derived_damped_hz']:19.3f} {printed:>16}")
+    out.append("  The stated values are undamped natural frequencies |lambda|/2pi; the damped ones Im(lambda)/2pi "
+               "differ by up to 0.03 Hz.")
+    out.append("  With the printed A_tilde as a whole, wheel 4 has no stiffness of its own (row 14), and no mode is "
+               "bounce-dominated.")
+    out.append("")
+    obs = result.observer
+    out.append(f"Observer gain K_e (eqs 4.28-4.29) from the derived A_tilde and C: all {obs['entries']} entries "
+               f"within {obs['max_abs_deviation_from_appendix_B']:.4f} of Appendix B.")
+    out.append("")
+    out.append("Other findings")
+    for note in result.notes:
+        out += textwrap.wrap(note, 100, initial_indent="* ", subsequent_indent="  ")
+    return "\n".join(out)
+
+
+def _cut(text, n):
+    return text if len(text) <= n else text[: n - 1] + "~"

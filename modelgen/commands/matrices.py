@@ -1,0 +1,58 @@
+"""``python -m modelgen matrices``: the numeric matrices of the linearised model, with their labels."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..cli import emit_json
+from ..vehicle import MEASUREMENTS, vehicle7dof
+from ._common import add_format_argument, add_params_argument, load_params
+
+NAME = "matrices"
+HELP = "print the linearised matrices (A_tilde, B1_tilde, B2_tilde, D, A, B1, B2, C) with their labels"
+
+
+def add_arguments(parser):
+    add_params_argument(parser)
+    add_format_argument(parser)
+
+
+def numeric_matrices(params) -> dict:
+    """Every matrix of the foundation evaluated at ``params``, with the label lists."""
+    vehicle = vehicle7dof()
+    mats = vehicle.matrices()
+    out = {name: m.numeric(params).tolist() for name, m in mats.items()}
+    out["tracking_states"] = list(vehicle.state_names)
+    out["regulator_states"] = list(mats["D"].rows)
+    out["inputs"] = list(vehicle.input_names)
+    out["road_inputs"] = list(vehicle.road_input_names)
+    out["measurements"] = list(MEASUREMENTS)
+    return out
+
+
+def run(args) -> int:
+    params = load_params(args)
+    if args.format == "json":
+        emit_json(numeric_matrices(params))
+        return 0
+    for name, matrix in vehicle7dof().matrices().items():
+        print(format_matrix(name, matrix.numeric(params), matrix.rows, matrix.cols))
+        print()
+    return 0
+
+
+def format_matrix(name, values, rows, cols) -> str:
+    """A labelled text table of a numeric matrix."""
+    values = np.asarray(values)
+    cells = [[_cell(v) for v in row] for row in values]
+    width = max([len(c) for row in cells for c in row] + [len(c) for c in cols]) + 1
+    lead = max(len(r) for r in rows) + 1
+    lines = [f"{name} ({values.shape[0]}x{values.shape[1]})",
+             " " * lead + "".join(c.rjust(width) for c in cols)]
+    for label, row in zip(rows, cells):
+        lines.append(label.ljust(lead) + "".join(c.rjust(width) for c in row))
+    return "\n".join(lines)
+
+
+def _cell(v):
+    return "0" if v == 0 else f"{v:.5g}"
