@@ -226,7 +226,7 @@ class Model:
         blocks = []
         for label, wrt in zip(names, (self.states, self.inputs, self.road_inputs)):
             jac = self.rhs.jacobian(list(wrt)).xreplace(point) if wrt else sp.zeros(len(self.states), 0)
-            jac = jac.applyfunc(lambda e: sp.factor_terms(sp.simplify(e)))
+            jac = jac.applyfunc(lambda e: sp.factor_terms(sp.cancel(e)))
             blocks.append(self.labelled(label, jac, self.state_names, map(str, wrt)))
         return Linearisation(*blocks, about=point)
 

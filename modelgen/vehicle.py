@@ -220,7 +220,7 @@ class Vehicle7DOF(Model):
         """The map ``x = D x_tilde`` of eq 3.20, derived from eqs 3.13-3.19."""
         rel = _relative_variables()
         regulator = [rel.get(s, s) for s in REGULATOR_STATES]
-        D = sp.Matrix(regulator).jacobian(list(TRACKING_STATES)).applyfunc(sp.simplify)
+        D = sp.Matrix(regulator).jacobian(list(TRACKING_STATES)).applyfunc(lambda e: sp.factor_terms(sp.cancel(e)))
         return self.labelled("D", D, map(str, REGULATOR_STATES), self.state_names)
 
     @cached_property
@@ -237,9 +237,9 @@ class Vehicle7DOF(Model):
         A_t, B1_t, B2_t = self.tracking
         D = self.D.expr
         rows = list(map(str, REGULATOR_STATES))
-        A = (D * A_t.expr * self.D_inverse).applyfunc(lambda e: sp.factor_terms(sp.simplify(e)))
-        B1 = (D * B1_t.expr).applyfunc(sp.simplify)
-        B2 = (D * B2_t.expr).applyfunc(sp.simplify)
+        A = (D * A_t.expr * self.D_inverse).applyfunc(lambda e: sp.factor_terms(sp.cancel(e)))
+        B1 = (D * B1_t.expr).applyfunc(sp.cancel)
+        B2 = (D * B2_t.expr).applyfunc(sp.cancel)
         return (self.labelled("A", A, rows, rows),
                 self.labelled("B1", B1, rows, B1_t.cols),
                 self.labelled("B2", B2, rows, B2_t.cols))
