@@ -8,7 +8,7 @@ __all__ = [
     "APPENDIX_A", "Catalogue", "ParameterSet", "ParameterSpec",
     "Model", "LabelledMatrix", "Linearisation",
     "ModelgenError", "ParameterError", "ShapeError", "BuildError", "SimulationError",
-    "vehicle7dof", "quarter_car",
+    "vehicle7dof", "quarter_car", "load",
 ]
 
 __version__ = "0.1.0"
@@ -24,3 +24,9 @@ def quarter_car():
     """The 2-DOF quarter car (see :mod:`modelgen.quarter_car`)."""
     from .quarter_car import quarter_car as build
     return build()
+
+
+def load(name="vehicle7dof", **options):
+    """The compiled model ``name``, built on first use (see :func:`modelgen.simulate.load`)."""
+    from .simulate import load as _load
+    return _load(name, **options)

@@ -112,7 +112,8 @@ def rendered(name: str, templates: Path | str = TEMPLATES, cache_dir: Path | str
     return files
 
 
-def generate(models=None, directory: Path | str = GENERATED, templates: Path | str = TEMPLATES) -> dict:
+def generate(models=None, directory: Path | str = GENERATED, templates: Path | str = TEMPLATES,
+             cache_dir: Path | str | None = None) -> dict:
     """Render the templates of ``models`` (names or :class:`~modelgen.model.Model` objects) into ``directory/<name>/``.
 
     Returns ``{path: changed}``. Files are written atomically and only when
@@ -120,18 +121,18 @@ def generate(models=None, directory: Path | str = GENERATED, templates: Path | s
     """
     directory = Path(directory)
     written = {}
-    for name, files in _renderings(models, templates):
+    for name, files in _renderings(models, templates, cache_dir=cache_dir):
         for fname, text in files.items():
             path = directory / name / fname
             written[path] = _write_if_changed(path, text)
     return written
 
 
-def _renderings(models, templates):
+def _renderings(models, templates, cached=True, cache_dir=None):
     for m in (list(MODELS) if models is None else models):
         if isinstance(m, str):
-            model_factory(m)
-            yield m, rendered(m, templates)
+            factory = model_factory(m)
+            yield m, rendered(m, templates, cache_dir) if cached else render(factory(), templates)
         else:
             yield m.name, render(m, templates)
 
@@ -140,11 +141,13 @@ def check(models=None, directory: Path | str = GENERATED, templates: Path | str 
     """Regenerate into a temporary folder and compare with ``directory``.
 
     Returns a unified diff (empty when ``directory`` is current). Missing
-    and stray files of the checked models count as differences.
+    and stray files of the checked models count as differences. The models
+    are always derived afresh (no render cache), so that the check also
+    catches output that is not deterministic.
     """
     directory = Path(directory)
     diffs = []
-    for name, fresh in _renderings(models, templates):
+    for name, fresh in _renderings(models, templates, cached=False):
         folder = directory / name
         on_disk = sorted(p.name for p in folder.iterdir() if p.is_file()) if folder.is_dir() else []
         for fname in sorted(set(fresh) | set(on_disk)):
@@ -331,7 +334,7 @@ def load_extension(name: str, source_dir: Path | str = GENERATED, cache_dir: Pat
     if not (source_dir / name / f"{name}.json").exists():
         if verbose:
             print(f"modelgen: generating C for {name} into {source_dir / name}", file=sys.stderr)
-        generate([name], source_dir)
+        generate([name], source_dir, cache_dir=cache_dir)
     cache_dir = Path(cache_dir) if cache_dir is not None else CACHE
     sources = _sources(name, source_dir)
     digest = _digest(name, sources, find_compiler(), cflags)

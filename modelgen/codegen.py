@@ -28,6 +28,7 @@ __all__ = [
     "count_flops",
     "function_body",
     "road_state_indices",
+    "state_jacobian",
 ]
 
 #: The repository root (the package is installed editable; templates live beside it).
@@ -59,7 +60,7 @@ class CPrinter(C99CodePrinter):
     """
 
     def __init__(self, names: dict):
-        super().__init__({"strict": False})
+        super().__init__({"strict": True})
         self._slot = dict(names)
 
     def _print_Symbol(self, expr):
@@ -154,6 +155,17 @@ def cse_block(exprs, names: dict, *, skip_zeros=False, prefix="tmp") -> CodeBloc
     return CodeBlock(temporaries, assignments, len(exprs), zero_fill=skip_zeros)
 
 
+def state_jacobian(model: Model) -> sp.Matrix:
+    """``df/dx`` of the model, with the Dirac deltas of ``sign`` and ``Heaviside`` taken as zero.
+
+    A numerical Jacobian is wanted away from the switching surfaces, where
+    the derivative of ``sign(x)`` is zero; its delta at ``x = 0`` has no
+    finite value to print.
+    """
+    jac = model.rhs.jacobian(list(model.states))
+    return jac.replace(sp.DiracDelta, lambda *args: sp.S.Zero)
+
+
 def road_state_indices(model: Model) -> tuple:
     """For each road input, the index of the state whose derivative it is (``-1`` if none).
 
@@ -228,7 +240,7 @@ def describe(model: Model) -> CModel:
     slots = _symbol_slots(model)
     outputs = model.outputs
     rhs = cse_block(list(model.rhs), slots)
-    jac = cse_block(list(model.rhs.jacobian(list(model.states))), slots, skip_zeros=True)
+    jac = cse_block(list(state_jacobian(model)), slots, skip_zeros=True)
     out = cse_block(list(outputs.values()), slots)
     n = len(model.states)
     comments = {

@@ -37,7 +37,7 @@ def run(args) -> int:
                              f"(diff above); run `python -m modelgen build` to update it")
         print(f"{output}: up to date ({', '.join(models)})")
         return 0
-    for path, changed in _build.generate(models, output).items():
+    for path, changed in _build.generate(models, output, cache_dir=args.cache_dir).items():
         if changed:
             print(f"wrote {path}")
     if args.no_compile:

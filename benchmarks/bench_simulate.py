@@ -1,0 +1,303 @@
+"""Benchmark of the simulation paths (issue 3, item 5): one run prints every figure of benchmarks/README.md.
+
+The same 5 s slanted-bump simulation, at a fixed 1 ms step, of the observer
+vehicle (vehicle 4: 14 vehicle states, 4 road heights, 14 observer states)
+and of the on/off-damper vehicle (vehicle 5), by
+
+(a) a sympy-lambdify right-hand side with scipy's solve_ivp (RK45, rtol 1e-6, atol 1e-9);
+(b) the same right-hand side in a Python RK4 loop;
+(c) the compiled closed-loop right-hand side called per step from Python through cffi;
+(d) the compiled whole-simulation loop (one C call);
+(e) the batch path: simulations per second on one thread and on all cores;
+(f) the model as a numba-compiled right-hand side and RK4 loop (``pip install numba``; optional).
+
+Usage: ``python benchmarks/bench_simulate.py [--quick]``. Medians of repeated
+runs; ratios are to (d) measured in the same run. Timings are not asserted
+anywhere: they belong here, not in the test suite.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import time
+
+import numpy as np
+import scipy.linalg as sl
+from scipy.integrate import solve_ivp
+
+from modelgen.controllers import LinearController
+from modelgen.roads import SlantedBump
+from modelgen.semiactive import onoff_vehicle
+from modelgen.simulate import load, numpy_model, simulate_batch
+from modelgen.vehicle import CORNERS, vehicle7dof
+
+T_END, DT = 5.0, 0.001
+ROAD = SlantedBump(height=0.05, lr_delay=0.02)
+
+
+# Vehicle 4: the LQR regulator and the Kalman-Bucy observer (eqs 3.24-3.25, 4.17-4.20, 4.28-4.36) ---------
+
+def observer_controller() -> LinearController:
+    """The observer-based controller of vehicle 4, designed here with scipy unless modelgen.control provides it."""
+    v = vehicle7dof()
+    pv = v.catalogue.defaults()
+    A_reg, B1_reg, _ = (m.numeric(pv) for m in v.regulator)
+    A, B = A_reg[:14, :14], B1_reg[:14]
+    C = v.C.numeric(pv)
+    D = v.D.numeric(pv)
+    q = {k: pv[k] for k in ("q_1", "q_2", "q_3", "q_4", "q_5", "q_6", "k_t", "zr2", "w2")}
+    rows = []
+
+    def e(i):
+        r = np.zeros(14)
+        r[i] = 1.0
+        return r
+
+    rows += [np.sqrt(q["q_1"]) * e(i) for i in (2, 3, 4)]          # relative chassis motion
+    rows += [np.sqrt(q["q_2"]) * e(i) for i in (0, 1, 5)]          # chassis velocity
+    rows += [np.sqrt(q["q_3"]) * e(i) for i in (6, 8, 10, 12)]     # tyre compression
+    for i, corner in enumerate(CORNERS):                            # spring and damping forces
+        y, x = float(corner.y.subs(pv.symbol_values())), float(corner.x.subs(pv.symbol_values()))
+        k, c = pv[str(corner.k)], pv[str(corner.c)]
+        r = np.zeros(14)
+        r[6 + 2 * i], r[4], r[2], r[3] = 1, -1, -y, x
+        rows.append(np.sqrt(q["q_4"]) * k * r)
+        r = np.zeros(14)
+        r[7 + 2 * i], r[5], r[0], r[1] = 1, -1, -y, x
+        rows.append(np.sqrt(q["q_5"]) * c * r)
+    L = np.array(rows)
+    Q, R = L.T @ L, q["q_6"] * np.eye(4)
+    P = sl.solve_continuous_are(A, B, Q, R)
+    K_r = np.linalg.solve(R, B.T @ P)
+    d = np.zeros(14)
+    for i, pos in enumerate((7, 9, 11, 13)):                        # eq 4.35 on the wheel rates
+        d[pos] = q["k_t"] ** 2 * q["zr2"] / pv[f"M_{i + 1}"] ** 2
+    V11, V22 = np.diag(d), q["w2"] * np.eye(8)
+    Pe = sl.solve_continuous_are(A.T, C.T, V11, V22)
+    K_e = Pe @ C.T / q["w2"]
+    names = tuple(f"hat_{s}" for s in v.D.rows[:14])
+    return LinearController.observer(A, B, C, K_e, K_r, M=C @ D[:14], state_names=names)
+
+
+# Timing helpers -------------------------------------------------------------------------------------------
+
+def median_time(fn, repeats):
+    times, out = [], None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), out
+
+
+def python_rk4(g, y0, t_end, dt):
+    n = int(round(t_end / dt))
+    y = y0.copy()
+    for k in range(n):
+        t = k * dt
+        k1 = g(t, y)
+        k2 = g(t + dt / 2, y + dt / 2 * k1)
+        k3 = g(t + dt / 2, y + dt / 2 * k2)
+        k4 = g(t + dt, y + dt * k3)
+        y = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return y, 4 * n
+
+
+class _Budget(Exception):
+    pass
+
+
+def timed_solve_ivp(g, y0, budget):
+    """(a), once: RK45 chatters on the switching damper, so it is stopped after ``budget`` seconds."""
+    calls = [0, 0.0]
+    start = time.perf_counter()
+
+    def f(t, y):
+        calls[0] += 1
+        calls[1] = t
+        if calls[0] % 2000 == 0 and time.perf_counter() - start > budget:
+            raise _Budget
+        return g(t, y)
+
+    try:
+        sol = solve_ivp(f, (0.0, T_END), y0, method="RK45", rtol=1e-6, atol=1e-9)
+        return time.perf_counter() - start, sol.nfev, True, T_END
+    except _Budget:
+        return time.perf_counter() - start, calls[0], False, calls[1]
+
+
+# (f): numba ----------------------------------------------------------------------------------------------
+
+def numba_simulator(model, controller, road):
+    """The model's CSE'd right-hand side printed as Python, then the closed loop and RK4 loop jitted by numba."""
+    try:
+        import numba
+    except ImportError:
+        return None
+    import sympy as sp
+    from sympy.printing.pycode import PythonCodePrinter
+
+    from modelgen.codegen import _symbol_slots
+
+    slots = _symbol_slots(model)
+
+    class Printer(PythonCodePrinter):
+        def _print_Symbol(self, s):
+            return slots.get(s, s.name)
+
+    temps, (reduced,) = sp.cse([sp.Matrix(model.rhs)], symbols=sp.numbered_symbols("tmp"), order="canonical")
+    pr = Printer({"fully_qualified_modules": True})
+    lines = ["def rhs(t, x, u, w, p, dx):"]
+    lines += [f"    {s} = {pr.doprint(e)}" for s, e in temps]
+    lines += [f"    dx[{i}] = {pr.doprint(e)}" for i, e in enumerate(reduced)]
+    namespace = {"math": __import__("math")}
+    exec("\n".join(lines), namespace)
+    rhs = numba.njit(namespace["rhs"], fastmath=False, cache=False)
+    nx = len(model.states)
+    _, q = road.c_parameters()
+    height, duration = q[0], q[1]
+    arrival = q[2:6].copy()
+    if controller is None:
+        M, Dc, Ac, Bc, Cc = np.zeros((0, nx)), np.zeros((4, 0)), np.zeros((0, 0)), np.zeros((0, 0)), np.zeros((4, 0))
+    else:
+        M, Dc, Ac, Bc, Cc = controller.M, controller.Dc, controller.Ac, controller.Bc, controller.Cc
+    nc = Ac.shape[0]
+    road_idx = np.array([14, 15, 16, 17])
+
+    @numba.njit(cache=False)
+    def system(t, y, p, dy):
+        x = y[:nx].copy()
+        w = np.empty(4)
+        om = np.pi / duration
+        for j in range(4):
+            tau = t - arrival[j]
+            inside = tau >= 0.0 and tau <= duration
+            x[road_idx[j]] = height * np.sin(np.pi * tau / duration) if inside else 0.0
+            w[j] = height * om * np.cos(om * tau) if inside else 0.0
+        xc = y[nx:]
+        ym = M @ x if M.shape[0] else np.zeros(0)
+        u = -(Cc @ xc + Dc @ ym) if nc or M.shape[0] else np.zeros(4)
+        dx = np.empty(nx)
+        rhs(t, x, u, w, p, dx)
+        for j in range(4):
+            dx[road_idx[j]] = 0.0
+        dy[:nx] = dx
+        if nc:
+            dy[nx:] = Ac @ xc + Bc @ ym
+
+    @numba.njit(cache=False)
+    def run(y0, p, t_end, dt):
+        n = int(round(t_end / dt))
+        y = y0.copy()
+        k1, k2, k3, k4 = np.empty_like(y), np.empty_like(y), np.empty_like(y), np.empty_like(y)
+        out = np.empty((n + 1, y.size))
+        out[0] = y
+        for k in range(n):
+            t = k * dt
+            system(t, y, p, k1)
+            system(t + dt / 2, y + dt / 2 * k1, p, k2)
+            system(t + dt / 2, y + dt / 2 * k2, p, k3)
+            system(t + dt, y + dt * k3, p, k4)
+            y = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            out[k + 1] = y
+        return out
+
+    return run, nc
+
+
+# The benchmark -------------------------------------------------------------------------------------------
+
+def closed_loop_flops(meta, nx, nu, ny, nc):
+    """Floating-point operations of one closed-loop evaluation: the counted model RHS plus the dense controller."""
+    controller = 2 * (ny * nx + nu * nc + nu * ny + nc * nc + nc * ny)
+    return meta["rhs_flops"]["flops"], meta["rhs_flops"]["flops"] + controller
+
+
+def bench(label, name, sym_model, controller, quick, budget):
+    print(f"\n== {label}: {T_END:g} s slanted bump, fixed {DT * 1e3:g} ms step ==")
+    cm, nm = load(name), numpy_model(sym_model)
+    rep_d = 5 if quick else 21
+    res = {}
+    # (d)
+    cm.simulate(ROAD, T_END, DT, controller=controller, outputs=())   # warm-up
+    t_d, r_d = median_time(lambda: cm.simulate(ROAD, T_END, DT, controller=controller, outputs=()), rep_d)
+    t_d_out, _ = median_time(lambda: cm.simulate(ROAD, T_END, DT, controller=controller), rep_d)
+    res["d"] = (t_d, r_d.info["rhs_evals"])
+    y_ref = np.concatenate([r_d.states[k][-1:] for k in r_d.states])
+    # (a)
+    g_np, y0 = nm.closed_loop(ROAD, controller=controller)
+    t_a, nfev, done, reached = timed_solve_ivp(g_np, y0, budget)
+    res["a"] = (t_a if done else t_a * T_END / max(reached, 1e-9), nfev if done else None)
+    # (b)
+    rep_b = 1 if quick else 3
+    t_b, (y_b, ev_b) = median_time(lambda: python_rk4(g_np, y0, T_END, DT), rep_b)
+    res["b"] = (t_b, ev_b)
+    # (c)
+    g_c, y0c = cm.closed_loop(ROAD, controller=controller)
+    t_c, (y_c, ev_c) = median_time(lambda: python_rk4(g_c, y0c, T_END, DT), 3)
+    res["c"] = (t_c, ev_c)
+    # (f)
+    sim = numba_simulator(sym_model, controller, ROAD)
+    if sim is not None:
+        run, _ = sim
+        p = cm.defaults.copy()
+        run(y0, p, 0.01, DT)                                        # compile outside the timing
+        t_f, y_f = median_time(lambda: run(y0, p, T_END, DT), rep_d)
+        res["f"] = (t_f, 4 * int(round(T_END / DT)))
+        agree_f = np.max(np.abs(y_f[-1] - y_ref))
+    # (e)
+    n_batch = 8 if quick else 32
+    rng = np.random.default_rng(0)
+    P = cm.defaults * rng.uniform(0.95, 1.05, size=(n_batch, cm.n_p))
+    simulate_batch(cm, ROAD, T_END, DT, params=P[:2], controllers=controller, outputs=(), workers=1)
+    one, _ = median_time(lambda: simulate_batch(cm, ROAD, T_END, DT, params=P, controllers=controller,
+                                                outputs=(), workers=1), 3)
+    cores = os.cpu_count() or 1
+    many, _ = median_time(lambda: simulate_batch(cm, ROAD, T_END, DT, params=P, controllers=controller,
+                                                 outputs=(), workers=cores), 3)
+    # Report
+    n = len(y0)
+    ny, nc = controller.M.shape[0] if controller else 0, controller.n_states if controller else 0
+    f_model, f_loop = closed_loop_flops(cm.meta, cm.n_x, cm.n_u, ny, nc)
+    steps = r_d.info["steps"]
+    flops = r_d.info["rhs_evals"] * f_loop + steps * 11 * n             # + the RK4 stage combinations
+    print(f"  state size {n}; RHS evaluations: (d) {r_d.info['rhs_evals']}, (a) "
+          f"{res['a'][1] if res['a'][1] else f'>{nfev} (stopped at t = {reached:.3f} s after {t_a:.0f} s)'}")
+    print(f"  FLOPs of one model RHS (counted in the generated C): {f_model} "
+          f"(+ calls {cm.meta['rhs_flops']['calls']}); closed loop with the dense controller: {f_loop}")
+    print(f"  {'path':<58}{'median s':>12}{'x (d)':>10}")
+    rows = [("a", "(a) lambdify RHS + solve_ivp RK45" + ("" if done else " [extrapolated]")),
+            ("b", "(b) lambdify RHS in a Python RK4 loop"),
+            ("c", "(c) compiled RHS per step through cffi, Python RK4 loop"),
+            ("d", "(d) compiled whole-simulation loop (RK4)")]
+    if "f" in res:
+        rows.append(("f", "(f) numba RHS + numba RK4 loop"))
+    for key, text in rows:
+        print(f"  {text:<58}{res[key][0]:>12.5f}{res[key][0] / t_d:>10.1f}")
+    print(f"  (d) with all {len(cm.output_names)} outputs recorded: {t_d_out:.5f} s")
+    print(f"  (d) rate: {flops / t_d / 1e9:.2f} GFLOP/s closed loop; "
+          f"{r_d.info['rhs_evals'] * f_model / t_d / 1e9:.2f} GFLOP/s counting the model RHS alone; "
+          f"{t_d / r_d.info['rhs_evals'] * 1e9:.0f} ns per closed-loop evaluation")
+    print(f"  (e) batch of {n_batch}: {n_batch / one:.1f} sims/s on 1 thread, {n_batch / many:.1f} sims/s on "
+          f"{cores} threads: speed-up {one / many:.2f}")
+    print(f"  agreement at t_end: (c) vs (d) {np.max(np.abs(y_c - y_ref)):.2e}, (b) vs (d) "
+          f"{np.max(np.abs(y_b - y_ref)):.2e}" + (f", (f) vs (d) {agree_f:.2e}" if "f" in res else ""))
+    return res
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer repeats and a smaller batch")
+    ap.add_argument("--budget", type=float, default=120.0, help="seconds allowed to (a) before it is stopped")
+    args = ap.parse_args(argv)
+    print(f"python {sys.version.split()[0]}, numpy {np.__version__}, {os.cpu_count()} CPUs")
+    bench("vehicle 4 (observer)", "vehicle7dof", vehicle7dof(), observer_controller(), args.quick, args.budget)
+    bench("vehicle 5 (on/off dampers)", "vehicle7dof_onoff", onoff_vehicle(), None, args.quick, args.budget)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,137 @@
+"""The C generator: printing, CSE, templates, determinism, and generated C against numpy."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import jinja2
+import numpy as np
+import pytest
+import sympy as sp
+
+from _codegen_support import copy_templates, needs_compiler, toy_model
+from modelgen import build, codegen
+from modelgen.codegen import CPrinter, count_flops, cse_block, describe, function_body, render
+from modelgen.semiactive import onoff_vehicle
+from modelgen.vehicle import TRACKING_STATES, vehicle7dof
+
+x, y = sp.symbols("x y", real=True)
+SLOTS = {x: "x[0]", y: "x[1]"}
+
+
+def c(expr):
+    return CPrinter(SLOTS).doprint(expr)
+
+
+@pytest.mark.parametrize("expr, text", [
+    (x ** 2, "(x[0]*x[0])"),
+    (x ** -1, "(1.0/x[0])"),
+    (x ** -2, "(1.0/(x[0]*x[0]))"),
+    (sp.sqrt(x), "sqrt(x[0])"),
+    (1 / sp.sqrt(x), "(1.0/sqrt(x[0]))"),
+    (sp.Abs(x), "fabs(x[0])"),
+    (sp.Max(x, y), "fmax(x[0], x[1])"),
+    (sp.Min(x, y), "fmin(x[0], x[1])"),
+    (sp.sign(x), "((double)((x[0] > 0) - (x[0] < 0)))"),
+    (sp.Piecewise((x, x > 0), (y, True)), "((x[0] > 0) ? (x[0]) : (x[1]))"),
+    (sp.Piecewise((x, x > 0)), "((x[0] > 0) ? (x[0]) : NAN)"),
+])
+def test_printer_constructs(expr, text):
+    assert c(expr) == text
+
+
+def test_cse_refuses_symbols_without_a_slot():
+    z = sp.Symbol("z_unknown")
+    with pytest.raises(ValueError, match="z_unknown"):
+        cse_block([x + z], SLOTS)
+
+
+def test_cse_shares_subexpressions():
+    block = cse_block([sp.sin(x) * y + sp.sin(x), sp.sin(x) ** 2], SLOTS)
+    text = "\n".join(block.lines("out"))
+    assert text.count("sin(") == 1
+
+
+def test_count_flops():
+    counts = count_flops("const double tmp0 = -x[0]*x[1] + 2.5e-3/x[2] - (x[3] - -x[4]);\n"
+                         "out[0] = sin(tmp0) + fmax(tmp0, 1.0);")
+    assert (counts["mul"], counts["div"], counts["add"]) == (1, 1, 4)
+    assert counts["calls"] == {"fmax": 1, "sin": 1}
+
+
+def test_meta_flops_are_the_generated_rhs_counted():
+    files = render(describe(vehicle7dof()))
+    body = function_body(files["vehicle7dof_model.c"], "vehicle7dof_rhs")
+    meta = json.loads(files["vehicle7dof.json"])
+    assert meta["rhs_flops"] == count_flops(body)
+    assert meta["rhs_flops"]["flops"] > 50
+
+
+def test_headers_and_argument_comments():
+    files = render(vehicle7dof())
+    for name, text in files.items():
+        head = text[:400]
+        assert "templates/" in head and ("DO NOT EDIT" in head or "do not edit" in head), name
+    source = files["vehicle7dof_model.c"]
+    states = ", ".join(str(s) for s in TRACKING_STATES)
+    assert f"/* x[18]: {states} */" in source
+    assert "/* u[4]: F_1, F_2, F_3, F_4 */" in source
+    assert "/* w[4]: zd_lf, zd_lr, zd_rf, zd_rr */" in source
+
+
+def test_road_states_are_found():
+    assert codegen.road_state_indices(vehicle7dof()) == (14, 15, 16, 17)
+    assert codegen.road_state_indices(toy_model()) == (2,)
+
+
+def test_render_is_deterministic_in_process():
+    m = onoff_vehicle()
+    assert render(m) == render(m)
+
+
+def test_generated_folder_is_current_under_another_hash_seed():
+    """`build --check` in a fresh process with a different hash seed: generated/ is byte-for-byte stable."""
+    env = dict(os.environ, PYTHONHASHSEED="12345")
+    proc = subprocess.run([sys.executable, "-m", "modelgen", "build", "--check"], capture_output=True,
+                          text=True, env=env, cwd=codegen.REPO_ROOT)
+    assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-2000:]
+    assert "up to date" in proc.stdout
+
+
+def test_strict_undefined(tmp_path):
+    templates = copy_templates(tmp_path)
+    (templates / "model.c.j2").write_text((templates / "model.c.j2").read_text() + "{{ no_such_thing }}\n")
+    with pytest.raises(jinja2.UndefinedError):
+        render(toy_model(), templates)
+
+
+@pytest.fixture(scope="module")
+def toy_compiled(tmp_path_factory):
+    from modelgen.simulate import CompiledModel
+    folder = tmp_path_factory.mktemp("toy")
+    model = toy_model()
+    build.generate([model], folder / "gen")
+    ext = build.load_extension("toy", folder / "gen", folder / "cache", verbose=False)
+    return CompiledModel(ext), model
+
+
+@needs_compiler
+def test_generated_c_equals_lambdify_on_every_construct(toy_compiled):
+    from modelgen.simulate import NumpyModel
+    cm, model = toy_compiled
+    nm = NumpyModel(model)
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        xs = rng.normal(scale=2.0, size=3)
+        u, w = rng.normal(size=1), rng.normal(size=1)
+        p = np.array([4.0, 0.3, 1.5]) * rng.uniform(0.5, 2.0, size=3)
+        t = rng.uniform(0, 5)
+        np.testing.assert_allclose(cm.rhs(t, xs, u, w, p), nm.rhs(t, xs, u, w, p), rtol=1e-13, atol=1e-13)
+        np.testing.assert_allclose(cm.jacobian(t, xs, u, w, p), nm.jacobian(t, xs, u, w, p), rtol=1e-12,
+                                   atol=1e-12)
+        oc, on = cm.outputs(t, xs, u, w, p), nm.outputs(t, xs, u, w, p)
+        np.testing.assert_allclose(list(oc.values()), list(on.values()), rtol=1e-13, atol=1e-13, equal_nan=True)
+    assert np.isnan(cm.outputs(0.0, [-1.0, 0, 0])["positive_part"])

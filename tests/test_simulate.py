@@ -1,0 +1,365 @@
+"""Simulation: compiled loop vs numpy, Jacobians, road evaluation, switching dampers, blow-ups, bad input, batches."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from _codegen_support import needs_compiler
+from modelgen.controllers import LinearController
+from modelgen.errors import ParameterError, ShapeError, SimulationError
+from modelgen.roads import SampledRoad, SlantedBump, Step
+from modelgen.semiactive import onoff_vehicle
+from modelgen.simulate import load, numpy_model, simulate, simulate_batch, summary
+from modelgen.vehicle import vehicle7dof
+
+pytestmark = []
+BUMP = SlantedBump(height=0.05, lr_delay=0.02)
+STEP = Step(height=0.05)
+
+
+def _matrix(result):
+    return np.column_stack(list(result.states.values()))
+
+
+def _assert_same_trajectory(a, b, rtol=1e-9):
+    """Every state agrees to ``rtol`` relative to its own peak magnitude (and the outputs likewise)."""
+    assert a.t.shape == b.t.shape
+    np.testing.assert_array_equal(a.t, b.t)
+    ya, yb = _matrix(a), _matrix(b)
+    scale = np.abs(yb).max(axis=0)
+    assert np.all(np.abs(ya - yb) <= rtol * scale + 1e-300), np.max(np.abs(ya - yb) / np.maximum(scale, 1e-300))
+    for name in b.outputs:
+        s = np.abs(b.outputs[name]).max()
+        assert np.all(np.abs(a.outputs[name] - b.outputs[name]) <= rtol * s + 1e-300), name
+
+
+def random_controller(nx=18, ny=8, nc=6, seed=0):
+    rng = np.random.default_rng(seed)
+    return LinearController(M=rng.normal(size=(ny, nx)), Dc=50 * rng.normal(size=(4, ny)),
+                            Ac=-20 * np.eye(nc) + rng.normal(size=(nc, nc)), Bc=rng.normal(size=(nc, ny)),
+                            Cc=100 * rng.normal(size=(4, nc)))
+
+
+@pytest.fixture(scope="module")
+def v7():
+    return load("vehicle7dof", verbose=False), numpy_model(vehicle7dof())
+
+
+@pytest.fixture(scope="module")
+def onoff():
+    return load("vehicle7dof_onoff", verbose=False), numpy_model(onoff_vehicle())
+
+
+# Compiled vs numpy ---------------------------------------------------------------
+
+@needs_compiler
+@pytest.mark.parametrize("method", ["rk4", "kutta-merson", "kutta-merson-adaptive"])
+def test_compiled_equals_numpy_passive_bump(v7, method):
+    cm, nm = v7
+    a = cm.simulate(BUMP, 0.6, 0.002, method=method)
+    b = nm.simulate(BUMP, 0.6, 0.002, method=method)
+    _assert_same_trajectory(a, b)
+    assert a.info["rhs_evals"] == b.info["rhs_evals"] and a.info["steps"] == b.info["steps"]
+    assert np.abs(a["z"]).max() > 1e-3
+
+
+@needs_compiler
+def test_compiled_equals_numpy_with_a_dynamic_controller(v7):
+    cm, nm = v7
+    ctrl = random_controller()
+    params = {"k_f": 15000.0, "M_s": 900.0}
+    a = cm.simulate(STEP, 0.4, 0.001, method="kutta-merson", controller=ctrl, params=params)
+    b = nm.simulate(STEP, 0.4, 0.001, method="kutta-merson", controller=ctrl, params=params)
+    _assert_same_trajectory(a, b)
+    assert "xc1" in a.states and np.abs(a["xc6"]).max() > 0
+    # the controller law is what the result says: u = -(Cc xc + Dc M x)
+    x = _matrix(a)[:, :18]
+    xc = _matrix(a)[:, 18:]
+    u = -(xc @ ctrl.Cc.T + (x @ ctrl.M.T) @ ctrl.Dc.T)
+    np.testing.assert_allclose(np.column_stack([a[f"F_{i}"] for i in range(1, 5)]), u, rtol=1e-12, atol=1e-9)
+
+
+@needs_compiler
+def test_compiled_equals_numpy_onoff_and_sampled_road(onoff):
+    cm, nm = onoff
+    t = np.linspace(0, 0.5, 37)
+    rng = np.random.default_rng(3)
+    road = SampledRoad(t, 0.02 * rng.standard_normal((4, t.size)))
+    a = cm.simulate(road, 0.5, 0.001, method="rk4")
+    b = nm.simulate(road, 0.5, 0.001, method="rk4")
+    _assert_same_trajectory(a, b)
+    damp = a["F_damp_a"] / np.where(a["defl_rate_a"] == 0, 1, -a["defl_rate_a"])
+    assert np.any(np.isclose(damp, 348.0)) and np.any(np.isclose(damp, 35.0))   # both branches taken
+
+
+def test_numpy_backend_differs_when_parameters_do(v7):
+    """A guard on the comparisons above: a changed parameter is seen."""
+    _, nm = v7
+    a = nm.simulate(BUMP, 0.1, 0.002)
+    b = nm.simulate(BUMP, 0.1, 0.002, params={"k_f": 13000.0})
+    assert np.abs(a["z"] - b["z"]).max() > 1e-9
+
+
+# Jacobian ---------------------------------------------------------------------------
+
+def _fd_jacobian(f, x, h):
+    cols = []
+    for j in range(x.size):
+        e = np.zeros_like(x)
+        e[j] = h[j]
+        cols.append((f(x + e) - f(x - e)) / (2 * h[j]))
+    return np.column_stack(cols)
+
+
+@needs_compiler
+@pytest.mark.parametrize("which", ["v7", "onoff"])
+def test_jacobian_equals_central_differences(which, request):
+    cm, _ = request.getfixturevalue(which)
+    rng = np.random.default_rng(11)
+    checked = 0
+    while checked < 8:
+        x = rng.normal(scale=[0.5, 0.5, 0.1, 0.1, 0.05, 0.5] + [0.05, 0.5] * 4 + [0.05] * 4)
+        u, w = rng.normal(scale=500, size=4), rng.normal(scale=0.5, size=4)
+        p = cm.defaults * rng.uniform(0.8, 1.25, size=cm.n_p)
+        out = cm.outputs(0.0, x, u, w, p)
+        # stay away from the switching surfaces of the on/off damper, where df/dx does not exist
+        if which == "onoff" and min(abs(out[f"defl_rate_{c}"] * out[f"zd_{c}"]) for c in "abcd") < 1e-3:
+            continue
+        h = 1e-6 * np.maximum(np.abs(x), 1e-2)
+        fd = _fd_jacobian(lambda xx: cm.rhs(0.0, xx, u, w, p), x, h)
+        jac = cm.jacobian(0.0, x, u, w, p)
+        scale = np.abs(jac).max(axis=1, keepdims=True) + 1e-12
+        assert np.max(np.abs(jac - fd) / scale) < 1e-6
+        checked += 1
+
+
+@needs_compiler
+def test_jacobian_at_equilibrium_is_A_tilde(v7):
+    cm, _ = v7
+    v = vehicle7dof()
+    A_tilde = v.tracking[0]
+    np.testing.assert_allclose(cm.jacobian(0.0, np.zeros(18)), A_tilde.numeric(), rtol=1e-13, atol=1e-12)
+    params = v.catalogue.defaults().replace(k_f=14000.0, c_r=900.0, a=1.0, M_3=160.0)
+    np.testing.assert_allclose(cm.jacobian(0.0, np.zeros(18), params=params), A_tilde.numeric(params),
+                               rtol=1e-13, atol=1e-12)
+
+
+# The road is evaluated, not integrated -------------------------------------------------
+
+@needs_compiler
+def test_road_heights_are_evaluated_exactly(v7):
+    cm, _ = v7
+    res = cm.simulate(BUMP, 1.0, 0.002, method="rk4")
+    heights = BUMP.heights(res.t)
+    for j, name in enumerate(("z_lf", "z_lr", "z_rf", "z_rr")):
+        np.testing.assert_allclose(res[name], heights[j], rtol=1e-15, atol=1e-17)
+    after = res.t > BUMP.arrival.max() + BUMP.duration
+    assert np.all(res["z_rr"][after] == 0.0)
+
+
+@needs_compiler
+def test_sampled_road_interpolates_like_numpy(v7):
+    cm, _ = v7
+    t = np.array([0.0, 0.1, 0.25, 0.3])
+    road = SampledRoad(t, np.array([[0, 0.02, 0.01, 0.0], [0, 0, 0.03, 0.03], [0.01, 0, 0, 0], [0, 0, 0, 0.05]]))
+    res = cm.simulate(road, 0.4, 0.001, outputs=())
+    np.testing.assert_allclose(np.vstack([res[n] for n in ("z_lf", "z_lr", "z_rf", "z_rr")]), road.heights(res.t),
+                               rtol=1e-14, atol=1e-16)
+
+
+# Integrators ------------------------------------------------------------------------------
+
+@needs_compiler
+@pytest.mark.parametrize("method", ["rk4", "kutta-merson"])
+def test_fourth_order_convergence_on_a_smooth_problem(v7, method):
+    cm, _ = v7
+    flat = SlantedBump(height=0.01, start=10.0)            # never reached: a free response
+    x0 = np.zeros(18)
+    x0[[0, 1, 5, 7]] = [0.3, 0.2, 0.5, 1.0]
+    ends = [cm.simulate(flat, 0.5, h, method=method, x0=x0, outputs=())["z"][-1] for h in (4e-3, 2e-3, 1e-3)]
+    ratio = abs(ends[0] - ends[1]) / abs(ends[1] - ends[2])
+    assert 12 < ratio < 20            # 2**4 = 16 for a fourth-order method
+
+
+@needs_compiler
+def test_adaptive_kutta_merson_meets_its_tolerance(v7):
+    cm, _ = v7
+    # the bump's kinks limit the fixed step's accuracy, so the reference is very fine
+    fine = cm.simulate(BUMP, 1.0, 0.000025, method="rk4", outputs=(), record_every=80)
+    errors = []
+    for tol in (1e-6, 1e-8):
+        adaptive = cm.simulate(BUMP, 1.0, 0.002, method="kutta-merson-adaptive", rtol=tol, atol=tol * 1e-3,
+                               outputs=())
+        errors.append(np.abs(adaptive["z"] - fine["z"]).max() / np.abs(fine["z"]).max())
+        assert adaptive.info["rejected"] > 0 and adaptive.info["steps"] > 500
+    assert errors[0] < 1e-5 and errors[1] < 1e-6 and errors[1] < errors[0] / 3
+
+
+@needs_compiler
+def test_onoff_switching_against_step_halving(onoff):
+    """The switching law evaluated at every stage of a fixed step, measured against step halving.
+
+    Stated tolerance: peak bounce, pitch and corner force at 1 ms agree with
+    0.5 ms to 3 %, and 0.5 ms with 0.25 ms likewise; the peak roll on the
+    slanted bump, the most sensitive figure, to 10 % and 5 %. (Measured:
+    bounce and pitch about 1 %, roll 7.8 % at 1 ms and 0.8 % at 0.5 ms; at the
+    thesis's 2 ms the roll peak is about 10 % low. Switching makes the
+    scheme converge irregularly, near first order, not fourth: see
+    benchmarks/README.md.)
+    """
+    cm, _ = onoff
+    for road in (BUMP, STEP):
+        peaks = {}
+        for dt in (0.001, 0.0005, 0.00025):
+            res = cm.simulate(road, 3.0, dt, method="rk4", outputs=("F_a",))
+            peaks[dt] = np.array([np.abs(res[n]).max() for n in ("z", "theta", "phi", "F_a")])
+        for (coarse, fine), roll_tol in zip(((0.001, 0.0005), (0.0005, 0.00025)), (0.10, 0.05)):
+            tol = np.array([0.03, 0.03, roll_tol, 0.03])
+            assert np.all(np.abs(peaks[coarse] - peaks[fine]) <= tol * peaks[fine]), (road, coarse)
+
+
+# Blow-ups ------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("backend", [pytest.param("c", marks=[pytest.mark.compiler]), "numpy"])
+def test_unstable_gain_stops_with_time_and_state(backend):
+    from _codegen_support import HAVE_COMPILER
+    if backend == "c" and not HAVE_COMPILER:
+        pytest.skip("no C compiler found (install gcc; CI has one)")
+    K = np.zeros((4, 18))
+    K[:, 4] = -2e5                                 # push the body further the higher it is
+    x0 = np.zeros(18)
+    x0[4] = 0.01
+    with pytest.raises(SimulationError, match=r"t = [0-9.]+ s: state '\w+'"):
+        simulate("vehicle7dof", BUMP, 5.0, 0.002, backend=backend, controller=LinearController.state_feedback(K),
+                 x0=x0)
+
+
+@needs_compiler
+def test_step_too_large_for_the_wheel_hop_stops(v7):
+    cm, _ = v7
+    with pytest.raises(SimulationError, match="blew up at t ="):
+        cm.simulate(STEP, 5.0, 0.06, method="rk4")
+
+
+# Bad input ---------------------------------------------------------------------------------------
+
+@needs_compiler
+@pytest.mark.parametrize("kwargs, error, match", [
+    ({"dt": 0.0}, ParameterError, "`dt` must be positive"),
+    ({"dt": -1e-3}, ParameterError, "`dt` must be positive"),
+    ({"t_end": 0.0}, ParameterError, "`t_end` must be positive"),
+    ({"t_end": float("nan")}, ParameterError, "`t_end` must be finite"),
+    ({"x0": np.zeros(17)}, ShapeError, r"`x0`: expected shape \(18,\)"),
+    ({"x0": np.zeros(18, dtype=complex)}, ShapeError, "`x0` must be a real numeric array"),
+    ({"x0": np.full(18, np.inf)}, ParameterError, "`x0` must be finite"),
+    ({"params": np.zeros(24)}, ShapeError, r"`params`: expected shape \(25,\)"),
+    ({"params": {"k_f": float("nan")}}, ParameterError, "must be finite"),
+    ({"params": {"k_q": 1.0}}, ParameterError, "unknown parameters"),
+    ({"method": "euler"}, ParameterError, "unknown `method`"),
+    ({"outputs": ["F_x"]}, ParameterError, "unknown outputs"),
+    ({"record_every": 0}, ParameterError, "`record_every`"),
+    ({"controller": LinearController.state_feedback(np.zeros((4, 17)))}, ShapeError, r"controller.M"),
+    ({"road": Step(height=0.05, rise=0.01)}, ParameterError, "less than the step"),
+])
+def test_bad_input_is_refused_before_anything_runs(v7, kwargs, error, match):
+    cm, _ = v7
+    args = {"road": BUMP, "t_end": 1.0, "dt": 0.001}
+    args.update(kwargs)
+    with pytest.raises(error, match=match):
+        cm.simulate(args.pop("road"), args.pop("t_end"), args.pop("dt"), **args)
+
+
+def test_unknown_keywords_are_refused():
+    with pytest.raises(TypeError):
+        simulate("vehicle7dof", BUMP, 1.0, 0.001, backend="numpy", stepsize=0.1)
+
+
+@needs_compiler
+def test_non_increasing_sampled_road_is_refused(v7):
+    cm, _ = v7
+    with pytest.raises(ParameterError, match="strictly increasing"):
+        SampledRoad(np.array([0.0, 0.2, 0.1]), np.zeros((4, 3)))
+    road = SampledRoad(np.array([0.0, 0.1, 0.2]), np.zeros((4, 3)))
+    object.__setattr__(road, "t", np.array([0.0, 0.2, 0.2]))     # bypass the constructor's check
+    with pytest.raises(ParameterError, match="strictly increasing"):
+        cm.simulate(road, 1.0, 0.001)
+
+
+@needs_compiler
+def test_c_refuses_arrays_smaller_than_it_needs(v7):
+    """Defence in depth: called directly with too few rows, the C loop writes nothing and says so."""
+    cm, _ = v7
+    ffi, lib = cm._ffi, cm._lib
+    job = cm.prepare(BUMP, 0.1, 0.001, outputs=("F_a",))
+    keep = []
+    sys_ = cm._system(job, keep)
+    opt = ffi.new("vehicle7dof_options *")
+    opt.method, opt.t_end, opt.dt, opt.n_steps, opt.record_every = 0, 0.1, 0.001, job.n_steps, 1
+    opt.rtol, opt.atol, opt.h_min, opt.max_steps, opt.blowup = 1e-6, 1e-9, 1e-12, 1000, 1e6
+    rows = job.n_records - 1                       # one row short
+    t = np.full(rows + 1, 7.0)                     # a sentinel beyond the declared size
+    y, u, out = np.zeros((rows, 18)), np.zeros((rows, 4)), np.zeros((rows, 1))
+    rec = ffi.new("vehicle7dof_record *")
+    rec.n_rec, rec.n_out = rows, 1
+    rec.t, rec.y, rec.u, rec.out = (ffi.from_buffer("double[]", a) for a in (t, y, u, out))
+    index = np.array([0], dtype=np.int64)
+    rec.out_index = ffi.from_buffer("int64_t[]", index)
+    st = ffi.new("vehicle7dof_status *")
+    assert lib.vehicle7dof_simulate(sys_, opt, ffi.from_buffer("double[]", job.y0), rec, st) == lib.VEHICLE7DOF_BAD_INPUT
+    assert np.all(t == 7.0)
+    index[0] = 10_000                              # an output index out of range
+    rec.n_rec = job.n_records
+    t2 = np.empty(job.n_records)
+    rec.t = ffi.from_buffer("double[]", t2)
+    assert lib.vehicle7dof_simulate(sys_, opt, ffi.from_buffer("double[]", job.y0), rec, st) == lib.VEHICLE7DOF_BAD_INPUT
+
+
+@needs_compiler
+def test_point_functions_check_sizes(v7):
+    cm, _ = v7
+    with pytest.raises(ShapeError, match=r"`x`: expected shape \(18,\)"):
+        cm.rhs(0.0, np.zeros(20))
+    with pytest.raises(ShapeError, match=r"`u`: expected shape \(4,\)"):
+        cm.jacobian(0.0, np.zeros(18), u=np.zeros(3))
+    g, y0 = cm.closed_loop(BUMP)
+    with pytest.raises(ShapeError):
+        g(0.0, np.zeros(5))
+
+
+# Batches ---------------------------------------------------------------------------------------------
+
+@needs_compiler
+def test_batch_equals_single_runs(v7):
+    cm, _ = v7
+    rng = np.random.default_rng(5)
+    P = cm.defaults * rng.uniform(0.9, 1.1, size=(6, cm.n_p))
+    roads = [BUMP, STEP] * 3
+    batch = simulate_batch(cm, roads, 0.5, 0.002, params=P, outputs=("F_a",))
+    for p, road, res in zip(P, roads, batch):
+        single = cm.simulate(road, 0.5, 0.002, params=p, outputs=("F_a",))
+        np.testing.assert_array_equal(_matrix(res), _matrix(single))
+    gains = [LinearController.state_feedback(np.full((4, 18), g)) for g in (0.0, 100.0, 200.0)]
+    reduced = simulate_batch(cm, BUMP, 0.5, 0.002, controllers=gains, reduce=summary(["z", "F_a"]))
+    assert [r["peak"]["z"] for r in reduced] == [
+        np.abs(cm.simulate(BUMP, 0.5, 0.002, controller=c)["z"]).max() for c in gains]
+    assert reduced[0]["integral_sq"]["F_a"] > 0
+
+
+@needs_compiler
+def test_batch_validates_every_run_first(v7):
+    cm, _ = v7
+    P = np.tile(cm.defaults, (3, 1))
+    P[2, 0] = np.nan
+    with pytest.raises(ParameterError, match="finite"):
+        simulate_batch(cm, BUMP, 0.5, 0.002, params=P)
+    with pytest.raises(ShapeError, match="batch of 3"):
+        simulate_batch(cm, [BUMP, STEP], 0.5, 0.002, params=np.tile(cm.defaults, (3, 1)))
+
+
+@needs_compiler
+def test_modelgen_load_and_simulate_entry_points():
+    import modelgen
+    m = modelgen.load("vehicle7dof", verbose=False)
+    res = simulate(m, BUMP, 0.2, 0.002, method="kutta-merson")
+    assert res.info["backend"] == "c" and res.info["rhs_evals"] == 500
