@@ -231,6 +231,17 @@ def tracking_lqr(A, B, Q, R, n: int = _N) -> TrackingLQR:
     no solution at all, which is the ill-posedness). This is exact: no shift
     or small weight on the road states is needed (compare
     :func:`shifted_tracking_lqr`).
+
+    ``q_7 = 1e-10`` of Appendix A, never mentioned in the text, is most
+    likely what the thesis's program needed instead: a small negative shift
+    ``A22 = -q_7 I`` that makes the road integrators stable so that a
+    general Riccati solver accepts the 18-state problem (the gain then
+    changes by ``O(q_7)``, far below the printed digits). As a weight
+    ``q_7 I`` on the road heights in ``Q`` it would do nothing at all: it
+    enters only ``P22``, which no gain uses, and with ``A22 = 0`` it does not
+    make the Riccati equation solvable (scipy fails on it either way). Either
+    reading leaves the gains unchanged, so ``q_7`` is not used here; vehicle
+    3's 14-state problem of section 4.1 is the (1,1) block above.
     """
     m = A.shape[0]
     A = check_shape("A", A, (m, m))

@@ -160,9 +160,10 @@ def simulate_linear(vehicle, road, t_end: float, dt: float = 0.002, outputs: boo
     forcing = G0 @ r[:, :-1] + Gh @ rh + G1 @ r[:, 1:]
     z = np.zeros((F.shape[0], n + 1))
     zk = z[:, 0]
-    for k in range(n):
-        zk = Phi @ zk + forcing[:, k]
-        z[:, k + 1] = zk
+    with np.errstate(over="ignore", invalid="ignore"):       # a blow-up is reported below, with its time
+        for k in range(n):
+            zk = Phi @ zk + forcing[:, k]
+            z[:, k + 1] = zk
     if not np.all(np.isfinite(z)):
         k = int(np.argmax(~np.all(np.isfinite(z), axis=0)))
         bad = int(np.argmax(~np.isfinite(z[:, k])))

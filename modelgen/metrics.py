@@ -16,6 +16,8 @@ __all__ = [
     "QUANTITIES",
     "PEAK_FORCE_DEFINITIONS",
     "PEAK_FORCE_DEFINITION",
+    "J4_DEFINITIONS",
+    "J4_DEFINITION",
     "cost_integrands",
     "cost_integrals",
     "peak_force",
@@ -27,6 +29,9 @@ __all__ = [
     "settling_time",
 ]
 
+# numpy 2 renamed trapz to trapezoid; pyproject allows numpy >= 1.24.
+_trapezoid = getattr(np, "trapezoid", None) or np.trapz
+
 #: The rows of Tables 3.1-4.4, in order.
 QUANTITIES = ("peak_force", "J1", "J2", "J3", "J4")
 
@@ -36,10 +41,9 @@ PEAK_FORCE_DEFINITIONS = {
               "at any one corner",
     "total": "largest |F_a + F_b + F_c + F_d| over time: the net vertical force on the sprung mass",
 }
-#: The definition the study uses. Chosen by the fit of the roads to vehicle 1's
-#: columns (:mod:`modelgen.roadfit`): with "corner" both roads fit vehicle 1's
-#: five numbers to within rounding and the fitted roads are physically sensible;
-#: with "total" the fit leaves residuals of several percent (see roadfit's notes).
+#: The definition the study uses, decided by fitting the roads to vehicle 1's columns: with
+#: "corner" both roads fit all five entries to 0.2%; with "total" the best fits leave the step's peak
+#: 50% and the bump's 9% off (see :data:`modelgen.roadfit.FITTED`).
 PEAK_FORCE_DEFINITION = "corner"
 
 
@@ -58,7 +62,18 @@ def _integrand_functions():
     return funcs
 
 
-def cost_integrands(result, params=None) -> dict:
+#: Ways to read the fourth integral, ``q4 F_s^2 + q5 F_damp^2 + q6 F_act^2``.
+J4_DEFINITIONS = {
+    "physical": "the spring and damper forces of Appendix C, F_s = k (z_1 - z_a), F_damp = c (z1d - za_d), "
+                "in absolute variables, summed over the corners",
+    "cost": "the q4 and q5 terms of eq 3.25, k (z'_1 - z'_a) and c (z1d - za_d), in the regulator variables "
+            "(the spring term is then measured from the road average of eqs 3.13-3.15, not from rest)",
+}
+#: The definition the study uses; chosen by the fit to vehicle 1's columns (see :mod:`modelgen.roadfit`).
+J4_DEFINITION = "physical"
+
+
+def cost_integrands(result, params=None, j4: str = J4_DEFINITION) -> dict:
     """The integrands of J1-J4 over time: the grouped terms of eq 3.25.
 
     ``J1 = q1 (phi'^2 + theta'^2 + z'^2)``, ``J2 = q2 (phid^2 + thd^2 +
@@ -72,13 +87,20 @@ def cost_integrands(result, params=None) -> dict:
     x = np.array([result[str(s)] for s in REGULATOR_STATES])
     u = np.array([result[str(s)] for s in INPUTS])
     pv = params.vector(APPENDIX_A.symbols)
-    return {g: np.broadcast_to(f(x, u, pv), result.t.shape).astype(float) for g, f in _integrand_functions().items()}
+    out = {g: np.broadcast_to(f(x, u, pv), result.t.shape).astype(float) for g, f in _integrand_functions().items()}
+    if j4 == "physical":
+        out["J4"] = sum(params["q_4"] * np.asarray(result[f"F_spring_{c.label}"]) ** 2
+                        + params["q_5"] * np.asarray(result[f"F_damp_{c.label}"]) ** 2
+                        + params["q_6"] * np.asarray(result[f"F_act_{c.label}"]) ** 2 for c in CORNERS)
+    elif j4 != "cost":
+        raise ParameterError(f"unknown J4 definition {j4!r}: use one of {', '.join(J4_DEFINITIONS)}")
+    return out
 
 
-def cost_integrals(result, params=None) -> dict:
+def cost_integrals(result, params=None, j4: str = J4_DEFINITION) -> dict:
     """``J1 .. J4`` of the tables: the integrals from 0 to the end of the simulation (eq 3.30), by the trapezoid rule."""
     t = result.t
-    return {g: float(np.trapezoid(v, t)) for g, v in cost_integrands(result, params).items()}
+    return {g: float(_trapezoid(v, t)) for g, v in cost_integrands(result, params, j4).items()}
 
 
 def peak_force(result, definition: str = PEAK_FORCE_DEFINITION) -> float:
@@ -95,10 +117,10 @@ def peak_force(result, definition: str = PEAK_FORCE_DEFINITION) -> float:
     raise ParameterError(f"unknown peak force definition {definition!r}: use one of {', '.join(PEAK_FORCE_DEFINITIONS)}")
 
 
-def table_entries(result, params=None, peak: str = PEAK_FORCE_DEFINITION) -> dict:
+def table_entries(result, params=None, peak: str = PEAK_FORCE_DEFINITION, j4: str = J4_DEFINITION) -> dict:
     """The five rows of a table for one simulation: ``peak_force``, ``J1`` .. ``J4``."""
     out = {"peak_force": peak_force(result, peak)}
-    out.update(cost_integrals(result, params))
+    out.update(cost_integrals(result, params, j4))
     return out
 
 

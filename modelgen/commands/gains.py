@@ -1,0 +1,80 @@
+"""``python -m modelgen gains``: the computed K_r (18 and 14 states) and K_e beside Appendix B's."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..cli import emit_json
+from ..control import design
+from ..gaincompare import KE_TOLERANCE, compare_gains
+from ._common import add_format_argument, add_params_argument, load_params
+
+NAME = "gains"
+HELP = "print the computed LQR gains K_r (18 and 14 states) and observer gain K_e beside Appendix B's"
+
+
+def add_arguments(parser):
+    add_params_argument(parser)
+    add_format_argument(parser)
+
+
+def run(args) -> int:
+    params = load_params(args)
+    d = design(params)
+    cmp = compare_gains(d)
+    if args.format == "json":
+        emit_json({"K_r": cmp["K_r"]["computed"].tolist(), "K_r_14": cmp["K_r_14"]["computed"].tolist(),
+                   "K_e": cmp["K_e"]["computed"].tolist(),
+                   "thesis": {k: cmp[k]["thesis"].tolist() for k in ("K_r", "K_r_14", "K_e")}})
+        return 0
+    changed = params.changed()
+    print("Feedback gains: computed from the model and eq 3.25 (u = -K x; rows are states, as Appendix B prints them)")
+    if changed:
+        print(f"parameters changed from Appendix A: {changed} (Appendix B is for Appendix A)")
+    print(f"Riccati residuals: K_r {d.lqr.residual11:.1e} (14-state Riccati), {d.lqr.residual12:.1e} "
+          f"(road-gain Sylvester equation); K_e {d.kalman_residual:.1e}")
+    for key, title in (("K_r", "K_r, 18 states (type 2)"), ("K_r_14", "K_r, 14 states (types 3, 4, 9)"),
+                       ("K_e", "K_e, optimal observer (14 x 8)")):
+        c = cmp[key]
+        print()
+        print(f"{title}: largest difference {c['max_absolute']:.4g} absolute; "
+              f"mirror asymmetry computed {c['asymmetry_computed']:.1e}, printed {c['asymmetry_thesis']:.1e}")
+        print(_side_by_side(c))
+    f = cmp["findings"]
+    print()
+    print("Findings")
+    print(f"* K_e matches Appendix B to its printed digits (within {KE_TOLERANCE['absolute']} or "
+          f"{100 * KE_TOLERANCE['relative']:.2f}%): {f['K_e_matches_printed_digits']}; the printed digits are the "
+          f"computed values truncated (not rounded) to 3 decimals in "
+          f"{100 * f['K_e_truncated_not_rounded']['fraction_truncated']:.0f}% of the entries "
+          f"(rounding would give {100 * f['K_e_truncated_not_rounded']['fraction_rounded']:.0f}%).")
+    print(f"* The printed 14-state K_r is the first 14 rows of the printed 18-state K_r: "
+          f"{f['K_r_14_equals_first_rows_of_K_r']} (what the exact block structure predicts).")
+    inv = f["inverse_optimality_thesis"]["residual"]
+    ref = f["inverse_optimality_computed_rounded"]["residual"]
+    print(f"* No cost of the form of eq 3.25 (18 free weights) makes the printed K_r optimal for this plant: "
+          f"least-squares residual {inv:.1e}, against {ref:.1e} for the computed gain rounded to 3 decimals.")
+    print("* The printed K_r is left/right asymmetric while the printed K_e (same A and C) is exactly symmetric: "
+          "the thesis's LQR computation differs from its observer computation in its input matrix or cost.")
+    shifts = ", ".join(f"{s:g}: {v:.1e}" for s, v in f["q7_shift_relative_gain_change"].items())
+    print(f"* q_7: shifting the road integrators to -s makes a general Riccati solver work; the gain moves by "
+          f"O(s) (relative change {shifts}), so q_7 = 1e-10 cannot explain the difference.")
+    print("* Closed-loop spectral abscissa (1/s): " + ", ".join(f"{k} {v:.3f}" for k, v in f["spectral_abscissa"].items()))
+    return 0
+
+
+def _side_by_side(c) -> str:
+    rows, cols = c["rows"], c["cols"]
+    ours, theirs, rel = c["computed"], c["thesis"], c["relative"]
+    lead = max(len(r) for r in rows) + 1
+    head = " " * lead + "".join(f"{col:>30s}" for col in cols)
+    sub = " " * lead + "".join(f"{'computed':>11s}{'printed':>11s}{'rel':>8s}" for _ in cols)
+    lines = [head, sub]
+    for i, r in enumerate(rows):
+        cells = []
+        for j in range(len(cols)):
+            rr = rel[i, j]
+            rs = "   -" if not np.isfinite(rr) else f"{100 * rr:+.1f}%"
+            cells.append(f"{ours[i, j]:11.3f}{theirs[i, j]:11.3f}{rs:>8s}")
+        lines.append(r.ljust(lead) + "".join(cells))
+    return "\n".join(lines)
