@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 
 import pytest
@@ -22,7 +23,8 @@ def _have_compiler() -> bool:
 
 
 HAVE_COMPILER = _have_compiler()
-
+if os.environ.get("MODELGEN_REQUIRE_COMPILER") and not HAVE_COMPILER:
+    raise RuntimeError("MODELGEN_REQUIRE_COMPILER is set (as in CI) but no C compiler was found")
 
 
 def needs_compiler(test):

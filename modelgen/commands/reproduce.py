@@ -1,0 +1,21 @@
+"""``python -m modelgen reproduce``: the whole study, written as one report (the main job)."""
+
+from __future__ import annotations
+
+from ..report import build_report
+
+NAME = "reproduce"
+HELP = "run the whole study and write the reproduction report (HTML with PNG figures, and Markdown)"
+
+
+def add_arguments(parser):
+    parser.add_argument("--out", default="report", metavar="DIR", help="folder of the report (default: report)")
+    parser.add_argument("--gains", default=None, metavar="SOURCE",
+                        help="thesis or computed (default: the source that reproduces the tables better)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def run(args) -> int:
+    path = build_report(args.out, gains=args.gains, progress=not args.no_progress)
+    print(f"report: {path}")
+    return 0

@@ -1,0 +1,478 @@
+"""The reproduction report: every check, table and figure of the study in one self-contained HTML page (and Markdown)."""
+
+from __future__ import annotations
+
+import html
+import os
+import shutil
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ModelgenError, ParameterError
+
+__all__ = ["Section", "build_report", "STAGES", "MARKER"]
+
+#: The file that marks a folder as a modelgen report (so that --out never replaces anything else).
+MARKER = ".modelgen-report"
+
+
+@dataclass
+class Section:
+    """One part of the report: its title, HTML body, Markdown body and the figures it shows."""
+
+    title: str
+    html: str = ""
+    markdown: str = ""
+    figures: list = field(default_factory=list)
+
+
+class _Doc:
+    """Builds the HTML and the Markdown of a section side by side."""
+
+    def __init__(self, title):
+        self.section = Section(title)
+        self._h, self._m = [], []
+
+    def para(self, text):
+        self._h.append(f"<p>{html.escape(text)}</p>")
+        self._m.append(text + "\n")
+
+    def bullets(self, items):
+        self._h.append("<ul>" + "".join(f"<li>{html.escape(i)}</li>" for i in items) + "</ul>")
+        self._m.append("\n".join(f"- {i}" for i in items) + "\n")
+
+    def heading(self, text):
+        self._h.append(f"<h3>{html.escape(text)}</h3>")
+        self._m.append(f"### {text}\n")
+
+    def table(self, header, rows, flags=None, caption=""):
+        """``flags[i]`` true marks row ``i`` as beyond tolerance (highlighted)."""
+        flags = flags or [False] * len(rows)
+        cap = f"<caption>{html.escape(caption)}</caption>" if caption else ""
+        head = "".join(f"<th>{html.escape(str(h))}</th>" for h in header)
+        miss = ' class="miss"'
+        body = "".join(
+            f"<tr{miss if bad else ''}>" + "".join(f"<td>{html.escape(_cell(c))}</td>" for c in row) + "</tr>"
+            for row, bad in zip(rows, flags))
+        self._h.append(f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>")
+        md = ([f"*{caption}*", ""] if caption else []) + ["| " + " | ".join(map(str, header)) + " |",
+                                                         "|" + "---|" * len(header)]
+        for row, bad in zip(rows, flags):
+            cells = [_cell(c) for c in row]
+            if bad:
+                cells = [f"**{c}**" for c in cells]
+            md.append("| " + " | ".join(cells) + " |")
+        self._m.append("\n".join(md) + "\n")
+
+    def figure(self, path: Path, caption):
+        rel = f"figures/{path.name}"
+        self._h.append(f'<figure><img src="{rel}" alt="{html.escape(caption)}">'
+                       f"<figcaption>{html.escape(caption)}</figcaption></figure>")
+        self._m.append(f"![{caption}]({rel})\n")
+        self.section.figures.append(rel)
+
+    def done(self) -> Section:
+        self.section.html = "\n".join(self._h)
+        self.section.markdown = "\n".join(self._m)
+        return self.section
+
+
+def _cell(c):
+    if c is None:
+        return "-"
+    if isinstance(c, float):
+        if not np.isfinite(c):
+            return "-"
+        return f"{c:.4g}" if abs(c) < 1e5 else f"{c:.6g}"
+    return str(c)
+
+
+# -----------------------------------------------------------------------------------------------
+# Stages. Each takes the shared context and returns one or more sections.
+
+class _Context:
+    def __init__(self, figures_dir: Path, gains: str | None):
+        from .parameters import APPENDIX_A
+        self.figures_dir = figures_dir
+        self.params = APPENDIX_A.defaults()
+        self.gains = gains
+        self.cache = {}
+
+    def figure_path(self, name):
+        return self.figures_dir / f"{name}.png"
+
+
+def stage_build(ctx):
+    """Generate and compile the C code (instant with a warm cache)."""
+    from . import build
+    from .simulate import load
+    diff = build.check()
+    doc = _Doc("Generated code")
+    if diff:
+        raise ModelgenError("generated/ is out of date; run `python -m modelgen build`:\n" + diff[:2000])
+    names = []
+    for name in build.MODELS:
+        load(name, verbose=False)
+        names.append(name)
+    doc.para(f"generated/ is up to date with the templates and the models; compiled and loaded: {', '.join(names)}.")
+    return [doc.done()]
+
+
+def stage_crosscheck(ctx):
+    from .crosscheck import crosscheck
+    res = crosscheck()
+    doc = _Doc("Cross-check of the derived matrices against Appendix C")
+    total = sum(res.compared.values())
+    doc.para(f"{total} printed entries compared symbolically and at Appendix A and random parameter sets; "
+             f"{len(res.differences)} differ. Each is listed with the verdict and the evidence the tool computed.")
+    doc.table(["matrix", "row", "col", "labels", "printed", "derived", "verdict", "evidence"],
+              [[d.matrix, d.row, "-" if d.col is None else d.col, f"{d.row_label}, {d.col_label}", d.printed,
+                d.derived, d.verdict, "; ".join(d.evidence)] for d in res.differences],
+              caption="Errata of Appendix C found by the cross-check")
+    doc.table(["mode", "stated (Hz)", "derived |λ|/2π", "derived Im λ/2π", "printed Ã |λ|/2π"],
+              [[r["mode"], r["stated_hz"], r["derived_undamped_hz"], r["derived_damped_hz"], r["printed_undamped_hz"]]
+               for r in res.frequencies],
+              flags=[abs(r["derived_undamped_hz"] - r["stated_hz"]) > 0.01 for r in res.frequencies],
+              caption="Natural frequencies: the stated values are the undamped ones")
+    doc.bullets(res.notes)
+    ctx.cache["crosscheck"] = res
+    return [doc.done()]
+
+
+def stage_gains(ctx):
+    from .gaincompare import compare_gains
+    from .study import table_records
+    cmp = compare_gains()
+    doc = _Doc("Gains: computed against Appendix B")
+    ke, kr, kr14, f = cmp["K_e"], cmp["K_r"], cmp["K_r_14"], cmp["findings"]
+    trunc = f["K_e_truncated_not_rounded"]
+    doc.para(f"K_e (14x8, eqs 4.28-4.29) from the derived A and C: largest absolute difference from Appendix B "
+             f"{ke['max_absolute']:.4f}; within the printed digits: {f['K_e_matches_printed_digits']}. "
+             f"{100 * trunc['fraction_truncated']:.0f}% of the printed entries are the computed value truncated to "
+             f"three decimals, {100 * trunc['fraction_rounded']:.0f}% the rounded one: the thesis truncated.")
+    doc.para(f"K_r (18x4): largest relative difference {kr['max_relative']:.3f}, largest absolute "
+             f"{kr['max_absolute']:.1f}; 14-state K_r: {kr14['max_relative']:.3f}. Mirror asymmetry (0 for an exact "
+             f"gain of this symmetric car): computed {kr['asymmetry_computed']:.1e}, printed {kr['asymmetry_thesis']:.3f}; "
+             f"printed K_e {ke['asymmetry_thesis']:.1e}. The printed 14-state K_r is the first 14 rows of the 18-state "
+             f"one: {f['K_r_14_equals_first_rows_of_K_r']} (the exact block structure predicts it).")
+    inv_t, inv_c = f["inverse_optimality_thesis"], f["inverse_optimality_computed_rounded"]
+    doc.para(f"Is the printed K_r optimal for some cost of the shape of eq 3.25 (18 free weights) on this plant? "
+             f"Least-squares residual {inv_t['residual']:.1e} for the printed gain against {inv_c['residual']:.1e} for "
+             f"our gain rounded to three decimals: no such cost exists, so the printed K_r was computed with a different "
+             f"plant input matrix or cost than the thesis states. K_e, which shares A and C, is reproduced, so the "
+             f"difference is on the LQR side. q_7 is most likely a small shift that makes the road integrators stable "
+             f"for a general Riccati solver; shifting them by s changes the gain by "
+             + ", ".join(f"{v:.1e} (s = {k:g})" for k, v in f["q7_shift_relative_gain_change"].items())
+             + ", so it cannot explain the difference.")
+    counts = {}
+    for source in ("thesis", "computed"):
+        recs = table_records((1, 2, 3, 4), source, ctx.params)
+        counts[source] = (sum(1 for r in recs if r.within is False), sum(1 for r in recs if r.within is not None))
+    best = min(counts, key=lambda s: counts[s][0])
+    ctx.gains = ctx.gains or best
+    doc.table(["gain source", "entries of Tables 3.1-4.4 outside tolerance"],
+              [[s, f"{m} of {n}"] for s, (m, n) in counts.items()],
+              caption="Which gains the thesis's tables were made with")
+    doc.para(f"Recommended and used below: gains = {ctx.gains!r}.")
+    rows = []
+    for i, r in enumerate(kr["rows"]):
+        for j, c in enumerate(kr["cols"]):
+            rows.append([r, c, kr["computed"][i, j], kr["thesis"][i, j], kr["relative"][i, j]])
+    doc.table(["state", "force", "computed", "Appendix B", "relative difference"], rows,
+              flags=[abs(x[4]) > 0.05 if np.isfinite(x[4]) else False for x in rows],
+              caption="K_r (18x4), entry by entry")
+    return [doc.done()]
+
+
+def stage_roads(ctx):
+    from .roadfit import FITTED, road_case
+    from .study import table_records
+    from . import thesis
+    doc = _Doc("Road profiles identified from vehicle 1")
+    doc.para("Figures 3.9 and 3.10 are lost. Each road's parameters were fitted to vehicle 1's column of Table 3.1 "
+             "(bump) or 3.2 (step) only; every other vehicle's numbers are predictions.")
+    rows = [[k, ", ".join(f"{n} = {v:g}" for n, v in vals.items())] for k, vals in FITTED.items()]
+    doc.table(["road", "fitted parameters (m, s)"], rows)
+    recs = [r for r in table_records((1,), ctx.gains, ctx.params) if r.vehicle == 1 and r.table in ("3.1", "3.2")]
+    doc.table(["table", "quantity", "printed", "ours", "residual (%)"],
+              [[r.table, r.quantity, r.thesis, r.ours, 100 * r.relative] for r in recs],
+              caption="Fit residuals (ours / printed - 1)")
+    for kind, number in (("bump", "3.9"), ("step", "3.10")):
+        case = road_case(kind)
+        t = np.arange(0.0, min(case.t_end, 1.0), 0.001)
+        h = case.road.heights(t)
+        from .figures import time_history_figure
+        path = time_history_figure(t, {f"tyre {w}": h[i] for i, w in enumerate(("lf", "lr", "rf", "rr"))},
+                                   ctx.figure_path(f"fig_{number.replace('.', '_')}"),
+                                   title=f"Figure {number}: {kind} road under the four tyres (identified)",
+                                   ylabel="road height (m)")
+        doc.figure(Path(path), f"Figure {number}: the {kind} road profile identified from vehicle 1")
+    return [doc.done()]
+
+
+_QUANTITY_LABEL = {"peak_force": "peak force transmitted (N)", "J1": "J1 = ∫q1(φ'²+θ'²+z'²)dt",
+                   "J2": "J2 = ∫q2(φ̇²+θ̇²+ż²)dt", "J3": "J3 = ∫q3(z1'²+…+z4'²)dt",
+                   "J4": "J4 = ∫(q4Fs²+q5Fdamp²+q6Fact²)dt"}
+
+
+def stage_tables(ctx):
+    from . import study
+    from .vehicles import VEHICLES
+    vehicles = tuple(sorted(VEHICLES))
+    records = study.table_records(vehicles, ctx.gains, ctx.params)
+    reasons = dict(getattr(study, "OUTSIDE_TOLERANCE", {}))
+    doc = _Doc("Tables: the thesis's values beside ours")
+    n_miss = sum(1 for r in records if r.within is False)
+    n_all = sum(1 for r in records if r.within is not None)
+    doc.para(f"gains = {ctx.gains!r}. Tolerance: 5% of the printed value or 2 units of its last printed digit, "
+             f"whichever is larger. {n_miss} of {n_all} entries are outside it (highlighted); each has its reason below.")
+    by_table = {}
+    for r in records:
+        by_table.setdefault(r.table, []).append(r)
+    for table, recs in by_table.items():
+        rows, flags = [], []
+        for r in recs:
+            label = _QUANTITY_LABEL.get(r.quantity, r.quantity)
+            if r.kind != "value":
+                label = f"% improvement, {r.quantity}"
+            rows.append([r.vehicle, label, r.thesis, r.ours, r.deviation, r.tolerance])
+            flags.append(r.within is False)
+        doc.table(["vehicle", "quantity", "thesis", "ours", "deviation", "tolerance"], rows, flags,
+                  caption=f"Table {table}")
+    misses = [r for r in records if r.within is False]
+    if misses:
+        doc.heading("Entries outside tolerance and why")
+        doc.bullets([f"Table {r.table}, vehicle {r.vehicle}, {r.quantity if r.kind == 'value' else '% ' + r.quantity}: "
+                     f"thesis {_cell(r.thesis)}, ours {_cell(r.ours)}. "
+                     + reasons.get(r.key, "no reason recorded") for r in misses])
+    ch7 = study.chapter7(ctx.gains, ctx.params, tuple(v for v in vehicles if v != 1))
+    doc.heading("Chapter 7: improvement of the sum of the four cost integrals on the bump")
+    doc.table(["vehicle", "thesis (%)", "ours (%)", "difference (points)"],
+              [[v, c["thesis"], c["ours"], None if c["thesis"] is None else c["ours"] - c["thesis"]]
+               for v, c in ch7.items()],
+              flags=[c["thesis"] is not None and abs(c["ours"] - c["thesis"]) > 3 for c in ch7.values()])
+    red = study.response_reductions(ctx.gains, ctx.params, tuple(v for v in (2, 3, 4) if v in vehicles))
+    doc.heading("Peak and settling-time reductions stated in the text")
+    doc.table(["vehicle", "road", "measure", "motion", "thesis (%)", "ours (%)"],
+              [[r["vehicle"], r["road"], r["measure"], r["motion"],
+                None if r["thesis"] is None else (">" if r["thesis_more_than"] else "") + f"{r['thesis']:.1f}",
+                (">" if r["more_than"] else "") + _cell(r["ours"])] for r in red])
+    doc.para("Settling times use a band of 5% of vehicle 1's peak deviation; the thesis does not define its band, "
+             "so they are shown, not tested.")
+    ctx.cache["records"] = records
+    return [doc.done()]
+
+
+def stage_frequency(ctx):
+    from . import figures
+    doc = _Doc("Frequency responses")
+    doc.para("|H'(jω)| of eq 3.51 (response per metre of road height) for families of phase angles between the "
+             "wheels (eq 3.46): front and rear for bounce and pitch, left and right for roll. Thin lines mark the "
+             "stated natural frequencies.")
+    for number, spec in figures.THESIS_FIGURES.items():
+        if spec["kind"] != "frequency_response" or "actuator" in spec:
+            continue
+        path = figures.thesis_figure(number, ctx.figure_path(f"fig_{number.replace('.', '_')}"))
+        doc.figure(Path(path), f"Figure {number}: {spec['family']} frequency response of vehicle {spec['vehicle']}")
+    return [doc.done()]
+
+
+_MOTION_STATE = {"bounce": ("z", "bounce z (m)"), "pitch": ("theta", "pitch θ (rad)"), "roll": ("phi", "roll φ (rad)")}
+
+
+def stage_time(ctx):
+    from . import figures
+    from .roadfit import road_case
+    from .vehicles import VEHICLES, vehicle
+    doc = _Doc("Time responses on the two roads")
+    sims = {}
+
+    def run(n, road):
+        if (n, road) not in sims:
+            sims[n, road] = road_case(road).simulate(vehicle(n, ctx.gains, ctx.params))
+        return sims[n, road]
+
+    for number, spec in figures.THESIS_FIGURES.items():
+        if spec["kind"] != "time_history" or not set(spec["vehicles"]) <= set(VEHICLES):
+            continue
+        state, ylabel = _MOTION_STATE[spec["motion"]]
+        series, t = {}, None
+        for n in spec["vehicles"]:
+            res = run(n, spec["road"])
+            t = res.t if t is None else t          # vehicles may record at different steps
+            series[f"vehicle {n}"] = np.interp(t, res.t, res[state])
+        path = figures.time_history_figure(t, series, ctx.figure_path(f"fig_{number.replace('.', '_')}"),
+                                           title=f"Figure {number}: {spec['motion']} on the {spec['road']}",
+                                           ylabel=ylabel)
+        doc.figure(Path(path), f"Figure {number}: {spec['motion']} response to the {spec['road']}, vehicles "
+                               + ", ".join(map(str, spec["vehicles"])))
+    return [doc.done()]
+
+
+def stage_random(ctx):
+    from .frequency import closed_loop
+    from .randomroad import RANDOM_ROAD_OUTPUTS, rms_by_class
+    from .roads import SPEED
+    from .vehicles import vehicle
+    doc = _Doc("Beyond the thesis: random roads (ISO 8608)")
+    doc.para(f"Stationary RMS responses from the Lyapunov equation (no simulation) at {SPEED} m/s, rear wheels "
+             "following the front ones by wheelbase/speed (Padé delay of order 8), left and right tracks "
+             "independent above 0.01 cycles/m. Body acceleration, suspension travel and dynamic tyre load. The "
+             "linear model lets the tyres pull on the road: where the RMS tyre load approaches the static load "
+             "(about 4.3 kN front), the real tyre would leave the road.")
+    rows = []
+    for n in (1, 2, 3, 4):
+        loop = closed_loop(vehicle(n, ctx.gains, ctx.params), outputs=tuple(RANDOM_ROAD_OUTPUTS))
+        for cls, res in rms_by_class(loop, classes=("A", "C", "E")).items():
+            d = res.as_dict()
+            rows.append([n, cls] + [d.get(k) for k in ("zdd", "thdd", "phidd", "defl_a", "defl_b", "F_t1", "F_t2")])
+    doc.table(["vehicle", "class", "bounce acc (m/s²)", "pitch acc (rad/s²)", "roll acc (rad/s²)",
+               "travel lf (m)", "travel lr (m)", "tyre load lf (N)", "tyre load lr (N)"], rows,
+              caption="RMS responses on ISO 8608 roads")
+    return [doc.done()]
+
+
+#: The stages of the study, in order: (name, function).
+STAGES = [
+    ("build", stage_build),
+    ("cross-check", stage_crosscheck),
+    ("gains", stage_gains),
+    ("roads", stage_roads),
+    ("tables", stage_tables),
+    ("frequency responses", stage_frequency),
+    ("time responses", stage_time),
+    ("random roads", stage_random),
+]
+
+
+# -----------------------------------------------------------------------------------------------
+
+def _check_output_folder(out: Path) -> Path:
+    out = Path(out).resolve()
+    if out.exists() and not out.is_dir():
+        raise ParameterError(f"--out {out} exists and is not a folder")
+    if out.exists() and any(out.iterdir()) and not (out / MARKER).exists():
+        raise ParameterError(f"--out {out} exists and is not a modelgen report: refusing to replace it")
+    parent = out.parent
+    if not parent.is_dir():
+        raise ParameterError(f"--out {out}: its parent folder {parent} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise ParameterError(f"--out {out}: cannot write in {parent}")
+    return out
+
+
+def build_report(out, *, gains: str | None = None, stages=None, progress: bool = True) -> Path:
+    """Run the whole study and write the report into ``out``; returns the path of ``index.html``.
+
+    The report is built in a temporary folder beside ``out`` and moved into
+    place only when every stage has succeeded, so a failed run leaves no
+    half-written report (and an earlier report stays as it was).
+
+    Raises
+    ------
+    ParameterError
+        If ``out`` cannot be written or is a folder that is not a modelgen report.
+    """
+    from .vehicles import GAIN_SOURCES
+    out = _check_output_folder(out)
+    if gains is not None and gains not in GAIN_SOURCES:
+        raise ParameterError(f"unknown gain source {gains!r}: use one of {', '.join(GAIN_SOURCES)}")
+    stages = STAGES if stages is None else stages
+    work = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    work.chmod(0o755)  # mkdtemp makes it private; a report is for reading
+    try:
+        (work / "figures").mkdir()
+        ctx = _Context(work / "figures", gains)
+        sections, timings = [], []
+        bar = _progress(stages, progress)
+        for name, func in bar:
+            if hasattr(bar, "set_description"):
+                bar.set_description(name)
+            start = time.perf_counter()
+            sections += func(ctx)
+            timings.append((name, time.perf_counter() - start))
+        _write(work, sections, timings)
+        (work / MARKER).write_text("modelgen reproduction report\n")
+        _replace(work, out)
+    except BaseException:
+        shutil.rmtree(work, ignore_errors=True)
+        raise
+    return out / "index.html"
+
+
+def _progress(stages, enabled):
+    if not enabled:
+        return stages
+    try:
+        from tqdm import tqdm
+    except ImportError:  # pragma: no cover - tqdm is a dependency
+        return stages
+    return tqdm(stages, unit="stage", file=sys.stderr, leave=True)
+
+
+def _replace(work: Path, out: Path):
+    old = None
+    if out.exists():
+        old = out.parent / f".{out.name}.old-{os.getpid()}"
+        out.rename(old)
+    work.rename(out)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+_CSS = """
+body { font-family: sans-serif; max-width: 1100px; margin: 2em auto; padding: 0 1em; color: #222; }
+table { border-collapse: collapse; margin: 1em 0; font-size: 0.85em; }
+th, td { border: 1px solid #bbb; padding: 0.2em 0.5em; text-align: left; vertical-align: top; }
+th { background: #eee; }
+tr.miss td { background: #fdd; }
+caption { font-weight: bold; text-align: left; padding: 0.3em 0; }
+figure { display: inline-block; margin: 0.5em; }
+figure img { max-width: 520px; border: 1px solid #ddd; }
+figcaption { font-size: 0.8em; max-width: 520px; }
+"""
+
+# Marks the page once loaded: how many images loaded and which did not (read by the browser test).
+_SCRIPT = """
+window.addEventListener('load', function () {
+  var imgs = document.images, ok = 0, bad = [];
+  for (var i = 0; i < imgs.length; i++) {
+    if (imgs[i].complete && imgs[i].naturalWidth > 0) { ok++; } else { bad.push(imgs[i].getAttribute('src')); }
+  }
+  document.body.setAttribute('data-images-total', imgs.length);
+  document.body.setAttribute('data-images-loaded', ok);
+  document.body.setAttribute('data-images-broken', bad.join(' '));
+  document.body.setAttribute('data-tables', document.getElementsByTagName('table').length);
+});
+"""
+
+
+def _write(folder: Path, sections, timings):
+    from . import __version__
+    total = sum(t for _, t in timings)
+    timing_rows = "".join(f"<tr><td>{html.escape(n)}</td><td>{t:.1f}</td></tr>" for n, t in timings)
+    toc = "".join(f'<li><a href="#s{i}">{html.escape(s.title)}</a></li>' for i, s in enumerate(sections))
+    body = "\n".join(f'<section id="s{i}"><h2>{html.escape(s.title)}</h2>\n{s.html}</section>'
+                     for i, s in enumerate(sections))
+    page = (f"<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+            f"<title>modelgen: reproduction of the 1988 active-suspension thesis</title>"
+            f"<style>{_CSS}</style><script>{_SCRIPT}</script></head><body>\n"
+            f"<h1>Reproduction of <i>Comparison of several active suspension strategies using computer "
+            f"simulation</i> (Iowa State, 1988)</h1>\n"
+            f"<p>modelgen {__version__}. The whole study took {total:.1f} s.</p>\n"
+            f"<table><caption>Time per stage</caption><thead><tr><th>stage</th><th>seconds</th></tr></thead>"
+            f"<tbody>{timing_rows}</tbody></table>\n<ol>{toc}</ol>\n{body}\n</body></html>\n")
+    (folder / "index.html").write_text(page, encoding="utf-8")
+    md = [f"# Reproduction of *Comparison of several active suspension strategies using computer simulation*\n",
+          f"modelgen {__version__}. The whole study took {total:.1f} s.\n",
+          "| stage | seconds |", "|---|---|"]
+    md += [f"| {n} | {t:.1f} |" for n, t in timings]
+    md.append("")
+    for s in sections:
+        md += [f"## {s.title}\n", s.markdown]
+    (folder / "report.md").write_text("\n".join(md), encoding="utf-8")

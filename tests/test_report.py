@@ -1,0 +1,134 @@
+"""The reproduction report: complete, atomic, refusing bad output folders, and it opens in a real browser."""
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from modelgen import report
+from modelgen.errors import ParameterError
+
+
+def find_browser():
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        path = shutil.which(name)
+        if path:
+            return path
+    return None
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    out = tmp_path_factory.mktemp("rep") / "report"
+    proc = subprocess.run([sys.executable, "-m", "modelgen", "reproduce", "--out", str(out), "--no-progress"],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    return out, proc
+
+
+def test_reproduce_ends_with_the_report_path(built):
+    out, proc = built
+    assert proc.stdout.strip().splitlines()[-1] == f"report: {out / 'index.html'}"
+    assert (out / "index.html").is_file() and (out / "report.md").is_file() and (out / report.MARKER).is_file()
+
+
+def test_report_has_every_part(built):
+    out, _ = built
+    page = (out / "index.html").read_text()
+    for title in ("Cross-check", "Gains", "Road profiles", "Tables", "Chapter 7", "Frequency responses",
+                  "Time responses", "random roads", "Time per stage"):
+        assert title in page, title
+    for table in ("3.1", "3.2", "4.1", "4.2", "4.3", "4.4"):
+        assert f"<caption>Table {table}</caption>" in page, table
+    images = re.findall(r'<img src="([^"]+)"', page)
+    for src in images:
+        assert (out / src).stat().st_size > 5000, src
+    from modelgen.figures import THESIS_FIGURES
+    drawn = {Path(s).stem.removeprefix("fig_").replace("_", ".") for s in images}
+    from modelgen.vehicles import VEHICLES
+    wanted = {n for n, spec in THESIS_FIGURES.items()
+              if (spec["kind"] in ("frequency_response", "road") and "actuator" not in spec)
+              or (spec["kind"] == "time_history" and set(spec["vehicles"]) <= set(VEHICLES))}
+    assert wanted <= drawn, sorted(wanted - drawn)
+    assert "class=\"miss\"" in page          # entries beyond tolerance are highlighted
+    md = (out / "report.md").read_text()
+    assert md.count("![") == len(images)
+
+
+def test_report_renders_in_headless_chromium(built, tmp_path):
+    browser = find_browser()
+    if browser is None:
+        if os.environ.get("MODELGEN_REQUIRE_BROWSER"):
+            pytest.fail("MODELGEN_REQUIRE_BROWSER is set (as in CI) but no Chromium was found")
+        pytest.skip("no Chromium found (apt-get install chromium; CI installs it)")
+    out, _ = built
+    page = (out / "index.html").read_text()
+    cmd = [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+           "--disable-background-networking", "--disable-component-update", "--disable-sync",
+           f"--user-data-dir={tmp_path / 'profile'}", "--virtual-time-budget=20000",
+           "--dump-dom", (out / "index.html").as_uri()]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    body = re.search(r"<body([^>]*)>", proc.stdout)
+    assert body, proc.stdout[:500]
+    attrs = dict(re.findall(r'(data-[a-z-]+)="([^"]*)"', body.group(1)))
+    n_images = len(re.findall(r"<img ", page))
+    assert attrs.get("data-images-total") == str(n_images)
+    assert attrs.get("data-images-loaded") == str(n_images), attrs.get("data-images-broken")
+    assert attrs.get("data-tables") == str(page.count("<table>"))
+    shot = tmp_path / "shot.png"
+    subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
+                    "--disable-background-networking", f"--user-data-dir={tmp_path / 'profile2'}",
+                    f"--screenshot={shot}", "--window-size=1200,1600", (out / "index.html").as_uri()],
+                   capture_output=True, timeout=180)
+    assert shot.is_file() and shot.stat().st_size > 10000
+
+
+def _boom(ctx):
+    raise RuntimeError("stage failed on purpose")
+
+
+def test_a_failed_stage_leaves_the_previous_report_alone(tmp_path):
+    out = tmp_path / "report"
+    index = report.build_report(out, stages=[("cross-check", report.stage_crosscheck)], progress=False)
+    before = index.read_text()
+    with pytest.raises(RuntimeError, match="on purpose"):
+        report.build_report(out, stages=[("cross-check", report.stage_crosscheck), ("boom", _boom)], progress=False)
+    assert index.read_text() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["report"]      # no partial folder left behind
+
+
+def test_a_failed_first_run_leaves_nothing(tmp_path):
+    with pytest.raises(RuntimeError):
+        report.build_report(tmp_path / "report", stages=[("boom", _boom)], progress=False)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_refuses_to_replace_a_folder_that_is_not_a_report(tmp_path):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "notes.txt").write_text("precious")
+    with pytest.raises(ParameterError, match="not a modelgen report"):
+        report.build_report(out, stages=[], progress=False)
+    assert (out / "notes.txt").read_text() == "precious"
+
+
+def test_refuses_outputs_that_cannot_be_written(tmp_path):
+    afile = tmp_path / "file"
+    afile.write_text("x")
+    with pytest.raises(ParameterError, match="is not a folder"):
+        report.build_report(afile, stages=[], progress=False)
+    with pytest.raises(ParameterError, match="parent folder .* does not exist"):
+        report.build_report(tmp_path / "no" / "such" / "dir", stages=[], progress=False)
+
+
+def test_cli_bad_gains_and_folder(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "modelgen", "reproduce", "--out", str(tmp_path / "r"),
+                           "--gains", "guessed"], capture_output=True, text=True)
+    assert proc.returncode == 2 and "unknown gain source 'guessed'" in proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert not (tmp_path / "r").exists()
