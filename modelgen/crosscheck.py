@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.linalg
 import sympy as sp
 
 from . import thesis
@@ -70,19 +69,14 @@ class CrossCheck:
 
 
 def observer_gain(A11: np.ndarray, C: np.ndarray, params: ParameterSet | None = None) -> np.ndarray:
-    """The Kalman-Bucy gain ``K_e = P C^T V22^-1`` of eqs 4.28-4.29 for the 14-state regulator.
+    """The Kalman-Bucy gain ``K_e`` of eqs 4.28-4.29 for a 14-state ``A11`` and ``C``.
 
-    ``V11`` is eq 4.35 with the unsprung-mass accelerations at the wheel-rate
-    states (the printed diag has 15 entries for 14 states, one leading zero
-    too many; see :mod:`modelgen.control`), ``V22 = w2 I`` (eq 4.36).
+    The noise intensities are those of eqs 4.35-4.36 (:func:`modelgen.control.observer_noise`,
+    which also explains the reading of the printed 15-entry ``diag``).
     """
-    p = params or APPENDIX_A.defaults()
-    v11 = np.zeros(14)
-    for i, pos in enumerate((7, 9, 11, 13)):
-        v11[pos] = p["k_t"] ** 2 * p["zr2"] / p[f"M_{i + 1}"] ** 2
-    v22 = p["w2"] * np.eye(C.shape[0])
-    P = scipy.linalg.solve_continuous_are(A11.T, C.T, np.diag(v11), v22)
-    return P @ C.T / p["w2"]
+    from .control import kalman_bucy, observer_noise
+    V11, V22 = observer_noise(params)
+    return kalman_bucy(A11, C, V11, V22)[0]
 
 
 def crosscheck(vehicle: Vehicle7DOF | None = None, *, seed: int = 0, n_random: int = 4) -> CrossCheck:
