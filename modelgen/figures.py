@@ -24,6 +24,12 @@ __all__ = [
 STATED_MODES_HZ = {"pitch": 0.91, "roll": 1.31, "bounce": 1.38, "front hop": 6.46, "rear hop": 8.71}
 
 
+def _wrap(title, width=80):
+    """Titles wrapped to the figure's width, keeping the line breaks they already have."""
+    import textwrap
+    return "\n".join(textwrap.fill(line, width) for line in str(title).splitlines())
+
+
 def _pyplot():
     import matplotlib
     matplotlib.use("Agg", force=True)
@@ -135,7 +141,7 @@ def frequency_response_figure(frequencies, curves, path, *, title="", ylabel="|H
     ax.set_xlabel("frequency (Hz)")
     ax.set_ylabel(ylabel)
     if title:
-        ax.set_title(title, fontsize=10)
+        ax.set_title(_wrap(title), fontsize=10)
     ax.grid(True, which="both", lw=0.3, alpha=0.6)
     ax.legend(title=legend_title, fontsize=8, title_fontsize=8, loc="best")
     return _save(fig, path, plt)
@@ -160,7 +166,7 @@ def time_history_figure(t, series, path, *, title="", ylabel="bounce z (m)", xla
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     if title:
-        ax.set_title(title, fontsize=10)
+        ax.set_title(_wrap(title), fontsize=10)
     ax.grid(True, lw=0.3, alpha=0.6)
     ax.legend(fontsize=8)
     return _save(fig, path, plt)
@@ -184,11 +190,11 @@ def sweep_figure(x, series, path, *, xlabel="actuator time constant τ_h (s)",
     if logx and np.all(x > 0):
         ax.set_xscale("log")
     ax.axhline(100.0, color="0.5", lw=0.7, ls="--", zorder=0)
-    ax.text(x.min(), 100.0, " ideal actuator", va="bottom", fontsize=7, color="0.35")
+    ax.text(x.max(), 100.0, "ideal actuator ", va="bottom", ha="right", fontsize=7, color="0.35")
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     if title:
-        ax.set_title(title, fontsize=10)
+        ax.set_title(_wrap(title), fontsize=10)
     ax.grid(True, which="both", lw=0.3, alpha=0.6)
     ax.legend(fontsize=8)
     return _save(fig, path, plt)

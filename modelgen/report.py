@@ -337,6 +337,84 @@ def stage_random(ctx):
     return [doc.done()]
 
 
+#: The actuator values the thesis's text and chapter 7 speak of, added to each sweep's grid.
+_KEY_POINTS = {"tau": (0.01, 0.1, 1.0), "omega": (0.5, 1.0, 2.0, 10.0, 20.0)}
+
+
+def stage_actuators(ctx):
+    from . import figures, sweeps
+    doc = _Doc("Actuator dynamics (chapter 5)")
+    doc.para("The observer vehicle 4 with first-order actuators (eq 5.26) and second-order ones (eq 5.27, which "
+             "must read s²/ω_n², not ω_n² s²; ζ = 1), the actuator states not fed back. Each point is one compiled "
+             "simulation on the bump, all of a sweep in one batch on both cores. Percent of the ideal improvement = "
+             "100 (passive − actuated)/(passive − ideal), passive = vehicle 1, ideal = vehicle 4.")
+    results = {}
+    for kind in ("tau", "omega"):
+        values = np.unique(np.concatenate([sweeps.sweep_values(kind), _KEY_POINTS[kind]]))
+        results[kind] = sweeps.run_sweep(kind, values, gains=ctx.gains)
+    for number in sorted(sweeps.FREQUENCY_FIGURES, key=lambda n: float(n.split(".")[1])):
+        path = figures.thesis_figure(number, ctx.figure_path(f"fig_{number.replace('.', '_')}"),
+                                     loop=sweeps.figure_loop(number, gains=ctx.gains))
+        kind, value = sweeps.FREQUENCY_FIGURES[number]
+        what = f"τ_h = {value:g} s" if kind == "tau" else f"ω_n = {value:g} Hz"
+        doc.figure(Path(path), f"Figure {number}: bounce frequency response of vehicle 4 with actuators, {what}")
+    for number in sorted(sweeps.SWEEP_FIGURES, key=lambda n: float(n.split(".")[1])):
+        kind = sweeps.SWEEP_FIGURES[number][0]
+        path = sweeps.sweep_figure(number, ctx.figure_path(f"fig_{number.replace('.', '_')}"), results[kind])
+        doc.figure(Path(path), f"Figure {number}: percent of the ideal improvement against the actuator "
+                               + ("time constant" if kind == "tau" else "natural frequency"))
+    for kind, label in (("tau", "τ_h (s)"), ("omega", "ω_n (Hz)")):
+        res = results[kind]
+        rows = [[p["value"]] + [p[q] for q in sweeps.QUANTITIES] for p in (res.at(v) for v in _KEY_POINTS[kind])]
+        doc.table([label] + list(sweeps.QUANTITIES), rows, caption=f"Percent of the ideal improvement ({kind} sweep)")
+    tau, omega = results["tau"], results["omega"]
+
+    def change(res, a, b, q):
+        return res.at(b)[q] - res.at(a)[q]
+
+    claims = [
+        ["τ_h: little change below 0.1 s (total, 0.01 → 0.1 s)", change(tau, 0.01, 0.1, "total")],
+        ["τ_h: the same for peak bounce", change(tau, 0.01, 0.1, "peak bounce")],
+        ["τ_h: the same for peak roll", change(tau, 0.01, 0.1, "peak roll")],
+        ["τ_h: steep loss above 0.1 s (total, 0.1 → 1 s)", change(tau, 0.1, 1.0, "total")],
+        ["ω_n: little improvement below 1 Hz (total at 0.5 Hz)", omega.at(0.5)["total"]],
+        ["ω_n: the same for peak pitch at 0.5 Hz", omega.at(0.5)["peak pitch"]],
+        ["ω_n: little further gain above 10 Hz (total, 10 → 20 Hz)", change(omega, 10.0, 20.0, "total")],
+    ]
+    doc.table(["claim of chapter 5 and 7", "ours (points or %)"], claims,
+              caption="The thesis's claims about the sweeps, on the computed curves")
+    doc.para("The flattening below 0.1 s holds for the cost integrals, their total and peak pitch, but not for peak "
+             "bounce, peak roll and the tyre-deflection integral J3, which still lose tens of points between 0.01 and "
+             "0.1 s; at 0.5 Hz peak pitch keeps a third of the ideal improvement (the pitch mode is at 0.91 Hz).")
+    return [doc.done()]
+
+
+def stage_hydraulics(ctx):
+    from .hydraulic_sim import compare_with_linearisation
+    from .hydraulics import linear_coefficients
+    doc = _Doc("The nonlinear servo-valve in the full vehicle")
+    coeff = linear_coefficients()
+    doc.para("Eqs 5.1-5.9 written in sympy (chamber pressures as states, orifice flows sqrt(|Δp|) sign(Δp), the "
+             "spool switching the ports), linearised by the same machinery as the vehicle: k_1 and k_2 of eqs "
+             "5.15-5.16 come out exactly; k_3 = 2β/V_0 of eq 5.17 (and so τ_h of eq 5.22) holds only if V_0 is the "
+             "volume of one chamber: with V_0 = V_1 + V_2 as the text defines it, k_3 = 4β/V_0 and τ_h is half the "
+             f"printed formula. With the documented parameter set τ_h = {coeff['tau_h']:.4f} s.")
+    cmp = compare_with_linearisation("bump", ctx.gains)
+    rows = [[q, cmp["measures"]["nonlinear"][q], cmp["measures"]["linearised"][q], cmp["relative"][q]]
+            for q in cmp["measures"]["nonlinear"]]
+    doc.table(["quantity", "nonlinear hydraulics", "first-order linearisation", "relative difference"], rows,
+              caption="Vehicle 4 with four servo-valve actuators on the bump (compiled, Radau with the generated "
+                      "Jacobian), against its first-order linearisation")
+    cost = cmp["cost"]
+    doc.para(f"Pressures stayed within {cmp['pressures']['min'] / 1e6:.2f}-{cmp['pressures']['max'] / 1e6:.2f} MPa; "
+             f"largest valve opening {1e3 * cmp['valve_opening_max']:.2f} mm. Cost: nonlinear "
+             f"{cost['nonlinear']['seconds']:.2f} s ({cost['nonlinear']['nfev']} right-hand sides, "
+             f"{cost['nonlinear']['njev']} Jacobians). With the flow-compensated force loop the actuator is exactly "
+             "first order even in the nonlinear model, so this agreement checks the flow bookkeeping; mass is "
+             "conserved in each chamber to round-off (tested).")
+    return [doc.done()]
+
+
 #: The stages of the study, in order: (name, function).
 STAGES = [
     ("build", stage_build),
@@ -346,6 +424,8 @@ STAGES = [
     ("tables", stage_tables),
     ("frequency responses", stage_frequency),
     ("time responses", stage_time),
+    ("actuator dynamics", stage_actuators),
+    ("hydraulics", stage_hydraulics),
     ("random roads", stage_random),
 ]
 
