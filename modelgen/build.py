@@ -56,10 +56,22 @@ def _onoff():
     return onoff_vehicle()
 
 
+def _hydraulic():
+    from .hydraulics import hydraulic_vehicle
+    return hydraulic_vehicle()
+
+
+def _active_damper():
+    from .semiactive import active_damper_vehicle
+    return active_damper_vehicle()
+
+
 #: The models that ``python -m modelgen build`` generates, by name.
 MODELS = {
     "vehicle7dof": _vehicle7dof,
     "vehicle7dof_onoff": _onoff,
+    "vehicle7dof_active_damper": _active_damper,
+    "vehicle7dof_hydraulic": _hydraulic,
 }
 
 

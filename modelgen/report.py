@@ -222,10 +222,10 @@ _QUANTITY_LABEL = {"peak_force": "peak force transmitted (N)", "J1": "J1 = ∫q1
 
 def stage_tables(ctx):
     from . import study
-    from .vehicles import VEHICLES
-    vehicles = tuple(sorted(VEHICLES))
+    from .vehicles import ALL_VEHICLES
+    vehicles = tuple(sorted(ALL_VEHICLES))
     records = study.table_records(vehicles, ctx.gains, ctx.params)
-    reasons = dict(getattr(study, "OUTSIDE_TOLERANCE", {}))
+    reasons = {**study.OUTSIDE_TOLERANCE, **study.OUTSIDE_TOLERANCE_CHAPTER6}
     doc = _Doc("Tables: the thesis's values beside ours")
     n_miss = sum(1 for r in records if r.within is False)
     n_all = sum(1 for r in records if r.within is not None)
@@ -252,10 +252,15 @@ def stage_tables(ctx):
                      + reasons.get(r.key, "no reason recorded") for r in misses])
     ch7 = study.chapter7(ctx.gains, ctx.params, tuple(v for v in vehicles if v != 1))
     doc.heading("Chapter 7: improvement of the sum of the four cost integrals on the bump")
-    doc.table(["vehicle", "thesis (%)", "ours (%)", "difference (points)"],
-              [[v, c["thesis"], c["ours"], None if c["thesis"] is None else c["ours"] - c["thesis"]]
-               for v, c in ch7.items()],
+    doc.table(["vehicle", "over vehicle", "thesis (%)", "ours (%)", "difference (points)", "from the printed tables (%)"],
+              [[v, c["basis"], c["thesis"], c["ours"], None if c["thesis"] is None else c["ours"] - c["thesis"],
+                c.get("tables")] for v, c in ch7.items()],
               flags=[c["thesis"] is not None and abs(c["ours"] - c["thesis"]) > 3 for c in ch7.values()])
+    if 7 in ch7:
+        c = ch7[7]
+        doc.para(f"Chapter 7 gives 33.8% for the on/off damper with doubled damping: the printed Table 6.3 shows that "
+                 f"this is vehicle 7's improvement over vehicle 6 (passive, doubled damping), not over vehicle 1; "
+                 f"over vehicle 1 it is {c['over_vehicle_1']:.1f}% (printed tables: {c['tables_over_vehicle_1']:.1f}%).")
     red = study.response_reductions(ctx.gains, ctx.params, tuple(v for v in (2, 3, 4) if v in vehicles))
     doc.heading("Peak and settling-time reductions stated in the text")
     doc.table(["vehicle", "road", "measure", "motion", "thesis (%)", "ours (%)"],
@@ -287,18 +292,16 @@ _MOTION_STATE = {"bounce": ("z", "bounce z (m)"), "pitch": ("theta", "pitch θ (
 
 def stage_time(ctx):
     from . import figures
-    from .roadfit import road_case
-    from .vehicles import VEHICLES, vehicle
+    from .study import simulate_vehicle
     doc = _Doc("Time responses on the two roads")
-    sims = {}
+    doc.para("Vehicles 1-4 by the linear model (the tables' path), vehicles 5-8 by the nonlinear model in the "
+             "generated C, RK4 at 0.5 ms with the switching laws evaluated at every stage.")
 
     def run(n, road):
-        if (n, road) not in sims:
-            sims[n, road] = road_case(road).simulate(vehicle(n, ctx.gains, ctx.params))
-        return sims[n, road]
+        return simulate_vehicle(n, road, ctx.gains, ctx.params)
 
     for number, spec in figures.THESIS_FIGURES.items():
-        if spec["kind"] != "time_history" or not set(spec["vehicles"]) <= set(VEHICLES):
+        if spec["kind"] != "time_history":
             continue
         state, ylabel = _MOTION_STATE[spec["motion"]]
         series, t = {}, None

@@ -1,4 +1,4 @@
-"""The thesis's vehicles 1-4: the 7-DOF model with a passive, full-state, 14-state or observer-based controller."""
+"""The thesis's vehicles: 1-4 linear (passive, full-state, 14-state, observer), 5-8 semi-active (chapter 6)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,9 @@ from .errors import ParameterError
 from .parameters import APPENDIX_A, ParameterSet
 from .vehicle import REGULATOR_STATES, Vehicle7DOF, vehicle7dof
 
-__all__ = ["VEHICLES", "GAIN_SOURCES", "Vehicle", "vehicle", "thesis_gains", "parse_vehicles"]
+__all__ = ["VEHICLES", "SEMIACTIVE_DESCRIPTIONS", "ALL_VEHICLES", "C_LOW_STUDY", "LINEAR_VEHICLES", "SEMIACTIVE_VEHICLES", "GAIN_SOURCES", "SEMIACTIVE_DT",
+           "ACTIVE_DAMPER_FEEDBACK", "Vehicle", "SemiActiveVehicle", "vehicle", "semiactive_vehicle",
+           "thesis_gains", "parse_vehicles"]
 
 #: The vehicles of chapters 3 and 4, by number.
 VEHICLES = {
@@ -22,6 +24,36 @@ VEHICLES = {
     3: "active, road height removed from the state vector (14-state LQR)",
     4: "active with an optimal observer measuring suspension deflections and their rates",
 }
+#: The semi-active vehicles of chapter 6, by number.
+SEMIACTIVE_DESCRIPTIONS = {
+    5: "on/off dampers, baseline damping (section 6.1)",
+    6: "passive, twice the damping (section 6.1)",
+    7: "on/off dampers, twice the damping (section 6.1)",
+    8: "active dampers following vehicle 4's observer-based control force, passive dampers kept (section 6.2)",
+}
+#: Every vehicle of the thesis (what ``--vehicles`` lists may name).
+ALL_VEHICLES = {**VEHICLES, **SEMIACTIVE_DESCRIPTIONS}
+#: The vehicles that :func:`vehicle` builds (linear models, simulated by :mod:`modelgen.linsim`).
+LINEAR_VEHICLES = (1, 2, 3, 4)
+#: The vehicles of chapter 6, built by :func:`semiactive_vehicle` and simulated on the compiled path.
+SEMIACTIVE_VEHICLES = (5, 6, 7, 8)
+
+#: Integration step of the chapter-6 vehicles, s: fixed-step RK4 with the switching laws evaluated
+#: at every stage. A quarter of the text's 2 ms: halving it changes no entry of Tables 6.1-6.6 by
+#: more than 0.2% (measured; ``tests/test_semiactive.py`` holds it to 0.5%). At 2 ms the step's
+#: J3 and J4 of vehicle 7 move by 1.6% and 2.1% against 0.125 ms, and vehicle 8's observer (eigenvalues
+#: near -700 1/s) makes RK4 diverge. The adaptive Kutta-Merson cannot be used instead: at the
+#: switching surface the law chatters (the trajectory slides along ``rate * corner_rate = 0``), the
+#: error estimate never falls and the step collapses (it stops at ``max_steps``).
+SEMIACTIVE_DT = 0.0005
+
+#: The switched-off damping of vehicles 5 and 7, N s/m: the idealised limit of section 6.1's "very low
+#: damping condition" (the model's own default, ``modelgen.semiactive.C_LOW``, stays at the code
+#: generator's 35 N s/m). See :data:`modelgen.semiactive.C_LOW_SENSITIVITY` for its effect.
+C_LOW_STUDY = 0.0
+
+#: Where vehicle 8's desired force comes from: the control law of this vehicle (see :func:`semiactive_vehicle`).
+ACTIVE_DAMPER_FEEDBACK = 4
 #: Where the gains can come from.
 GAIN_SOURCES = ("computed", "thesis")
 
@@ -110,7 +142,7 @@ def thesis_gains() -> dict:
 
 
 def parse_vehicles(text) -> tuple:
-    """``"1,2,4"`` (or an iterable of ints) as a tuple of known vehicle numbers; anything else is refused."""
+    """``"1,2,4"`` (or an iterable of ints) as a tuple of known vehicle numbers (1-8); anything else is refused."""
     items = text.split(",") if isinstance(text, str) else list(text)
     out = []
     for item in items:
@@ -118,13 +150,13 @@ def parse_vehicles(text) -> tuple:
             number = int(str(item).strip())
         except ValueError:
             raise ParameterError(f"unknown vehicle {str(item).strip()!r}: vehicles are "
-                                 f"{', '.join(map(str, VEHICLES))}") from None
-        if number not in VEHICLES:
-            raise ParameterError(f"unknown vehicle {number}: vehicles are {', '.join(map(str, VEHICLES))}")
+                                 f"{', '.join(map(str, ALL_VEHICLES))}") from None
+        if number not in ALL_VEHICLES:
+            raise ParameterError(f"unknown vehicle {number}: vehicles are {', '.join(map(str, ALL_VEHICLES))}")
         if number not in out:
             out.append(number)
     if not out:
-        raise ParameterError("no vehicle given: vehicles are " + ", ".join(map(str, VEHICLES)))
+        raise ParameterError("no vehicle given: vehicles are " + ", ".join(map(str, ALL_VEHICLES)))
     return tuple(out)
 
 
@@ -134,8 +166,13 @@ def vehicle(number: int, gains: str = "computed", params: ParameterSet | None = 
     Raises
     ------
     ParameterError
-        For an unknown vehicle or gain source, or ``params`` of another catalogue.
+        For an unknown vehicle or gain source, a semi-active vehicle (5-8: use
+        :func:`semiactive_vehicle`), or ``params`` of another catalogue.
     """
+    if (not isinstance(number, bool) and isinstance(number, (int, np.integer))
+            and int(number) in SEMIACTIVE_DESCRIPTIONS):
+        raise ParameterError(f"vehicle {int(number)} is semi-active (chapter 6): use semiactive_vehicle({int(number)}); "
+                             f"vehicle() builds the linear vehicles {', '.join(map(str, LINEAR_VEHICLES))}")
     if isinstance(number, bool) or not isinstance(number, (int, np.integer)) or int(number) not in VEHICLES:
         raise ParameterError(f"unknown vehicle {number!r}: vehicles are {', '.join(map(str, VEHICLES))}")
     if gains not in GAIN_SOURCES:
@@ -170,3 +207,97 @@ def _vehicle(number, gains, params):
         ctrl = LinearController.observer(d.A[:_N, :_N], d.B1[:_N], d.C, K_e, K14, d.C @ D[:_N], names)
         K_r = K14
     return Vehicle(number, VEHICLES[number], gains, model, ctrl, d, K_r, K_e)
+
+
+@dataclass(frozen=True, eq=False)
+class SemiActiveVehicle:
+    """One vehicle of chapter 6: a compiled model, its parameters and (vehicle 8) a controller.
+
+    Attributes
+    ----------
+    number : int
+    description : str
+    model : str
+        The registered model name (``modelgen.build.MODELS``) it simulates on.
+    params : ParameterSet
+        The model's parameters (its own catalogue: Appendix A and the damper's extras), with the
+        damping doubled for vehicles 6 and 7.
+    study_params : ParameterSet
+        The Appendix A parameters the vehicle was made from (the cost weights of the tables).
+    controller : LinearController or None
+        The control law whose force vehicle 8's dampers follow.
+    gains : str or None
+    """
+
+    number: int
+    description: str
+    model: str
+    params: ParameterSet
+    study_params: ParameterSet
+    controller: LinearController | None
+    gains: str | None
+
+    def simulate(self, road, t_end, dt=SEMIACTIVE_DT, *, backend="c", **options):
+        """Simulate on ``road`` (see :func:`modelgen.simulate.simulate`); compiled C by default."""
+        from .simulate import simulate
+        return simulate(self.model, road, t_end, dt, backend=backend, method=options.pop("method", "rk4"),
+                        controller=self.controller, params=self.params, **options)
+
+
+def semiactive_vehicle(number: int, gains: str = "thesis", params: ParameterSet | None = None) -> SemiActiveVehicle:
+    """Vehicle ``number`` (5-8) of chapter 6.
+
+    5 and 7 carry the on/off damper of :mod:`modelgen.semiactive` with the baseline and the doubled
+    damping, 6 the passive damper doubled (Appendix A's ``c_f``, ``c_r`` times two, section 6.1).
+    8 carries the active damper, following the force of vehicle 4's control law (Appendix B's
+    14-state gains and observer by default: the recommended source, ``gains``), with the passive
+    damper kept in parallel.
+
+    Notes
+    -----
+    Why vehicle 4's control law for vehicle 8: chapter 7 closes with "the optimal observer system
+    with either hydraulic or active damping actuators", and Appendix B heads both the 14-state gain
+    and the observer gain matrices "types-3, 4 and 9": a ninth simulation type beyond vehicles 1-4's
+    shares them, and of the chapter-6 vehicles only vehicle 8 has a control law. An active damper
+    also measures what the observer measures (suspension deflections and their rates), where
+    vehicle 2 needs the road heights. Why the passive damper stays: the control laws of vehicles
+    2-4 were designed for the car with its passive dampers (``c_f``, ``c_r`` are in ``A``), so the
+    force they ask for is the force on top of the passive damper's. The feedback source was chosen
+    from the text first and Tables 6.5-6.6 confirm it (every damper law with vehicle 2's or 3's
+    gains misses 6-10 of the 10 entries). The parallel damper was not: the first reading of
+    section 6.2 ("the damping force must be zero", the active damper replacing the passive one)
+    misses all ten; with the passive damper kept none is missed. See
+    :data:`modelgen.study.ACTIVE_DAMPER_ALTERNATIVES`.
+
+    Raises
+    ------
+    ParameterError
+        For a vehicle that is not 5-8, an unknown gain source or ``params`` not of Appendix A.
+    """
+    if isinstance(number, bool) or not isinstance(number, (int, np.integer)) or int(number) not in SEMIACTIVE_VEHICLES:
+        raise ParameterError(f"unknown semi-active vehicle {number!r}: they are "
+                             f"{', '.join(map(str, SEMIACTIVE_VEHICLES))}")
+    if gains not in GAIN_SOURCES:
+        raise ParameterError(f"unknown gain source {gains!r}: use one of {', '.join(GAIN_SOURCES)}")
+    params = params or APPENDIX_A.defaults()
+    if not isinstance(params, ParameterSet) or params.catalogue is not APPENDIX_A:
+        raise ParameterError("`params` must be a ParameterSet of Appendix A")
+    return _semiactive(int(number), gains, params)
+
+
+@lru_cache(maxsize=64)
+def _semiactive(number, gains, params):
+    from .semiactive import active_damper_vehicle, onoff_vehicle
+    base = {name: params[name] for name in APPENDIX_A}
+    if number in (6, 7):
+        base.update(c_f=2 * params["c_f"], c_r=2 * params["c_r"])
+    controller = None
+    if number == 6:
+        model, model_params = "vehicle7dof", ParameterSet(APPENDIX_A, base)
+    elif number in (5, 7):
+        model, model_params = "vehicle7dof_onoff", onoff_vehicle().catalogue.defaults().replace(c_low=C_LOW_STUDY, **base)
+    else:
+        model, model_params = "vehicle7dof_active_damper", active_damper_vehicle().catalogue.defaults().replace(**base)
+        controller = vehicle(ACTIVE_DAMPER_FEEDBACK, gains, params).controller
+    return SemiActiveVehicle(number, SEMIACTIVE_DESCRIPTIONS[number], model, model_params, params, controller,
+                             gains if controller is not None else None)

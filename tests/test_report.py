@@ -40,20 +40,16 @@ def test_report_has_every_part(built):
     out, _ = built
     page = (out / "index.html").read_text()
     for title in ("Cross-check", "Gains", "Road profiles", "Tables", "Chapter 7", "Frequency responses",
-                  "Time responses", "random roads", "Time per stage"):
+                  "Time responses", "Actuator dynamics", "servo-valve", "random roads", "Time per stage"):
         assert title in page, title
-    for table in ("3.1", "3.2", "4.1", "4.2", "4.3", "4.4"):
+    for table in ("3.1", "3.2", "4.1", "4.2", "4.3", "4.4", "6.1", "6.2", "6.3", "6.4", "6.5", "6.6"):
         assert f"<caption>Table {table}</caption>" in page, table
     images = re.findall(r'<img src="([^"]+)"', page)
     for src in images:
         assert (out / src).stat().st_size > 5000, src
     from modelgen.figures import THESIS_FIGURES
     drawn = {Path(s).stem.removeprefix("fig_").replace("_", ".") for s in images}
-    from modelgen.vehicles import VEHICLES
-    wanted = {n for n, spec in THESIS_FIGURES.items()
-              if (spec["kind"] in ("frequency_response", "road") and "actuator" not in spec)
-              or (spec["kind"] == "time_history" and set(spec["vehicles"]) <= set(VEHICLES))}
-    assert wanted <= drawn, sorted(wanted - drawn)
+    assert set(THESIS_FIGURES) == drawn, sorted(set(THESIS_FIGURES) ^ drawn)   # every figure the thesis lists
     assert "class=\"miss\"" in page          # entries beyond tolerance are highlighted
     md = (out / "report.md").read_text()
     assert md.count("![") == len(images)

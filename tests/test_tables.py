@@ -85,7 +85,7 @@ def test_tables_text(capsys):
 
 
 @pytest.mark.parametrize("argv, words", [
-    (["tables", "--vehicles", "5"], "unknown vehicle 5"),
+    (["tables", "--vehicles", "9"], "unknown vehicle 9"),
     (["tables", "--vehicles", "1,two"], "unknown vehicle 'two'"),
     (["tables", "--gains", "printed"], "unknown gain source 'printed'"),
 ])

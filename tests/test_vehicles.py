@@ -16,7 +16,7 @@ from modelgen.vehicles import parse_vehicles, vehicle
 from _codegen_support import needs_compiler
 
 
-@pytest.mark.parametrize("bad", [0, 5, -1, "2", 2.0, True])
+@pytest.mark.parametrize("bad", [0, 9, -1, "2", 2.0, True])
 def test_unknown_vehicle_is_refused(bad):
     with pytest.raises(ParameterError, match="unknown vehicle"):
         vehicle(bad)
@@ -27,7 +27,7 @@ def test_unknown_gain_source_is_refused():
         vehicle(2, gains="printed")
 
 
-@pytest.mark.parametrize("text", ["1,7", "x", "", "2,,3"])
+@pytest.mark.parametrize("text", ["1,9", "x", "", "2,,3"])
 def test_bad_vehicle_lists_are_refused(text):
     with pytest.raises(ParameterError, match="vehicle"):
         parse_vehicles(text)

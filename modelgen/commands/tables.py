@@ -1,4 +1,4 @@
-"""``python -m modelgen tables``: Tables 3.1-4.4 and chapter 7's percentages, the thesis's values beside ours."""
+"""``python -m modelgen tables``: Tables 3.1-4.4 and 6.1-6.6 and chapter 7's percentages, the thesis's values beside ours."""
 
 from __future__ import annotations
 
@@ -7,12 +7,12 @@ import math
 from ..cli import emit_json
 from ..errors import ParameterError
 from ..roadfit import FITTED
-from ..study import STUDY_TABLES, chapter7, response_reductions, table_records
-from ..vehicles import GAIN_SOURCES, parse_vehicles
+from ..study import CHAPTER6_TABLES, STUDY_TABLES, chapter7, response_reductions, table_records
+from ..vehicles import ACTIVE_DAMPER_FEEDBACK, ALL_VEHICLES, GAIN_SOURCES, LINEAR_VEHICLES, SEMIACTIVE_DT, parse_vehicles
 from ._common import add_format_argument, add_params_argument, load_params
 
 NAME = "tables"
-HELP = "simulate vehicles 1-4 on the two roads and print Tables 3.1-4.4 beside the thesis's values"
+HELP = "simulate vehicles 1-8 on the two roads and print Tables 3.1-4.4 and 6.1-6.6 beside the thesis's values"
 
 #: The gain source the study recommends: the tables reproduce with Appendix B's printed gains
 #: (8 of 90 entries outside tolerance, all of them small differences amplified in a percentage or a
@@ -25,8 +25,8 @@ _LABELS = {"peak_force": "Peak force transmitted (N)", "J1": "J1 = int q1 (phi'^
 
 
 def add_arguments(parser):
-    parser.add_argument("--vehicles", default="1,2,3,4", metavar="LIST",
-                        help="comma-separated vehicle numbers among 1, 2, 3, 4 (default: all)")
+    parser.add_argument("--vehicles", default=",".join(map(str, ALL_VEHICLES)), metavar="LIST",
+                        help=f"comma-separated vehicle numbers among {', '.join(map(str, ALL_VEHICLES))} (default: all)")
     parser.add_argument("--gains", default=RECOMMENDED_GAINS, metavar="SOURCE",
                         help=f"where the gains come from: {' or '.join(GAIN_SOURCES)} "
                              f"(default: {RECOMMENDED_GAINS}, the recommended source)")
@@ -44,25 +44,43 @@ def run(args) -> int:
     ch7 = chapter7(args.gains, params, actives) if actives else {}
     if args.format == "json":
         out = [r.as_dict() for r in records]
-        out += [{"table": "chapter 7", "vehicle": v, "quantity": "% improvement of the sum of J1-J4 (bump)",
-                 "thesis": c["thesis"], "ours": c["ours"], "deviation": c["ours"] - c["thesis"],
-                 "tolerance": 3.0, "within_tolerance": abs(c["ours"] - c["thesis"]) <= 3.0}
-                for v, c in ch7.items()]
+        for v, c in ch7.items():
+            stated = c["thesis"] is not None
+            rec = {"table": "chapter 7", "vehicle": v,
+                   "quantity": f"% improvement of the sum of J1-J4 (bump) over vehicle {c['basis']}",
+                   "thesis": c["thesis"], "ours": c["ours"], "deviation": c["ours"] - c["thesis"] if stated else None,
+                   "tolerance": 3.0 if stated else None,
+                   "within_tolerance": abs(c["ours"] - c["thesis"]) <= 3.0 if stated else None,
+                   "basis": c["basis"]}
+            rec.update({k: c[k] for k in ("tables", "over_vehicle_1", "tables_over_vehicle_1") if k in c})
+            if v == 7:
+                rec["note"] = _V7_NOTE
+            out.append(rec)
         emit_json(out)
         return 0
-    print(f"Tables 3.1-4.4 with gains = {args.gains!r}"
+    print(f"Tables with gains = {args.gains!r}"
           + (" (recommended)" if args.gains == RECOMMENDED_GAINS else f" (recommended: {RECOMMENDED_GAINS!r})"))
     b, s = FITTED["bump"], FITTED["step"]
     print(f"roads (fitted to vehicle 1 only): bump {b['height']} m high, {b['length']} m long, right side "
           f"{b['lr_delay']} s after the left, {b['t_end']} s; step {s['height']} m, rise {s['rise']} m, {s['t_end']} s")
     print("tolerance: 5% of the printed value or 2 units of its last printed digit, whichever is larger")
+    if any(v not in LINEAR_VEHICLES for v in numbers):
+        print(f"Tables 6.1-6.6: every vehicle (1 included) on the compiled C path, nonlinear 7-DOF model, RK4 at "
+              f"dt = {1e3 * SEMIACTIVE_DT:g} ms with the switching laws evaluated at every stage (halving the step "
+              f"moves no entry by more than 0.5%); on/off c_low = 0 (the thesis gives none); vehicle 8's dampers "
+              f"follow vehicle {ACTIVE_DAMPER_FEEDBACK}'s observer-based control force, passive dampers kept in parallel")
     by_table = {}
     for r in records:
         by_table.setdefault(r.table, []).append(r)
     for table, recs in by_table.items():
-        road, active = STUDY_TABLES[table]
+        if table in STUDY_TABLES:
+            road, active = STUDY_TABLES[table]
+            against = f"vehicle {active}"
+        else:
+            road, shown, _ = CHAPTER6_TABLES[table]
+            against = "vehicles " + " and ".join(map(str, shown)) if len(shown) > 1 else f"vehicle {shown[0]}"
         print()
-        print(f"Table {table} ({road}, vehicle {active} against vehicle 1)")
+        print(f"Table {table} ({road}, {against} against vehicle 1)")
         print(f"  {'':44s}{'veh':>4s}{'thesis':>12s}{'ours':>12s}{'deviation':>12s}{'':>4s}")
         for r in recs:
             label = _LABELS[r.quantity] if r.kind == "value" else f"% improvement, {r.quantity}"
@@ -74,10 +92,24 @@ def run(args) -> int:
         print()
         print("Chapter 7: % improvement of the sum of the four cost integrals on the bump over vehicle 1")
         for v, c in ch7.items():
-            print(f"  vehicle {v}: thesis {c['thesis']:.1f}, ours {c['ours']:.1f} ({c['ours'] - c['thesis']:+.1f} points)")
-        print()
-        print("Peak and settling-time reductions over vehicle 1 stated in the text (settling: 5% band of vehicle 1's peak)")
-        for rec in response_reductions(args.gains, params, actives):
+            basis = "" if c["basis"] == 1 else f" over vehicle {c['basis']}"
+            printed = f", printed tables {c['tables']:.1f}" if "tables" in c else ""
+            if c["thesis"] is None:
+                print(f"  vehicle {v}{basis}: not stated, ours {c['ours']:.1f}{printed}")
+            else:
+                print(f"  vehicle {v}{basis}: thesis {c['thesis']:.1f}, ours {c['ours']:.1f} "
+                      f"({c['ours'] - c['thesis']:+.1f} points){printed}")
+            if "over_vehicle_1" in c:
+                print(f"  vehicle {v} over vehicle 1: not stated, ours {c['over_vehicle_1']:.1f}, "
+                      f"printed tables {c['tables_over_vehicle_1']:.1f}")
+        if 7 in ch7:
+            print(f"  ({_V7_NOTE})")
+        linear_actives = [v for v in actives if v in LINEAR_VEHICLES]
+        if linear_actives:
+            print()
+            print("Peak and settling-time reductions over vehicle 1 stated in the text "
+                  "(settling: 5% band of vehicle 1's peak)")
+        for rec in response_reductions(args.gains, params, linear_actives) if linear_actives else []:
             th = "-" if rec["thesis"] is None else (">" if rec["thesis_more_than"] else "") + f"{rec['thesis']:.1f}"
             ours = "unsettled" if not math.isfinite(rec["ours"]) else (">" if rec["more_than"] else "") + f"{rec['ours']:.1f}"
             print(f"  vehicle {rec['vehicle']} {rec['road']:4s} {rec['measure']:8s} {rec['motion']:6s} "
@@ -86,6 +118,10 @@ def run(args) -> int:
     print()
     print(f"{missed} of {sum(1 for r in records if r.within is not None)} entries outside tolerance")
     return 0
+
+
+_V7_NOTE = ("chapter 7 gives 33.8% 'for two times the baseline damping ratio (vehicle 6)'; from the printed "
+            "Table 6.3 that is vehicle 7's improvement over vehicle 6, so vehicle 7 is compared with vehicle 6")
 
 
 def _fmt(x):
