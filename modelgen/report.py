@@ -261,7 +261,7 @@ def stage_tables(ctx):
         doc.para(f"Chapter 7 gives 33.8% for the on/off damper with doubled damping: the printed Table 6.3 shows that "
                  f"this is vehicle 7's improvement over vehicle 6 (passive, doubled damping), not over vehicle 1; "
                  f"over vehicle 1 it is {c['over_vehicle_1']:.1f}% (printed tables: {c['tables_over_vehicle_1']:.1f}%).")
-    red = study.response_reductions(ctx.gains, ctx.params, tuple(v for v in (2, 3, 4) if v in vehicles))
+    red = study.response_reductions(ctx.gains, ctx.params, tuple(v for v in (2, 3, 4, 8) if v in vehicles))
     doc.heading("Peak and settling-time reductions stated in the text")
     doc.table(["vehicle", "road", "measure", "motion", "thesis (%)", "ours (%)"],
               [[r["vehicle"], r["road"], r["measure"], r["motion"],

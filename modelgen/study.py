@@ -274,7 +274,7 @@ def chapter7(gains: str = "computed", params: ParameterSet | None = None, vehicl
 
 #: How the text words the step's bounce peak: "peak bounce overshoot is reduced by 90.3%" for
 #: vehicle 2 (section 3.4) but "peak bounce is reduced" for vehicles 3 and 4 (sections 4.1, 4.2).
-STEP_BOUNCE_WORDING = {2: "overshoot", 3: "peak", 4: "peak"}
+STEP_BOUNCE_WORDING = {2: "overshoot", 3: "peak", 4: "peak", 8: "overshoot"}
 
 
 def response_reductions(gains: str = "computed", params: ParameterSet | None = None, vehicles=(2, 3, 4)) -> list:
@@ -302,7 +302,7 @@ def response_reductions(gains: str = "computed", params: ParameterSet | None = N
         for v in parse_vehicles(vehicles):
             if v == 1:
                 continue
-            res, _ = _simulate(v, gains, params, kind)
+            res = simulate_vehicle(v, kind, gains, params)
             st = stated.get(v, {}).get(kind, {})
             flagged = tuple(tuple(x) for x in stated.get(v, {}).get("more_than", ()))
             for motion in RESPONSES:

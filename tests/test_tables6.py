@@ -89,3 +89,12 @@ def test_tables_command_refuses_vehicle_9(capsys):
     assert main(["tables", "--vehicles", "5,9"]) == 2
     err = capsys.readouterr().err
     assert "unknown vehicle 9" in err and "1, 2, 3, 4, 5, 6, 7, 8" in err and err.count("\n") == 1
+
+
+def test_vehicle_8_bump_peaks_match_section_6_2():
+    """Section 6.2: peak bounce reduced 17.3%, roll 36.2%, pitch 32.7% on the bump (predictions, not fits)."""
+    from modelgen.study import response_reductions
+    recs = {(r["measure"], r["motion"]): r for r in response_reductions("thesis", None, (8,)) if r["road"] == "bump"}
+    for motion, points in (("bounce", 1.0), ("roll", 1.0), ("pitch", 4.0)):
+        r = recs["peak", motion]
+        assert abs(r["ours"] - r["thesis"]) < points, (motion, r["ours"], r["thesis"])
