@@ -76,11 +76,10 @@ def test_unwritable_or_wrong_paths_are_refused(tmp_path):
         frequency_response_figure(f, {"a": f}, tmp_path / "x.svg")
     locked = tmp_path / "locked"
     locked.mkdir()
-    locked.chmod(0o500)
-    try:
-        if os.access(locked, os.W_OK):
-            pytest.skip("running as a user who can write anywhere (root)")
+    # Root can write anywhere, so a read-only folder is simulated by what os.access answers for it.
+    real_access = os.access
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(os, "access", lambda p, mode, **kw: False if str(p) == str(locked) else real_access(p, mode, **kw))
         with pytest.raises(ParameterError, match="cannot be written"):
             frequency_response_figure(f, {"a": f}, locked / "x.png")
-    finally:
-        locked.chmod(0o700)
+    assert not (locked / "x.png").exists()

@@ -128,3 +128,12 @@ def test_cli_bad_gains_and_folder(tmp_path):
     assert proc.returncode == 2 and "unknown gain source 'guessed'" in proc.stderr
     assert "Traceback" not in proc.stderr
     assert not (tmp_path / "r").exists()
+
+
+def test_refuses_a_parent_folder_it_cannot_write(tmp_path, monkeypatch):
+    # Root can write anywhere: simulate a read-only parent by what os.access answers for it.
+    real_access = os.access
+    monkeypatch.setattr(os, "access", lambda p, mode, **kw: False if str(p) == str(tmp_path) else real_access(p, mode, **kw))
+    with pytest.raises(ParameterError, match="cannot write in"):
+        report.build_report(tmp_path / "report", stages=[], progress=False)
+    assert list(tmp_path.iterdir()) == []
