@@ -86,33 +86,51 @@ void vehicle7dof_active_damper_road(const vehicle7dof_active_damper_system *sys,
     }
 }
 
+/* acc[i] += sum_j A[i][j] v[j] for a row-major A (rows x cols). Four rows at a time, so that four
+   independent sums are in flight instead of one long chain of dependent additions; each row is still
+   summed in order j = 0, 1, ..., so the result is bit-identical to the plain row-by-row loop. */
+static void matvec_add(const double *A, int64_t rows, int64_t cols, const double *v, double *acc)
+{
+    int64_t i = 0, j;
+    for (; i + 4 <= rows; i += 4) {
+        const double *a0 = A + i * cols, *a1 = a0 + cols, *a2 = a1 + cols, *a3 = a2 + cols;
+        double s0 = acc[i], s1 = acc[i + 1], s2 = acc[i + 2], s3 = acc[i + 3];
+        for (j = 0; j < cols; j++) {
+            const double vj = v[j];
+            s0 += a0[j] * vj;
+            s1 += a1[j] * vj;
+            s2 += a2[j] * vj;
+            s3 += a3[j] * vj;
+        }
+        acc[i] = s0;
+        acc[i + 1] = s1;
+        acc[i + 2] = s2;
+        acc[i + 3] = s3;
+    }
+    for (; i < rows; i++) {
+        const double *a = A + i * cols;
+        double s0 = acc[i];
+        for (j = 0; j < cols; j++) s0 += a[j] * v[j];
+        acc[i] = s0;
+    }
+}
+
 /* u = -(Cc xc + Dc y) and xc' = Ac xc + Bc y with y = M x. */
 static void control(const vehicle7dof_active_damper_system *s, const double *x, const double *xc, double *u, double *dxc)
 {
     const int64_t ny = s->ny, nc = s->nc;
     double y[ny > 0 ? ny : 1];
-    int64_t i, j;
-    for (i = 0; i < ny; i++) {
-        const double *row = s->M + i * NX;
-        double acc = 0.0;
-        for (j = 0; j < NX; j++) acc += row[j] * x[j];
-        y[i] = acc;
-    }
-    for (i = 0; i < NU; i++) {
-        const double *dc = s->Dc + i * ny, *cc = s->Cc + i * nc;
-        double acc = 0.0;
-        for (j = 0; j < nc; j++) acc += cc[j] * xc[j];
-        for (j = 0; j < ny; j++) acc += dc[j] * y[j];
-        u[i] = -acc;
-    }
+    int64_t i;
+    for (i = 0; i < ny; i++) y[i] = 0.0;
+    matvec_add(s->M, ny, NX, x, y);
+    for (i = 0; i < NU; i++) u[i] = 0.0;
+    matvec_add(s->Cc, NU, nc, xc, u);
+    matvec_add(s->Dc, NU, ny, y, u);
+    for (i = 0; i < NU; i++) u[i] = -u[i];
     if (dxc) {
-        for (i = 0; i < nc; i++) {
-            const double *ac = s->Ac + i * nc, *bc = s->Bc + i * ny;
-            double acc = 0.0;
-            for (j = 0; j < nc; j++) acc += ac[j] * xc[j];
-            for (j = 0; j < ny; j++) acc += bc[j] * y[j];
-            dxc[i] = acc;
-        }
+        for (i = 0; i < nc; i++) dxc[i] = 0.0;
+        matvec_add(s->Ac, nc, nc, xc, dxc);
+        matvec_add(s->Bc, nc, ny, y, dxc);
     }
 }
 
