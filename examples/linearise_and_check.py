@@ -3,8 +3,6 @@
 Run: python examples/linearise_and_check.py
 """
 
-import numpy as np
-
 import modelgen
 from modelgen.crosscheck import crosscheck
 from modelgen.modes import vehicle_modes

@@ -149,17 +149,20 @@ def _renderings(models, templates, cached=True, cache_dir=None):
             yield m.name, render(m, templates)
 
 
-def check(models=None, directory: Path | str = GENERATED, templates: Path | str = TEMPLATES) -> str:
+def check(models=None, directory: Path | str = GENERATED, templates: Path | str = TEMPLATES, *,
+          cached: bool = False) -> str:
     """Regenerate into a temporary folder and compare with ``directory``.
 
     Returns a unified diff (empty when ``directory`` is current). Missing
-    and stray files of the checked models count as differences. The models
-    are always derived afresh (no render cache), so that the check also
-    catches output that is not deterministic.
+    and stray files of the checked models count as differences. By default
+    the models are derived afresh (no render cache), so that the check also
+    catches output that is not deterministic; ``cached=True`` reuses the
+    render cache, for callers that only need to know that ``directory``
+    matches the current templates and models (the report's build stage).
     """
     directory = Path(directory)
     diffs = []
-    for name, fresh in _renderings(models, templates, cached=False):
+    for name, fresh in _renderings(models, templates, cached=cached):
         folder = directory / name
         on_disk = sorted(p.name for p in folder.iterdir() if p.is_file()) if folder.is_dir() else []
         for fname in sorted(set(fresh) | set(on_disk)):

@@ -10,7 +10,7 @@ import sympy as sp
 from . import thesis
 from .modes import MODE_NAMES, vehicle_modes
 from .parameters import APPENDIX_A, ParameterSet
-from .vehicle import REGULATOR_STATES, TRACKING_STATES, Vehicle7DOF, vehicle7dof
+from .vehicle import Vehicle7DOF, vehicle7dof
 
 __all__ = ["Difference", "CrossCheck", "crosscheck", "observer_gain", "stated_frequencies", "MATRICES",
            "MISPRINT", "MODEL_DIFFERENCE", "UNDECIDED"]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .control import Design, design, lqr, shifted_tracking_lqr
+from .control import Design, design, shifted_tracking_lqr
 from .vehicle import INPUTS, MEASUREMENTS, REGULATOR_STATES, vehicle7dof
 from .vehicles import thesis_gains
 

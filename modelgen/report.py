@@ -111,7 +111,7 @@ def stage_build(ctx):
     """Generate and compile the C code (instant with a warm cache)."""
     from . import build
     from .simulate import load
-    diff = build.check()
+    diff = build.check(cached=True)   # `build --check` (CI) derives afresh; here the render cache will do
     doc = _Doc("Generated code")
     if diff:
         raise ModelgenError("generated/ is out of date; run `python -m modelgen build`:\n" + diff[:2000])
@@ -191,8 +191,8 @@ def stage_gains(ctx):
 
 def stage_roads(ctx):
     from .roadfit import FITTED, road_case
+    from .figures import time_history_figure
     from .study import table_records
-    from . import thesis
     doc = _Doc("Road profiles identified from vehicle 1")
     doc.para("Figures 3.9 and 3.10 are lost. Each road's parameters were fitted to vehicle 1's column of Table 3.1 "
              "(bump) or 3.2 (step) only; every other vehicle's numbers are predictions.")
@@ -206,7 +206,6 @@ def stage_roads(ctx):
         case = road_case(kind)
         t = np.arange(0.0, min(case.t_end, 1.0), 0.001)
         h = case.road.heights(t)
-        from .figures import time_history_figure
         path = time_history_figure(t, {f"tyre {w}": h[i] for i, w in enumerate(("lf", "lr", "rf", "rr"))},
                                    ctx.figure_path(f"fig_{number.replace('.', '_')}"),
                                    title=f"Figure {number}: {kind} road under the four tyres (identified)",
@@ -461,10 +460,10 @@ def build_report(out, *, gains: str | None = None, stages=None, progress: bool =
     ParameterError
         If ``out`` cannot be written or is a folder that is not a modelgen report.
     """
-    from .vehicles import GAIN_SOURCES
+    from .vehicles import check_gain_source
     out = _check_output_folder(out)
-    if gains is not None and gains not in GAIN_SOURCES:
-        raise ParameterError(f"unknown gain source {gains!r}: use one of {', '.join(GAIN_SOURCES)}")
+    if gains is not None:
+        check_gain_source(gains)
     stages = STAGES if stages is None else stages
     work = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
     work.chmod(0o755)  # mkdtemp makes it private; a report is for reading
@@ -551,7 +550,7 @@ def _write(folder: Path, sections, timings):
             f"<table><caption>Time per stage</caption><thead><tr><th>stage</th><th>seconds</th></tr></thead>"
             f"<tbody>{timing_rows}</tbody></table>\n<ol>{toc}</ol>\n{body}\n</body></html>\n")
     (folder / "index.html").write_text(page, encoding="utf-8")
-    md = [f"# Reproduction of *Comparison of several active suspension strategies using computer simulation*\n",
+    md = ["# Reproduction of *Comparison of several active suspension strategies using computer simulation*\n",
           f"modelgen {__version__}. The whole study took {total:.1f} s.\n",
           "| stage | seconds |", "|---|---|"]
     md += [f"| {n} | {t:.1f} |" for n, t in timings]

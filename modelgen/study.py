@@ -8,11 +8,10 @@ from functools import lru_cache
 
 import numpy as np
 
-from .errors import ParameterError
 from .metrics import QUANTITIES, RESPONSES, improvement, response_peak, settling_time, table_entries, total_cost
 from .parameters import APPENDIX_A, ParameterSet
 from .roadfit import road_case
-from .vehicles import (GAIN_SOURCES, LINEAR_VEHICLES, SEMIACTIVE_DT, SEMIACTIVE_VEHICLES, VEHICLES, parse_vehicles,
+from .vehicles import (LINEAR_VEHICLES, SEMIACTIVE_DT, SEMIACTIVE_VEHICLES, check_gain_source, parse_vehicles,
                        semiactive_vehicle, vehicle)
 
 __all__ = [
@@ -100,9 +99,7 @@ class Record:
                 "tolerance": self.tolerance, "within_tolerance": self.within}
 
 
-def _check_gains(gains):
-    if gains not in GAIN_SOURCES:
-        raise ParameterError(f"unknown gain source {gains!r}: use one of {', '.join(GAIN_SOURCES)}")
+_check_gains = check_gain_source
 
 
 @lru_cache(maxsize=32)

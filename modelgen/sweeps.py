@@ -323,7 +323,7 @@ def run_sweep(kind: str, values=None, *, points: int = DEFAULT_POINTS, gains: st
         raise ParameterError("`zeta` is a parameter of the second-order ('omega') sweep only")
     acts = [actuator(kind, float(v), zeta) for v in values]       # validates every value
     case = road_case(road)
-    v1, v4 = vehicle(1, gains), vehicle(4, gains)
+    v4 = vehicle(4, gains)
     ctrls = [actuated_controller(v4.controller, a) for a in acts]
     d = v4.design
     loops = [v4.closed_loop()] + [closed_loop_with_actuators(d.A_tilde, d.B1_tilde, d.B2_tilde, v4.controller,

@@ -15,7 +15,7 @@ from .vehicle import REGULATOR_STATES, Vehicle7DOF, vehicle7dof
 
 __all__ = ["VEHICLES", "SEMIACTIVE_DESCRIPTIONS", "ALL_VEHICLES", "C_LOW_STUDY", "LINEAR_VEHICLES", "SEMIACTIVE_VEHICLES", "GAIN_SOURCES", "SEMIACTIVE_DT",
            "ACTIVE_DAMPER_FEEDBACK", "Vehicle", "SemiActiveVehicle", "vehicle", "semiactive_vehicle",
-           "thesis_gains", "parse_vehicles"]
+           "thesis_gains", "parse_vehicles", "check_gain_source"]
 
 #: The vehicles of chapters 3 and 4, by number.
 VEHICLES = {
@@ -133,6 +133,20 @@ class Vehicle:
         return self.model.state_names[:_N] + self.controller.state_names
 
 
+def check_gain_source(gains: str) -> str:
+    """``gains`` if it is one of :data:`GAIN_SOURCES`, else a ParameterError naming it."""
+    if gains not in GAIN_SOURCES:
+        raise ParameterError(f"unknown gain source {gains!r}: use one of {', '.join(GAIN_SOURCES)}")
+    return gains
+
+
+def _appendix_a_params(params) -> ParameterSet:
+    params = params or APPENDIX_A.defaults()
+    if not isinstance(params, ParameterSet) or params.catalogue is not APPENDIX_A:
+        raise ParameterError("`params` must be a ParameterSet of Appendix A")
+    return params
+
+
 def thesis_gains() -> dict:
     """Appendix B's gains in the ``u = -K x`` orientation: ``{'K_r': 4x18, 'K_r_14': 4x14, 'K_e': 14x8}``."""
     from . import thesis
@@ -175,11 +189,8 @@ def vehicle(number: int, gains: str = "computed", params: ParameterSet | None = 
                              f"vehicle() builds the linear vehicles {', '.join(map(str, LINEAR_VEHICLES))}")
     if isinstance(number, bool) or not isinstance(number, (int, np.integer)) or int(number) not in VEHICLES:
         raise ParameterError(f"unknown vehicle {number!r}: vehicles are {', '.join(map(str, VEHICLES))}")
-    if gains not in GAIN_SOURCES:
-        raise ParameterError(f"unknown gain source {gains!r}: use one of {', '.join(GAIN_SOURCES)}")
-    params = params or APPENDIX_A.defaults()
-    if not isinstance(params, ParameterSet) or params.catalogue is not APPENDIX_A:
-        raise ParameterError("`params` must be a ParameterSet of Appendix A")
+    check_gain_source(gains)
+    params = _appendix_a_params(params)
     return _vehicle(int(number), gains, params)
 
 
@@ -277,11 +288,8 @@ def semiactive_vehicle(number: int, gains: str = "thesis", params: ParameterSet 
     if isinstance(number, bool) or not isinstance(number, (int, np.integer)) or int(number) not in SEMIACTIVE_VEHICLES:
         raise ParameterError(f"unknown semi-active vehicle {number!r}: they are "
                              f"{', '.join(map(str, SEMIACTIVE_VEHICLES))}")
-    if gains not in GAIN_SOURCES:
-        raise ParameterError(f"unknown gain source {gains!r}: use one of {', '.join(GAIN_SOURCES)}")
-    params = params or APPENDIX_A.defaults()
-    if not isinstance(params, ParameterSet) or params.catalogue is not APPENDIX_A:
-        raise ParameterError("`params` must be a ParameterSet of Appendix A")
+    check_gain_source(gains)
+    params = _appendix_a_params(params)
     return _semiactive(int(number), gains, params)
 
 

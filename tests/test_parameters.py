@@ -1,7 +1,6 @@
 """Parameter sets: Appendix A defaults, files that change some values, and refusal of bad input."""
 
 import json
-import math
 import subprocess
 import sys
 

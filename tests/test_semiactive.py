@@ -138,7 +138,6 @@ def test_the_text_s_2_ms_step_is_not_enough_for_the_switching_or_the_observer():
 
 def test_active_damper_readings_against_tables_6_5_and_6_6():
     """``ACTIVE_DAMPER_ALTERNATIVES``: misses of the ten value entries and chapter 7's percentage, re-run at 1 ms."""
-    from modelgen.vehicles import _semiactive
     v8 = semiactive_vehicle(8)
     base = total_cost(table_entries(simulate("vehicle7dof", road_case("bump").road, road_case("bump").t_end, 0.001,
                                              backend="c", params=PA), PA))

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from _codegen_support import needs_compiler
+from _numerics import central_jacobian
 from modelgen.controllers import LinearController
 from modelgen.errors import ParameterError, ShapeError, SimulationError
 from modelgen.roads import SampledRoad, SlantedBump, Step
@@ -103,15 +104,6 @@ def test_numpy_backend_differs_when_parameters_do(v7):
 
 # Jacobian ---------------------------------------------------------------------------
 
-def _fd_jacobian(f, x, h):
-    cols = []
-    for j in range(x.size):
-        e = np.zeros_like(x)
-        e[j] = h[j]
-        cols.append((f(x + e) - f(x - e)) / (2 * h[j]))
-    return np.column_stack(cols)
-
-
 @needs_compiler
 @pytest.mark.parametrize("which", ["v7", "onoff"])
 def test_jacobian_equals_central_differences(which, request):
@@ -127,7 +119,7 @@ def test_jacobian_equals_central_differences(which, request):
         if which == "onoff" and min(abs(out[f"defl_rate_{c}"] * out[f"zd_{c}"]) for c in "abcd") < 1e-3:
             continue
         h = 1e-6 * np.maximum(np.abs(x), 1e-2)
-        fd = _fd_jacobian(lambda xx: cm.rhs(0.0, xx, u, w, p), x, h)
+        fd = central_jacobian(lambda xx: cm.rhs(0.0, xx, u, w, p), x, h)
         jac = cm.jacobian(0.0, x, u, w, p)
         scale = np.abs(jac).max(axis=1, keepdims=True) + 1e-12
         assert np.max(np.abs(jac - fd) / scale) < 1e-6

@@ -5,6 +5,7 @@ import pytest
 import sympy as sp
 from hypothesis import given, settings, strategies as st
 
+from _numerics import central_jacobian
 from modelgen.crosscheck import stated_frequencies
 from modelgen.modes import MODE_NAMES, vehicle_modes
 from modelgen.parameters import APPENDIX_A, ParameterSet
@@ -19,15 +20,6 @@ def vehicle():
 def random_params(seed):
     rng = np.random.default_rng(seed)
     return ParameterSet(APPENDIX_A, {n: s.value * rng.uniform(0.5, 2.0) for n, s in APPENDIX_A.items()})
-
-
-def central_jacobian(f, x0, h):
-    cols = []
-    for k in range(x0.size):
-        e = np.zeros_like(x0)
-        e[k] = h[k]
-        cols.append((f(x0 + e) - f(x0 - e)) / (2 * h[k]))
-    return np.array(cols).T
 
 
 @settings(max_examples=15, deadline=None)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from ..cli import emit_json
-from ..errors import ParameterError
 from ..sweeps import DEFAULT_POINTS, QUANTITIES, SWEEPS, run_sweep
 
 NAME = "sweep"

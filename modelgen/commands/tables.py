@@ -5,10 +5,10 @@ from __future__ import annotations
 import math
 
 from ..cli import emit_json
-from ..errors import ParameterError
 from ..roadfit import FITTED
 from ..study import CHAPTER6_TABLES, STUDY_TABLES, chapter7, response_reductions, table_records
-from ..vehicles import ACTIVE_DAMPER_FEEDBACK, ALL_VEHICLES, GAIN_SOURCES, LINEAR_VEHICLES, SEMIACTIVE_DT, parse_vehicles
+from ..vehicles import (ACTIVE_DAMPER_FEEDBACK, ALL_VEHICLES, GAIN_SOURCES, LINEAR_VEHICLES, SEMIACTIVE_DT,
+                        check_gain_source, parse_vehicles)
 from ._common import add_format_argument, add_params_argument, load_params
 
 NAME = "tables"
@@ -35,8 +35,7 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
-    if args.gains not in GAIN_SOURCES:
-        raise ParameterError(f"unknown gain source {args.gains!r}: use one of {', '.join(GAIN_SOURCES)}")
+    check_gain_source(args.gains)
     numbers = parse_vehicles(args.vehicles)
     params = load_params(args)
     records = table_records(numbers, args.gains, params)
