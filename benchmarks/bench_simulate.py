@@ -28,11 +28,11 @@ import numpy as np
 import scipy.linalg as sl
 from scipy.integrate import solve_ivp
 
-from modelgen.controllers import LinearController
-from modelgen.roads import SlantedBump
-from modelgen.semiactive import onoff_vehicle
-from modelgen.simulate import load, numpy_model, simulate_batch
-from modelgen.vehicle import CORNERS, vehicle7dof
+from modelgen.linear.controllers import LinearController
+from modelgen.simulation.roads import SlantedBump
+from modelgen.symbolic.semiactive import onoff_vehicle
+from modelgen.simulation.simulate import load, numpy_model, simulate_batch
+from modelgen.symbolic.vehicle7dof import CORNERS, vehicle7dof
 
 T_END, DT = 5.0, 0.001
 ROAD = SlantedBump(height=0.05, lr_delay=0.02)
@@ -41,7 +41,7 @@ ROAD = SlantedBump(height=0.05, lr_delay=0.02)
 # Vehicle 4: the LQR regulator and the Kalman-Bucy observer (eqs 3.24-3.25, 4.17-4.20, 4.28-4.36) ---------
 
 def observer_controller() -> LinearController:
-    """The observer-based controller of vehicle 4, designed here with scipy unless modelgen.control provides it."""
+    """The observer-based controller of vehicle 4, designed here with scipy unless modelgen.linear.control provides it."""
     v = vehicle7dof()
     pv = v.catalogue.defaults()
     A_reg, B1_reg, _ = (m.numeric(pv) for m in v.regulator)
@@ -140,7 +140,7 @@ def numba_simulator(model, controller, road):
     import sympy as sp
     from sympy.printing.pycode import PythonCodePrinter
 
-    from modelgen.codegen import _symbol_slots
+    from modelgen.codegen.render import _symbol_slots
 
     slots = _symbol_slots(model)
 

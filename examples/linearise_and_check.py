@@ -4,8 +4,8 @@ Run: python examples/linearise_and_check.py
 """
 
 import modelgen
-from modelgen.crosscheck import crosscheck
-from modelgen.modes import vehicle_modes
+from modelgen.thesis.crosscheck import crosscheck
+from modelgen.symbolic.modes import vehicle_modes
 from modelgen.parameters import APPENDIX_A
 
 vehicle = modelgen.vehicle7dof()

@@ -5,7 +5,7 @@ Run: python examples/quarter_car.py
 
 import numpy as np
 
-from modelgen.quarter_car import natural_frequencies_closed_form, quarter_car
+from modelgen.symbolic.quarter_car import natural_frequencies_closed_form, quarter_car
 
 qc = quarter_car()
 lin = qc.linearise()

@@ -1,7 +1,7 @@
 """modelgen: vehicle ride models written once in sympy, linearised, checked against the thesis, and emitted as C."""
 
 from .errors import BuildError, ModelgenError, ParameterError, ShapeError, SimulationError
-from .model import LabelledMatrix, Linearisation, Model
+from .symbolic.model import LabelledMatrix, Linearisation, Model
 from .parameters import APPENDIX_A, Catalogue, ParameterSet, ParameterSpec
 
 __all__ = [
@@ -15,18 +15,18 @@ __version__ = "0.1.0"
 
 
 def vehicle7dof():
-    """The 7-DOF ride model of the thesis (see :mod:`modelgen.vehicle`)."""
-    from .vehicle import vehicle7dof as build
+    """The 7-DOF ride model of the thesis (see :mod:`modelgen.symbolic.vehicle7dof`)."""
+    from .symbolic.vehicle7dof import vehicle7dof as build
     return build()
 
 
 def quarter_car():
-    """The 2-DOF quarter car (see :mod:`modelgen.quarter_car`)."""
-    from .quarter_car import quarter_car as build
+    """The 2-DOF quarter car (see :mod:`modelgen.symbolic.quarter_car`)."""
+    from .symbolic.quarter_car import quarter_car as build
     return build()
 
 
 def load(name="vehicle7dof", **options):
-    """The compiled model ``name``, built on first use (see :func:`modelgen.simulate.load`)."""
-    from .simulate import load as _load
+    """The compiled model ``name``, built on first use (see :func:`modelgen.simulation.simulate.load`)."""
+    from .simulation.simulate import load as _load
     return _load(name, **options)

@@ -299,7 +299,7 @@ APPENDIX_A = Catalogue(
         _spec("q_4", 5e-7, "1/(N^2 s)", "nonnegative", "weight on spring force"),
         _spec("q_5", 5e-7, "1/(N^2 s)", "nonnegative", "weight on damping force"),
         _spec("q_6", 5e-7, "1/(N^2 s)", "positive", "weight on control force (R = q_6 I)"),
-        _spec("q_7", 1e-10, "-", "nonnegative", "unexplained in the thesis; most likely a shift that makes the road integrators stable for a general Riccati solver (see modelgen.control); not used"),
+        _spec("q_7", 1e-10, "-", "nonnegative", "unexplained in the thesis; most likely a shift that makes the road integrators stable for a general Riccati solver (see modelgen.linear.control); not used"),
         _spec("w2", 1e-6, "m^2", "positive", "mean square measurement noise (w-bar squared)"),
         _spec("zr2", 6.375e-7, "m^2", "nonnegative", "mean square road height (z-bar_r squared)"),
     ],

@@ -9,12 +9,12 @@ import pytest
 import sympy as sp
 
 from modelgen.errors import BuildError
-from modelgen.model import Model
+from modelgen.symbolic.model import Model
 from modelgen.parameters import Catalogue, ParameterSpec
 
 
 def _have_compiler() -> bool:
-    from modelgen.build import find_compiler
+    from modelgen.codegen.build import find_compiler
     try:
         find_compiler()
         return True
@@ -63,7 +63,7 @@ def toy_model(name="toy", scale=1.0) -> Model:
 
 
 def copy_templates(tmp_path):
-    from modelgen.codegen import TEMPLATES
+    from modelgen.codegen.render import TEMPLATES
     target = tmp_path / "templates"
     shutil.copytree(TEMPLATES, target)
     return target

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment
 
-from modelgen import actuators as act
+from modelgen.linear import actuators as act
 from modelgen.errors import ParameterError
-from modelgen.vehicles import vehicle
+from modelgen.thesis.vehicles import vehicle
 
 OMEGA = np.array([0.0, 0.3, 2.0, 9.0, 55.0, 400.0])
 

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from _codegen_support import copy_templates, needs_compiler, toy_model
-from modelgen import build
-from modelgen.codegen import REPO_ROOT
+from modelgen.codegen import build
+from modelgen.codegen.render import REPO_ROOT
 from modelgen.errors import BuildError
 
 
@@ -84,8 +84,8 @@ def test_no_compiler_says_how_to_install_one_and_numpy_still_works(monkeypatch, 
     monkeypatch.setattr(build.sysconfig, "get_config_var", lambda key: None)
     with pytest.raises(BuildError, match="apt-get install gcc"):
         build.find_compiler()
-    from modelgen.roads import SlantedBump
-    from modelgen.simulate import simulate
+    from modelgen.simulation.roads import SlantedBump
+    from modelgen.simulation.simulate import simulate
     res = simulate("vehicle7dof", SlantedBump(height=0.05), 0.05, 0.002, backend="numpy")
     assert res.info["backend"] == "numpy" and np.all(np.isfinite(res["z"]))
 
@@ -104,6 +104,6 @@ def test_two_concurrent_builds_both_succeed_and_leave_one_module(tmp_path):
     assert len(built) == 1 and (built[0] / "COMPLETE").exists()
     assert not [p for p in cache.iterdir() if p.name.startswith(".build-")]
     assert build.check(["vehicle7dof"], out) == ""
-    from modelgen.simulate import CompiledModel
+    from modelgen.simulation.simulate import CompiledModel
     model = CompiledModel(build.load_extension("vehicle7dof", out, cache, verbose=False))
     assert model.rhs(0.0, np.zeros(18)).tolist() == [0.0] * 18

@@ -6,7 +6,7 @@ import sys
 
 import numpy as np
 
-from modelgen.vehicle import vehicle7dof
+from modelgen.symbolic.vehicle7dof import vehicle7dof
 
 
 def run(*args):

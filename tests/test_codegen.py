@@ -13,10 +13,11 @@ import pytest
 import sympy as sp
 
 from _codegen_support import copy_templates, needs_compiler, toy_model
-from modelgen import build, codegen
-from modelgen.codegen import CPrinter, count_flops, cse_block, describe, function_body, render
-from modelgen.semiactive import onoff_vehicle
-from modelgen.vehicle import TRACKING_STATES, vehicle7dof
+from modelgen.codegen import build
+from modelgen.codegen import render as codegen
+from modelgen.codegen.render import CPrinter, count_flops, cse_block, describe, function_body, render
+from modelgen.symbolic.semiactive import onoff_vehicle
+from modelgen.symbolic.vehicle7dof import TRACKING_STATES, vehicle7dof
 
 x, y = sp.symbols("x y", real=True)
 SLOTS = {x: "x[0]", y: "x[1]"}
@@ -110,7 +111,7 @@ def test_strict_undefined(tmp_path):
 
 @pytest.fixture(scope="module")
 def toy_compiled(tmp_path_factory):
-    from modelgen.simulate import CompiledModel
+    from modelgen.simulation.simulate import CompiledModel
     folder = tmp_path_factory.mktemp("toy")
     model = toy_model()
     build.generate([model], folder / "gen")
@@ -120,7 +121,7 @@ def toy_compiled(tmp_path_factory):
 
 @needs_compiler
 def test_generated_c_equals_lambdify_on_every_construct(toy_compiled):
-    from modelgen.simulate import NumpyModel
+    from modelgen.simulation.simulate import NumpyModel
     cm, model = toy_compiled
     nm = NumpyModel(model)
     rng = np.random.default_rng(7)

@@ -3,14 +3,14 @@
 import numpy as np
 import pytest
 
-from modelgen import thesis
-from modelgen.control import (care_residual, cost_matrices, design, kalman_bucy, lqr, observer_noise,
+from modelgen.thesis import transcription as thesis
+from modelgen.linear.control import (care_residual, cost_matrices, design, kalman_bucy, lqr, observer_noise,
                               shifted_tracking_lqr, tracking_lqr)
 from modelgen.errors import ParameterError
-from modelgen.gaincompare import KE_TOLERANCE, compare_gains, inverse_optimality, mirror_asymmetry
+from modelgen.thesis.gaincompare import KE_TOLERANCE, compare_gains, inverse_optimality, mirror_asymmetry
 from modelgen.parameters import APPENDIX_A
-from modelgen.vehicle import INPUTS, MEASUREMENTS, REGULATOR_STATES
-from modelgen.vehicles import thesis_gains, vehicle
+from modelgen.symbolic.vehicle7dof import INPUTS, MEASUREMENTS, REGULATOR_STATES
+from modelgen.thesis.vehicles import thesis_gains, vehicle
 
 NAMES = [str(s) for s in REGULATOR_STATES]
 

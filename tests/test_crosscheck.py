@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from modelgen import thesis
-from modelgen.crosscheck import MISPRINT, crosscheck, observer_gain, stated_frequencies
-from modelgen.modes import vehicle_modes
-from modelgen.vehicle import vehicle7dof
+from modelgen.thesis import transcription as thesis
+from modelgen.thesis.crosscheck import MISPRINT, crosscheck, observer_gain, stated_frequencies
+from modelgen.symbolic.modes import vehicle_modes
+from modelgen.symbolic.vehicle7dof import vehicle7dof
 
 # Every printed entry that differs from the derived one: (matrix, row, col) -> (verdict, the evidence it needs).
 # "frequencies": the printed entry moves a stated natural frequency away from the thesis's value;

@@ -9,7 +9,7 @@ matplotlib = pytest.importorskip("matplotlib")
 from matplotlib.image import imread  # noqa: E402
 
 from modelgen.errors import ParameterError  # noqa: E402
-from modelgen.figures import (STATED_MODES_HZ, THESIS_FIGURES, draw, frequency_response_figure,  # noqa: E402
+from modelgen.report.figures import (STATED_MODES_HZ, THESIS_FIGURES, draw, frequency_response_figure,  # noqa: E402
                               sweep_figure, thesis_figure, time_history_figure)
 
 PNG = b"\x89PNG\r\n\x1a\n"

@@ -4,14 +4,14 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from modelgen.controllers import LinearController
-from modelgen.crosscheck import stated_frequencies
+from modelgen.linear.controllers import LinearController
+from modelgen.thesis.crosscheck import stated_frequencies
 from modelgen.errors import ParameterError
-from modelgen.frequency import (BODY_OUTPUTS, closed_loop, closed_loop_matrices, combine_inputs, frequency_grid,
+from modelgen.linear.frequency import (BODY_OUTPUTS, closed_loop, closed_loop_matrices, combine_inputs, frequency_grid,
                                 frequency_response, input_phases, peak_frequency, phase_family)
-from modelgen.quarter_car import natural_frequencies_closed_form, quarter_car
-from modelgen.vehicle import vehicle7dof
-from modelgen.vehicles import vehicle
+from modelgen.symbolic.quarter_car import natural_frequencies_closed_form, quarter_car
+from modelgen.symbolic.vehicle7dof import vehicle7dof
+from modelgen.thesis.vehicles import vehicle
 
 OUTPUTS = BODY_OUTPUTS + ("z1", "z2", "z1d", "z2d")
 

@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 from _codegen_support import HAVE_COMPILER
 
-from modelgen import hydraulic_sim as hs
-from modelgen import hydraulics as hy
+from modelgen.simulation import implicit as hs
+from modelgen.symbolic import hydraulics as hy
 from modelgen.errors import ParameterError
-from modelgen.roads import SlantedBump
-from modelgen.vehicles import vehicle
+from modelgen.simulation.roads import SlantedBump
+from modelgen.thesis.vehicles import vehicle
 
 pytestmark = [pytest.mark.compiler,
               pytest.mark.skipif(not HAVE_COMPILER, reason="no C compiler found (install gcc; CI has one)")]
@@ -20,7 +20,7 @@ def comparison():
 
 
 def test_generated_rhs_and_jacobian_equal_the_sympy_model_at_random_points():
-    from modelgen.simulate import load
+    from modelgen.simulation.simulate import load
     model = hy.hydraulic_vehicle()
     cm = load(hs.MODEL_NAME, verbose=False)
     assert cm.state_names == model.state_names

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from modelgen import hydraulics as hy
+from modelgen.symbolic import hydraulics as hy
 from modelgen.errors import ParameterError
-from modelgen.hydraulics import H, HYDRAULICS, V_0
+from modelgen.symbolic.hydraulics import H, HYDRAULICS, V_0
 
 P0 = {H["p_0"]: 0}   # the thesis's sump pressure
 

@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from modelgen import actuators as act
-from modelgen import hydraulics as hy
+from modelgen.linear import actuators as act
+from modelgen.symbolic import hydraulics as hy
 from modelgen.errors import ParameterError
-from modelgen.roads import SlantedBump
-from modelgen.vehicles import vehicle
+from modelgen.simulation.roads import SlantedBump
+from modelgen.thesis.vehicles import vehicle
 
 
 def _force_coordinates(A, B, A_p):

@@ -6,9 +6,9 @@ import pytest
 control = pytest.importorskip("control")
 
 from modelgen.errors import ParameterError  # noqa: E402
-from modelgen.frequency import closed_loop  # noqa: E402
-from modelgen.interop import to_statespace  # noqa: E402
-from modelgen.vehicles import vehicle  # noqa: E402
+from modelgen.linear.frequency import closed_loop  # noqa: E402
+from modelgen.linear.interop import to_statespace  # noqa: E402
+from modelgen.thesis.vehicles import vehicle  # noqa: E402
 
 F_HZ = np.array([0.3, 0.91, 1.38, 6.46, 15.0])
 

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from modelgen.errors import ParameterError
-from modelgen.metrics import (cost_integrals, improvement, peak_force, response_peak, settling_time,
+from modelgen.thesis.metrics import (cost_integrals, improvement, peak_force, response_peak, settling_time,
                               table_entries, total_cost)
 from modelgen.parameters import APPENDIX_A
 from modelgen.results import SimulationResult
-from modelgen.roads import Step
-from modelgen.vehicle import INPUTS, REGULATOR_STATES
+from modelgen.simulation.roads import Step
+from modelgen.symbolic.vehicle7dof import INPUTS, REGULATOR_STATES
 
 P = APPENDIX_A.defaults()
 

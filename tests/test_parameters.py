@@ -7,7 +7,7 @@ import sys
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from modelgen import thesis
+from modelgen.thesis import transcription as thesis
 from modelgen.errors import ParameterError
 from modelgen.parameters import APPENDIX_A, ParameterSet
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from modelgen.quarter_car import QUARTER_CAR, natural_frequencies_closed_form, quarter_car
+from modelgen.symbolic.quarter_car import QUARTER_CAR, natural_frequencies_closed_form, quarter_car
 
 
 def test_linearisation_equals_the_hand_derivation():

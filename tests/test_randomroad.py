@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from modelgen.errors import ParameterError
-from modelgen.frequency import closed_loop
-from modelgen.randomroad import (ISO_CLASSES, RANDOM_ROAD_OUTPUTS, pade_delay, random_road_profile, random_road_rms,
+from modelgen.linear.frequency import closed_loop
+from modelgen.linear.randomroad import (ISO_CLASSES, RANDOM_ROAD_OUTPUTS, pade_delay, random_road_profile, random_road_rms,
                                  rate_intensity, rms_by_class, simulate_random_road, spectral_rms)
-from modelgen.vehicles import vehicle
+from modelgen.thesis.vehicles import vehicle
 
 SPEED = 24.59
 OUTPUTS = tuple(RANDOM_ROAD_OUTPUTS)

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from modelgen import report
+from modelgen.report import document as report
 from modelgen.errors import ParameterError
 
 
@@ -47,7 +47,7 @@ def test_report_has_every_part(built):
     images = re.findall(r'<img src="([^"]+)"', page)
     for src in images:
         assert (out / src).stat().st_size > 5000, src
-    from modelgen.figures import THESIS_FIGURES
+    from modelgen.report.figures import THESIS_FIGURES
     drawn = {Path(s).stem.removeprefix("fig_").replace("_", ".") for s in images}
     assert set(THESIS_FIGURES) == drawn, sorted(set(THESIS_FIGURES) ^ drawn)   # every figure the thesis lists
     assert "class=\"miss\"" in page          # entries beyond tolerance are highlighted

@@ -3,13 +3,13 @@
 import numpy as np
 import pytest
 
-from modelgen import thesis
+from modelgen.thesis import transcription as thesis
 from modelgen.errors import ParameterError
-from modelgen.linsim import check_simulation_grid, simulate_linear
-from modelgen.metrics import table_entries
-from modelgen.roadfit import FITTED, fit_road, road_case, vehicle1_targets
-from modelgen.roads import SlantedBump, Step
-from modelgen.vehicles import vehicle
+from modelgen.simulation.linear import check_simulation_grid, simulate_linear
+from modelgen.thesis.metrics import table_entries
+from modelgen.thesis.roadfit import FITTED, fit_road, road_case, vehicle1_targets
+from modelgen.simulation.roads import SlantedBump, Step
+from modelgen.thesis.vehicles import vehicle
 
 
 def test_the_fit_uses_vehicle_1s_columns_only():

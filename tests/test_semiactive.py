@@ -7,14 +7,14 @@ import pytest
 
 from _codegen_support import HAVE_COMPILER
 from modelgen.errors import ParameterError
-from modelgen.metrics import QUANTITIES, table_entries, total_cost, improvement
+from modelgen.thesis.metrics import QUANTITIES, table_entries, total_cost, improvement
 from modelgen.parameters import APPENDIX_A
-from modelgen.roadfit import road_case
-from modelgen.semiactive import ACTIVE_DAMPER_LAWS, C_LOW, C_LOW_SENSITIVITY
-from modelgen.simulate import simulate
-from modelgen.study import ACTIVE_DAMPER_ALTERNATIVES, tolerance
-from modelgen.vehicles import SEMIACTIVE_DT, semiactive_vehicle, vehicle
-from modelgen import thesis
+from modelgen.thesis.roadfit import road_case
+from modelgen.symbolic.semiactive import ACTIVE_DAMPER_LAWS, C_LOW, C_LOW_SENSITIVITY
+from modelgen.simulation.simulate import simulate
+from modelgen.thesis.study import ACTIVE_DAMPER_ALTERNATIVES, tolerance
+from modelgen.thesis.vehicles import SEMIACTIVE_DT, semiactive_vehicle, vehicle
+from modelgen.thesis import transcription as thesis
 
 pytestmark = [pytest.mark.compiler,
               pytest.mark.skipif(not HAVE_COMPILER, reason="no C compiler found (install gcc; CI has one)")]

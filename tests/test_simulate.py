@@ -7,12 +7,12 @@ import pytest
 
 from _codegen_support import needs_compiler
 from _numerics import central_jacobian
-from modelgen.controllers import LinearController
+from modelgen.linear.controllers import LinearController
 from modelgen.errors import ParameterError, ShapeError, SimulationError
-from modelgen.roads import SampledRoad, SlantedBump, Step
-from modelgen.semiactive import onoff_vehicle
-from modelgen.simulate import load, numpy_model, simulate, simulate_batch, summary
-from modelgen.vehicle import vehicle7dof
+from modelgen.simulation.roads import SampledRoad, SlantedBump, Step
+from modelgen.symbolic.semiactive import onoff_vehicle
+from modelgen.simulation.simulate import load, numpy_model, simulate, simulate_batch, summary
+from modelgen.symbolic.vehicle7dof import vehicle7dof
 
 pytestmark = []
 BUMP = SlantedBump(height=0.05, lr_delay=0.02)

@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 from _codegen_support import needs_compiler
 
-from modelgen import actuators as act
-from modelgen import sweeps as sw
+from modelgen.linear import actuators as act
+from modelgen.thesis import sweeps as sw
 from modelgen.errors import ParameterError
-from modelgen.frequency import closed_loop_matrices
-from modelgen.linsim import stable_substeps
-from modelgen.roadfit import road_case
-from modelgen.vehicles import vehicle
+from modelgen.linear.frequency import closed_loop_matrices
+from modelgen.simulation.linear import stable_substeps
+from modelgen.thesis.roadfit import road_case
+from modelgen.thesis.vehicles import vehicle
 
 TAU_POINTS = (0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
 OMEGA_POINTS = (0.5, 1.0, 2.0, 5.0, 10.0, 20.0)
@@ -72,7 +72,7 @@ def test_folded_controller_trajectories_match_closed_loop_with_actuators():
 @needs_compiler
 def test_compiled_run_of_folded_controller_matches_the_linear_loop():
     """The sweep's path (compiled 7-DOF model, exact kinematics, RK4 1 ms) against the linear loop."""
-    from modelgen.simulate import simulate
+    from modelgen.simulation.simulate import simulate
     v4 = vehicle(4, "thesis")
     d = v4.design
     a = act.second_order_actuator(2 * np.pi * 2.0, 1.0)
@@ -112,7 +112,7 @@ def test_sweep_does_not_depend_on_the_step(omega_sweep):
 @needs_compiler
 def test_ideal_reference_is_vehicle_4_of_the_linear_study(tau_sweep):
     """The compiled (exact-kinematics) vehicle 4 against the linear study's simulation of Table 4.3."""
-    from modelgen.metrics import table_entries
+    from modelgen.thesis.metrics import table_entries
     case = road_case("bump")
     lin = table_entries(case.simulate(vehicle(4, "thesis")), vehicle(4, "thesis").params)
     for q in ("J1", "J2", "J3", "J4"):
@@ -190,7 +190,7 @@ def test_bad_input_is_refused(call, message):
 
 def test_figure_loops_are_stable_and_bracket_vehicle_4():
     """Figures 5.2-5.9: tau_h = 0.01 s and 10 Hz are close to vehicle 4, 1 s and 0.5 Hz far from it."""
-    from modelgen import frequency as fr
+    from modelgen.linear import frequency as fr
     f = np.linspace(0.5, 15.0, 60)
     ref = np.abs(fr.closed_loop(vehicle(4, "thesis")).height_response(f))[0, 0]
     for number in sw.FREQUENCY_FIGURES:
@@ -204,7 +204,7 @@ def test_figure_loops_are_stable_and_bracket_vehicle_4():
 
 @needs_compiler
 def test_figures_are_drawn(tmp_path, tau_sweep, omega_sweep):
-    from modelgen import figures
+    from modelgen.report import figures
     paths = sw.draw_sweep_figures(tmp_path, {"tau": tau_sweep, "omega": omega_sweep})
     assert sorted(paths) == ["5.10", "5.11", "5.5", "5.6"]
     for p in paths.values():

@@ -7,10 +7,10 @@ import json
 import pytest
 
 from _codegen_support import HAVE_COMPILER
-from modelgen import thesis
+from modelgen.thesis import transcription as thesis
 from modelgen.cli import main
 from modelgen.commands.tables import RECOMMENDED_GAINS
-from modelgen.study import CHAPTER6_TABLES, OUTSIDE_TOLERANCE_CHAPTER6, chapter7, table_records
+from modelgen.thesis.study import CHAPTER6_TABLES, OUTSIDE_TOLERANCE_CHAPTER6, chapter7, table_records
 
 pytestmark = [pytest.mark.compiler,
               pytest.mark.skipif(not HAVE_COMPILER, reason="no C compiler found (install gcc; CI has one)")]
@@ -93,7 +93,7 @@ def test_tables_command_refuses_vehicle_9(capsys):
 
 def test_vehicle_8_bump_peaks_match_section_6_2():
     """Section 6.2: peak bounce reduced 17.3%, roll 36.2%, pitch 32.7% on the bump (predictions, not fits)."""
-    from modelgen.study import response_reductions
+    from modelgen.thesis.study import response_reductions
     recs = {(r["measure"], r["motion"]): r for r in response_reductions("thesis", None, (8,)) if r["road"] == "bump"}
     for motion, points in (("bounce", 1.0), ("roll", 1.0), ("pitch", 4.0)):
         r = recs["peak", motion]

@@ -1,6 +1,6 @@
-"""A second, independent reading of the thesis text, checked against modelgen.thesis entry by entry.
+"""A second, independent reading of the thesis text, checked against modelgen.thesis.transcription entry by entry.
 
-The transcription in :mod:`modelgen.thesis` was typed by hand. This file reads
+The transcription in :mod:`modelgen.thesis.transcription` was typed by hand. This file reads
 the same numbers straight from the thesis text by another route: a small
 LaTeX-to-sympy converter for the Appendix C matrices, a number scanner for
 Appendix A, Appendix B and the tables, and regular expressions for the
@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from modelgen import thesis
+from modelgen.thesis import transcription as thesis
 from modelgen.parameters import APPENDIX_A as CATALOGUE
 
 

@@ -6,10 +6,10 @@ import sympy as sp
 from hypothesis import given, settings, strategies as st
 
 from _numerics import central_jacobian
-from modelgen.crosscheck import stated_frequencies
-from modelgen.modes import MODE_NAMES, vehicle_modes
+from modelgen.thesis.crosscheck import stated_frequencies
+from modelgen.symbolic.modes import MODE_NAMES, vehicle_modes
 from modelgen.parameters import APPENDIX_A, ParameterSet
-from modelgen.vehicle import CORNERS, REGULATOR_STATES, TRACKING_STATES, Vehicle7DOF, vehicle7dof
+from modelgen.symbolic.vehicle7dof import CORNERS, REGULATOR_STATES, TRACKING_STATES, Vehicle7DOF, vehicle7dof
 
 
 @pytest.fixture(scope="module")
@@ -85,7 +85,7 @@ def test_energy_balance(vehicle):
     corner heights; this checks that the generalised forces are consistent
     with the kinematics (virtual work) in the nonlinear model.
     """
-    from modelgen import vehicle as vmod
+    from modelgen.symbolic import vehicle7dof as vmod
     P = {n: APPENDIX_A.symbol(n) for n in APPENDIX_A}
     s = {str(v): v for v in TRACKING_STATES}
     kinetic = (P["I_x"] * s["phid"] ** 2 + P["I_y"] * s["thd"] ** 2 + P["M_s"] * s["zd"] ** 2) / 2

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from modelgen.controllers import LinearController
+from modelgen.linear.controllers import LinearController
 from modelgen.errors import ParameterError, SimulationError
-from modelgen.linsim import rk4_step_matrices, simulate_linear, stable_substeps
-from modelgen.metrics import cost_integrals, table_entries
-from modelgen.roads import SlantedBump
-from modelgen.vehicles import parse_vehicles, vehicle
+from modelgen.simulation.linear import rk4_step_matrices, simulate_linear, stable_substeps
+from modelgen.thesis.metrics import cost_integrals, table_entries
+from modelgen.simulation.roads import SlantedBump
+from modelgen.thesis.vehicles import parse_vehicles, vehicle
 
 from _codegen_support import needs_compiler
 
@@ -145,7 +145,7 @@ def test_blow_up_is_reported_with_time_and_state():
 def test_compiled_simulator_runs_the_same_vehicles(number):
     """The compiled C simulator of the nonlinear model runs the same LinearController objects; on a
     small bump (1 mm) the nonlinear kinematics are negligible and the two paths must agree."""
-    from modelgen.simulate import load
+    from modelgen.simulation.simulate import load
     v = vehicle(number, "thesis")
     road = SlantedBump(height=0.001, length=9.0, lr_delay=0.37)
     compiled = load(verbose=False).simulate(road, 3.0, 0.0005, method="rk4", controller=v.controller)

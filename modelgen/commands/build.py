@@ -5,7 +5,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .. import build as _build
+from ..codegen import build as _build
 from ..errors import BuildError
 
 NAME = "build"

@@ -5,7 +5,7 @@ from __future__ import annotations
 import textwrap
 
 from ..cli import emit_json
-from ..crosscheck import MATRICES, crosscheck
+from ..thesis.crosscheck import MATRICES, crosscheck
 
 NAME = "crosscheck"
 HELP = "compare the derived matrices with the thesis's printed ones and explain every difference"

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..cli import emit_json
-from ..control import design
-from ..gaincompare import KE_TOLERANCE, compare_gains
+from ..linear.control import design
+from ..thesis.gaincompare import KE_TOLERANCE, compare_gains
 from ._common import add_format_argument, add_params_argument, load_params
 
 NAME = "gains"

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..cli import emit_json
-from ..vehicle import MEASUREMENTS, vehicle7dof
+from ..symbolic.vehicle7dof import MEASUREMENTS, vehicle7dof
 from ._common import add_format_argument, add_params_argument, load_params
 
 NAME = "matrices"

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..report import build_report
+from ..report.document import build_report
 
 NAME = "reproduce"
 HELP = "run the whole study and write the reproduction report (HTML with PNG figures, and Markdown)"

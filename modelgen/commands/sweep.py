@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ..cli import emit_json
-from ..sweeps import DEFAULT_POINTS, QUANTITIES, SWEEPS, run_sweep
+from ..thesis.sweeps import DEFAULT_POINTS, QUANTITIES, SWEEPS, run_sweep
 
 NAME = "sweep"
 HELP = ("sweep vehicle 4's actuator over the slanted bump: first-order tau_h 0.01-1 s ('tau') or second-order "

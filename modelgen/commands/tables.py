@@ -5,9 +5,9 @@ from __future__ import annotations
 import math
 
 from ..cli import emit_json
-from ..roadfit import FITTED
-from ..study import CHAPTER6_TABLES, STUDY_TABLES, chapter7, response_reductions, table_records
-from ..vehicles import (ACTIVE_DAMPER_FEEDBACK, ALL_VEHICLES, GAIN_SOURCES, LINEAR_VEHICLES, SEMIACTIVE_DT,
+from ..thesis.roadfit import FITTED
+from ..thesis.study import CHAPTER6_TABLES, STUDY_TABLES, chapter7, response_reductions, table_records
+from ..thesis.vehicles import (ACTIVE_DAMPER_FEEDBACK, ALL_VEHICLES, GAIN_SOURCES, LINEAR_VEHICLES, SEMIACTIVE_DT,
                         check_gain_source, parse_vehicles)
 from ._common import add_format_argument, add_params_argument, load_params
 

@@ -1,0 +1,337 @@
+"""C code generation: sympy expressions -> common subexpressions -> C statements -> jinja2 templates."""
+
+from __future__ import annotations
+
+import json
+import re
+import textwrap
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import jinja2
+import sympy as sp
+from sympy.printing.c import C99CodePrinter
+from sympy.printing.precedence import PRECEDENCE
+
+from ..symbolic.model import TIME, Model
+
+__all__ = [
+    "REPO_ROOT",
+    "TEMPLATES",
+    "CPrinter",
+    "CodeBlock",
+    "CModel",
+    "cse_block",
+    "describe",
+    "render",
+    "template_environment",
+    "count_flops",
+    "function_body",
+    "road_state_indices",
+    "state_jacobian",
+]
+
+#: The repository root (the package is installed editable; templates live beside it).
+REPO_ROOT = Path(__file__).resolve().parents[2]
+#: Where the jinja2 templates of the generated C live.
+TEMPLATES = REPO_ROOT / "templates"
+
+# Templates rendered for every model, and the file each becomes ({name} is the model name).
+_FILES = (
+    ("model.h.j2", "{name}.h"),
+    ("model.c.j2", "{name}_model.c"),
+    ("simulate.c.j2", "{name}_simulate.c"),
+    ("meta.json.j2", "{name}.json"),
+)
+
+_C_IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+
+class CPrinter(C99CodePrinter):
+    """C99 printer that names model symbols by their array slots and prints every construct inline.
+
+    * symbols print as the array element holding them (``x[3]``, ``p[12]``);
+    * small integer powers become products (``x*x``) and ``x**-1`` a
+      division, so the generated C has no ``pow`` where none is needed and
+      its floating-point operations can be counted;
+    * ``Piecewise`` becomes a nested conditional expression, with ``NAN``
+      where no condition holds (what numpy's ``lambdify`` gives too);
+    * ``sign``, ``Abs``, ``sqrt``, ``Max`` and ``Min`` use ``math.h``.
+    """
+
+    def __init__(self, names: dict):
+        super().__init__({"strict": True})
+        self._slot = dict(names)
+
+    def _print_Symbol(self, expr):
+        if expr in self._slot:
+            return self._slot[expr]
+        return super()._print_Symbol(expr)
+
+    def _print_Pow(self, expr):
+        base, exp = expr.as_base_exp()
+        b = self.parenthesize(base, PRECEDENCE["Pow"])
+        if exp.is_Integer and 2 <= exp <= 4:
+            return "(" + "*".join([b] * int(exp)) + ")"
+        if exp == -1:
+            return f"(1.0/{b})"
+        if exp.is_Integer and -4 <= exp <= -2:
+            return "(1.0/(" + "*".join([b] * int(-exp)) + "))"
+        if exp == sp.Rational(1, 2):
+            return f"sqrt({self._print(base)})"
+        if exp == -sp.Rational(1, 2):
+            return f"(1.0/sqrt({self._print(base)}))"
+        return f"pow({self._print(base)}, {self._print(sp.Float(exp))})"
+
+    def _print_Piecewise(self, expr):
+        text = "NAN"
+        for value, cond in reversed(expr.args):
+            if cond == sp.true:
+                text = f"({self._print(value)})"
+            else:
+                text = f"(({self._print(cond)}) ? ({self._print(value)}) : {text})"
+        return text
+
+    def _print_sign(self, expr):
+        a = self._print(expr.args[0])
+        return f"((double)(({a} > 0) - ({a} < 0)))"
+
+    def _print_Rational(self, expr):
+        return f"({expr.p}.0/{expr.q}.0)"
+
+
+@dataclass(frozen=True)
+class CodeBlock:
+    """C statements computing ``target[i]`` for a list of expressions, after CSE.
+
+    ``temporaries`` are ``(name, C expression)`` in evaluation order;
+    ``assignments`` are ``(index, C expression)`` for the non-zero entries
+    (the target is zeroed first when ``zero_fill`` is set).
+    """
+
+    temporaries: tuple
+    assignments: tuple
+    size: int
+    zero_fill: bool = False
+
+    def lines(self, target: str) -> list[str]:
+        out = [f"const double {name} = {code};" for name, code in self.temporaries]
+        if self.zero_fill:
+            out.append(f"memset({target}, 0, {self.size} * sizeof(double));")
+        out += [f"{target}[{i}] = {code};" for i, code in self.assignments]
+        return out
+
+
+def cse_block(exprs, names: dict, *, skip_zeros=False, prefix="tmp") -> CodeBlock:
+    """Common-subexpression elimination of ``exprs`` and printing to C.
+
+    Parameters
+    ----------
+    exprs : sequence of sympy.Expr
+    names : dict of sympy.Symbol to str
+        The C text of every free symbol (``{phi: "x[2]"}``).
+    skip_zeros : bool
+        Leave out entries that are identically zero (and zero the target first).
+    prefix : str
+        Prefix of the temporaries' names.
+
+    Raises
+    ------
+    ValueError
+        If an expression has a symbol ``names`` does not map; the message lists them.
+    """
+    exprs = [sp.sympify(e) for e in exprs]
+    missing = set().union(set(), *(e.free_symbols for e in exprs)) - set(names)
+    if missing:
+        raise ValueError(f"symbols without a C slot: {sorted(map(str, missing))}")
+    keep = [i for i, e in enumerate(exprs) if not (skip_zeros and e == 0)]
+    temps, reduced = sp.cse([exprs[i] for i in keep], symbols=sp.numbered_symbols(prefix, real=True),
+                            order="canonical")
+    slots = dict(names)
+    slots.update({sym: str(sym) for sym, _ in temps})
+    printer = CPrinter(slots)
+    temporaries = tuple((str(sym), printer.doprint(value)) for sym, value in temps)
+    assignments = tuple((i, printer.doprint(e)) for i, e in zip(keep, reduced))
+    return CodeBlock(temporaries, assignments, len(exprs), zero_fill=skip_zeros)
+
+
+def state_jacobian(model: Model) -> sp.Matrix:
+    """``df/dx`` of the model, with the Dirac deltas of ``sign`` and ``Heaviside`` taken as zero.
+
+    A numerical Jacobian is wanted away from the switching surfaces, where
+    the derivative of ``sign(x)`` is zero; its delta at ``x = 0`` has no
+    finite value to print.
+    """
+    jac = model.rhs.jacobian(list(model.states))
+    return jac.replace(sp.DiracDelta, lambda *args: sp.S.Zero)
+
+
+def road_state_indices(model: Model) -> tuple:
+    """For each road input, the index of the state whose derivative it is (``-1`` if none).
+
+    The simulators set these states to the road heights they evaluate
+    instead of integrating the road velocity (an integrated road height
+    drifts: after a bump it does not return exactly to zero).
+    """
+    out = []
+    for w in model.road_inputs:
+        hits = [i for i, f in enumerate(model.rhs) if f == w]
+        out.append(hits[0] if len(hits) == 1 else -1)
+    return tuple(out)
+
+
+def _symbol_slots(model: Model) -> dict:
+    slots = {TIME: "t"}
+    for array, symbols in (("x", model.states), ("u", model.inputs), ("w", model.road_inputs),
+                           ("p", model.parameters)):
+        slots.update({s: f"{array}[{i}]" for i, s in enumerate(symbols)})
+    return slots
+
+
+def _wrap(prefix: str, names, width=96) -> list[str]:
+    text = prefix + ", ".join(names) if names else prefix + "(none)"
+    return textwrap.wrap(text, width, subsequent_indent=" " * 8, break_on_hyphens=False) or [prefix]
+
+
+@dataclass
+class CModel:
+    """Everything the templates need to emit one model (see :func:`describe`)."""
+
+    name: str
+    description: str
+    states: tuple
+    inputs: tuple
+    road_inputs: tuple
+    parameters: tuple
+    defaults: tuple
+    outputs: tuple
+    road_states: tuple
+    rhs: CodeBlock
+    jacobian: CodeBlock
+    output_block: CodeBlock
+    comments: dict = field(default_factory=dict)
+
+    @property
+    def rhs_flops(self) -> dict:
+        """Operations of one right-hand-side evaluation, counted from the C it prints as."""
+        return count_flops("\n".join(self.rhs.lines("dx")))
+
+    @property
+    def prefix(self):
+        return self.name
+
+    @property
+    def macro(self):
+        return self.name.upper()
+
+
+def describe(model: Model) -> CModel:
+    """Collect the symbol orders and the CSE'd C code of ``model``'s right-hand side, Jacobian and outputs.
+
+    Raises
+    ------
+    ValueError
+        If the model name is not a C identifier, or an expression uses a
+        symbol that is not a state, input, road input, parameter or time
+        (checked before any C is written; the message lists the symbols).
+    """
+    if not _C_IDENTIFIER.match(model.name):
+        raise ValueError(f"model name {model.name!r} is not a C identifier")
+    slots = _symbol_slots(model)
+    outputs = model.outputs
+    rhs = cse_block(list(model.rhs), slots)
+    jac = cse_block(list(state_jacobian(model)), slots, skip_zeros=True)
+    out = cse_block(list(outputs.values()), slots)
+    n = len(model.states)
+    comments = {
+        "t": ["t: time, s"],
+        "x": _wrap(f"x[{n}]: ", model.state_names),
+        "dx": [f"dx[{n}]: time derivatives of x, in the order of x"],
+        "u": _wrap(f"u[{len(model.inputs)}]: ", model.input_names),
+        "w": _wrap(f"w[{len(model.road_inputs)}]: ", model.road_input_names),
+        "p": _wrap(f"p[{len(model.parameters)}]: ", [str(s) for s in model.parameters]),
+        "jac": [f"jac[{n}*{n}]: row-major, jac[i*{n} + j] = d dx[i] / d x[j]"],
+        "out": _wrap(f"out[{len(outputs)}]: ", list(outputs)),
+    }
+    defaults = tuple(float(model.catalogue[str(s)].value) for s in model.parameters)
+    return CModel(model.name, model.description, model.state_names, model.input_names,
+                  model.road_input_names, tuple(str(s) for s in model.parameters), defaults,
+                  tuple(outputs), road_state_indices(model), rhs, jac, out, comments)
+
+
+def template_environment(templates: Path | str = TEMPLATES) -> jinja2.Environment:
+    """The jinja2 environment every generated file is rendered with (strict, trimmed, deterministic)."""
+    env = jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(templates)),
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+        autoescape=False,
+    )
+    env.filters["tojson"] = lambda v: json.dumps(v)
+    env.filters["cdouble"] = lambda v: repr(float(v))
+    return env
+
+
+def render(model: Model | CModel, templates: Path | str = TEMPLATES) -> dict[str, str]:
+    """Render every template for ``model``: ``{file name: text}``, byte-for-byte deterministic."""
+    cm = model if isinstance(model, CModel) else describe(model)
+    env = template_environment(templates)
+    files = {}
+    for template, target in _FILES:
+        files[target.format(name=cm.name)] = env.get_template(template).render(
+            m=cm, template=f"templates/{template}", file=target.format(name=cm.name))
+    return files
+
+
+def function_body(source: str, function: str) -> str:
+    start = source.index(f"void {function}(")
+    open_brace = source.index("{", start)
+    depth, i = 0, open_brace
+    while True:
+        if source[i] == "{":
+            depth += 1
+        elif source[i] == "}":
+            depth -= 1
+            if depth == 0:
+                return source[open_brace + 1:i]
+        i += 1
+
+
+_TOKEN = re.compile(r"\d+\.?\d*(?:[eE][+-]?\d+)?|\.\d+(?:[eE][+-]?\d+)?|[A-Za-z_]\w*|==|!=|<=|>=|&&|\|\||\S")
+_MATH = {"sin", "cos", "tan", "exp", "log", "sqrt", "pow", "fabs", "fmax", "fmin", "atan2", "asin", "acos",
+         "atan", "sinh", "cosh", "tanh"}
+
+
+def count_flops(c_code: str) -> dict:
+    """Floating-point operations in a piece of generated C, counted from its tokens.
+
+    Returns ``{"add": ..., "mul": ..., "div": ..., "flops": add+mul+div,
+    "calls": {name: n}, "compare": n}``; a subtraction counts as an add, a
+    unary minus is not counted (it is a sign flip), and calls of ``math.h``
+    functions are listed apart rather than weighted.
+    """
+    code = re.sub(r"/\*.*?\*/", " ", c_code, flags=re.S)
+    code = re.sub(r"//[^\n]*", " ", code)
+    tokens = _TOKEN.findall(code)
+    add = mul = div = compare = 0
+    calls: dict = {}
+    operand_end = False  # whether the previous token ends an operand
+    for i, tok in enumerate(tokens):
+        if tok in ("+", "-"):
+            add += operand_end
+        elif tok == "*":
+            # 'double *x' never occurs inside generated bodies; '*' is always a product here
+            mul += 1
+        elif tok == "/":
+            div += 1
+        elif tok in ("<", ">", "<=", ">=", "==", "!="):
+            compare += 1
+        elif tok in _MATH and i + 1 < len(tokens) and tokens[i + 1] == "(":
+            calls[tok] = calls.get(tok, 0) + 1
+        operand_end = bool(re.match(r"[\w.]", tok)) or tok in (")", "]")
+        if tok in _MATH or tok in ("double", "const", "return", "sizeof"):
+            operand_end = False
+    return {"add": add, "mul": mul, "div": div, "flops": add + mul + div, "compare": compare,
+            "calls": dict(sorted(calls.items()))}

@@ -1,0 +1,94 @@
+"""Linear controllers in one form, so every simulator (numpy or generated C) runs them the same way."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..symbolic.model import check_shape
+
+__all__ = ["LinearController"]
+
+
+@dataclass(frozen=True, eq=False)
+class LinearController:
+    """A linear dynamic output feedback on the model state ``x``.
+
+    ``y = M x``, ``xc' = Ac xc + Bc y``, ``u = -(Cc xc + Dc y)``.
+
+    Full-state feedback of the regulator state (eq 3.24) is ``M = D``,
+    ``Dc = K_r`` with no controller states; the observer of eq 4.19 is
+    ``M = C D[:14]`` (the measurements of eq 4.34 from the true state),
+    ``Ac = A - K_e C - B K_r``, ``Bc = K_e``, ``Cc = K_r``, ``Dc = 0``, its
+    states being the reconstructed regulator state ``x_hat``.
+
+    Attributes
+    ----------
+    M : ndarray (ny, nx)
+    Dc : ndarray (nu, ny)
+    Ac : ndarray (nc, nc)
+    Bc : ndarray (nc, ny)
+    Cc : ndarray (nu, nc)
+    state_names : tuple of str
+        Names of the controller states (``nc`` of them).
+    """
+
+    M: np.ndarray
+    Dc: np.ndarray
+    Ac: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    Bc: np.ndarray = None
+    Cc: np.ndarray = None
+    state_names: tuple = ()
+
+    def __post_init__(self):
+        M = check_shape("M", self.M, (None, None))
+        ny = M.shape[0]
+        Dc = check_shape("Dc", self.Dc, (None, ny))
+        nu = Dc.shape[0]
+        Ac = check_shape("Ac", self.Ac, (None, None))
+        nc = Ac.shape[0]
+        Ac = check_shape("Ac", Ac, (nc, nc))
+        Bc = check_shape("Bc", np.zeros((nc, ny)) if self.Bc is None else self.Bc, (nc, ny))
+        Cc = check_shape("Cc", np.zeros((nu, nc)) if self.Cc is None else self.Cc, (nu, nc))
+        names = tuple(self.state_names) or tuple(f"xc{i + 1}" for i in range(nc))
+        if len(names) != nc:
+            raise ValueError(f"`state_names` has {len(names)} names for {nc} controller states")
+        for name, arr in (("M", M), ("Dc", Dc), ("Ac", Ac), ("Bc", Bc), ("Cc", Cc)):
+            if not np.all(np.isfinite(arr)):
+                raise ValueError(f"all entries of `{name}` must be finite")
+            object.__setattr__(self, name, np.ascontiguousarray(arr, dtype=float))
+        object.__setattr__(self, "state_names", names)
+
+    @property
+    def n_states(self) -> int:
+        return self.Ac.shape[0]
+
+    @property
+    def n_inputs(self) -> int:
+        return self.Dc.shape[0]
+
+    @property
+    def n_measurements(self) -> int:
+        return self.M.shape[0]
+
+    @classmethod
+    def state_feedback(cls, K, M=None):
+        """``u = -K M x`` (``M`` the identity by default)."""
+        K = np.asarray(K, dtype=float)
+        return cls(M=np.eye(K.shape[1]) if M is None else M, Dc=K)
+
+    @classmethod
+    def observer(cls, A, B, C, K_e, K_r, M, state_names=()):
+        """The observer-based controller of eqs 4.18-4.19 measuring ``y = M x``."""
+        A, B, C, K_e, K_r = (np.asarray(v, dtype=float) for v in (A, B, C, K_e, K_r))
+        return cls(M=M, Dc=np.zeros((K_r.shape[0], C.shape[0])), Ac=A - K_e @ C - B @ K_r,
+                   Bc=K_e, Cc=K_r, state_names=state_names)
+
+    def control(self, x, xc) -> np.ndarray:
+        """``u`` for model state ``x`` and controller state ``xc``."""
+        return -(self.Cc @ xc + self.Dc @ (self.M @ x))
+
+    def derivative(self, x, xc) -> np.ndarray:
+        """``xc'`` for model state ``x`` and controller state ``xc``."""
+        return self.Ac @ xc + self.Bc @ (self.M @ x)

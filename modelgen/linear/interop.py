@@ -1,0 +1,59 @@
+"""Conversion of the linear closed-loop vehicles to python-control state-space objects."""
+
+from __future__ import annotations
+
+from ..errors import ParameterError
+from .frequency import BODY_OUTPUTS, ClosedLoop, closed_loop
+
+__all__ = ["to_statespace"]
+
+_INPUT_FORMS = ("rate", "height")
+
+
+def to_statespace(loop_or_vehicle, outputs=BODY_OUTPUTS, inputs: str = "height", name: str | None = None):
+    """A ``control.StateSpace`` of a closed-loop vehicle, with named states, inputs and outputs.
+
+    Parameters
+    ----------
+    loop_or_vehicle : ClosedLoop, modelgen.thesis.vehicles.Vehicle or Model
+        A loop from :func:`modelgen.linear.frequency.closed_loop`, or anything that
+        function accepts (then built with ``outputs``).
+    outputs : sequence of str
+        Outputs when a loop has to be built (ignored for a ClosedLoop).
+    inputs : {'height', 'rate'}
+        ``'height'``: the road heights under the tyres are the inputs
+        (``z_lf`` ...), the road states removed; its frequency response is
+        ``H'(jw)`` of eq 3.51. ``'rate'``: the tracking form of eq 3.52 with
+        the road height rates (``zd_lf`` ...) as inputs and the road heights as
+        (marginal, integrating) states; its frequency response is ``H(jw)``.
+    name : str, optional
+        The system's name (the loop's name by default).
+
+    Returns
+    -------
+    control.StateSpace
+        ``sys.input_labels``, ``sys.output_labels`` and ``sys.state_labels``
+        carry the names, so ``sys['z', 'z_lf']`` and
+        ``control.frequency_response(sys, omega)`` work as usual.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown input form.
+    ImportError
+        If python-control (``pip install control``, >= 0.10) is missing.
+    """
+    import control
+
+    if inputs not in _INPUT_FORMS:
+        raise ParameterError(f"unknown input form {inputs!r}: use one of {', '.join(_INPUT_FORMS)}")
+    loop = loop_or_vehicle if isinstance(loop_or_vehicle, ClosedLoop) else closed_loop(loop_or_vehicle,
+                                                                                         outputs=outputs)
+    sysname = name or (loop.name or "vehicle").replace(" ", "_")
+    if inputs == "rate":
+        return control.ss(loop.A, loop.B, loop.C, loop.D, inputs=list(loop.input_names),
+                          outputs=list(loop.output_names), states=list(loop.state_names), name=sysname)
+    A, B, C, D, states = loop.height_input_form()
+    heights = [loop.state_names[i] for i in loop.road_states]
+    return control.ss(A, B, C, D, inputs=heights, outputs=list(loop.output_names), states=list(states),
+                      name=sysname)

@@ -1,0 +1,318 @@
+"""The figures of the thesis drawn with matplotlib (headless): frequency-response families, time histories, sweeps."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ParameterError
+
+__all__ = [
+    "FIGURE_KINDS",
+    "STATED_MODES_HZ",
+    "THESIS_FIGURES",
+    "draw",
+    "frequency_response_figure",
+    "time_history_figure",
+    "sweep_figure",
+    "thesis_figure",
+]
+
+#: The natural frequencies the thesis states in section 3.3, Hz, with the label drawn for each.
+STATED_MODES_HZ = {"pitch": 0.91, "roll": 1.31, "bounce": 1.38, "front hop": 6.46, "rear hop": 8.71}
+
+
+def _wrap(title, width=80):
+    """Titles wrapped to the figure's width, keeping the line breaks they already have."""
+    import textwrap
+    return "\n".join(textwrap.fill(line, width) for line in str(title).splitlines())
+
+
+def _pyplot():
+    import matplotlib
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _output_path(path) -> Path:
+    if path is None or str(path) == "":
+        raise ParameterError("`path` is required: the PNG file to write")
+    p = Path(path)
+    if p.suffix.lower() != ".png":
+        raise ParameterError(f"`path` must name a .png file (got {str(p)!r})")
+    folder = p.parent if str(p.parent) else Path(".")
+    if not folder.is_dir():
+        raise ParameterError(f"the folder of `path` does not exist: {str(folder)!r}")
+    if not os.access(folder, os.W_OK):
+        raise ParameterError(f"the folder of `path` cannot be written: {str(folder)!r}")
+    return p
+
+
+def _curves(name, curves, n=None):
+    if not curves:
+        raise ParameterError(f"`{name}` is empty: give at least one labelled curve")
+    out = {}
+    for label, y in dict(curves).items():
+        arr = np.asarray(y, dtype=float)
+        if arr.ndim != 1 or (n is not None and arr.size != n):
+            raise ParameterError(f"curve {label!r} of `{name}` must be 1-D with {n} points (got shape {arr.shape})")
+        out[str(label)] = arr
+    return out
+
+
+def _axis(name, x):
+    arr = np.asarray(x, dtype=float)
+    if arr.ndim != 1 or arr.size < 2:
+        raise ParameterError(f"`{name}` must be a 1-D array of at least two points")
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(f"all entries of `{name}` must be finite")
+    return arr
+
+
+def _save(fig, path, plt):
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _mark_modes(ax, f, modes):
+    """Thin dashed lines at the modal frequencies, labelled along them; near ones share a label."""
+    inside = sorted((fm, name) for name, fm in dict(modes or {}).items() if f[0] <= fm <= f[-1])
+    groups = []
+    for fm, name in inside:
+        if groups and fm / groups[-1][-1][0] < 1.08:
+            groups[-1].append((fm, name))
+        else:
+            groups.append([(fm, name)])
+    for g in groups:
+        for fm, _ in g:
+            ax.axvline(fm, color="0.55", lw=0.7, ls="--", zorder=0)
+        label = ", ".join(f"{name} {fm:g} Hz" for fm, name in g)
+        ax.text(g[-1][0] * 1.015, 0.02, label, rotation=90, va="bottom", ha="left", fontsize=7, color="0.3",
+                transform=ax.get_xaxis_transform(),
+                bbox={"boxstyle": "square,pad=0.1", "fc": "white", "ec": "none", "alpha": 0.7})
+
+
+def frequency_response_figure(frequencies, curves, path, *, title="", ylabel="|H'| (m/m)",
+                              modes=STATED_MODES_HZ, logy=True, legend_title="rear lag"):
+    """Magnitude against frequency for a family of phase angles (Figures 3.3-3.8, 4.1-4.3, 4.10-4.12, 5.2-5.9).
+
+    Parameters
+    ----------
+    frequencies : array_like
+        Hz (0.1-20 Hz in the thesis's figures), drawn on a log axis.
+    curves : mapping of str to array_like
+        Legend label (``"σ = 90°"``) to magnitude at each frequency.
+    path : str or Path
+        The PNG to write.
+    title, ylabel : str
+        ``ylabel`` carries the unit (``"|H'| (rad/m)"``).
+    modes : mapping of str to float, optional
+        Frequencies (Hz) marked with thin vertical lines and labelled: the
+        stated modal frequencies by default; ``{}`` for none.
+    logy : bool
+        Log magnitude axis (the responses span decades).
+    legend_title : str
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    plt = _pyplot()
+    path = _output_path(path)
+    f = _axis("frequencies", frequencies)
+    curves = _curves("curves", curves, f.size)
+    fig, ax = plt.subplots(figsize=(7.2, 4.6))
+    for label, m in curves.items():
+        ax.plot(f, m, lw=1.5, label=label)
+    ax.set_xscale("log")
+    if logy:
+        positive = np.concatenate([m[m > 0] for m in curves.values()] or [np.ones(1)])
+        if positive.size:
+            ax.set_yscale("log")
+            ax.set_ylim(max(positive.min(), positive.max() * 1e-4) / 1.5, positive.max() * 1.6)
+    ax.set_xlim(f[0], f[-1])
+    _mark_modes(ax, f, modes)
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(_wrap(title), fontsize=10)
+    ax.grid(True, which="both", lw=0.3, alpha=0.6)
+    ax.legend(title=legend_title, fontsize=8, title_fontsize=8, loc="best")
+    return _save(fig, path, plt)
+
+
+def time_history_figure(t, series, path, *, title="", ylabel="bounce z (m)", xlabel="time (s)"):
+    """Time histories of several vehicles on one road (Figures 3.11-3.15, 4.4-4.8, 4.13-4.17, 6.2-6.16).
+
+    ``series`` maps a legend label (``"vehicle 1 (passive)"``) to values at
+    ``t`` (s); ``ylabel`` carries the quantity and unit. Returns ``path``.
+    """
+    plt = _pyplot()
+    path = _output_path(path)
+    t = _axis("t", t)
+    series = _curves("series", series, t.size)
+    fig, ax = plt.subplots(figsize=(7.2, 4.2))
+    styles = ["-", "--", "-.", ":"]
+    for k, (label, y) in enumerate(series.items()):
+        ax.plot(t, y, lw=1.4, ls=styles[k % len(styles)], label=label)
+    ax.axhline(0.0, color="0.6", lw=0.5, zorder=0)
+    ax.set_xlim(t[0], t[-1])
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(_wrap(title), fontsize=10)
+    ax.grid(True, lw=0.3, alpha=0.6)
+    ax.legend(fontsize=8)
+    return _save(fig, path, plt)
+
+
+def sweep_figure(x, series, path, *, xlabel="actuator time constant τ_h (s)",
+                 ylabel="improvement (% of ideal actuator's)", title="", logx=True):
+    """Percent of the ideal improvement against an actuator parameter (Figures 5.5, 5.6, 5.10, 5.11).
+
+    ``x`` is ``tau_h`` (s) or ``omega_n`` (Hz); ``series`` maps a quantity
+    (``"peak roll"``, ``"J2"``) to its percentage at each ``x``. Returns ``path``.
+    """
+    plt = _pyplot()
+    path = _output_path(path)
+    x = _axis("x", x)
+    series = _curves("series", series, x.size)
+    fig, ax = plt.subplots(figsize=(7.2, 4.2))
+    markers = ["o", "s", "^", "D", "v"]
+    for k, (label, y) in enumerate(series.items()):
+        ax.plot(x, y, marker=markers[k % len(markers)], ms=4, lw=1.4, label=label)
+    if logx and np.all(x > 0):
+        ax.set_xscale("log")
+    ax.axhline(100.0, color="0.5", lw=0.7, ls="--", zorder=0)
+    ax.text(x.max(), 100.0, "ideal actuator ", va="bottom", ha="right", fontsize=7, color="0.35")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(_wrap(title), fontsize=10)
+    ax.grid(True, which="both", lw=0.3, alpha=0.6)
+    ax.legend(fontsize=8)
+    return _save(fig, path, plt)
+
+
+#: Figure kinds by name, for :func:`draw`.
+FIGURE_KINDS = {
+    "frequency_response": frequency_response_figure,
+    "time_history": time_history_figure,
+    "sweep": sweep_figure,
+}
+
+
+def draw(kind: str, path, **data):
+    """Draw a figure of ``kind`` ('frequency_response', 'time_history', 'sweep') to ``path``.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown kind (the message lists the known ones) or bad data.
+    """
+    if kind not in FIGURE_KINDS:
+        raise ParameterError(f"unknown figure kind {kind!r}: kinds are {', '.join(FIGURE_KINDS)}")
+    try:
+        return FIGURE_KINDS[kind](path=path, **data)
+    except TypeError as exc:   # a missing or unknown keyword
+        raise ParameterError(f"figure kind {kind!r}: {exc}") from None
+
+
+def _fr(vehicle, family):
+    return {"kind": "frequency_response", "vehicle": vehicle, "family": family}
+
+
+def _th(vehicles, motion, road):
+    return {"kind": "time_history", "vehicles": vehicles, "motion": motion, "road": road}
+
+
+#: Every figure the thesis lists, by number: what it shows. Frequency-response figures of the
+#: chapter 5 actuator vehicles name the actuator (first order ``tau_h`` s, second order ``omega_n`` Hz).
+THESIS_FIGURES = {
+    "3.3": _fr(1, "bounce"), "3.4": _fr(2, "bounce"), "3.5": _fr(1, "pitch"), "3.6": _fr(2, "pitch"),
+    "3.7": _fr(1, "roll"), "3.8": _fr(2, "roll"),
+    "3.9": {"kind": "road", "road": "bump"}, "3.10": {"kind": "road", "road": "step"},
+    "3.11": _th((1, 2), "bounce", "bump"), "3.12": _th((1, 2), "pitch", "bump"),
+    "3.13": _th((1, 2), "roll", "bump"), "3.14": _th((1, 2), "bounce", "step"),
+    "3.15": _th((1, 2), "pitch", "step"),
+    "4.1": _fr(3, "bounce"), "4.2": _fr(3, "pitch"), "4.3": _fr(3, "roll"),
+    "4.4": _th((1, 2, 3), "bounce", "bump"), "4.5": _th((1, 2, 3), "pitch", "bump"),
+    "4.6": _th((1, 2, 3), "roll", "bump"), "4.7": _th((1, 2, 3), "bounce", "step"),
+    "4.8": _th((1, 2, 3), "pitch", "step"),
+    "4.10": _fr(4, "bounce"), "4.11": _fr(4, "pitch"), "4.12": _fr(4, "roll"),
+    "4.13": _th((1, 2, 4), "bounce", "bump"), "4.14": _th((1, 2, 4), "pitch", "bump"),
+    "4.15": _th((1, 2, 4), "roll", "bump"), "4.16": _th((1, 2, 4), "bounce", "step"),
+    "4.17": _th((1, 2, 4), "pitch", "step"),
+    "5.2": {**_fr(4, "bounce"), "actuator": ("first", 1.0)},
+    "5.3": {**_fr(4, "bounce"), "actuator": ("first", 0.1)},
+    "5.4": {**_fr(4, "bounce"), "actuator": ("first", 0.01)},
+    "5.5": {"kind": "sweep", "actuator": "first", "quantities": "peaks"},
+    "5.6": {"kind": "sweep", "actuator": "first", "quantities": "costs"},
+    "5.7": {**_fr(4, "bounce"), "actuator": ("second", 0.5)},
+    "5.8": {**_fr(4, "bounce"), "actuator": ("second", 2.0)},
+    "5.9": {**_fr(4, "bounce"), "actuator": ("second", 10.0)},
+    "5.10": {"kind": "sweep", "actuator": "second", "quantities": "peaks"},
+    "5.11": {"kind": "sweep", "actuator": "second", "quantities": "costs"},
+    "6.2": _th((1, 2, 5), "bounce", "bump"), "6.3": _th((1, 2, 5), "pitch", "bump"),
+    "6.4": _th((1, 2, 5), "roll", "bump"), "6.5": _th((1, 5), "bounce", "step"),
+    "6.6": _th((1, 5), "pitch", "step"),
+    "6.7": _th((1, 6, 7), "bounce", "bump"), "6.8": _th((1, 6, 7), "pitch", "bump"),
+    "6.9": _th((1, 6, 7), "roll", "bump"), "6.10": _th((1, 6, 7), "bounce", "step"),
+    "6.11": _th((1, 6, 7), "pitch", "step"),
+    "6.12": _th((1, 2, 8), "bounce", "bump"), "6.13": _th((1, 2, 8), "pitch", "bump"),
+    "6.14": _th((1, 2, 8), "roll", "bump"), "6.15": _th((1, 2, 8), "bounce", "step"),
+    "6.16": _th((1, 2, 8), "pitch", "step"),
+}
+
+_FAMILY_LABEL = {"bounce": ("bounce", "front and rear"), "pitch": ("pitch", "front and rear"),
+                 "roll": ("roll", "left and right")}
+
+
+def thesis_figure(number: str, path, *, frequencies=None, phases_deg=None, loop=None):
+    """Draw the frequency-response figure ``number`` ('3.3' ... '4.12') of a linear vehicle 1-4.
+
+    The loop of the vehicle is built with :mod:`modelgen.thesis.vehicles` unless
+    ``loop`` (a :class:`~modelgen.linear.frequency.ClosedLoop`) is given, e.g. a
+    vehicle with actuator dynamics for Figures 5.2-5.9. Time-history and
+    sweep figures need simulations: draw them with :func:`time_history_figure`
+    and :func:`sweep_figure`.
+
+    Raises
+    ------
+    ParameterError
+        For a number the thesis does not list, or a figure that is not a
+        frequency response (the message says which function draws it).
+    """
+    from ..linear import frequency as fr
+
+    key = str(number).strip()
+    if key not in THESIS_FIGURES:
+        raise ParameterError(f"unknown figure {number!r}: the thesis lists {', '.join(THESIS_FIGURES)}")
+    spec = THESIS_FIGURES[key]
+    if spec["kind"] != "frequency_response":
+        raise ParameterError(f"figure {key} is a {spec['kind'].replace('_', ' ')} figure: draw it with "
+                             f"{'time_history_figure' if spec['kind'] == 'time_history' else 'sweep_figure'} "
+                             "from simulated data")
+    if loop is None:
+        if "actuator" in spec:
+            raise ParameterError(f"figure {key} needs the vehicle with actuator dynamics: pass its `loop`")
+        from ..thesis.vehicles import vehicle
+        loop = fr.closed_loop(vehicle(spec["vehicle"]), outputs=fr.BODY_OUTPUTS)
+    family = spec["family"]
+    res = fr.phase_family(loop, family, fr.DEFAULT_PHASES_DEG if phases_deg is None else phases_deg, frequencies)
+    motion, wheels = _FAMILY_LABEL[family]
+    act = ""
+    if "actuator" in spec:
+        order, value = spec["actuator"]
+        act = f", {order} order actuator " + (f"τ_h = {value:g} s" if order == "first" else f"ω_n = {value:g} Hz")
+    title = f"Figure {key}: {motion} response, varying phase between {wheels} tyres (vehicle {spec['vehicle']}{act})"
+    lagging = "rear" if family != "roll" else "right"
+    return frequency_response_figure(res.frequencies, dict(zip(res.labels, res.magnitude)), path, title=title,
+                                     ylabel=f"|H'| {motion} per road height ({res.unit})",
+                                     legend_title=f"{lagging} tyres lag")

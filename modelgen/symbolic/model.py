@@ -1,0 +1,253 @@
+"""First-order symbolic models, labelled matrices, and automatic linearisation."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+import sympy as sp
+
+from ..errors import ParameterError, ShapeError
+from ..parameters import Catalogue, ParameterSet
+
+__all__ = ["LabelledMatrix", "Model", "Linearisation", "check_shape", "TIME"]
+
+#: The independent variable; a right-hand side may depend on it explicitly.
+TIME = sp.Symbol("t", real=True)
+
+
+def check_shape(name: str, array, shape) -> np.ndarray:
+    """Return ``array`` as a float array, or raise naming ``name`` and the expected shape.
+
+    ``None`` in ``shape`` matches any length.
+    """
+    arr = np.asarray(array)
+    if arr.dtype.kind not in "fiu":
+        raise ShapeError(f"`{name}` must be a real numeric array (got dtype {arr.dtype})")
+    if arr.ndim != len(shape) or any(e is not None and e != n for e, n in zip(shape, arr.shape)):
+        want = "(" + ", ".join("any" if e is None else str(e) for e in shape) + ("," if len(shape) == 1 else "") + ")"
+        raise ShapeError(f"`{name}`: expected shape {want} but found {arr.shape}")
+    return arr.astype(float, copy=False)
+
+
+class LabelledMatrix:
+    """A symbolic matrix with the ordered labels of its rows and columns.
+
+    Entries are sympy expressions in the parameter symbols of ``catalogue``;
+    :meth:`numeric` evaluates them for a :class:`ParameterSet`.
+
+    Parameters
+    ----------
+    name : str
+        The name used in reports (``"A_tilde"``).
+    expr : sympy.Matrix
+        The entries.
+    rows, cols : sequence of str
+        Labels of the rows and columns, in order.
+    catalogue : Catalogue
+        Where the parameter symbols come from.
+    """
+
+    def __init__(self, name: str, expr, rows, cols, catalogue: Catalogue):
+        self.name = name
+        self.expr = sp.ImmutableMatrix(expr)
+        self.rows = tuple(str(r) for r in rows)
+        self.cols = tuple(str(c) for c in cols)
+        self.catalogue = catalogue
+        if self.expr.shape != (len(self.rows), len(self.cols)):
+            raise ShapeError(
+                f"`{name}`: expected ({len(self.rows)}, {len(self.cols)}) from its labels "
+                f"but found {self.expr.shape}"
+            )
+        stray = self.expr.free_symbols - set(catalogue.symbols)
+        if stray:
+            raise ValueError(f"`{name}` has symbols that are not parameters: {sorted(map(str, stray))}")
+
+    @property
+    def shape(self):
+        return self.expr.shape
+
+    @cached_property
+    def _function(self):
+        return sp.lambdify([self.catalogue.symbols], self.expr, modules="numpy")
+
+    def numeric(self, params: ParameterSet | None = None) -> np.ndarray:
+        """The matrix evaluated at ``params`` (Appendix defaults when omitted)."""
+        params = self._params(params)
+        value = self._function(params.vector(self.catalogue.symbols))
+        return np.array(value, dtype=float).reshape(self.shape)
+
+    def _params(self, params):
+        if params is None:
+            return self.catalogue.defaults()
+        if not isinstance(params, ParameterSet) or params.catalogue is not self.catalogue:
+            raise ParameterError(f"`params` must be a ParameterSet of {self.catalogue.title}")
+        return params
+
+    def entry(self, row: str, col: str) -> sp.Expr:
+        """The entry at the row and column with these labels."""
+        return self.expr[self.rows.index(row), self.cols.index(col)]
+
+    def __repr__(self):
+        return f"LabelledMatrix({self.name!r}, {self.shape[0]}x{self.shape[1]})"
+
+
+@dataclass(frozen=True)
+class Linearisation:
+    """The Jacobians of a model about an operating point: ``x' = A x + B1 u + B2 w``."""
+
+    A: LabelledMatrix
+    B1: LabelledMatrix
+    B2: LabelledMatrix
+    about: dict
+
+
+class Model:
+    """A model ``x' = f(t, x, u, w, p)`` written in sympy.
+
+    Shaped like sympy's ``KanesMethod``: read-only properties for the
+    equations, states, inputs and parameters, in a documented order, and
+    linearisation as its own step returning labelled matrices.
+
+    Parameters
+    ----------
+    name : str
+        Identifier, also the name of its generated C code.
+    states : sequence of sympy.Symbol
+        The state vector ``x``, in order.
+    inputs : sequence of sympy.Symbol
+        The control inputs ``u`` (actuator forces), in order.
+    road_inputs : sequence of sympy.Symbol
+        The disturbance inputs ``w`` (road height velocities), in order.
+    rhs : sequence of sympy.Expr
+        ``f``, one entry per state.
+    catalogue : Catalogue
+        The parameters, their defaults and rules.
+    outputs : dict of str to sympy.Expr, optional
+        Named output quantities (forces, deflections) as functions of
+        ``t, x, u, w, p``.
+    equilibrium : dict, optional
+        Values of states and inputs at the operating point used by
+        :meth:`linearise` (zero for every one not given).
+    description : str, optional
+
+    Raises
+    ------
+    ValueError
+        If ``rhs`` has the wrong length, names repeat, or an expression uses a
+        symbol that is neither a state, an input, a parameter nor time (the
+        message lists the missing ones).
+    """
+
+    def __init__(self, name, states, inputs, road_inputs, rhs, catalogue: Catalogue, *,
+                 outputs=None, equilibrium=None, description=""):
+        self._name = name
+        self._states = tuple(states)
+        self._inputs = tuple(inputs)
+        self._road_inputs = tuple(road_inputs)
+        self._rhs = sp.ImmutableMatrix(list(rhs))
+        self._catalogue = catalogue
+        self._outputs = dict(outputs or {})
+        self._equilibrium = dict(equilibrium or {})
+        self.description = description
+        if self._rhs.shape != (len(self._states), 1):
+            raise ValueError(f"`rhs` has {self._rhs.shape[0]} entries for {len(self._states)} states")
+        names = [str(s) for s in self.states + self.inputs + self.road_inputs] + list(catalogue)
+        repeated = sorted({n for n in names if names.count(n) > 1})
+        if repeated:
+            raise ValueError(f"names used twice among states, inputs and parameters: {repeated}")
+        self._check_coverage("rhs", list(self._rhs))
+        for key, expr in self._outputs.items():
+            self._check_coverage(f"output {key!r}", [expr])
+
+    def _check_coverage(self, what, exprs):
+        known = set(self.states + self.inputs + self.road_inputs + catalogue_symbols(self.catalogue)) | {TIME}
+        missing = set().union(*(sp.sympify(e).free_symbols for e in exprs)) - known
+        if missing:
+            raise ValueError(f"{what} of model {self.name!r} uses unknown symbols: {sorted(map(str, missing))}")
+
+    # Read-only description ------------------------------------------------
+    name = property(lambda self: self._name, doc="Identifier of the model.")
+    states = property(lambda self: self._states, doc="State symbols, in order.")
+    inputs = property(lambda self: self._inputs, doc="Control input symbols, in order.")
+    road_inputs = property(lambda self: self._road_inputs, doc="Road input symbols, in order.")
+    rhs = property(lambda self: self._rhs, doc="The right-hand side f as a column matrix.")
+    catalogue = property(lambda self: self._catalogue, doc="The parameter catalogue.")
+    outputs = property(lambda self: dict(self._outputs), doc="Named output expressions.")
+
+    @property
+    def parameters(self):
+        """Parameter symbols, in catalogue order."""
+        return catalogue_symbols(self.catalogue)
+
+    @property
+    def state_names(self):
+        return tuple(map(str, self.states))
+
+    @property
+    def input_names(self):
+        return tuple(map(str, self.inputs))
+
+    @property
+    def road_input_names(self):
+        return tuple(map(str, self.road_inputs))
+
+    def labelled(self, name, expr, rows, cols) -> LabelledMatrix:
+        """A :class:`LabelledMatrix` over this model's parameters."""
+        return LabelledMatrix(name, expr, rows, cols, self.catalogue)
+
+    def operating_point(self, about=None) -> dict:
+        """Values of every state and input at the operating point (zeros by default)."""
+        point = {s: 0 for s in self.states + self.inputs + self.road_inputs}
+        point.update(self._equilibrium)
+        point.update(about or {})
+        return point
+
+    def linearise(self, about=None, names=("A", "B1", "B2")) -> Linearisation:
+        """Jacobians of :attr:`rhs` with respect to states, inputs and road inputs.
+
+        Parameters
+        ----------
+        about : dict, optional
+            Operating point overriding the model's equilibrium.
+        names : tuple of str
+            Names given to the three matrices.
+
+        Raises
+        ------
+        ValueError
+            If the operating point is not an equilibrium (``f != 0`` there).
+        """
+        point = self.operating_point(about)
+        residual = sp.simplify(self.rhs.subs(TIME, 0).xreplace(point))
+        if any(e != 0 for e in residual):
+            raise ValueError(f"the operating point is not an equilibrium of {self.name!r}: f = {list(residual)}")
+        blocks = []
+        for label, wrt in zip(names, (self.states, self.inputs, self.road_inputs)):
+            jac = self.rhs.jacobian(list(wrt)).xreplace(point) if wrt else sp.zeros(len(self.states), 0)
+            jac = jac.applyfunc(lambda e: sp.factor_terms(sp.cancel(e)))
+            blocks.append(self.labelled(label, jac, self.state_names, map(str, wrt)))
+        return Linearisation(*blocks, about=point)
+
+    @cached_property
+    def _numeric_rhs(self):
+        args = [TIME, list(self.states), list(self.inputs), list(self.road_inputs), list(self.parameters)]
+        return sp.lambdify(args, list(self.rhs), modules="numpy")
+
+    def evaluate_rhs(self, t, x, u, w, params: ParameterSet | None = None) -> np.ndarray:
+        """``f(t, x, u, w, p)`` evaluated numerically (a reference, not a fast path)."""
+        params = params or self.catalogue.defaults()
+        x = check_shape("x", x, (len(self.states),))
+        u = check_shape("u", u, (len(self.inputs),))
+        w = check_shape("w", w, (len(self.road_inputs),))
+        p = params.vector(self.parameters)
+        return np.array(self._numeric_rhs(float(t), x, u, w, p), dtype=float)
+
+    def __repr__(self):
+        return (f"Model({self.name!r}: {len(self.states)} states, {len(self.inputs)} inputs, "
+                f"{len(self.road_inputs)} road inputs, {len(self.catalogue)} parameters)")
+
+
+def catalogue_symbols(catalogue: Catalogue) -> tuple:
+    return catalogue.symbols

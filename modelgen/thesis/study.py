@@ -1,0 +1,419 @@
+"""The study: vehicles 1-8 on the two roads, Tables 3.1-4.4 and 6.1-6.6, chapter 7's percentages."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from .metrics import QUANTITIES, RESPONSES, improvement, response_peak, settling_time, table_entries, total_cost
+from ..parameters import APPENDIX_A, ParameterSet
+from .roadfit import road_case
+from .vehicles import (LINEAR_VEHICLES, SEMIACTIVE_DT, SEMIACTIVE_VEHICLES, check_gain_source, parse_vehicles,
+                       semiactive_vehicle, vehicle)
+
+__all__ = [
+    "STUDY_TABLES",
+    "CHAPTER6_TABLES",
+    "run_chapter6",
+    "ACTIVE_DAMPER_ALTERNATIVES",
+    "PRINTED_DECIMALS",
+    "tolerance",
+    "Record",
+    "run_study",
+    "table_records",
+    "chapter7",
+    "response_reductions",
+    "SETTLING_BAND",
+    "OUTSIDE_TOLERANCE",
+    "simulate_vehicle",
+    "OUTSIDE_TOLERANCE_CHAPTER6",
+]
+
+#: The tables of chapters 3 and 4: their road and the vehicle each compares with vehicle 1.
+STUDY_TABLES = {"3.1": ("bump", 2), "3.2": ("step", 2), "4.1": ("bump", 3), "4.2": ("step", 3),
+                "4.3": ("bump", 4), "4.4": ("step", 4)}
+
+#: The tables of chapter 6: their road, the vehicles whose values they print, and the vehicles whose
+#: improvement over vehicle 1 they print (vehicle 2's repeats Table 3.1 or 3.2).
+CHAPTER6_TABLES = {"6.1": ("bump", (5,), (2, 5)), "6.2": ("step", (5,), (2, 5)),
+                   "6.3": ("bump", (6, 7), (6, 7)), "6.4": ("step", (6, 7), (6, 7)),
+                   "6.5": ("bump", (8,), (2, 8)), "6.6": ("step", (8,), (2, 8))}
+
+#: Decimals the tables print (read off the printed tables; ``modelgen.thesis.transcription`` keeps floats, which
+#: lose trailing zeros such as ``.2800`` or ``1830.0``): the integrals have four, the bump's peak
+#: forces two, the step's one, the percentages two (87.3 of Table 3.1 has one; two is the stricter).
+PRINTED_DECIMALS = {("bump", "peak_force"): 2, ("step", "peak_force"): 1, "J": 4, "improvement": 2}
+
+#: Settling band, as a fraction of vehicle 1's peak deviation of the same motion on the same road.
+SETTLING_BAND = 0.05
+
+
+def tolerance(thesis_value: float, decimals: int) -> float:
+    """The issue's tolerance: 5% of the printed value or 2 units of its last printed digit, whichever is larger."""
+    return max(0.05 * abs(thesis_value), 2 * 10.0 ** (-decimals))
+
+
+def _decimals(road, quantity, kind):
+    if kind == "improvement":
+        return PRINTED_DECIMALS["improvement"]
+    if quantity == "peak_force":
+        return PRINTED_DECIMALS[(road, "peak_force")]
+    return PRINTED_DECIMALS["J"]
+
+
+@dataclass(frozen=True)
+class Record:
+    """One entry of one table: the printed value, ours, and whether they agree within :func:`tolerance`."""
+
+    table: str
+    vehicle: int
+    quantity: str
+    kind: str          # "value" or "improvement" (% over vehicle 1)
+    thesis: float | None
+    ours: float
+    tolerance: float | None
+
+    @property
+    def deviation(self):
+        return None if self.thesis is None else self.ours - self.thesis
+
+    @property
+    def relative(self):
+        return None if not self.thesis else self.ours / self.thesis - 1.0
+
+    @property
+    def within(self):
+        return None if self.thesis is None else abs(self.ours - self.thesis) <= self.tolerance
+
+    @property
+    def key(self):
+        return (self.table, self.vehicle, self.quantity if self.kind == "value" else f"improvement:{self.quantity}")
+
+    def as_dict(self):
+        return {"table": self.table, "vehicle": self.vehicle,
+                "quantity": self.quantity if self.kind == "value" else f"% improvement {self.quantity}",
+                "thesis": self.thesis, "ours": self.ours, "deviation": self.deviation,
+                "tolerance": self.tolerance, "within_tolerance": self.within}
+
+
+_check_gains = check_gain_source
+
+
+@lru_cache(maxsize=32)
+def _simulate(number, gains, params, kind):
+    case = road_case(kind)
+    return case.simulate(vehicle(number, gains, params)), case
+
+
+def run_study(vehicles=(1, 2, 3, 4), gains: str = "computed", params: ParameterSet | None = None) -> dict:
+    """Table entries of the linear vehicles (1-4) on both roads: ``{road: {vehicle: {quantity: value}}}``.
+
+    Vehicles 5-8 in ``vehicles`` are left to :func:`run_chapter6`.
+    """
+    _check_gains(gains)
+    numbers = [n for n in parse_vehicles(vehicles) if n in LINEAR_VEHICLES]
+    params = params or APPENDIX_A.defaults()
+    out = {}
+    for kind in ("bump", "step"):
+        out[kind] = {}
+        for n in sorted(set(numbers) | {1}):
+            res, _ = _simulate(n, gains, params, kind)
+            out[kind][n] = table_entries(res, params)
+    return out
+
+
+@lru_cache(maxsize=64)
+def _simulate_c(number, gains, params, kind):
+    case = road_case(kind)
+    if number == 1:
+        from ..simulation.simulate import simulate
+        return simulate("vehicle7dof", case.road, case.t_end, SEMIACTIVE_DT, backend="c", method="rk4", params=params)
+    return semiactive_vehicle(number, gains, params).simulate(case.road, case.t_end, SEMIACTIVE_DT)
+
+
+def simulate_vehicle(number: int, road: str, gains: str = "thesis", params: ParameterSet | None = None):
+    """Vehicle ``number`` (1-8) on the study's ``road`` ("bump" or "step"), simulated as its tables are.
+
+    Vehicles 1-4 by the linear path (:func:`run_study`), 5-8 by the compiled nonlinear path
+    (:func:`run_chapter6`). Results are cached.
+    """
+    _check_gains(gains)
+    params = params or APPENDIX_A.defaults()
+    if number in SEMIACTIVE_VEHICLES:
+        return _simulate_c(number, gains, params, road)
+    return _simulate(number, gains, params, road)[0]
+
+
+def run_chapter6(vehicles=SEMIACTIVE_VEHICLES, gains: str = "thesis", params: ParameterSet | None = None) -> dict:
+    """Table entries of vehicles 5-8 and of vehicle 1, all on the compiled path: ``{road: {vehicle: entries}}``.
+
+    Every vehicle of a chapter-6 table, vehicle 1 included, is simulated the same way: the nonlinear
+    7-DOF model in the generated C, RK4 at :data:`~modelgen.thesis.vehicles.SEMIACTIVE_DT`, on the roads
+    fitted to vehicle 1 (its entries differ from the linear simulation of Tables 3.1-3.2 by 0.2% at
+    most), so that each improvement compares like with like.
+    """
+    _check_gains(gains)
+    numbers = [n for n in parse_vehicles(vehicles) if n in SEMIACTIVE_VEHICLES]
+    params = params or APPENDIX_A.defaults()
+    return {kind: {n: table_entries(_simulate_c(n, gains, params, kind), params) for n in [1] + numbers}
+            for kind in ("bump", "step")}
+
+
+def _chapter6_records(numbers, gains, params):
+    from . import transcription
+    wanted = [n for n in numbers if n in SEMIACTIVE_VEHICLES]
+    if not wanted:
+        return []
+    entries = run_chapter6(wanted, gains, params)
+    linear = run_study((1, 2), gains, params) if 2 in numbers else None
+    records = []
+    for table, (road, shown, compared) in CHAPTER6_TABLES.items():
+        if not set(shown) & set(wanted):
+            continue
+        printed = transcription.TABLES[table]
+        for v in [1] + [v for v in shown if v in wanted]:
+            for q in QUANTITIES:
+                t = printed["values"].get(v, {}).get(q)
+                records.append(Record(table, v, q, "value", t, entries[road][v][q],
+                                      None if t is None else tolerance(t, _decimals(road, q, "value"))))
+        for v in compared:
+            if v not in numbers:
+                continue
+            for q in QUANTITIES:
+                if v == 2:                       # the column repeats Table 3.1 / 3.2: the linear study's
+                    ours = improvement(linear[road][1][q], linear[road][2][q])
+                else:
+                    ours = improvement(entries[road][1][q], entries[road][v][q])
+                t = printed["improvement"].get(v, {}).get(q)
+                records.append(Record(table, v, q, "improvement", t, ours,
+                                      None if t is None else tolerance(t, _decimals(road, q, "improvement"))))
+    return records
+
+
+def table_records(vehicles=(1, 2, 3, 4), gains: str = "computed", params: ParameterSet | None = None) -> list:
+    """Every entry of Tables 3.1-4.4 and 6.1-6.6 for the chosen vehicles, with the printed value beside ours.
+
+    A table of chapters 3-4 is included when its active vehicle is among ``vehicles`` (vehicle 1's
+    column is in every table; with ``vehicles = (1,)`` only the passive columns are given); a table
+    of chapter 6 when one of its vehicles is (:data:`CHAPTER6_TABLES`; vehicle 2's improvement
+    column only when vehicle 2 is asked for too).
+    """
+    from . import transcription
+    numbers = parse_vehicles(vehicles)
+    entries = run_study(numbers, gains, params)
+    only_passive = numbers == (1,)
+    records = []
+    for table, (road, active) in STUDY_TABLES.items():
+        printed = transcription.TABLES[table]
+        shown = [v for v in (1, active) if v in numbers]
+        if active not in numbers and not only_passive:
+            continue
+        for v in shown:
+            for q in QUANTITIES:
+                t = printed["values"].get(v, {}).get(q)
+                records.append(Record(table, v, q, "value", t, entries[road][v][q],
+                                      None if t is None else tolerance(t, _decimals(road, q, "value"))))
+        if active in numbers:
+            for q in QUANTITIES:
+                ours = improvement(entries[road][1][q], entries[road][active][q])
+                t = printed["improvement"].get(active, {}).get(q)
+                records.append(Record(table, active, q, "improvement", t, ours,
+                                      None if t is None else tolerance(t, _decimals(road, q, "improvement"))))
+    return records + _chapter6_records(numbers, gains, params)
+
+
+def chapter7(gains: str = "computed", params: ParameterSet | None = None, vehicles=(2, 3, 4)) -> dict:
+    """Percent improvement of the sum of the four cost integrals on the bump (chapter 7).
+
+    Returns ``{vehicle: {"thesis": stated, "ours": value, "basis": compared vehicle, ...}}``.
+    The basis is vehicle 1 for every vehicle but 7. Chapter 7 item 5 gives 33.8% "for two times
+    the baseline damping ratio (vehicle 6)": from the printed Table 6.3 that number is vehicle 7's
+    improvement over vehicle 6 (.8730 -> .5783, 33.76%); over vehicle 1 it would be 59.56% and
+    vehicle 6's own over vehicle 1 is 38.95%. Vehicle 7's record therefore compares with vehicle 6
+    (``basis`` 6) and carries ``over_vehicle_1`` and the printed tables' ``tables_over_vehicle_1``
+    beside it; vehicle 6's, for which the text states nothing, has ``thesis`` None and the printed
+    tables' value in ``tables``. Vehicles 5-8 are simulated by :func:`run_chapter6` and compared
+    with vehicle 1 simulated the same way.
+    """
+    from . import transcription
+    numbers = tuple(v for v in parse_vehicles(vehicles) if v != 1)
+    stated = transcription.STATED["cost_integral_improvement_percent"]["value"]
+    out = {}
+    lin = [v for v in numbers if v in LINEAR_VEHICLES]
+    if lin:
+        entries = run_study((1,) + tuple(lin), gains, params)["bump"]
+        base = total_cost(entries[1])
+        for v in lin:
+            out[v] = {"thesis": stated.get(v), "ours": improvement(base, total_cost(entries[v])), "basis": 1}
+    semi = [v for v in numbers if v in SEMIACTIVE_VEHICLES]
+    if semi:
+        need = sorted(set(semi) | ({6} if 7 in semi else set()))
+        entries = run_chapter6(need, gains, params)["bump"]
+        cost = {v: total_cost(e) for v, e in entries.items()}
+        printed = {v: sum(transcription.TABLES[t]["values"][v][q] for q in ("J1", "J2", "J3", "J4"))
+                   for t, vs in (("6.1", (1, 5)), ("6.3", (6, 7)), ("6.5", (8,))) for v in vs}
+        for v in semi:
+            rec = {"thesis": stated.get(v), "ours": improvement(cost[1], cost[v]), "basis": 1,
+                   "tables": improvement(printed[1], printed[v])}
+            if v == 6:
+                rec["thesis"] = None
+            if v == 7:
+                rec = {"thesis": stated[7], "ours": improvement(cost[6], cost[7]), "basis": 6,
+                       "tables": improvement(printed[6], printed[7]),
+                       "over_vehicle_1": improvement(cost[1], cost[7]),
+                       "tables_over_vehicle_1": improvement(printed[1], printed[7])}
+            out[v] = rec
+    return out
+
+
+#: How the text words the step's bounce peak: "peak bounce overshoot is reduced by 90.3%" for
+#: vehicle 2 (section 3.4) but "peak bounce is reduced" for vehicles 3 and 4 (sections 4.1, 4.2).
+STEP_BOUNCE_WORDING = {2: "overshoot", 3: "peak", 4: "peak", 8: "overshoot"}
+
+
+def response_reductions(gains: str = "computed", params: ParameterSet | None = None, vehicles=(2, 3, 4)) -> list:
+    """Peak and settling-time reductions of bounce, pitch and roll over vehicle 1, beside the text's.
+
+    Peaks are of the absolute body motion; the step's bounce peak is read
+    the way the text words it for each vehicle (:data:`STEP_BOUNCE_WORDING`:
+    the overshoot beyond the final height, or the peak height), and both
+    readings are returned. Settling times use a band of
+    :data:`SETTLING_BAND` times vehicle 1's peak deviation, the same for
+    every vehicle (:func:`~modelgen.thesis.metrics.settling_time`), within the
+    simulation of the tables. When vehicle 1 has not settled by its end the
+    reduction is a lower bound, ``100 (1 - t_v / window)``, flagged
+    ``more_than`` as the text flags its own ("more than 77.8% faster").
+
+    Returns records ``{vehicle, road, measure, motion, thesis, thesis_more_than, ours, more_than}``.
+    """
+    from . import transcription
+    params = params or APPENDIX_A.defaults()
+    stated = transcription.STATED["response_reductions_percent"]
+    out = []
+    for kind in ("bump", "step"):
+        res1, case = _simulate(1, gains, params, kind)
+        window = float(res1.t[-1] - np.min(case.road.arrival))
+        for v in parse_vehicles(vehicles):
+            if v == 1:
+                continue
+            res = simulate_vehicle(v, kind, gains, params)
+            st = stated.get(v, {}).get(kind, {})
+            flagged = tuple(tuple(x) for x in stated.get(v, {}).get("more_than", ()))
+            for motion in RESPONSES:
+                if kind == "step" and motion == "roll":
+                    continue                       # the step meets both sides at once: no roll
+                readings = {"peak": False}
+                if kind == "step" and motion == "bounce":
+                    readings = {"peak": False, "overshoot": True}
+                for name, over in readings.items():
+                    p1 = response_peak(res1, motion, case.road, overshoot=over)
+                    pv = response_peak(res, motion, case.road, overshoot=over)
+                    compared = name == "peak" if len(readings) == 1 else name == STEP_BOUNCE_WORDING.get(v)
+                    out.append({"vehicle": v, "road": kind, "measure": name, "motion": motion,
+                                "thesis": st.get("peak", {}).get(motion) if compared else None,
+                                "thesis_more_than": False,
+                                "ours": improvement(p1, pv) if p1 > 0 else math.nan, "more_than": False})
+                dev1 = case.road.height if (kind == "step" and motion == "bounce") else \
+                    response_peak(res1, motion, case.road)
+                band = SETTLING_BAND * dev1
+                s1 = settling_time(res1, motion, case.road, band)
+                sv = settling_time(res, motion, case.road, band)
+                more = False
+                if not math.isfinite(sv):
+                    ours = math.nan
+                elif math.isfinite(s1):
+                    ours = improvement(s1, sv)
+                else:
+                    ours, more = improvement(window, sv), True
+                out.append({"vehicle": v, "road": kind, "measure": "settling", "motion": motion,
+                            "thesis": st.get("settling", {}).get(motion),
+                            "thesis_more_than": (kind, "settling", motion) in flagged,
+                            "ours": ours, "more_than": more, "seconds": (s1, sv)})
+    return out
+
+
+#: The entries of Tables 3.1-4.4 outside tolerance with the recommended gains (Appendix B's), each
+#: with its reason. ``tests/test_tables.py`` pins this list: a change in the model, the roads or the
+#: metrics that moves an entry in or out of tolerance fails the suite until the list is updated.
+OUTSIDE_TOLERANCE = {
+    ("3.2", 2, "J1"): "vehicle 2's step J1 is .0025 against .0021 (+17%) while vehicle 3, the same gains "
+                      "without the road-height columns, matches to 1%: the difference enters through "
+                      "vehicle 2's road-height feedback. With the printed -0.25 of D's z' row instead of "
+                      "eq 3.15's b/(2(a+b)) (roads refitted) this entry comes in, but vehicle 1's step can "
+                      "then be fitted only to J1 -3.6% and vehicle 3's step J1 goes out (-11%): 7 misses "
+                      "against 8, no better overall. Not resolved",
+    ("3.2", 2, "improvement:J1"): "follows from vehicle 2's step J1 (above)",
+    ("3.2", 2, "improvement:peak_force"): "vehicle 2's step peak force is 1.2% low (1808 N against 1830 N, "
+                                          "within tolerance); an improvement of 17.7% magnifies that 4.6 times",
+    ("4.3", 4, "improvement:peak_force"): "vehicle 4's bump peak force is 1.3% high (763.3 N against 753.14 N, "
+                                          "within tolerance); an improvement of 18.9% magnifies that 4.3 times",
+    ("4.4", 4, "J1"): "printed .0038, two significant digits; ours .00403 is 0.00023 off against a "
+                      "tolerance of 0.0002 (2 units of the last digit)",
+    ("4.4", 4, "improvement:J1"): "follows from vehicle 4's step J1 (above)",
+    ("4.4", 4, "improvement:peak_force"): "a 1.96% improvement is the difference of two nearly equal peaks: "
+                                          "vehicle 4's step peak is 0.23% high (2184.4 N against 2179.4 N), "
+                                          "which moves the percentage by 0.15 points: 50 times magnified",
+    ("4.4", 4, "improvement:J4"): "vehicle 4's step J4 is 1.7% high (.5482 against .5392, within tolerance); "
+                                  "an improvement of 19.8% magnifies that 4 times",
+}
+
+_V2_STEP = "repeats Table 3.2's vehicle-2 column (see ('3.2', 2, {!r}))"
+_TWO_DIGITS = ("J3 is printed with two significant digits ({printed}); the printed percentage is computed "
+               "from the rounded values. Ours, {ours}, both within tolerance, give {pct}")
+
+#: The entries of Tables 6.1-6.6 outside tolerance (recommended gains, vehicles 1-8), with their reasons.
+#: ``tests/test_tables6.py`` pins this list.
+OUTSIDE_TOLERANCE_CHAPTER6 = {
+    ("6.1", 5, "improvement:J3"): _TWO_DIGITS.format(printed=".0028 -> .0029", ours=".00280 -> .00295",
+                                                     pct="-5.3% against -3.57%"),
+    ("6.2", 2, "improvement:peak_force"): _V2_STEP.format("improvement:peak_force"),
+    ("6.2", 2, "improvement:J1"): _V2_STEP.format("improvement:J1"),
+    ("6.2", 5, "improvement:J4"): "a -3.26% improvement is the difference of two nearly equal integrals: vehicle 5's "
+                                  "step J4 is 0.6% high (.6986 against .6943, within tolerance), which moves the "
+                                  "percentage by 0.5 points against a tolerance of 0.16",
+    ("6.3", 6, "improvement:peak_force"): "a 3.36% improvement of nearly equal peaks: vehicle 6's bump peak is 0.8% "
+                                          "high (905.0 N against 897.72 N, within tolerance)",
+    ("6.3", 6, "improvement:J3"): _TWO_DIGITS.format(printed=".0028 -> .0022", ours=".00280 -> .00224",
+                                                     pct="19.8% against 21.42%"),
+    ("6.3", 7, "improvement:J3"): _TWO_DIGITS.format(printed=".0028 -> .0024", ours=".00280 -> .00235",
+                                                     pct="16.0% against 14.29%"),
+    ("6.4", 6, "improvement:peak_force"): "vehicle 6's step peak is 3.1% high (3228 N against 3132.0 N, within "
+                                          "tolerance); the percentage magnifies that 3 times",
+    ("6.4", 7, "peak_force"): "not resolved: our peak (2396 N against 1548.2 N) is the rear damper switched on at "
+                              "0.19 s during the rear wheel's rebound from the step (suspension extending at 2.0 m/s "
+                              "while the body corner rises at 0.04 m/s, so eq 6.3 says on; spring 739 N, damper "
+                              "-3135 N). Without that event the peak is vehicle 5's spring-only kind (1154-1370 N); "
+                              "the printed 1548.2 N is 15% above vehicle 5's 1347.5 N, as if the thesis's damper were "
+                              "off there. The sign of the small corner velocity decides it; c_low and the step do not "
+                              "(0-100 N s/m: 2373-2396 N; 2 ms to 0.125 ms: 0.05%)",
+    ("6.4", 7, "J2"): "vehicle 7's step J2 is 7% low (.0347 against .0374); it rises with c_low (+9% at 35 N s/m) "
+                      "while vehicle 5's step J2, matched to 1% at c_low = 0, rises with it too: no single c_low "
+                      "matches both. Not resolved (the rebound event of ('6.4', 7, 'peak_force') is a candidate)",
+    ("6.4", 7, "J3"): "vehicle 7's step J3 is 9% high (.0733 against .0673); as for its J2, moving c_low trades it "
+                      "against vehicle 5's. Not resolved",
+    ("6.4", 7, "improvement:peak_force"): "follows from vehicle 7's step peak (above)",
+    ("6.4", 7, "improvement:J3"): "follows from vehicle 7's step J3 (above)",
+    ("6.4", 7, "improvement:J4"): "vehicle 7's step J4 is 2.7% low (.9954 against 1.0233, within tolerance); "
+                                  "an improvement of -52% magnifies that to 4.3 points against a tolerance of 2.6",
+    ("6.6", 2, "improvement:peak_force"): _V2_STEP.format("improvement:peak_force"),
+    ("6.6", 2, "improvement:J1"): _V2_STEP.format("improvement:J1"),
+    ("6.6", 8, "improvement:peak_force"): "a -0.64% improvement of nearly equal peaks: vehicle 8's step peak is 0.8% "
+                                          "high (2256 N against 2237.1 N, within tolerance), which moves the "
+                                          "percentage by 0.8 points against a tolerance of 0.03",
+}
+
+#: The readings of section 6.2 for vehicle 8 tested against Tables 6.5-6.6 (10 value entries; compiled
+#: path, RK4 at 1 ms), as (control law of vehicle, damper law of :data:`modelgen.symbolic.semiactive.ACTIVE_DAMPER_LAWS`)
+#: -> (entries outside tolerance, chapter 7's percentage against the stated 60.1). The feedback source
+#: (vehicle 4's) was chosen from the text before this was run, and is a prediction the tables confirm. The
+#: damper law was not: the first reading of section 6.2 ('replacing') misses all ten entries, and
+#: 'parallel' is adopted from this comparison of three discrete readings, with the argument of
+#: :func:`modelgen.thesis.vehicles.semiactive_vehicle`. ``tests/test_semiactive.py`` re-runs it.
+ACTIVE_DAMPER_ALTERNATIVES = {
+    (2, "parallel"): (6, 74.0), (2, "replacing"): (10, 69.4), (2, "replacing-total"): (7, 71.6),
+    (3, "parallel"): (7, 74.4), (3, "replacing"): (10, 69.7), (3, "replacing-total"): (9, 72.2),
+    (4, "parallel"): (0, 60.0), (4, "replacing"): (10, 32.6), (4, "replacing-total"): (5, 60.2),
+}

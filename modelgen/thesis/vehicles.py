@@ -1,0 +1,311 @@
+"""The thesis's vehicles: 1-4 linear (passive, full-state, 14-state, observer), 5-8 semi-active (chapter 6)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from ..linear.control import Design, design
+from ..linear.controllers import LinearController
+from ..errors import ParameterError
+from ..parameters import APPENDIX_A, ParameterSet
+from ..symbolic.vehicle7dof import REGULATOR_STATES, Vehicle7DOF, vehicle7dof
+
+__all__ = ["VEHICLES", "SEMIACTIVE_DESCRIPTIONS", "ALL_VEHICLES", "C_LOW_STUDY", "LINEAR_VEHICLES", "SEMIACTIVE_VEHICLES", "GAIN_SOURCES", "SEMIACTIVE_DT",
+           "ACTIVE_DAMPER_FEEDBACK", "Vehicle", "SemiActiveVehicle", "vehicle", "semiactive_vehicle",
+           "thesis_gains", "parse_vehicles", "check_gain_source"]
+
+#: The vehicles of chapters 3 and 4, by number.
+VEHICLES = {
+    1: "passive suspension",
+    2: "ideal active: full-state LQR tracking feedback, road heights included (18 states)",
+    3: "active, road height removed from the state vector (14-state LQR)",
+    4: "active with an optimal observer measuring suspension deflections and their rates",
+}
+#: The semi-active vehicles of chapter 6, by number.
+SEMIACTIVE_DESCRIPTIONS = {
+    5: "on/off dampers, baseline damping (section 6.1)",
+    6: "passive, twice the damping (section 6.1)",
+    7: "on/off dampers, twice the damping (section 6.1)",
+    8: "active dampers following vehicle 4's observer-based control force, passive dampers kept (section 6.2)",
+}
+#: Every vehicle of the thesis (what ``--vehicles`` lists may name).
+ALL_VEHICLES = {**VEHICLES, **SEMIACTIVE_DESCRIPTIONS}
+#: The vehicles that :func:`vehicle` builds (linear models, simulated by :mod:`modelgen.simulation.linear`).
+LINEAR_VEHICLES = (1, 2, 3, 4)
+#: The vehicles of chapter 6, built by :func:`semiactive_vehicle` and simulated on the compiled path.
+SEMIACTIVE_VEHICLES = (5, 6, 7, 8)
+
+#: Integration step of the chapter-6 vehicles, s: fixed-step RK4 with the switching laws evaluated
+#: at every stage. A quarter of the text's 2 ms: halving it changes no entry of Tables 6.1-6.6 by
+#: more than 0.2% (measured; ``tests/test_semiactive.py`` holds it to 0.5%). At 2 ms the step's
+#: J3 and J4 of vehicle 7 move by 1.6% and 2.1% against 0.125 ms, and vehicle 8's observer (eigenvalues
+#: near -700 1/s) makes RK4 diverge. The adaptive Kutta-Merson cannot be used instead: at the
+#: switching surface the law chatters (the trajectory slides along ``rate * corner_rate = 0``), the
+#: error estimate never falls and the step collapses (it stops at ``max_steps``).
+SEMIACTIVE_DT = 0.0005
+
+#: The switched-off damping of vehicles 5 and 7, N s/m: the idealised limit of section 6.1's "very low
+#: damping condition" (the model's own default, ``modelgen.symbolic.semiactive.C_LOW``, stays at the code
+#: generator's 35 N s/m). See :data:`modelgen.symbolic.semiactive.C_LOW_SENSITIVITY` for its effect.
+C_LOW_STUDY = 0.0
+
+#: Where vehicle 8's desired force comes from: the control law of this vehicle (see :func:`semiactive_vehicle`).
+ACTIVE_DAMPER_FEEDBACK = 4
+#: Where the gains can come from.
+GAIN_SOURCES = ("computed", "thesis")
+
+_N = 14
+
+
+@dataclass(frozen=True, eq=False)
+class Vehicle:
+    """One vehicle of the study: the 7-DOF model and a :class:`LinearController` on its tracking state.
+
+    The controller measures ``y = M x_tilde`` on the tracking state of eq 3.9
+    (road heights included), which is the form the compiled simulator runs.
+
+    Attributes
+    ----------
+    number : int
+    description : str
+    gains : {'computed', 'thesis'}
+    model : Vehicle7DOF
+    controller : LinearController
+    design : Design
+        The computed matrices for the parameters (A, B1, C, Q ...).
+    K_r, K_e : ndarray or None
+        The gains used (``u = -K_r x``, 4 x 18 or 4 x 14; ``K_e`` 14 x 8).
+    """
+
+    number: int
+    description: str
+    gains: str
+    model: Vehicle7DOF
+    controller: LinearController
+    design: Design
+    K_r: np.ndarray | None
+    K_e: np.ndarray | None
+
+    @property
+    def params(self) -> ParameterSet:
+        return self.design.params
+
+    @property
+    def active(self) -> bool:
+        return self.number != 1
+
+    def closed_loop(self):
+        """``(F, G)`` of the closed loop ``z' = F z + G r(t)``, ``z = (x_tilde[:14], xc)``, ``r`` the road heights.
+
+        Notes
+        -----
+        The road heights are known functions of time, so the plant is the 14
+        vehicle rows of eq 3.8, ``x' = A11~ x + A12~ r + B1~ u`` (``B2_tilde``
+        only drives the road states), and the controller sees ``y = M (x, r)``.
+        For vehicle 4 this is the true closed loop of eqs 4.17-4.19 with the
+        plant written in tracking variables. Eq 4.20 writes the same loop in
+        regulator variables with the road input removed. Eq 4.37 mixes the
+        two: its plant row ``(A, -B1~ K_r)`` and input ``B2~ w`` are of the
+        tracking system while the observer row uses the regulator ``A``, and
+        its observer input ``K_e C D2 w`` applies to the road *rates* the
+        matrix that maps road *heights* into the measurements. In this
+        function the observer is driven by ``K_e C D2 r`` (heights), which is
+        what ``y = C D x_tilde`` gives; for a frequency response in ``w``
+        that is ``K_e C D2 / (j omega)``.
+        """
+        d = self.design
+        c = self.controller
+        A_t, B_t = d.A_tilde, d.B1_tilde
+        M1, M2 = c.M[:, :_N], c.M[:, _N:]
+        F = np.block([[A_t[:_N, :_N] - B_t[:_N] @ c.Dc @ M1, -B_t[:_N] @ c.Cc],
+                      [c.Bc @ M1, c.Ac]])
+        G = np.vstack([A_t[:_N, _N:] - B_t[:_N] @ c.Dc @ M2, c.Bc @ M2])
+        return F, G
+
+    def poles(self) -> np.ndarray:
+        """Eigenvalues of the closed loop (vehicle and controller states)."""
+        return np.linalg.eigvals(self.closed_loop()[0])
+
+    def state_names(self) -> tuple:
+        return self.model.state_names[:_N] + self.controller.state_names
+
+
+def check_gain_source(gains: str) -> str:
+    """``gains`` if it is one of :data:`GAIN_SOURCES`, else a ParameterError naming it."""
+    if gains not in GAIN_SOURCES:
+        raise ParameterError(f"unknown gain source {gains!r}: use one of {', '.join(GAIN_SOURCES)}")
+    return gains
+
+
+def _appendix_a_params(params) -> ParameterSet:
+    params = params or APPENDIX_A.defaults()
+    if not isinstance(params, ParameterSet) or params.catalogue is not APPENDIX_A:
+        raise ParameterError("`params` must be a ParameterSet of Appendix A")
+    return params
+
+
+def thesis_gains() -> dict:
+    """Appendix B's gains in the ``u = -K x`` orientation: ``{'K_r': 4x18, 'K_r_14': 4x14, 'K_e': 14x8}``."""
+    from . import transcription
+    return {"K_r": np.asarray(transcription.K_R_18, dtype=float).T,
+            "K_r_14": np.asarray(transcription.K_R_14, dtype=float).T,
+            "K_e": np.asarray(transcription.K_E, dtype=float)}
+
+
+def parse_vehicles(text) -> tuple:
+    """``"1,2,4"`` (or an iterable of ints) as a tuple of known vehicle numbers (1-8); anything else is refused."""
+    items = text.split(",") if isinstance(text, str) else list(text)
+    out = []
+    for item in items:
+        try:
+            number = int(str(item).strip())
+        except ValueError:
+            raise ParameterError(f"unknown vehicle {str(item).strip()!r}: vehicles are "
+                                 f"{', '.join(map(str, ALL_VEHICLES))}") from None
+        if number not in ALL_VEHICLES:
+            raise ParameterError(f"unknown vehicle {number}: vehicles are {', '.join(map(str, ALL_VEHICLES))}")
+        if number not in out:
+            out.append(number)
+    if not out:
+        raise ParameterError("no vehicle given: vehicles are " + ", ".join(map(str, ALL_VEHICLES)))
+    return tuple(out)
+
+
+def vehicle(number: int, gains: str = "computed", params: ParameterSet | None = None) -> Vehicle:
+    """Vehicle ``number`` (1-4) with gains from ``gains`` ('computed' or 'thesis').
+
+    Raises
+    ------
+    ParameterError
+        For an unknown vehicle or gain source, a semi-active vehicle (5-8: use
+        :func:`semiactive_vehicle`), or ``params`` of another catalogue.
+    """
+    if (not isinstance(number, bool) and isinstance(number, (int, np.integer))
+            and int(number) in SEMIACTIVE_DESCRIPTIONS):
+        raise ParameterError(f"vehicle {int(number)} is semi-active (chapter 6): use semiactive_vehicle({int(number)}); "
+                             f"vehicle() builds the linear vehicles {', '.join(map(str, LINEAR_VEHICLES))}")
+    if isinstance(number, bool) or not isinstance(number, (int, np.integer)) or int(number) not in VEHICLES:
+        raise ParameterError(f"unknown vehicle {number!r}: vehicles are {', '.join(map(str, VEHICLES))}")
+    check_gain_source(gains)
+    params = _appendix_a_params(params)
+    return _vehicle(int(number), gains, params)
+
+
+@lru_cache(maxsize=64)
+def _vehicle(number, gains, params):
+    d = design(params)
+    model = vehicle7dof()
+    if gains == "computed":
+        K18, K14, K_e = d.K_r, d.K_r_14, d.K_e
+    else:
+        g = thesis_gains()
+        K18, K14, K_e = g["K_r"], g["K_r_14"], g["K_e"]
+    D = d.D
+    if number == 1:
+        ctrl = LinearController(M=np.zeros((0, D.shape[1])), Dc=np.zeros((4, 0)))
+        K_r = K_e = None
+    elif number == 2:
+        ctrl = LinearController.state_feedback(K18, D)           # u = -K_r D x_tilde (eq 3.24)
+        K_r, K_e = K18, None
+    elif number == 3:
+        ctrl = LinearController.state_feedback(K14, D[:_N])      # section 4.1: no road-height gains
+        K_r, K_e = K14, None
+    else:
+        names = tuple(f"{s}_hat" for s in map(str, REGULATOR_STATES[:_N]))
+        ctrl = LinearController.observer(d.A[:_N, :_N], d.B1[:_N], d.C, K_e, K14, d.C @ D[:_N], names)
+        K_r = K14
+    return Vehicle(number, VEHICLES[number], gains, model, ctrl, d, K_r, K_e)
+
+
+@dataclass(frozen=True, eq=False)
+class SemiActiveVehicle:
+    """One vehicle of chapter 6: a compiled model, its parameters and (vehicle 8) a controller.
+
+    Attributes
+    ----------
+    number : int
+    description : str
+    model : str
+        The registered model name (``modelgen.symbolic.registry.MODELS``) it simulates on.
+    params : ParameterSet
+        The model's parameters (its own catalogue: Appendix A and the damper's extras), with the
+        damping doubled for vehicles 6 and 7.
+    study_params : ParameterSet
+        The Appendix A parameters the vehicle was made from (the cost weights of the tables).
+    controller : LinearController or None
+        The control law whose force vehicle 8's dampers follow.
+    gains : str or None
+    """
+
+    number: int
+    description: str
+    model: str
+    params: ParameterSet
+    study_params: ParameterSet
+    controller: LinearController | None
+    gains: str | None
+
+    def simulate(self, road, t_end, dt=SEMIACTIVE_DT, *, backend="c", **options):
+        """Simulate on ``road`` (see :func:`modelgen.simulation.simulate.simulate`); compiled C by default."""
+        from ..simulation.simulate import simulate
+        return simulate(self.model, road, t_end, dt, backend=backend, method=options.pop("method", "rk4"),
+                        controller=self.controller, params=self.params, **options)
+
+
+def semiactive_vehicle(number: int, gains: str = "thesis", params: ParameterSet | None = None) -> SemiActiveVehicle:
+    """Vehicle ``number`` (5-8) of chapter 6.
+
+    5 and 7 carry the on/off damper of :mod:`modelgen.symbolic.semiactive` with the baseline and the doubled
+    damping, 6 the passive damper doubled (Appendix A's ``c_f``, ``c_r`` times two, section 6.1).
+    8 carries the active damper, following the force of vehicle 4's control law (Appendix B's
+    14-state gains and observer by default: the recommended source, ``gains``), with the passive
+    damper kept in parallel.
+
+    Notes
+    -----
+    Why vehicle 4's control law for vehicle 8: chapter 7 closes with "the optimal observer system
+    with either hydraulic or active damping actuators", and Appendix B heads both the 14-state gain
+    and the observer gain matrices "types-3, 4 and 9": a ninth simulation type beyond vehicles 1-4's
+    shares them, and of the chapter-6 vehicles only vehicle 8 has a control law. An active damper
+    also measures what the observer measures (suspension deflections and their rates), where
+    vehicle 2 needs the road heights. Why the passive damper stays: the control laws of vehicles
+    2-4 were designed for the car with its passive dampers (``c_f``, ``c_r`` are in ``A``), so the
+    force they ask for is the force on top of the passive damper's. The feedback source was chosen
+    from the text first and Tables 6.5-6.6 confirm it (every damper law with vehicle 2's or 3's
+    gains misses 6-10 of the 10 entries). The parallel damper was not: the first reading of
+    section 6.2 ("the damping force must be zero", the active damper replacing the passive one)
+    misses all ten; with the passive damper kept none is missed. See
+    :data:`modelgen.thesis.study.ACTIVE_DAMPER_ALTERNATIVES`.
+
+    Raises
+    ------
+    ParameterError
+        For a vehicle that is not 5-8, an unknown gain source or ``params`` not of Appendix A.
+    """
+    if isinstance(number, bool) or not isinstance(number, (int, np.integer)) or int(number) not in SEMIACTIVE_VEHICLES:
+        raise ParameterError(f"unknown semi-active vehicle {number!r}: they are "
+                             f"{', '.join(map(str, SEMIACTIVE_VEHICLES))}")
+    check_gain_source(gains)
+    params = _appendix_a_params(params)
+    return _semiactive(int(number), gains, params)
+
+
+@lru_cache(maxsize=64)
+def _semiactive(number, gains, params):
+    from ..symbolic.semiactive import active_damper_vehicle, onoff_vehicle
+    base = {name: params[name] for name in APPENDIX_A}
+    if number in (6, 7):
+        base.update(c_f=2 * params["c_f"], c_r=2 * params["c_r"])
+    controller = None
+    if number == 6:
+        model, model_params = "vehicle7dof", ParameterSet(APPENDIX_A, base)
+    elif number in (5, 7):
+        model, model_params = "vehicle7dof_onoff", onoff_vehicle().catalogue.defaults().replace(c_low=C_LOW_STUDY, **base)
+    else:
+        model, model_params = "vehicle7dof_active_damper", active_damper_vehicle().catalogue.defaults().replace(**base)
+        controller = vehicle(ACTIVE_DAMPER_FEEDBACK, gains, params).controller
+    return SemiActiveVehicle(number, SEMIACTIVE_DESCRIPTIONS[number], model, model_params, params, controller,
+                             gains if controller is not None else None)
