@@ -31,7 +31,8 @@ from scipy.integrate import solve_ivp
 from modelgen.linear.controllers import LinearController
 from modelgen.simulation.roads import SlantedBump
 from modelgen.symbolic.semiactive import onoff_vehicle
-from modelgen.simulation.simulate import load, numpy_model, simulate_batch
+from modelgen.simulation import METHODS, load, numpy_model, simulate, simulate_batch
+from modelgen.simulation.problem import prepare
 from modelgen.symbolic.vehicle7dof import CORNERS, vehicle7dof
 
 T_END, DT = 5.0, 0.001
@@ -210,6 +211,12 @@ def numba_simulator(model, controller, road):
 
 # The benchmark -------------------------------------------------------------------------------------------
 
+def closed_loop_rhs(backend, controller):
+    """The backend's closed-loop right-hand side ``g(t, y)`` on the benchmark's road, and ``y0``."""
+    problem = prepare(backend, METHODS["rk4"], ROAD, T_END, dt=DT, controller=controller, outputs=())
+    return backend.system_rhs(problem), np.array(problem.y0)
+
+
 def closed_loop_flops(meta, nx, nu, ny, nc):
     """Floating-point operations of one closed-loop evaluation: the counted model RHS plus the dense controller."""
     controller = 2 * (ny * nx + nu * nc + nu * ny + nc * nc + nc * ny)
@@ -222,13 +229,13 @@ def bench(label, name, sym_model, controller, quick, budget):
     rep_d = 5 if quick else 21
     res = {}
     # (d)
-    cm.simulate(ROAD, T_END, DT, controller=controller, outputs=())   # warm-up
-    t_d, r_d = median_time(lambda: cm.simulate(ROAD, T_END, DT, controller=controller, outputs=()), rep_d)
-    t_d_out, _ = median_time(lambda: cm.simulate(ROAD, T_END, DT, controller=controller), rep_d)
-    res["d"] = (t_d, r_d.info["rhs_evals"])
+    simulate(cm, ROAD, T_END, dt=DT, controller=controller, outputs=())   # warm-up
+    t_d, r_d = median_time(lambda: simulate(cm, ROAD, T_END, dt=DT, controller=controller, outputs=()), rep_d)
+    t_d_out, _ = median_time(lambda: simulate(cm, ROAD, T_END, dt=DT, controller=controller), rep_d)
+    res["d"] = (t_d, r_d.stats.nfev)
     y_ref = np.concatenate([r_d.states[k][-1:] for k in r_d.states])
     # (a)
-    g_np, y0 = nm.closed_loop(ROAD, controller=controller)
+    g_np, y0 = closed_loop_rhs(nm, controller)
     t_a, nfev, done, reached = timed_solve_ivp(g_np, y0, budget)
     res["a"] = (t_a if done else t_a * T_END / max(reached, 1e-9), nfev if done else None)
     # (b)
@@ -236,7 +243,7 @@ def bench(label, name, sym_model, controller, quick, budget):
     t_b, (y_b, ev_b) = median_time(lambda: python_rk4(g_np, y0, T_END, DT), rep_b)
     res["b"] = (t_b, ev_b)
     # (c)
-    g_c, y0c = cm.closed_loop(ROAD, controller=controller)
+    g_c, y0c = closed_loop_rhs(cm, controller)
     t_c, (y_c, ev_c) = median_time(lambda: python_rk4(g_c, y0c, T_END, DT), 3)
     res["c"] = (t_c, ev_c)
     # (f)
@@ -252,19 +259,19 @@ def bench(label, name, sym_model, controller, quick, budget):
     n_batch = 8 if quick else 32
     rng = np.random.default_rng(0)
     P = cm.defaults * rng.uniform(0.95, 1.05, size=(n_batch, cm.n_p))
-    simulate_batch(cm, ROAD, T_END, DT, params=P[:2], controllers=controller, outputs=(), workers=1)
-    one, _ = median_time(lambda: simulate_batch(cm, ROAD, T_END, DT, params=P, controllers=controller,
+    simulate_batch(cm, ROAD, T_END, dt=DT, params=P[:2], controllers=controller, outputs=(), workers=1)
+    one, _ = median_time(lambda: simulate_batch(cm, ROAD, T_END, dt=DT, params=P, controllers=controller,
                                                 outputs=(), workers=1), 3)
     cores = os.cpu_count() or 1
-    many, _ = median_time(lambda: simulate_batch(cm, ROAD, T_END, DT, params=P, controllers=controller,
+    many, _ = median_time(lambda: simulate_batch(cm, ROAD, T_END, dt=DT, params=P, controllers=controller,
                                                  outputs=(), workers=cores), 3)
     # Report
     n = len(y0)
     ny, nc = controller.M.shape[0] if controller else 0, controller.n_states if controller else 0
     f_model, f_loop = closed_loop_flops(cm.meta, cm.n_x, cm.n_u, ny, nc)
-    steps = r_d.info["steps"]
-    flops = r_d.info["rhs_evals"] * f_loop + steps * 11 * n             # + the RK4 stage combinations
-    print(f"  state size {n}; RHS evaluations: (d) {r_d.info['rhs_evals']}, (a) "
+    steps = r_d.stats.steps
+    flops = r_d.stats.nfev * f_loop + steps * 11 * n             # + the RK4 stage combinations
+    print(f"  state size {n}; RHS evaluations: (d) {r_d.stats.nfev}, (a) "
           f"{res['a'][1] if res['a'][1] else f'>{nfev} (stopped at t = {reached:.3f} s after {t_a:.0f} s)'}")
     print(f"  FLOPs of one model RHS (counted in the generated C): {f_model} "
           f"(+ calls {cm.meta['rhs_flops']['calls']}); closed loop with the dense controller: {f_loop}")
@@ -279,8 +286,8 @@ def bench(label, name, sym_model, controller, quick, budget):
         print(f"  {text:<58}{res[key][0]:>12.5f}{res[key][0] / t_d:>10.1f}")
     print(f"  (d) with all {len(cm.output_names)} outputs recorded: {t_d_out:.5f} s")
     print(f"  (d) rate: {flops / t_d / 1e9:.2f} GFLOP/s closed loop; "
-          f"{r_d.info['rhs_evals'] * f_model / t_d / 1e9:.2f} GFLOP/s counting the model RHS alone; "
-          f"{t_d / r_d.info['rhs_evals'] * 1e9:.0f} ns per closed-loop evaluation")
+          f"{r_d.stats.nfev * f_model / t_d / 1e9:.2f} GFLOP/s counting the model RHS alone; "
+          f"{t_d / r_d.stats.nfev * 1e9:.0f} ns per closed-loop evaluation")
     print(f"  (e) batch of {n_batch}: {n_batch / one:.1f} sims/s on 1 thread, {n_batch / many:.1f} sims/s on "
           f"{cores} threads: speed-up {one / many:.2f}")
     print(f"  agreement at t_end: (c) vs (d) {np.max(np.abs(y_c - y_ref)):.2e}, (b) vs (d) "

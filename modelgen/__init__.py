@@ -28,5 +28,5 @@ def quarter_car():
 
 def load(name="vehicle7dof", **options):
     """The compiled model ``name``, built on first use (see :func:`modelgen.simulation.simulate.load`)."""
-    from .simulation.simulate import load as _load
+    from .simulation.backends import load as _load
     return _load(name, **options)

@@ -4,14 +4,13 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import json
 import pkgutil
 import sys
 
 from . import commands
 from .errors import ModelgenError
 
-__all__ = ["main", "build_parser", "emit_json"]
+__all__ = ["main", "build_parser"]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -37,12 +36,6 @@ def build_parser() -> argparse.ArgumentParser:
         module.add_arguments(p)
         p.set_defaults(_run=module.run)
     return parser
-
-
-def emit_json(obj) -> None:
-    """Write ``obj`` as JSON to stdout (the ``--format json`` of every command)."""
-    json.dump(obj, sys.stdout, indent=1)
-    sys.stdout.write("\n")
 
 
 def main(argv=None) -> int:

@@ -17,6 +17,7 @@ import sympy as sp
 from .errors import ParameterError
 
 __all__ = [
+    "SPEED",
     "ParameterSpec",
     "Catalogue",
     "ParameterSet",
@@ -274,6 +275,9 @@ def _spec(name, value, unit, rule, description):
 
 
 #: Appendix A of the thesis: the vehicle, the LQR weights and the observer noise.
+#: The forward speed of every simulation of the thesis, 24.59 m/s (55 mph), section 3.4.
+SPEED = 24.59
+
 APPENDIX_A = Catalogue(
     "Appendix A",
     [

@@ -1,4 +1,4 @@
-"""Simulation results: time, states and outputs as named numpy arrays."""
+"""Simulation results: time, states and outputs as named numpy arrays, and one fixed statistics record."""
 
 from __future__ import annotations
 
@@ -6,31 +6,69 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["SimulationResult"]
+__all__ = ["SimulationResult", "SimulationStats"]
+
+
+@dataclass(frozen=True)
+class SimulationStats:
+    """How a simulation was computed: the same fields for every method and backend.
+
+    Attributes
+    ----------
+    method : str
+        The method's name in :data:`modelgen.simulation.METHODS`.
+    backend : str
+        ``"c"`` (the generated C) or ``"numpy"`` (the reference).
+    steps : int
+        Accepted integration steps.
+    rejected : int
+        Rejected steps of an adaptive method (0 for a fixed step).
+    nfev : int
+        Evaluations of the closed-loop right-hand side (for ``"linear"``, the
+        steps of the discrete map, each worth one evaluation of the loop).
+    njev : int
+        Evaluations of the Jacobian (implicit methods; 0 otherwise).
+    seconds : float
+        Wall time of the integration, s.
+    """
+
+    method: str
+    backend: str
+    steps: int = 0
+    rejected: int = 0
+    nfev: int = 0
+    njev: int = 0
+    seconds: float = 0.0
+
+    def as_dict(self) -> dict:
+        return {"method": self.method, "backend": self.backend, "steps": self.steps, "rejected": self.rejected,
+                "nfev": self.nfev, "njev": self.njev, "seconds": self.seconds}
 
 
 @dataclass(frozen=True)
 class SimulationResult:
-    """What one simulation returns.
+    """What every simulation returns, whatever its method and backend.
 
     Attributes
     ----------
     t : ndarray, shape (n,)
         Output times, in s.
     states : dict of str to ndarray (n,)
-        Every state of the simulated system by name (vehicle states, and
-        observer or actuator states where there are any).
+        Every state of the simulated system by name (model states, then
+        controller states), road heights as evaluated.
     outputs : dict of str to ndarray (n,)
-        Derived quantities by name (corner, spring, damper, actuator and tyre
-        forces, deflections, relative body motion).
+        The recorded model outputs and the control inputs, by name.
+    stats : SimulationStats
+        Method, backend, steps, rejected steps, evaluations, wall time.
     info : dict
-        How it was computed: method, step, number of right-hand-side
-        evaluations, backend.
+        What else the method reports (the model, ``dt``, ``t_end``, the
+        substeps of ``"linear"``, the segments of an implicit run ...).
     """
 
     t: np.ndarray
     states: dict
     outputs: dict = field(default_factory=dict)
+    stats: SimulationStats = None
     info: dict = field(default_factory=dict)
 
     def __getitem__(self, name) -> np.ndarray:

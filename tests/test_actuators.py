@@ -4,11 +4,13 @@ import numpy as np
 import pytest
 from scipy.optimize import linear_sum_assignment
 
-from modelgen.linear import actuators as act
 from modelgen.errors import ParameterError
+from modelgen.linear import actuators as act
+from modelgen.linear.system import closed_loop
 from modelgen.thesis.vehicles import vehicle
 
-OMEGA = np.array([0.0, 0.3, 2.0, 9.0, 55.0, 400.0])
+F_HZ = np.array([0.05, 0.3, 2.0, 9.0, 55.0, 400.0])
+OMEGA = 2 * np.pi * F_HZ
 
 
 @pytest.fixture(scope="module")
@@ -17,24 +19,24 @@ def v4():
 
 
 def _loop(v, actuator=None):
-    d = v.design
-    return act.closed_loop_with_actuators(d.A_tilde, d.B1_tilde, d.B2_tilde, v.controller, actuator,
-                                          state_names=v.model.state_names)
+    """The vehicle's loop with ``actuator`` folded into its controller, road heights as inputs."""
+    c = v.controller if actuator is None else act.with_actuator(v.controller, actuator)
+    return closed_loop(v.plant, c, outputs=()).height_input_form()
 
 
 def test_first_order_block_is_eq_5_26():
     tau = 0.07
-    H = act.first_order_actuator(tau).frequency_response(OMEGA)
+    H = act.first_order_actuator(tau).frequency_response(F_HZ)
     expected = 1 / (tau * 1j * OMEGA + 1)
-    assert np.allclose(H, expected[:, None, None] * np.eye(4), rtol=1e-12, atol=1e-14)
+    assert np.allclose(H, np.eye(4)[:, :, None] * expected, rtol=1e-12, atol=1e-14)
 
 
 def test_second_order_block_is_eq_5_27_as_corrected():
     wn, zeta = 2 * np.pi * 3.0, 0.4
-    H = act.second_order_actuator(wn, zeta).frequency_response(OMEGA)
+    H = act.second_order_actuator(wn, zeta).frequency_response(F_HZ)
     s = 1j * OMEGA
     expected = 1 / (s ** 2 / wn ** 2 + 2 * zeta * s / wn + 1)
-    assert np.allclose(H, expected[:, None, None] * np.eye(4), rtol=1e-12, atol=1e-14)
+    assert np.allclose(H, np.eye(4)[:, :, None] * expected, rtol=1e-12, atol=1e-14)
 
 
 def test_thesis_eq_5_27_as_printed_is_not_the_second_order_actuator():
@@ -42,7 +44,7 @@ def test_thesis_eq_5_27_as_printed_is_not_the_second_order_actuator():
     wn, zeta = 2 * np.pi * 3.0, 1.0
     s = 1j * OMEGA[1:]
     printed = 1 / (wn ** 2 * s ** 2 + 2 * zeta * s / wn + 1)
-    built = act.second_order_actuator(wn, zeta).frequency_response(OMEGA[1:])[:, 0, 0]
+    built = act.second_order_actuator(wn, zeta).frequency_response(F_HZ[1:])[0, 0]
     assert not np.allclose(printed, built, rtol=1e-2)
 
 
@@ -51,7 +53,7 @@ def test_eq_5_25_is_the_series_connection():
     both = act.series(act.second_order_actuator(wn, zeta), act.first_order_actuator(tau))
     s = 1j * OMEGA
     expected = 1 / ((tau * s + 1) * (s ** 2 / wn ** 2 + 2 * zeta * s / wn + 1))
-    assert np.allclose(both.frequency_response(OMEGA)[:, 2, 2], expected, rtol=1e-12)
+    assert np.allclose(both.frequency_response(F_HZ)[2, 2], expected, rtol=1e-12)
     assert both.n_states == 12 and len(set(both.state_names)) == 12
 
 
@@ -64,21 +66,36 @@ def test_every_block_has_unit_dc_gain(block):
 @pytest.mark.parametrize("number", [2, 4])
 def test_ideal_actuator_gives_the_vehicle_closed_loop(number):
     v = vehicle(number)
-    loop = _loop(v)
-    F, G = v.closed_loop()
-    assert np.allclose(loop.F, F, rtol=1e-13, atol=1e-12)
-    assert np.allclose(loop.G, G, rtol=1e-13, atol=1e-12)
-    assert loop.heights_state_names() == v.state_names()
+    loop = _loop(v, act.ideal_actuator())
+    ideal = _loop(v)
+    assert np.allclose(loop.A, ideal.A, rtol=1e-13, atol=1e-12)
+    assert np.allclose(loop.B, ideal.B, rtol=1e-13, atol=1e-12)
+    assert loop.state_names == v.state_names()
 
 
 def test_actuator_states_are_not_fed_back(v4):
-    loop = _loop(v4, act.second_order_actuator(30.0))
-    assert np.all(loop.K_commanded[:, -loop.n_actuator:] == 0)
-    na = loop.n_actuator
-    # only the actuator rows read the commanded force; the controller never sees the actuator states
-    controller_rows = slice(loop.n_plant, loop.n_plant + loop.n_controller)
+    a = act.second_order_actuator(30.0)
+    loop = _loop(v4, a)
+    na, nc = a.n_states, v4.controller.n_states
+    # the controller (observer) rows never read the actuator states; the plant reads them as the applied force
+    controller_rows = slice(14, 14 + nc)
     assert np.all(loop.A[controller_rows, -na:] == 0)
-    assert loop.state_names[-na:] == act.second_order_actuator(30.0).state_names
+    assert np.any(loop.A[:14, -na:] != 0)
+    assert loop.state_names[-na:] == a.state_names
+
+
+def test_actuated_loop_equals_the_loop_written_out(v4):
+    """``with_actuator`` + ``closed_loop`` against the plant, observer and actuator equations assembled by hand."""
+    a = act.first_order_actuator(0.05)
+    d, c = v4.design, v4.controller
+    n, nc, na = 18, c.n_states, a.n_states
+    Kx, Kc = -c.Dc @ c.M, -c.Cc                              # the commanded force u_des = Kx x + Kc xc
+    top = np.hstack([d.A_tilde + d.B1_tilde @ a.D @ Kx, d.B1_tilde @ a.D @ Kc, d.B1_tilde @ a.C])
+    mid = np.hstack([c.Bc @ c.M, c.Ac, np.zeros((nc, na))])
+    bot = np.hstack([a.B @ Kx, a.B @ Kc, a.A])
+    A = np.vstack([top, mid, bot])
+    loop = closed_loop(v4.plant, act.with_actuator(c, a), outputs=())
+    np.testing.assert_allclose(loop.A, A, rtol=1e-13, atol=1e-9)
 
 
 def _eigen_distance(ideal, other):
@@ -110,11 +127,12 @@ def _peak_fraction(v4, actuator, state, pattern):
         eye = np.eye(F.shape[0])
         return max(abs(C @ np.linalg.solve(1j * w * eye - F, G @ road)) for w in omega)
 
-    p1 = peak(*vehicle(1).closed_loop(), vehicle(1).state_names())
+    passive = _loop(vehicle(1))
+    p1 = peak(passive.A, passive.B, passive.state_names)
     ideal = _loop(v4)
-    pI = peak(ideal.F, ideal.G, ideal.heights_state_names())
+    pI = peak(ideal.A, ideal.B, ideal.state_names)
     loop = _loop(v4, actuator)
-    return (peak(loop.F, loop.G, loop.heights_state_names()) - pI) / (p1 - pI)
+    return (peak(loop.A, loop.B, loop.state_names) - pI) / (p1 - pI)
 
 
 # road heights under lf, lr, rf, rr
@@ -145,7 +163,5 @@ def test_bad_actuator_parameters_are_refused(call, message):
 
 
 def test_actuator_of_the_wrong_size_is_refused(v4):
-    d = v4.design
     with pytest.raises(ParameterError, match="3 channels for 4"):
-        act.closed_loop_with_actuators(d.A_tilde, d.B1_tilde, d.B2_tilde, v4.controller,
-                                       act.first_order_actuator(0.1, n_channels=3))
+        act.with_actuator(v4.controller, act.first_order_actuator(0.1, n_channels=3))

@@ -86,8 +86,8 @@ def test_no_compiler_says_how_to_install_one_and_numpy_still_works(monkeypatch, 
         build.find_compiler()
     from modelgen.simulation.roads import SlantedBump
     from modelgen.simulation.simulate import simulate
-    res = simulate("vehicle7dof", SlantedBump(height=0.05), 0.05, 0.002, backend="numpy")
-    assert res.info["backend"] == "numpy" and np.all(np.isfinite(res["z"]))
+    res = simulate("vehicle7dof", SlantedBump(height=0.05), 0.05, dt=0.002, backend="numpy")
+    assert res.stats.backend == "numpy" and np.all(np.isfinite(res["z"]))
 
 
 @needs_compiler
@@ -104,6 +104,6 @@ def test_two_concurrent_builds_both_succeed_and_leave_one_module(tmp_path):
     assert len(built) == 1 and (built[0] / "COMPLETE").exists()
     assert not [p for p in cache.iterdir() if p.name.startswith(".build-")]
     assert build.check(["vehicle7dof"], out) == ""
-    from modelgen.simulation.simulate import CompiledModel
+    from modelgen.simulation.backends import CompiledModel
     model = CompiledModel(build.load_extension("vehicle7dof", out, cache, verbose=False))
     assert model.rhs(0.0, np.zeros(18)).tolist() == [0.0] * 18

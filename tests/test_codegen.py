@@ -111,7 +111,7 @@ def test_strict_undefined(tmp_path):
 
 @pytest.fixture(scope="module")
 def toy_compiled(tmp_path_factory):
-    from modelgen.simulation.simulate import CompiledModel
+    from modelgen.simulation.backends import CompiledModel
     folder = tmp_path_factory.mktemp("toy")
     model = toy_model()
     build.generate([model], folder / "gen")
@@ -121,7 +121,7 @@ def toy_compiled(tmp_path_factory):
 
 @needs_compiler
 def test_generated_c_equals_lambdify_on_every_construct(toy_compiled):
-    from modelgen.simulation.simulate import NumpyModel
+    from modelgen.simulation.backends import NumpyModel
     cm, model = toy_compiled
     nm = NumpyModel(model)
     rng = np.random.default_rng(7)

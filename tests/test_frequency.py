@@ -7,8 +7,9 @@ from scipy.integrate import solve_ivp
 from modelgen.linear.controllers import LinearController
 from modelgen.thesis.crosscheck import stated_frequencies
 from modelgen.errors import ParameterError
-from modelgen.linear.frequency import (BODY_OUTPUTS, closed_loop, closed_loop_matrices, combine_inputs, frequency_grid,
-                                frequency_response, input_phases, peak_frequency, phase_family)
+from modelgen.linear.frequency import (BODY_OUTPUTS, combine_inputs, frequency_grid, input_phases, peak_frequency,
+                                       phase_family)
+from modelgen.linear.system import closed_loop, frequency_response
 from modelgen.symbolic.quarter_car import natural_frequencies_closed_form, quarter_car
 from modelgen.symbolic.vehicle7dof import vehicle7dof
 from modelgen.thesis.vehicles import vehicle
@@ -88,21 +89,32 @@ def test_full_state_feedback_is_eq_3_52():
     """``F = A_tilde - B1_tilde K_r D`` for ``u = -K_r D x_tilde``, and the Model path equals the Vehicle path."""
     v = vehicle(2)
     d = v.design
-    F, G = closed_loop_matrices(d.A_tilde, d.B1_tilde, d.B2_tilde, LinearController.state_feedback(d.K_r, d.D))
-    np.testing.assert_allclose(F, d.A_tilde - d.B1_tilde @ d.K_r @ d.D, rtol=1e-13, atol=1e-9)
-    np.testing.assert_array_equal(G, d.B2_tilde)
+    loop = closed_loop(v.plant, LinearController.state_feedback(d.K_r, d.D), outputs=())
+    np.testing.assert_allclose(loop.A, d.A_tilde - d.B1_tilde @ d.K_r @ d.D, rtol=1e-13, atol=1e-9)
+    np.testing.assert_array_equal(loop.B, d.B2_tilde)
     via_model = closed_loop(vehicle7dof(), LinearController.state_feedback(d.K_r, d.D), outputs=BODY_OUTPUTS)
     f = np.array([0.5, 1.0, 5.0])
     np.testing.assert_allclose(via_model.height_response(f),
                                closed_loop(v, outputs=BODY_OUTPUTS).height_response(f), rtol=1e-10)
 
 
-def test_height_form_equals_the_vehicles_own_closed_loop(loops):
-    """The road heights as inputs: our algebra against :meth:`Vehicle.closed_loop` (another derivation)."""
-    A, B, _, _, names = loops[4].height_input_form()
-    F, G = vehicle(4).closed_loop()
-    np.testing.assert_allclose(A, F, rtol=1e-12, atol=1e-9)
-    np.testing.assert_allclose(B, G, rtol=1e-12, atol=1e-9)
+def _height_form_by_hand(v):
+    """The loop with the road heights r as inputs, written out: ``x' = A11 x + A12 r + B1 u`` on the 14 vehicle rows."""
+    d, c, n = v.design, v.controller, 14
+    A_t, B_t = d.A_tilde, d.B1_tilde
+    M1, M2 = c.M[:, :n], c.M[:, n:]
+    F = np.block([[A_t[:n, :n] - B_t[:n] @ c.Dc @ M1, -B_t[:n] @ c.Cc], [c.Bc @ M1, c.Ac]])
+    G = np.vstack([A_t[:n, n:] - B_t[:n] @ c.Dc @ M2, c.Bc @ M2])
+    return F, G
+
+
+def test_height_form_equals_the_loop_written_out(loops):
+    """The road heights as inputs: the general algebra against the vehicle's equations written out by hand."""
+    h = loops[4].height_input_form()
+    F, G = _height_form_by_hand(vehicle(4))
+    np.testing.assert_allclose(h.A, F, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(h.B, G, rtol=1e-12, atol=1e-9)
+    assert h.input_names == ("z_lf", "z_lr", "z_rf", "z_rr")
 
 
 def _sinusoid_amplitude(t, y, omega):
@@ -117,7 +129,7 @@ def _sinusoid_amplitude(t, y, omega):
 def test_response_matches_a_time_simulation(loops, number, f_hz):
     """Simulate the closed loop on sinusoidal road heights (evaluated analytically, rear and right lagging)
     and compare the steady-state amplitude and phase of bounce, pitch and roll with ``sum_k H'_k e^{-j sigma_k}``."""
-    F, G = vehicle(number).closed_loop()            # road heights as inputs, states x_tilde[:14] (+ xc)
+    F, G = _height_form_by_hand(vehicle(number))    # road heights as inputs, states x_tilde[:14] (+ xc)
     omega = 2 * np.pi * f_hz
     lag = np.array([0.0, 0.9, 0.4, 1.3])           # lf, lr, rf, rr: every motion excited
 

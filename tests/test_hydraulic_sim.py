@@ -1,10 +1,10 @@
-"""The servo-valve vehicle from its generated C with an implicit integrator, against its reference and its linearisation."""
+"""The servo-valve vehicle from its generated C on the implicit method, against the numpy backend and its linearisation."""
 
 import numpy as np
 import pytest
 from _codegen_support import HAVE_COMPILER
 
-from modelgen.simulation import implicit as hs
+from modelgen.thesis import hydraulic as hs
 from modelgen.symbolic import hydraulics as hy
 from modelgen.errors import ParameterError
 from modelgen.simulation.roads import SlantedBump
@@ -20,7 +20,7 @@ def comparison():
 
 
 def test_generated_rhs_and_jacobian_equal_the_sympy_model_at_random_points():
-    from modelgen.simulation.simulate import load
+    from modelgen.simulation import load
     model = hy.hydraulic_vehicle()
     cm = load(hs.MODEL_NAME, verbose=False)
     assert cm.state_names == model.state_names
@@ -32,7 +32,7 @@ def test_generated_rhs_and_jacobian_equal_the_sympy_model_at_random_points():
         u, w = rng.normal(0, 500, 4), rng.normal(0, 0.3, 4)
         ref = np.array(f(x, u, w, p), dtype=float)
         assert np.allclose(cm.rhs(0.0, x, u, w, p), ref, rtol=1e-10, atol=1e-10 * np.abs(ref).max())
-        J = hy._finite_jacobian(Jx(x, u, w, p))
+        J = np.nan_to_num(np.asarray(Jx(x, u, w, p), dtype=float), nan=0.0, posinf=1e30, neginf=-1e30)
         assert np.allclose(cm.jacobian(0.0, x, u, w, p), J, rtol=1e-10, atol=1e-10 * np.abs(J).max())
 
 
@@ -51,30 +51,31 @@ def test_sweep_path_rk4_agrees_with_the_implicit_integrator(comparison):
         assert abs(rel) < 1e-3, q
 
 
-def test_compiled_implicit_matches_the_reference_radau_simulation():
+def test_compiled_implicit_matches_the_numpy_backend():
+    """The same Radau run on the generated C and on the lambdified sympy model (the reference)."""
     v4 = vehicle(4, "thesis")
     road = SlantedBump(height=0.05, lr_delay=0.2)
-    t = np.linspace(0.0, 0.8, 161)
-    ours = hs.simulate_hydraulic(road, 0.8, v4.controller, t_eval=t, rtol=1e-7)
-    ref = hy.simulate_hydraulic_vehicle(hy.hydraulic_vehicle(), road, 0.8, v4.controller, t_eval=t, rtol=1e-7)
+    ours = hs.simulate_hydraulic(road, 0.8, v4.controller, dt=0.005, rtol=1e-7)
+    ref = hs.simulate_hydraulic(road, 0.8, v4.controller, dt=0.005, rtol=1e-7, backend="numpy")
+    assert ours.t.size == ref.t.size == 161
     for name in ("z", "theta", "phi", "z1", "F_out_a", "F_out_d"):
         assert np.max(np.abs(ours[name] - ref[name])) <= 1e-5 * np.max(np.abs(ref[name])), name
-    assert ours.info["method"] == "Radau" and ours.info["njev"] >= 1
+    assert ours.stats.method == "radau" and ours.stats.njev >= 1
+    assert ours.stats.backend == "c" and ref.stats.backend == "numpy"
     assert np.allclose(ours["F_1"], ours["F_out_a"])
 
 
 def test_bdf_gives_the_same_answer():
     v4 = vehicle(4, "thesis")
     road = SlantedBump(height=0.05, lr_delay=0.2)
-    t = np.linspace(0.0, 0.6, 61)
-    a = hs.simulate_hydraulic(road, 0.6, v4.controller, t_eval=t, rtol=1e-8)
-    b = hs.simulate_hydraulic(road, 0.6, v4.controller, t_eval=t, rtol=1e-8, method="BDF")
+    a = hs.simulate_hydraulic(road, 0.6, v4.controller, dt=0.01, rtol=1e-8)
+    b = hs.simulate_hydraulic(road, 0.6, v4.controller, dt=0.01, rtol=1e-8, method="bdf")
     assert np.max(np.abs(a["z"] - b["z"])) <= 1e-5 * np.max(np.abs(a["z"]))
 
 
 def test_bad_input_is_refused():
     road = SlantedBump(height=0.01)
-    with pytest.raises(ParameterError, match="implicit `method`"):
+    with pytest.raises(ParameterError, match="unknown `method`"):
         hs.simulate_hydraulic(road, 1.0, method="RK45")
     with pytest.raises(ParameterError, match="t_end"):
         hs.simulate_hydraulic(road, 0.0)

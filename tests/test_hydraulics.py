@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from modelgen.symbolic import hydraulics as hy
 from modelgen.errors import ParameterError
+from modelgen.simulation import FunctionInput, numpy_model, simulate
+from modelgen.symbolic import hydraulics as hy
 from modelgen.symbolic.hydraulics import H, HYDRAULICS, V_0
 
 P0 = {H["p_0"]: 0}   # the thesis's sump pressure
@@ -129,12 +130,10 @@ def test_symbolic_jacobian_matches_finite_differences(seed):
     rng = np.random.default_rng(seed)
     p = np.array(rng.uniform(1e6, 14e6, 2))
     x, v = rng.choice([-1, 1]) * rng.uniform(1e-5, 5e-4), rng.uniform(-0.2, 0.2)
-    f, jac = hy._servo_numeric()
-    params = HYDRAULICS.defaults().vector(HYDRAULICS.symbols)
-    J = np.array(jac(p[0], p[1], x, v, params), dtype=float)[:2]
+    nm = numpy_model(hy.servo_valve())
+    J = nm.jacobian(0.0, p, [x], [v])
     h = 1.0
-    fd = np.column_stack([(np.array(f(*(p + e), x, v, params))[:2] - np.array(f(*(p - e), x, v, params))[:2]) / (2 * h)
-                          for e in np.eye(2) * h])
+    fd = np.column_stack([(nm.rhs(0.0, p + e, [x], [v]) - nm.rhs(0.0, p - e, [x], [v])) / (2 * h) for e in np.eye(2) * h])
     assert np.allclose(J, fd, rtol=1e-6, atol=1e-9 * np.abs(J).max())
 
 
@@ -186,18 +185,34 @@ def test_no_operating_point_is_refused():
     with pytest.raises(ParameterError, match="equal chamber volumes"):
         hy.linear_coefficients(d.replace(V_2=3e-4))
     with pytest.raises(ParameterError, match="p_L0"):
-        hy.simulate_servo(1e-4, 0.0, 0.01, d.replace(p_L0=15e6))
+        hy.check_operating_point(d.replace(p_L0=15e6))
 
 
 # --------------------------------------------------------------------------- the nonlinear simulation
+def _bench(valve, velocity, t_end, dt=None, rtol=1e-9):
+    """The servo-valve on its test bench (opening and piston velocity prescribed) from the design point: Radau, numpy."""
+    d = HYDRAULICS.defaults()
+    point = hy.servo_bench().operating_point()
+    p0 = [float(point[s].xreplace(d.symbol_values())) for s in (hy.p_1, hy.p_2)]
+    atol = np.concatenate([np.full(2, rtol * d["p_s"]), np.full(4, 1e-18)])
+    run = simulate(hy.servo_bench(), FunctionInput(lambda t: [valve(t), velocity(t)], 2), t_end, dt=dt,
+                   method="radau", backend="numpy", x0=np.concatenate([p0, np.zeros(4)]), rtol=rtol, atol=atol)
+    return run, p0
+
+
 def test_each_chamber_conserves_mass_to_round_off():
     """Stored fluid V_i dp_i/beta +- A_p y_p against the volume through the ports, valve and piston both reversing."""
-    r = hy.simulate_servo(lambda t: 2e-4 * np.sin(2 * np.pi * 3 * t), lambda t: 0.05 * np.sin(2 * np.pi * 1.3 * t), 0.5)
+    w = 2 * np.pi * 1.3
+    r, p0 = _bench(lambda t: 2e-4 * np.sin(2 * np.pi * 3 * t), lambda t: 0.05 * np.sin(w * t), 0.5)
+    d = HYDRAULICS.defaults()
+    y_p = 0.05 / w * (1 - np.cos(w * r.t))          # the piston travel: the prescribed velocity integrated
     passed = max(np.abs(r[f"V_Q{i}"]).max() for i in range(1, 5))
     assert passed > 1e-6                      # fluid did move, through every port
     assert min(np.abs(r[f"V_Q{i}"]).max() for i in range(1, 5)) > 1e-7
-    for chamber in (1, 2):
-        assert np.abs(r[f"balance_{chamber}"]).max() <= 1e-12 * passed
+    stored_1 = d["V_1"] / d["beta"] * (r["p_1"] - p0[0]) + d["A_p"] * y_p
+    stored_2 = d["V_2"] / d["beta"] * (r["p_2"] - p0[1]) - d["A_p"] * y_p
+    for stored, came_in in ((stored_1, r["V_Q1"] - r["V_Q2"]), (stored_2, r["V_Q3"] - r["V_Q4"])):
+        assert np.abs(stored - came_in).max() <= 1e-12 * passed
 
 
 def test_small_valve_steps_agree_with_the_first_order_linearisation():
@@ -205,11 +220,13 @@ def test_small_valve_steps_agree_with_the_first_order_linearisation():
     d = HYDRAULICS.defaults()
     k = hy.linear_coefficients()
     v0 = float(hy.servo_valve().operating_point()[hy.v_p].xreplace(d.symbol_values()))
-    t = np.linspace(0, 5 * k["tau_h"], 101)
+    t_end = 5 * k["tau_h"]
     errors = []
     for eps in (1e-2, 1e-3):
         dx = eps * d["x_0"]
-        r = hy.simulate_servo(lambda _t: d["x_0"] + dx, v0, t[-1], t_eval=t)
+        r, _ = _bench(lambda _t: d["x_0"] + dx, lambda _t: v0, t_end, dt=t_end / 100)
+        t = r.t
+        assert t.size == 101
         dF = r["F_out"] - r["F_out"][0]
         linear = d["A_p"] * k["k_1"] / k["k_2"] * dx * (1 - np.exp(-t / k["tau_h"]))
         errors.append(np.abs(dF - linear).max() / np.abs(linear).max())

@@ -4,9 +4,11 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from modelgen.linear import actuators as act
-from modelgen.symbolic import hydraulics as hy
 from modelgen.errors import ParameterError
+from modelgen.linear import actuators as act
+from modelgen.linear.system import closed_loop
+from modelgen.symbolic import hydraulics as hy
+from modelgen.thesis.hydraulic import simulate_hydraulic
 from modelgen.simulation.roads import SlantedBump
 from modelgen.thesis.vehicles import vehicle
 
@@ -74,14 +76,15 @@ def test_bump_response_agrees_with_the_linear_vehicle_4_with_first_order_actuato
     v4 = vehicle(4)
     d = v4.design
     road = SlantedBump(height=0.05, lr_delay=0.05)
-    t = np.linspace(0, 2.0, 201)
-    r = hy.simulate_hydraulic_vehicle(hy.hydraulic_vehicle(), road, 2.0, v4.controller, t_eval=t, rtol=1e-6)
-    loop = act.closed_loop_with_actuators(d.A_tilde, d.B1_tilde, d.B2_tilde, v4.controller,
-                                          act.hydraulic_first_order(), state_names=v4.model.state_names)
-    F, G = loop.closed_loop()
+    r = simulate_hydraulic(road, 2.0, v4.controller, dt=0.01, rtol=1e-6, backend="numpy")
+    t = r.t
+    assert t.size == 201
+    loop = closed_loop(v4.plant, act.with_actuator(v4.controller, act.hydraulic_first_order()), outputs=())
+    h = loop.height_input_form()
+    F, G = h.A, h.B
     lin = solve_ivp(lambda s, z: F @ z + G @ road.heights(s), (0, 2.0), np.zeros(F.shape[0]), method="Radau",
                     jac=lambda s, z: F, t_eval=t, rtol=1e-10, atol=1e-13)
-    names = loop.heights_state_names()
+    names = h.state_names
     for state in ("z", "phi", "theta", "zd", "z1"):
         ref = lin.y[names.index(state)]
         assert np.abs(r[state] - ref).max() <= 1e-3 * np.abs(ref).max(), state
@@ -101,4 +104,4 @@ def test_bad_arguments_are_refused():
     with pytest.raises(ParameterError, match="no valid operating point"):
         model.numeric_linearisation(model.catalogue.defaults().replace(p_L0=2e7))
     with pytest.raises(ParameterError, match="t_end"):
-        hy.simulate_hydraulic_vehicle(model, SlantedBump(height=0.01), -1.0)
+        simulate_hydraulic(SlantedBump(height=0.01), -1.0, backend="numpy")

@@ -6,7 +6,7 @@ import pytest
 control = pytest.importorskip("control")
 
 from modelgen.errors import ParameterError  # noqa: E402
-from modelgen.linear.frequency import closed_loop  # noqa: E402
+from modelgen.linear.system import closed_loop  # noqa: E402
 from modelgen.linear.interop import to_statespace  # noqa: E402
 from modelgen.thesis.vehicles import vehicle  # noqa: E402
 
@@ -24,7 +24,7 @@ def test_height_input_statespace_reproduces_H_prime(number):
 
 
 def test_rate_input_statespace_is_eq_3_52_with_named_states():
-    loop = closed_loop(vehicle(2))
+    loop = closed_loop(vehicle(2), outputs=("z", "theta", "phi"))
     sys = to_statespace(loop, inputs="rate")
     assert list(sys.input_labels) == ["zd_lf", "zd_lr", "zd_rf", "zd_rr"]
     assert list(sys.state_labels)[:6] == ["phid", "thd", "phi", "theta", "z", "zd"]

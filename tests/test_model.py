@@ -5,7 +5,8 @@ import pytest
 import sympy as sp
 
 from modelgen.errors import ParameterError, ShapeError
-from modelgen.symbolic.model import LabelledMatrix, Model, check_shape
+from modelgen.symbolic.model import LabelledMatrix, Model
+from modelgen.validation import check_shape
 from modelgen.parameters import APPENDIX_A, Catalogue, ParameterSpec
 
 CAT = Catalogue("test", [ParameterSpec("k", 2.0, "N/m", "positive", "stiffness"),

@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 from modelgen.errors import ParameterError
-from modelgen.linear.frequency import closed_loop
+from modelgen.linear.system import closed_loop
 from modelgen.linear.randomroad import (ISO_CLASSES, RANDOM_ROAD_OUTPUTS, pade_delay, random_road_profile, random_road_rms,
-                                 rate_intensity, rms_by_class, simulate_random_road, spectral_rms)
+                                 rate_intensity, rms_by_class, spectral_rms)
+from modelgen.simulation.random_roads import simulated_rms
 from modelgen.thesis.vehicles import vehicle
 
 SPEED = 24.59
@@ -49,7 +50,7 @@ def test_pade_approximant_is_all_pass_and_close_to_the_delay():
 def test_simulated_random_road_agrees_with_lyapunov_within_5_percent(loops, number):
     """A generated class C road at 24.59 m/s, 400 s: sample RMS vs Lyapunov for every output."""
     ly = random_road_rms(loops[number], "C", SPEED, outputs=OUTPUTS)
-    sim = simulate_random_road(loops[number], "C", SPEED, duration=400.0, outputs=OUTPUTS, seed=20240611)
+    sim = simulated_rms(vehicle(number), "C", SPEED, duration=400.0, outputs=OUTPUTS, seed=20240611)
     np.testing.assert_allclose(sim.rms, ly.rms, rtol=0.05)
 
 
@@ -60,8 +61,8 @@ def test_rms_scales_with_the_square_root_of_roughness(loops):
         np.testing.assert_allclose(by_class[c].rms, direct.rms, rtol=1e-10)
         np.testing.assert_allclose(direct.rms / by_class["A"].rms,
                                    math.sqrt(ISO_CLASSES[c] / ISO_CLASSES["A"]), rtol=1e-10)
-    a = simulate_random_road(loops[1], "A", SPEED, duration=30.0, seed=7)
-    e = simulate_random_road(loops[1], "E", SPEED, duration=30.0, seed=7)
+    a = simulated_rms(vehicle(1), "A", SPEED, duration=30.0, seed=7, outputs=OUTPUTS + ("z",))
+    e = simulated_rms(vehicle(1), "E", SPEED, duration=30.0, seed=7, outputs=OUTPUTS + ("z",))
     np.testing.assert_allclose(e.rms / a.rms, 16.0, rtol=1e-9)
 
 
@@ -101,8 +102,8 @@ def test_bad_input_is_refused(loops, kwargs, needle):
 
 def test_simulation_refuses_bad_input(loops):
     with pytest.raises(ParameterError, match="speed"):
-        simulate_random_road(loops[1], "C", -3.0)
+        simulated_rms(vehicle(1), "C", -3.0)
     with pytest.raises(ParameterError, match="duration"):
-        simulate_random_road(loops[1], "C", SPEED, duration=5.0, discard=10.0)
+        simulated_rms(vehicle(1), "C", SPEED, duration=5.0, discard=10.0)
     with pytest.raises(ParameterError, match="unknown road class"):
-        simulate_random_road(loops[1], "Z", SPEED)
+        simulated_rms(vehicle(1), "Z", SPEED)

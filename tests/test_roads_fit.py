@@ -5,7 +5,7 @@ import pytest
 
 from modelgen.thesis import transcription as thesis
 from modelgen.errors import ParameterError
-from modelgen.simulation.linear import check_simulation_grid, simulate_linear
+from modelgen.simulation import simulate
 from modelgen.thesis.metrics import table_entries
 from modelgen.thesis.roadfit import FITTED, fit_road, road_case, vehicle1_targets
 from modelgen.simulation.roads import SlantedBump, Step
@@ -45,7 +45,7 @@ def test_global_fit_returns_to_the_step_defaults():
 def test_fit_identifies_a_known_bump_from_its_own_entries():
     """A quick search (a small grid that does not contain the answer) recovers a road from its own entries."""
     truth = SlantedBump(height=0.04, length=9.0, lr_delay=0.35)
-    targets = table_entries(simulate_linear(vehicle(1), truth, 4.0))
+    targets = table_entries(vehicle(1).simulate(truth, 4.0))
     fit = fit_road("bump", targets=targets, grid={"length": np.array([8.8, 9.3]), "lr_delay": np.array([0.3, 0.4])})
     assert fit.cost < 1e-6
     assert fit.values["height"] == pytest.approx(0.04, rel=1e-3)
@@ -66,7 +66,7 @@ def test_step_cannot_be_fitted_with_j4_from_the_regulator_terms():
     (lambda: road_case("bump", height=-0.05), "height"),
     (lambda: road_case("bump", length=0.0), "length"),
     (lambda: road_case("step", t_end=0.05), "t_end"),
-    (lambda: road_case("step", rise=0.01), "rise"),           # 0.4 ms: shorter than the 2 ms step
+    (lambda: road_case("step", rise=0.01), "rises in"),       # 0.4 ms: shorter than the 2 ms step
     (lambda: road_case("step", dt=-0.001), "dt"),
     (lambda: road_case("step", width=1.0), "width"),
     (lambda: road_case("gravel"), "gravel"),
@@ -76,8 +76,11 @@ def test_bad_road_input_is_refused_naming_it(make, name):
         make()
 
 
-def test_step_the_integration_step_cannot_resolve():
-    with pytest.raises(ParameterError, match="cannot be resolved"):
-        check_simulation_grid(Step(height=0.05, rise=0.02), 2.0, 0.002)
-    check_simulation_grid(Step(height=0.05, rise=0.0), 2.0, 0.002)          # ideal step: a jump, allowed
-    check_simulation_grid(Step(height=0.05, rise=0.05), 2.0, 0.002)
+@pytest.mark.parametrize("method", ["linear", "rk4"])
+def test_step_the_integration_step_cannot_resolve(method):
+    """One rule on every path: a ramp shorter than the step is refused; an ideal step is a jump, allowed."""
+    run = lambda rise: simulate("vehicle7dof", Step(height=0.05, rise=rise), 0.01, dt=0.002, method=method)
+    with pytest.raises(ParameterError, match="rises in"):
+        run(0.02)
+    assert run(0.0).t[-1] == pytest.approx(0.01)
+    assert run(0.05).t[-1] == pytest.approx(0.01)

@@ -23,7 +23,7 @@ PA = APPENDIX_A.defaults()
 
 def _entries(v, kind, dt=SEMIACTIVE_DT, **options):
     case = road_case(kind)
-    return table_entries(v.simulate(case.road, case.t_end, dt, **options), PA)
+    return table_entries(v.simulate(case.road, case.t_end, dt=dt, **options), PA)
 
 
 def test_semiactive_vehicles_are_refused_by_vehicle_and_unknown_ones_by_semiactive_vehicle():
@@ -50,7 +50,7 @@ def test_onoff_law_is_eq_6_3_on_the_simulated_trajectory():
     """On exactly when the passive force would take power from the chassis (F rate * corner rate < 0)."""
     v = semiactive_vehicle(5).params.replace(c_low=20.0)
     case = road_case("step")
-    res = simulate("vehicle7dof_onoff", case.road, 1.0, SEMIACTIVE_DT, backend="c", params=v)
+    res = simulate("vehicle7dof_onoff", case.road, 1.0, dt=SEMIACTIVE_DT, backend="c", params=v)
     for lab, c in (("a", PA["c_f"]), ("b", PA["c_r"])):
         rate = -res[f"defl_rate_{lab}"]                   # wheel rate minus corner rate
         on = rate * res[f"zd_{lab}"] < 0
@@ -78,7 +78,7 @@ def test_numpy_backend_agrees_with_the_compiled_one(number):
     case = road_case("bump")
     a = v.simulate(case.road, 0.4, backend="c")
     b = v.simulate(case.road, 0.4, backend="numpy")
-    assert a.info["backend"] == "c" and b.info["backend"] == "numpy"
+    assert a.stats.backend == "c" and b.stats.backend == "numpy"
     for name in ("z", "phi", "theta", "z1", "F_a", "F_d"):
         scale = np.abs(b[name]).max()
         assert np.max(np.abs(a[name] - b[name])) <= 1e-9 * scale, name
@@ -91,7 +91,7 @@ def test_c_low_sensitivity_is_as_documented():
         base = _entries(v, kind, 0.001)[q]
         for c_low, percent in changes.items():
             case = road_case(kind)
-            res = simulate(v.model, case.road, case.t_end, 0.001, backend="c", params=v.params.replace(c_low=c_low))
+            res = simulate(v.model, case.road, case.t_end, dt=0.001, backend="c", params=v.params.replace(c_low=c_low))
             ours = 100 * (table_entries(res, PA)[q] / base - 1)
             assert ours == pytest.approx(percent, abs=0.5), (number, kind, q, c_low)
 
@@ -105,7 +105,7 @@ def test_c_low_zero_matches_vehicle_5_and_the_old_assumption_does_not():
         for q in QUANTITIES:
             assert abs(ours[q] / printed[q] - 1) < 0.02, (kind, q)
     case = road_case("step")
-    res = simulate(v.model, case.road, case.t_end, SEMIACTIVE_DT, backend="c", params=v.params.replace(c_low=35.0))
+    res = simulate(v.model, case.road, case.t_end, dt=SEMIACTIVE_DT, backend="c", params=v.params.replace(c_low=35.0))
     e = table_entries(res, PA)
     printed = thesis.TABLES["6.2"]["values"][5]
     assert abs(e["J2"] - printed["J2"]) > tolerance(printed["J2"], 4)
@@ -139,7 +139,7 @@ def test_the_text_s_2_ms_step_is_not_enough_for_the_switching_or_the_observer():
 def test_active_damper_readings_against_tables_6_5_and_6_6():
     """``ACTIVE_DAMPER_ALTERNATIVES``: misses of the ten value entries and chapter 7's percentage, re-run at 1 ms."""
     v8 = semiactive_vehicle(8)
-    base = total_cost(table_entries(simulate("vehicle7dof", road_case("bump").road, road_case("bump").t_end, 0.001,
+    base = total_cost(table_entries(simulate("vehicle7dof", road_case("bump").road, road_case("bump").t_end, dt=0.001,
                                              backend="c", params=PA), PA))
     for (source, law), (misses, ch7) in ACTIVE_DAMPER_ALTERNATIVES.items():
         parallel, target = ACTIVE_DAMPER_LAWS[law]
@@ -148,7 +148,7 @@ def test_active_damper_readings_against_tables_6_5_and_6_6():
         n_miss, cost = 0, None
         for kind, table in (("bump", "6.5"), ("step", "6.6")):
             case = road_case(kind)
-            res = simulate(v8.model, case.road, case.t_end, 0.001, backend="c", params=params, controller=controller)
+            res = simulate(v8.model, case.road, case.t_end, dt=0.001, backend="c", params=params, controller=controller)
             e = table_entries(res, PA)
             printed = thesis.TABLES[table]["values"][8]
             n_miss += sum(abs(e[q] / printed[q] - 1) > 0.05 for q in QUANTITIES)

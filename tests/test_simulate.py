@@ -11,7 +11,8 @@ from modelgen.linear.controllers import LinearController
 from modelgen.errors import ParameterError, ShapeError, SimulationError
 from modelgen.simulation.roads import SampledRoad, SlantedBump, Step
 from modelgen.symbolic.semiactive import onoff_vehicle
-from modelgen.simulation.simulate import load, numpy_model, simulate, simulate_batch, summary
+from modelgen.simulation import METHODS, load, numpy_model, simulate, simulate_batch, summary
+from modelgen.simulation.problem import prepare
 from modelgen.symbolic.vehicle7dof import vehicle7dof
 
 pytestmark = []
@@ -58,10 +59,10 @@ def onoff():
 @pytest.mark.parametrize("method", ["rk4", "kutta-merson", "kutta-merson-adaptive"])
 def test_compiled_equals_numpy_passive_bump(v7, method):
     cm, nm = v7
-    a = cm.simulate(BUMP, 0.6, 0.002, method=method)
-    b = nm.simulate(BUMP, 0.6, 0.002, method=method)
+    a = simulate(cm, BUMP, 0.6, dt=0.002, method=method)
+    b = simulate(nm, BUMP, 0.6, dt=0.002, method=method)
     _assert_same_trajectory(a, b)
-    assert a.info["rhs_evals"] == b.info["rhs_evals"] and a.info["steps"] == b.info["steps"]
+    assert a.stats.nfev == b.stats.nfev and a.stats.steps == b.stats.steps
     assert np.abs(a["z"]).max() > 1e-3
 
 
@@ -70,8 +71,8 @@ def test_compiled_equals_numpy_with_a_dynamic_controller(v7):
     cm, nm = v7
     ctrl = random_controller()
     params = {"k_f": 15000.0, "M_s": 900.0}
-    a = cm.simulate(STEP, 0.4, 0.001, method="kutta-merson", controller=ctrl, params=params)
-    b = nm.simulate(STEP, 0.4, 0.001, method="kutta-merson", controller=ctrl, params=params)
+    a = simulate(cm, STEP, 0.4, dt=0.001, method="kutta-merson", controller=ctrl, params=params)
+    b = simulate(nm, STEP, 0.4, dt=0.001, method="kutta-merson", controller=ctrl, params=params)
     _assert_same_trajectory(a, b)
     assert "xc1" in a.states and np.abs(a["xc6"]).max() > 0
     # the controller law is what the result says: u = -(Cc xc + Dc M x)
@@ -87,8 +88,8 @@ def test_compiled_equals_numpy_onoff_and_sampled_road(onoff):
     t = np.linspace(0, 0.5, 37)
     rng = np.random.default_rng(3)
     road = SampledRoad(t, 0.02 * rng.standard_normal((4, t.size)))
-    a = cm.simulate(road, 0.5, 0.001, method="rk4")
-    b = nm.simulate(road, 0.5, 0.001, method="rk4")
+    a = simulate(cm, road, 0.5, dt=0.001, method="rk4")
+    b = simulate(nm, road, 0.5, dt=0.001, method="rk4")
     _assert_same_trajectory(a, b)
     damp = a["F_damp_a"] / np.where(a["defl_rate_a"] == 0, 1, -a["defl_rate_a"])
     assert np.any(np.isclose(damp, 348.0)) and np.any(np.isclose(damp, 35.0))   # both branches taken
@@ -97,8 +98,8 @@ def test_compiled_equals_numpy_onoff_and_sampled_road(onoff):
 def test_numpy_backend_differs_when_parameters_do(v7):
     """A guard on the comparisons above: a changed parameter is seen."""
     _, nm = v7
-    a = nm.simulate(BUMP, 0.1, 0.002)
-    b = nm.simulate(BUMP, 0.1, 0.002, params={"k_f": 13000.0})
+    a = simulate(nm, BUMP, 0.1, dt=0.002)
+    b = simulate(nm, BUMP, 0.1, dt=0.002, params={"k_f": 13000.0})
     assert np.abs(a["z"] - b["z"]).max() > 1e-9
 
 
@@ -142,7 +143,7 @@ def test_jacobian_at_equilibrium_is_A_tilde(v7):
 @needs_compiler
 def test_road_heights_are_evaluated_exactly(v7):
     cm, _ = v7
-    res = cm.simulate(BUMP, 1.0, 0.002, method="rk4")
+    res = simulate(cm, BUMP, 1.0, dt=0.002, method="rk4")
     heights = BUMP.heights(res.t)
     for j, name in enumerate(("z_lf", "z_lr", "z_rf", "z_rr")):
         np.testing.assert_allclose(res[name], heights[j], rtol=1e-15, atol=1e-17)
@@ -155,7 +156,7 @@ def test_sampled_road_interpolates_like_numpy(v7):
     cm, _ = v7
     t = np.array([0.0, 0.1, 0.25, 0.3])
     road = SampledRoad(t, np.array([[0, 0.02, 0.01, 0.0], [0, 0, 0.03, 0.03], [0.01, 0, 0, 0], [0, 0, 0, 0.05]]))
-    res = cm.simulate(road, 0.4, 0.001, outputs=())
+    res = simulate(cm, road, 0.4, dt=0.001, outputs=())
     np.testing.assert_allclose(np.vstack([res[n] for n in ("z_lf", "z_lr", "z_rf", "z_rr")]), road.heights(res.t),
                                rtol=1e-14, atol=1e-16)
 
@@ -169,7 +170,7 @@ def test_fourth_order_convergence_on_a_smooth_problem(v7, method):
     flat = SlantedBump(height=0.01, start=10.0)            # never reached: a free response
     x0 = np.zeros(18)
     x0[[0, 1, 5, 7]] = [0.3, 0.2, 0.5, 1.0]
-    ends = [cm.simulate(flat, 0.5, h, method=method, x0=x0, outputs=())["z"][-1] for h in (4e-3, 2e-3, 1e-3)]
+    ends = [simulate(cm, flat, 0.5, dt=h, method=method, x0=x0, outputs=())["z"][-1] for h in (4e-3, 2e-3, 1e-3)]
     ratio = abs(ends[0] - ends[1]) / abs(ends[1] - ends[2])
     assert 12 < ratio < 20            # 2**4 = 16 for a fourth-order method
 
@@ -178,13 +179,13 @@ def test_fourth_order_convergence_on_a_smooth_problem(v7, method):
 def test_adaptive_kutta_merson_meets_its_tolerance(v7):
     cm, _ = v7
     # the bump's kinks limit the fixed step's accuracy, so the reference is very fine
-    fine = cm.simulate(BUMP, 1.0, 0.000025, method="rk4", outputs=(), record_every=80)
+    fine = simulate(cm, BUMP, 1.0, dt=0.000025, method="rk4", outputs=(), record_every=80)
     errors = []
     for tol in (1e-6, 1e-8):
-        adaptive = cm.simulate(BUMP, 1.0, 0.002, method="kutta-merson-adaptive", rtol=tol, atol=tol * 1e-3,
+        adaptive = simulate(cm, BUMP, 1.0, dt=0.002, method="kutta-merson-adaptive", rtol=tol, atol=tol * 1e-3,
                                outputs=())
         errors.append(np.abs(adaptive["z"] - fine["z"]).max() / np.abs(fine["z"]).max())
-        assert adaptive.info["rejected"] > 0 and adaptive.info["steps"] > 500
+        assert adaptive.stats.rejected > 0 and adaptive.stats.steps > 500
     assert errors[0] < 1e-5 and errors[1] < 1e-6 and errors[1] < errors[0] / 3
 
 
@@ -204,7 +205,7 @@ def test_onoff_switching_against_step_halving(onoff):
     for road in (BUMP, STEP):
         peaks = {}
         for dt in (0.001, 0.0005, 0.00025):
-            res = cm.simulate(road, 3.0, dt, method="rk4", outputs=("F_a",))
+            res = simulate(cm, road, 3.0, dt=dt, method="rk4", outputs=("F_a",))
             peaks[dt] = np.array([np.abs(res[n]).max() for n in ("z", "theta", "phi", "F_a")])
         for (coarse, fine), roll_tol in zip(((0.001, 0.0005), (0.0005, 0.00025)), (0.10, 0.05)):
             tol = np.array([0.03, 0.03, roll_tol, 0.03])
@@ -223,7 +224,7 @@ def test_unstable_gain_stops_with_time_and_state(backend):
     x0 = np.zeros(18)
     x0[4] = 0.01
     with pytest.raises(SimulationError, match=r"t = [0-9.]+ s: state '\w+'"):
-        simulate("vehicle7dof", BUMP, 5.0, 0.002, backend=backend, controller=LinearController.state_feedback(K),
+        simulate("vehicle7dof", BUMP, 5.0, dt=0.002, backend=backend, controller=LinearController.state_feedback(K),
                  x0=x0)
 
 
@@ -231,7 +232,7 @@ def test_unstable_gain_stops_with_time_and_state(backend):
 def test_step_too_large_for_the_wheel_hop_stops(v7):
     cm, _ = v7
     with pytest.raises(SimulationError, match="blew up at t ="):
-        cm.simulate(STEP, 5.0, 0.06, method="rk4")
+        simulate(cm, STEP, 5.0, dt=0.06, method="rk4")
 
 
 # Bad input ---------------------------------------------------------------------------------------
@@ -259,12 +260,12 @@ def test_bad_input_is_refused_before_anything_runs(v7, kwargs, error, match):
     args = {"road": BUMP, "t_end": 1.0, "dt": 0.001}
     args.update(kwargs)
     with pytest.raises(error, match=match):
-        cm.simulate(args.pop("road"), args.pop("t_end"), args.pop("dt"), **args)
+        simulate(cm, args.pop("road"), args.pop("t_end"), **args)
 
 
 def test_unknown_keywords_are_refused():
-    with pytest.raises(TypeError):
-        simulate("vehicle7dof", BUMP, 1.0, 0.001, backend="numpy", stepsize=0.1)
+    with pytest.raises(ParameterError, match="does not take 'stepsize'"):
+        simulate("vehicle7dof", BUMP, 1.0, dt=0.001, backend="numpy", stepsize=0.1)
 
 
 @needs_compiler
@@ -275,7 +276,7 @@ def test_non_increasing_sampled_road_is_refused(v7):
     road = SampledRoad(np.array([0.0, 0.1, 0.2]), np.zeros((4, 3)))
     object.__setattr__(road, "t", np.array([0.0, 0.2, 0.2]))     # bypass the constructor's check
     with pytest.raises(ParameterError, match="strictly increasing"):
-        cm.simulate(road, 1.0, 0.001)
+        simulate(cm, road, 1.0, dt=0.001)
 
 
 @needs_compiler
@@ -283,7 +284,7 @@ def test_c_refuses_arrays_smaller_than_it_needs(v7):
     """Defence in depth: called directly with too few rows, the C loop writes nothing and says so."""
     cm, _ = v7
     ffi, lib = cm._ffi, cm._lib
-    job = cm.prepare(BUMP, 0.1, 0.001, outputs=("F_a",))
+    job = prepare(cm, METHODS["rk4"], BUMP, 0.1, dt=0.001, outputs=("F_a",))
     keep = []
     sys_ = cm._system(job, keep)
     opt = ffi.new("vehicle7dof_options *")
@@ -314,7 +315,7 @@ def test_point_functions_check_sizes(v7):
         cm.rhs(0.0, np.zeros(20))
     with pytest.raises(ShapeError, match=r"`u`: expected shape \(4,\)"):
         cm.jacobian(0.0, np.zeros(18), u=np.zeros(3))
-    g, y0 = cm.closed_loop(BUMP)
+    g = cm.system_rhs(prepare(cm, METHODS["rk4"], BUMP, 1.0, dt=1.0, outputs=()))
     with pytest.raises(ShapeError):
         g(0.0, np.zeros(5))
 
@@ -327,14 +328,14 @@ def test_batch_equals_single_runs(v7):
     rng = np.random.default_rng(5)
     P = cm.defaults * rng.uniform(0.9, 1.1, size=(6, cm.n_p))
     roads = [BUMP, STEP] * 3
-    batch = simulate_batch(cm, roads, 0.5, 0.002, params=P, outputs=("F_a",))
+    batch = simulate_batch(cm, roads, 0.5, dt=0.002, params=P, outputs=("F_a",))
     for p, road, res in zip(P, roads, batch):
-        single = cm.simulate(road, 0.5, 0.002, params=p, outputs=("F_a",))
+        single = simulate(cm, road, 0.5, dt=0.002, params=p, outputs=("F_a",))
         np.testing.assert_array_equal(_matrix(res), _matrix(single))
     gains = [LinearController.state_feedback(np.full((4, 18), g)) for g in (0.0, 100.0, 200.0)]
-    reduced = simulate_batch(cm, BUMP, 0.5, 0.002, controllers=gains, reduce=summary(["z", "F_a"]))
+    reduced = simulate_batch(cm, BUMP, 0.5, dt=0.002, controllers=gains, reduce=summary(["z", "F_a"]))
     assert [r["peak"]["z"] for r in reduced] == [
-        np.abs(cm.simulate(BUMP, 0.5, 0.002, controller=c)["z"]).max() for c in gains]
+        np.abs(simulate(cm, BUMP, 0.5, dt=0.002, controller=c)["z"]).max() for c in gains]
     assert reduced[0]["integral_sq"]["F_a"] > 0
 
 
@@ -344,14 +345,14 @@ def test_batch_validates_every_run_first(v7):
     P = np.tile(cm.defaults, (3, 1))
     P[2, 0] = np.nan
     with pytest.raises(ParameterError, match="finite"):
-        simulate_batch(cm, BUMP, 0.5, 0.002, params=P)
+        simulate_batch(cm, BUMP, 0.5, dt=0.002, params=P)
     with pytest.raises(ShapeError, match="batch of 3"):
-        simulate_batch(cm, [BUMP, STEP], 0.5, 0.002, params=np.tile(cm.defaults, (3, 1)))
+        simulate_batch(cm, [BUMP, STEP], 0.5, dt=0.002, params=np.tile(cm.defaults, (3, 1)))
 
 
 @needs_compiler
 def test_modelgen_load_and_simulate_entry_points():
     import modelgen
     m = modelgen.load("vehicle7dof", verbose=False)
-    res = simulate(m, BUMP, 0.2, 0.002, method="kutta-merson")
-    assert res.info["backend"] == "c" and res.info["rhs_evals"] == 500
+    res = simulate(m, BUMP, 0.2, dt=0.002, method="kutta-merson")
+    assert res.stats.backend == "c" and res.stats.nfev == 500

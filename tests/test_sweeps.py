@@ -11,7 +11,7 @@ from _codegen_support import needs_compiler
 from modelgen.linear import actuators as act
 from modelgen.thesis import sweeps as sw
 from modelgen.errors import ParameterError
-from modelgen.linear.frequency import closed_loop_matrices
+from modelgen.linear.system import closed_loop
 from modelgen.simulation.linear import stable_substeps
 from modelgen.thesis.roadfit import road_case
 from modelgen.thesis.vehicles import vehicle
@@ -42,44 +42,55 @@ def _rk4(F, G, road, t_end, dt):
 
 
 # ----------------------------------------------------------------------------- the folded controller
+def _actuated_by_hand(v, a):
+    """Plant, observer and actuator written out: ``(A, B_w)`` on ``(x, xc, xa)``, the actuator states not fed back."""
+    d, c = v.design, v.controller
+    n, nc, na = d.A_tilde.shape[0], c.n_states, a.n_states
+    Kx, Kc = -c.Dc @ c.M, -c.Cc                       # the commanded force u_des = Kx x + Kc xc
+    top = np.hstack([d.A_tilde + d.B1_tilde @ a.D @ Kx, d.B1_tilde @ a.D @ Kc, d.B1_tilde @ a.C])
+    mid = np.hstack([c.Bc @ c.M, c.Ac, np.zeros((nc, na))])
+    bot = np.hstack([a.B @ Kx, a.B @ Kc, a.A])
+    return np.vstack([top, mid, bot]), np.vstack([d.B2_tilde, np.zeros((nc + na, d.B2_tilde.shape[1]))])
+
+
+def _height_form(A):
+    """Road heights (states 14-17) as known inputs: ``(F, G)``."""
+    keep = list(range(14)) + list(range(18, A.shape[0]))
+    return A[np.ix_(keep, keep)], A[np.ix_(keep, list(range(14, 18)))]
+
+
 @pytest.mark.parametrize("actuator", [act.first_order_actuator(0.05), act.second_order_actuator(2 * np.pi * 3.0, 1.0),
                                       act.ideal_actuator()], ids=["first", "second", "ideal"])
-def test_folded_controller_is_the_loop_of_closed_loop_with_actuators(actuator):
+def test_folded_controller_is_the_loop_written_out(actuator):
     v4 = vehicle(4, "thesis")
-    d = v4.design
-    loop = act.closed_loop_with_actuators(d.A_tilde, d.B1_tilde, d.B2_tilde, v4.controller, actuator)
-    F, G = closed_loop_matrices(d.A_tilde, d.B1_tilde, d.B2_tilde, sw.actuated_controller(v4.controller, actuator))
-    assert np.array_equal(F, loop.A)          # both are (x, x_hat, xa); the folding must add nothing
-    assert np.array_equal(G, loop.B_w)
+    A, B = _actuated_by_hand(v4, actuator)
+    loop = closed_loop(v4.plant, act.with_actuator(v4.controller, actuator), outputs=())
+    np.testing.assert_allclose(loop.A, A, rtol=1e-14, atol=1e-12)     # (x, x_hat, xa) both: folding adds nothing
+    assert np.array_equal(loop.B, B)
 
 
-def test_folded_controller_trajectories_match_closed_loop_with_actuators():
+def test_folded_controller_trajectories_match_the_loop_written_out():
     """Same bump run of both forms (numpy RK4, 0.6 s): equal to round-off."""
     v4 = vehicle(4, "thesis")
-    d = v4.design
     a = act.first_order_actuator(0.03)
-    ctrl = sw.actuated_controller(v4.controller, a)
-    F1, G1 = act.closed_loop_with_actuators(d.A_tilde, d.B1_tilde, d.B2_tilde, v4.controller, a).closed_loop()
-    A, _ = closed_loop_matrices(d.A_tilde, d.B1_tilde, d.B2_tilde, ctrl)
-    keep = list(range(14)) + list(range(18, A.shape[0]))
-    F2, G2 = A[np.ix_(keep, keep)], A[np.ix_(keep, list(range(14, 18)))]
+    F1, G1 = _height_form(_actuated_by_hand(v4, a)[0])
+    h = closed_loop(v4.plant, act.with_actuator(v4.controller, a), outputs=()).height_input_form()
     road = road_case("bump").road
     _, z1 = _rk4(F1, G1, road, 0.6, 0.002)
-    _, z2 = _rk4(F2, G2, road, 0.6, 0.002)
+    _, z2 = _rk4(h.A, h.B, road, 0.6, 0.002)
     assert np.max(np.abs(z1 - z2)) <= 1e-12 * np.max(np.abs(z1))
 
 
 @needs_compiler
 def test_compiled_run_of_folded_controller_matches_the_linear_loop():
     """The sweep's path (compiled 7-DOF model, exact kinematics, RK4 1 ms) against the linear loop."""
-    from modelgen.simulation.simulate import simulate
+    from modelgen.simulation import simulate
     v4 = vehicle(4, "thesis")
-    d = v4.design
     a = act.second_order_actuator(2 * np.pi * 2.0, 1.0)
     case = road_case("bump")
-    F, G = act.closed_loop_with_actuators(d.A_tilde, d.B1_tilde, d.B2_tilde, v4.controller, a).closed_loop()
+    F, G = _height_form(_actuated_by_hand(v4, a)[0])
     t, z = _rk4(F, G, case.road, 1.5, 0.001)
-    res = simulate("vehicle7dof", case.road, 1.5, 0.001, controller=sw.actuated_controller(v4.controller, a),
+    res = simulate("vehicle7dof", case.road, 1.5, dt=0.001, controller=act.with_actuator(v4.controller, a),
                    params=v4.params, outputs=())
     for i, name in enumerate(("phid", "thd", "phi", "theta", "z", "zd")):
         assert np.max(np.abs(res[name] - z[i])) <= 5e-3 * np.max(np.abs(z[i])), name
@@ -192,7 +203,7 @@ def test_figure_loops_are_stable_and_bracket_vehicle_4():
     """Figures 5.2-5.9: tau_h = 0.01 s and 10 Hz are close to vehicle 4, 1 s and 0.5 Hz far from it."""
     from modelgen.linear import frequency as fr
     f = np.linspace(0.5, 15.0, 60)
-    ref = np.abs(fr.closed_loop(vehicle(4, "thesis")).height_response(f))[0, 0]
+    ref = np.abs(vehicle(4, "thesis").loop(outputs=fr.BODY_OUTPUTS).height_response(f))[0, 0]
     for number in sw.FREQUENCY_FIGURES:
         loop = sw.figure_loop(number)
         assert np.max(np.linalg.eigvals(loop.A).real) <= 1e-9

@@ -8,7 +8,8 @@ from scipy.integrate import solve_ivp
 
 from modelgen.linear.controllers import LinearController
 from modelgen.errors import ParameterError, SimulationError
-from modelgen.simulation.linear import rk4_step_matrices, simulate_linear, stable_substeps
+from modelgen.simulation import load, simulate
+from modelgen.simulation.linear import rk4_step_matrices, stable_substeps
 from modelgen.thesis.metrics import cost_integrals, table_entries
 from modelgen.simulation.roads import SlantedBump
 from modelgen.thesis.vehicles import parse_vehicles, vehicle
@@ -50,7 +51,7 @@ def test_observer_loop_without_road_is_eq_4_20():
     d = v.design
     A, B, C, K, Ke = d.A[:14, :14], d.B1[:14], d.C, d.K_r_14, d.K_e
     eq_4_20 = np.block([[A, -B @ K], [Ke @ C, A - Ke @ C - B @ K]])
-    F, _ = v.closed_loop()
+    F = v.loop(outputs=()).height_input_form().A
     assert np.allclose(F, eq_4_20, rtol=1e-12, atol=1e-9)
 
 
@@ -68,10 +69,11 @@ def test_rk4_step_matrices_are_rk4():
 
 
 def test_observer_needs_a_shorter_step_than_0_002_s_for_rk4():
-    F, G = vehicle(4).closed_loop()
-    k, _ = stable_substeps(F, G, 0.002)
+    h4, h2 = (vehicle(n).loop(outputs=()).height_input_form() for n in (4, 2))
+    k, _ = stable_substeps(h4.A, h4.B, 0.002)
     assert k >= 2
-    assert stable_substeps(*vehicle(2).closed_loop(), 0.002)[0] == 1
+    assert stable_substeps(h2.A, h2.B, 0.002)[0] == 1
+    assert vehicle(4).simulate(ROAD, 0.1).info["substeps"] == k
 
 
 # The road rates jump where a tyre meets or leaves the bump, between grid points, so RK4 converges
@@ -86,7 +88,7 @@ def test_linear_simulation_matches_the_regulator_system_driven_by_road_rates(num
     integrated from their rates (eq 3.23), by an adaptive scipy integrator."""
     v = vehicle(number)
     d, c = v.design, v.controller
-    res = simulate_linear(v, ROAD, 2.0, DT)
+    res = v.simulate(ROAD, 2.0, dt=DT)
     Dinv = np.linalg.inv(d.D)
     nc = c.n_states
 
@@ -117,17 +119,17 @@ def test_linear_simulation_matches_the_regulator_system_driven_by_road_rates(num
 
 
 def test_simulation_result_contents():
-    res = simulate_linear(vehicle(2), ROAD, 2.0)
+    res = vehicle(2).simulate(ROAD, 2.0)
     for name in ("phi", "theta", "z", "z_lf", "F_a", "F_spring_a", "F_damp_a", "F_act_a", "phi'", "F_1"):
         assert name in res
     assert np.allclose(res["F_act_a"], res["F_1"])
     assert np.allclose(res["z_lf"], ROAD.heights(res.t)[0])           # road heights evaluated, not integrated
-    assert not np.any(simulate_linear(vehicle(1), ROAD, 2.0)["F_1"])
+    assert not np.any(vehicle(1).simulate(ROAD, 2.0)["F_1"])
 
 
 def test_halving_the_step_changes_the_integrals_little():
-    a = cost_integrals(simulate_linear(vehicle(4), ROAD, 2.0, 0.002))
-    b = cost_integrals(simulate_linear(vehicle(4), ROAD, 2.0, 0.001))
+    a = cost_integrals(vehicle(4).simulate(ROAD, 2.0, dt=0.002))
+    b = cost_integrals(vehicle(4).simulate(ROAD, 2.0, dt=0.001))
     for key in a:
         assert a[key] == pytest.approx(b[key], rel=2e-3)
 
@@ -137,7 +139,7 @@ def test_blow_up_is_reported_with_time_and_state():
     bad = LinearController.state_feedback(-1e4 * v.design.K_r, v.design.D)
     unstable = dataclasses.replace(v, controller=bad)
     with pytest.raises(SimulationError, match=r"became non-finite at t = \d"):
-        simulate_linear(unstable, ROAD, 2.0)
+        unstable.simulate(ROAD, 2.0)
 
 
 @needs_compiler
@@ -145,11 +147,10 @@ def test_blow_up_is_reported_with_time_and_state():
 def test_compiled_simulator_runs_the_same_vehicles(number):
     """The compiled C simulator of the nonlinear model runs the same LinearController objects; on a
     small bump (1 mm) the nonlinear kinematics are negligible and the two paths must agree."""
-    from modelgen.simulation.simulate import load
     v = vehicle(number, "thesis")
     road = SlantedBump(height=0.001, length=9.0, lr_delay=0.37)
-    compiled = load(verbose=False).simulate(road, 3.0, 0.0005, method="rk4", controller=v.controller)
-    ours = simulate_linear(v, road, 3.0, 0.0005)
+    compiled = simulate(load(verbose=False), road, 3.0, dt=0.0005, method="rk4", controller=v.controller)
+    ours = v.simulate(road, 3.0, dt=0.0005)
     a, b = table_entries(compiled), table_entries(ours)
     for key in a:
         assert a[key] == pytest.approx(b[key], rel=1e-4), key

@@ -2,9 +2,18 @@
 
 from __future__ import annotations
 
+import json
+import sys
+
 from ..parameters import APPENDIX_A, ParameterSet
 
-__all__ = ["add_params_argument", "add_format_argument", "load_params"]
+__all__ = ["add_params_argument", "add_format_argument", "load_params", "emit_json"]
+
+
+def emit_json(obj) -> None:
+    """Write ``obj`` as JSON to stdout (the ``--format json`` of every command)."""
+    json.dump(obj, sys.stdout, indent=1)
+    sys.stdout.write("\n")
 
 
 def add_params_argument(parser):

@@ -8,6 +8,8 @@ from pathlib import Path
 from ..codegen import build as _build
 from ..errors import BuildError
 
+__all__ = ["NAME", "HELP", "add_arguments", "run"]
+
 NAME = "build"
 HELP = "generate the C code of the models into generated/ and compile it with cffi (cached)"
 

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import textwrap
 
-from ..cli import emit_json
 from ..thesis.crosscheck import MATRICES, crosscheck
+from ._common import emit_json
+
+__all__ = ["NAME", "HELP", "add_arguments", "run"]
 
 NAME = "crosscheck"
 HELP = "compare the derived matrices with the thesis's printed ones and explain every difference"

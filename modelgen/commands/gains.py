@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..cli import emit_json
 from ..linear.control import design
 from ..thesis.gaincompare import KE_TOLERANCE, compare_gains
-from ._common import add_format_argument, add_params_argument, load_params
+from ._common import add_format_argument, add_params_argument, emit_json, load_params
+
+__all__ = ["NAME", "HELP", "add_arguments", "run"]
 
 NAME = "gains"
 HELP = "print the computed LQR gains K_r (18 and 14 states) and observer gain K_e beside Appendix B's"

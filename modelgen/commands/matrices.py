@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..cli import emit_json
 from ..symbolic.vehicle7dof import MEASUREMENTS, vehicle7dof
-from ._common import add_format_argument, add_params_argument, load_params
+from ._common import add_format_argument, add_params_argument, emit_json, load_params
+
+__all__ = ["NAME", "HELP", "add_arguments", "run"]
 
 NAME = "matrices"
 HELP = "print the linearised matrices (A_tilde, B1_tilde, B2_tilde, D, A, B1, B2, C) with their labels"

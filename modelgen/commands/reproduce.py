@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from ..report.document import build_report
 
+__all__ = ["NAME", "HELP", "add_arguments", "run"]
+
 NAME = "reproduce"
 HELP = "run the whole study and write the reproduction report (HTML with PNG figures, and Markdown)"
 

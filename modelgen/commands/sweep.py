@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
-from ..cli import emit_json
 from ..thesis.sweeps import DEFAULT_POINTS, QUANTITIES, SWEEPS, run_sweep
+from ._common import emit_json
+
+__all__ = ["NAME", "HELP", "add_arguments", "run"]
 
 NAME = "sweep"
 HELP = ("sweep vehicle 4's actuator over the slanted bump: first-order tau_h 0.01-1 s ('tau') or second-order "

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import math
 
-from ..cli import emit_json
 from ..thesis.roadfit import FITTED
 from ..thesis.study import CHAPTER6_TABLES, STUDY_TABLES, chapter7, response_reductions, table_records
 from ..thesis.vehicles import (ACTIVE_DAMPER_FEEDBACK, ALL_VEHICLES, GAIN_SOURCES, LINEAR_VEHICLES, SEMIACTIVE_DT,
                         check_gain_source, parse_vehicles)
-from ._common import add_format_argument, add_params_argument, load_params
+from ._common import add_format_argument, add_params_argument, emit_json, load_params
+
+__all__ = ["NAME", "HELP", "add_arguments", "run"]
 
 NAME = "tables"
 HELP = "simulate vehicles 1-8 on the two roads and print Tables 3.1-4.4 and 6.1-6.6 beside the thesis's values"

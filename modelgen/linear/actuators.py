@@ -1,4 +1,4 @@
-"""Linear actuator dynamics between the commanded and the applied force (section 5.2, eqs 5.25-5.27), and the closed loop they make."""
+"""Linear actuator dynamics between the commanded and the applied force (section 5.2, eqs 5.25-5.27), and a controller driving through them."""
 
 from __future__ import annotations
 
@@ -10,7 +10,8 @@ import numpy as np
 
 from .controllers import LinearController
 from ..errors import ParameterError
-from ..symbolic.model import check_shape
+from ..validation import check_shape
+from .system import frequency_response
 
 __all__ = [
     "ActuatorDynamics",
@@ -19,8 +20,7 @@ __all__ = [
     "second_order_actuator",
     "series",
     "hydraulic_first_order",
-    "ActuatedClosedLoop",
-    "closed_loop_with_actuators",
+    "with_actuator",
 ]
 
 
@@ -88,19 +88,15 @@ class ActuatorDynamics:
     def n_channels(self) -> int:
         return self.D.shape[0]
 
-    def frequency_response(self, omega) -> np.ndarray:
-        """``F_out / F_des`` of each channel at angular frequencies ``omega`` (rad/s): shape ``(len(omega), n, n)``."""
-        omega = np.atleast_1d(np.asarray(omega, dtype=float))
-        eye = np.eye(self.n_states)
-        out = []
-        for w in omega:
-            s = 1j * w
-            out.append(self.C @ np.linalg.solve(s * eye - self.A, self.B) + self.D if self.n_states else self.D + 0j)
-        return np.array(out)
+    def frequency_response(self, frequencies) -> np.ndarray:
+        """``F_out / F_des`` at ``frequencies`` in Hz: shape ``(n, n, frequencies)``, as every response of modelgen."""
+        return frequency_response(self.A, self.B, self.C, self.D, frequencies)
 
     def dc_gain(self) -> np.ndarray:
         """The steady-state ``F_out / F_des`` matrix (the identity for every block here)."""
-        return self.frequency_response([0.0])[0].real
+        if not self.n_states:
+            return self.D.copy()
+        return self.D - self.C @ np.linalg.solve(self.A, self.B)
 
 
 def ideal_actuator(n_channels: int = 4) -> ActuatorDynamics:
@@ -194,132 +190,31 @@ def hydraulic_first_order(params=None, n_channels: int = 4) -> ActuatorDynamics:
     return first_order_actuator(linear_coefficients(params)["tau_h"], n_channels)
 
 
-@dataclass(frozen=True, eq=False)
-class ActuatedClosedLoop:
-    """A linear plant, its controller and actuators in between, as state-space matrices.
+def with_actuator(controller: LinearController, actuator: ActuatorDynamics) -> LinearController:
+    """``controller`` with ``actuator`` between its command and the plant, as one :class:`LinearController`.
 
-    Two forms of the same loop:
-
-    * ``A, B_w`` on ``z = (x, xc, xa)`` (plant in tracking form with the road
-      heights as states, input the road rates ``w`` of eq 3.11), for
-      frequency responses in ``w``;
-    * ``F, G`` on ``z = (x[:n_vehicle], xc, xa)`` with the road heights
-      ``r = x[n_vehicle:]`` as a known input (the form of
-      :meth:`modelgen.thesis.vehicles.Vehicle.closed_loop`), for simulation.
-
-    Attributes
-    ----------
-    A, B_w : ndarray
-    F, G : ndarray
-    state_names : tuple of str
-        Names of ``z`` in the ``A`` form.
-    n_plant, n_vehicle, n_controller, n_actuator : int
-    K_commanded : ndarray (nu, len(z))
-        ``u_des = K_commanded z`` (A form): the force the control law asks for.
-    K_applied : ndarray (nu, len(z))
-        The applied force ``u = K_applied z``.
-    """
-
-    A: np.ndarray
-    B_w: np.ndarray
-    F: np.ndarray
-    G: np.ndarray
-    state_names: tuple
-    n_plant: int
-    n_vehicle: int
-    n_controller: int
-    n_actuator: int
-    K_commanded: np.ndarray
-    K_applied: np.ndarray
-    actuator: ActuatorDynamics
-
-    def closed_loop(self):
-        """``(F, G)``: ``z' = F z + G r(t)`` with the road heights ``r`` known (as ``Vehicle.closed_loop``)."""
-        return self.F, self.G
-
-    def poles(self) -> np.ndarray:
-        """Eigenvalues of ``F`` (vehicle, controller and actuator states; no road integrators)."""
-        return np.linalg.eigvals(self.F)
-
-    def heights_state_names(self) -> tuple:
-        """Names of the states of the ``F, G`` form."""
-        n, p = self.n_vehicle, self.n_plant
-        return self.state_names[:n] + self.state_names[p:]
-
-    def frequency_response(self, omega, outputs) -> np.ndarray:
-        """``outputs @ z`` per unit road height, ``(len(omega), n_out, n_road)``, from the ``F, G`` form.
-
-        ``outputs`` is a matrix on the states of :meth:`heights_state_names`.
-        """
-        omega = np.atleast_1d(np.asarray(omega, dtype=float))
-        Cz = check_shape("outputs", outputs, (None, self.F.shape[0]))
-        eye = np.eye(self.F.shape[0])
-        return np.array([Cz @ np.linalg.solve(1j * w * eye - self.F, self.G) for w in omega])
-
-
-def closed_loop_with_actuators(A, B1, B2, controller: LinearController, actuator: ActuatorDynamics | None = None,
-                               *, n_vehicle: int = 14, state_names=None) -> ActuatedClosedLoop:
-    """Put ``actuator`` between ``controller`` and the plant ``x' = A x + B1 u + B2 w``.
-
-    ``u_des = -(Cc xc + Dc M x)`` from the controller goes into the
-    actuators, whose output ``u`` drives the plant; the actuator states are
-    not fed back (section 5.2). With ``actuator=None`` (ideal) the loop is
-    that of chapters 3-4.
-
-    Parameters
-    ----------
-    A, B1, B2 : array_like
-        The plant in tracking form (eq 3.8): ``(n, n)``, ``(n, nu)``, ``(n, nw)``;
-        for the vehicle ``n = 18``, the last four states the road heights.
-    controller : LinearController
-        Measuring ``y = M x`` on the plant state.
-    actuator : ActuatorDynamics, optional
-        ``nu`` channels; ideal when omitted.
-    n_vehicle : int
-        How many leading plant states are not road heights (14); the rest
-        become the known input of the ``F, G`` form.
-    state_names : sequence of str, optional
-        Names of the plant states (``x1 ..`` by default).
+    The controller state becomes ``(xc, xa)``: ``xc' = Ac xc + Bc y`` (the
+    observer driven by the commanded force, unchanged), ``xa' = Aa xa + Ba
+    u_des`` with ``u_des = -(Cc xc + Dc y)``, and the applied force ``u = Ca
+    xa + Da u_des``. The actuator states are not fed back (section 5.2). Its
+    closed loop with a plant is :func:`modelgen.linear.system.closed_loop`, and
+    every simulator runs it like any controller.
 
     Raises
     ------
-    ShapeError
-        If the matrices, controller and actuator do not fit together.
+    ParameterError
+        If the actuator's channels do not match the controller's inputs.
     """
-    A = check_shape("A", A, (None, None))
-    n = A.shape[0]
-    A = check_shape("A", A, (n, n))
-    B1 = check_shape("B1", B1, (n, None))
-    nu = B1.shape[1]
-    B2 = check_shape("B2", B2, (n, None))
     if not isinstance(controller, LinearController):
         raise ParameterError("`controller` must be a LinearController")
-    c = controller
-    check_shape("controller.M", c.M, (None, n))
-    check_shape("controller.Dc", c.Dc, (nu, None))
-    act = ideal_actuator(nu) if actuator is None else actuator
-    if not isinstance(act, ActuatorDynamics):
-        raise ParameterError("`actuator` must be an ActuatorDynamics (or None for an ideal actuator)")
-    if act.n_channels != nu:
-        raise ParameterError(f"the actuator has {act.n_channels} channels for {nu} plant inputs")
-    if isinstance(n_vehicle, bool) or not isinstance(n_vehicle, numbers.Integral) or not 0 < n_vehicle <= n:
-        raise ParameterError(f"`n_vehicle` must be an integer in 1..{n} (got {n_vehicle!r})")
-    names = tuple(state_names) if state_names is not None else tuple(f"x{i + 1}" for i in range(n))
-    if len(names) != n:
-        raise ParameterError(f"`state_names` has {len(names)} names for {n} plant states")
-    nc, na = c.n_states, act.n_states
-    # u_des = Kx x + Kc xc, then u = Ca xa + Da u_des.
-    Kx, Kc = -c.Dc @ c.M, -c.Cc
-    K_cmd = np.hstack([Kx, Kc, np.zeros((nu, na))])
-    K_app = np.hstack([act.D @ Kx, act.D @ Kc, act.C])
-    top = np.hstack([A, np.zeros((n, nc + na))]) + B1 @ K_app
-    mid = np.hstack([c.Bc @ c.M, c.Ac, np.zeros((nc, na))])
-    bot = np.hstack([np.zeros((na, n + nc)), act.A]) + act.B @ K_cmd
-    A_cl = np.vstack([top, mid, bot])
-    B_w = np.vstack([B2, np.zeros((nc + na, B2.shape[1]))])
-    keep = list(range(n_vehicle)) + list(range(n, n + nc + na))
-    road = list(range(n_vehicle, n))
-    F = A_cl[np.ix_(keep, keep)]
-    G = A_cl[np.ix_(keep, road)]
-    all_names = names + tuple(c.state_names) + act.state_names
-    return ActuatedClosedLoop(A_cl, B_w, F, G, all_names, n, int(n_vehicle), nc, na, K_cmd, K_app, act)
+    if not isinstance(actuator, ActuatorDynamics):
+        raise ParameterError("`actuator` must be an ActuatorDynamics")
+    c, a = controller, actuator
+    if a.n_channels != c.n_inputs:
+        raise ParameterError(f"the actuator has {a.n_channels} channels for {c.n_inputs} controller outputs")
+    nc, na = c.n_states, a.n_states
+    Ac = np.block([[c.Ac, np.zeros((nc, na))], [-a.B @ c.Cc, a.A]])
+    Bc = np.vstack([c.Bc, -a.B @ c.Dc])
+    Cc = np.hstack([a.D @ c.Cc, -a.C])        # u = -(Cc z + Dc y) = Ca xa - Da (Cc xc + Dc y)
+    Dc = a.D @ c.Dc
+    return LinearController(M=c.M, Dc=Dc, Ac=Ac, Bc=Bc, Cc=Cc, state_names=c.state_names + a.state_names)

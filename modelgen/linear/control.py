@@ -10,9 +10,9 @@ import scipy.linalg as sla
 import sympy as sp
 
 from ..errors import ParameterError
-from ..symbolic.model import check_shape
+from ..validation import check_shape
 from ..parameters import APPENDIX_A, ParameterSet
-from ..symbolic.vehicle7dof import CORNERS, INPUTS, P, REGULATOR_STATES, vehicle7dof
+from ..symbolic.vehicle7dof import CORNERS, INPUTS, N_VEHICLE_STATES, P, REGULATOR_STATES, VEHICLE_STATES, vehicle7dof
 
 __all__ = [
     "COST_GROUPS",
@@ -29,7 +29,6 @@ __all__ = [
     "shifted_tracking_lqr",
 ]
 
-_N = 14  # vehicle states of the regulator vector; the last four are the road heights
 
 #: The cost integrals of Tables 3.1-4.4, in the order of their rows, and the terms of eq 3.25 in each.
 COST_GROUPS = {
@@ -194,7 +193,7 @@ class TrackingLQR:
     residual12: float
 
 
-def tracking_lqr(A, B, Q, R, n: int = _N) -> TrackingLQR:
+def tracking_lqr(A, B, Q, R, n: int = N_VEHICLE_STATES) -> TrackingLQR:
     """LQR gains for the 18-state regulator system with its uncontrollable road heights.
 
     Parameters
@@ -262,7 +261,7 @@ def tracking_lqr(A, B, Q, R, n: int = _N) -> TrackingLQR:
                        residual11=care_residual(A11, B1, Q[:n, :n], R, P11), residual12=float(res12))
 
 
-def shifted_tracking_lqr(A, B, Q, R, shift: float, n: int = _N) -> np.ndarray:
+def shifted_tracking_lqr(A, B, Q, R, shift: float, n: int = N_VEHICLE_STATES) -> np.ndarray:
     """The 18-state gain from a general Riccati solver after shifting the road integrators to ``-shift``.
 
     This is what a program without :func:`tracking_lqr` must do to make the
@@ -278,7 +277,7 @@ def shifted_tracking_lqr(A, B, Q, R, shift: float, n: int = _N) -> np.ndarray:
     return np.linalg.solve(R, B.T @ Psol)
 
 
-def observer_noise(params: ParameterSet | None = None, n: int = _N):
+def observer_noise(params: ParameterSet | None = None, n: int = N_VEHICLE_STATES):
     """``(V11, V22)`` of eqs 4.35-4.36 in the 14-state regulator order.
 
     Notes
@@ -386,7 +385,7 @@ def design(params: ParameterSet | None = None) -> Design:
     Q, R = cost_matrices(params)
     sol = tracking_lqr(A, B1, Q, R)
     V11, V22 = observer_noise(params)
-    A11 = A[:_N, :_N]
+    A11 = A[VEHICLE_STATES, VEHICLE_STATES]
     K_e, P_e = kalman_bucy(A11, C, V11, V22)
     res = care_residual(A11.T, C.T, V11, V22, P_e)
     return Design(params, A_t, B1_t, B2_t, D, A, B1, B2, C, Q, R, sol, K_e, P_e, V11, V22, res)

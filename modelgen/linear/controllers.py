@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..symbolic.model import check_shape
+from ..validation import check_shape
 
 __all__ = ["LinearController"]
 
@@ -57,7 +57,9 @@ class LinearController:
         for name, arr in (("M", M), ("Dc", Dc), ("Ac", Ac), ("Bc", Bc), ("Cc", Cc)):
             if not np.all(np.isfinite(arr)):
                 raise ValueError(f"all entries of `{name}` must be finite")
-            object.__setattr__(self, name, np.ascontiguousarray(arr, dtype=float))
+            frozen = np.array(arr, dtype=float, order="C")      # a copy: nothing done to the caller's array reaches C
+            frozen.setflags(write=False)
+            object.__setattr__(self, name, frozen)
         object.__setattr__(self, "state_names", names)
 
     @property
@@ -84,11 +86,3 @@ class LinearController:
         A, B, C, K_e, K_r = (np.asarray(v, dtype=float) for v in (A, B, C, K_e, K_r))
         return cls(M=M, Dc=np.zeros((K_r.shape[0], C.shape[0])), Ac=A - K_e @ C - B @ K_r,
                    Bc=K_e, Cc=K_r, state_names=state_names)
-
-    def control(self, x, xc) -> np.ndarray:
-        """``u`` for model state ``x`` and controller state ``xc``."""
-        return -(self.Cc @ xc + self.Dc @ (self.M @ x))
-
-    def derivative(self, x, xc) -> np.ndarray:
-        """``xc'`` for model state ``x`` and controller state ``xc``."""
-        return self.Ac @ xc + self.Bc @ (self.M @ x)

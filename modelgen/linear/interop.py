@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from ..errors import ParameterError
-from .frequency import BODY_OUTPUTS, ClosedLoop, closed_loop
+from .frequency import BODY_OUTPUTS
+from .system import LinearSystem, closed_loop
 
 __all__ = ["to_statespace"]
 
@@ -15,11 +16,11 @@ def to_statespace(loop_or_vehicle, outputs=BODY_OUTPUTS, inputs: str = "height",
 
     Parameters
     ----------
-    loop_or_vehicle : ClosedLoop, modelgen.thesis.vehicles.Vehicle or Model
-        A loop from :func:`modelgen.linear.frequency.closed_loop`, or anything that
+    loop_or_vehicle : LinearSystem, modelgen.thesis.vehicles.Vehicle or Model
+        A loop from :func:`modelgen.linear.system.closed_loop`, or anything that
         function accepts (then built with ``outputs``).
     outputs : sequence of str
-        Outputs when a loop has to be built (ignored for a ClosedLoop).
+        Outputs when a loop has to be built (ignored for a LinearSystem).
     inputs : {'height', 'rate'}
         ``'height'``: the road heights under the tyres are the inputs
         (``z_lf`` ...), the road states removed; its frequency response is
@@ -47,13 +48,12 @@ def to_statespace(loop_or_vehicle, outputs=BODY_OUTPUTS, inputs: str = "height",
 
     if inputs not in _INPUT_FORMS:
         raise ParameterError(f"unknown input form {inputs!r}: use one of {', '.join(_INPUT_FORMS)}")
-    loop = loop_or_vehicle if isinstance(loop_or_vehicle, ClosedLoop) else closed_loop(loop_or_vehicle,
+    loop = loop_or_vehicle if isinstance(loop_or_vehicle, LinearSystem) else closed_loop(loop_or_vehicle,
                                                                                          outputs=outputs)
     sysname = name or (loop.name or "vehicle").replace(" ", "_")
     if inputs == "rate":
         return control.ss(loop.A, loop.B, loop.C, loop.D, inputs=list(loop.input_names),
                           outputs=list(loop.output_names), states=list(loop.state_names), name=sysname)
-    A, B, C, D, states = loop.height_input_form()
-    heights = [loop.state_names[i] for i in loop.road_states]
-    return control.ss(A, B, C, D, inputs=heights, outputs=list(loop.output_names), states=list(states),
-                      name=sysname)
+    h = loop.height_input_form()
+    return control.ss(h.A, h.B, h.C, h.D, inputs=list(h.input_names), outputs=list(h.output_names),
+                      states=list(h.state_names), name=sysname)

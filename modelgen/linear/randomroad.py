@@ -11,7 +11,9 @@ import scipy.linalg as sla
 import scipy.signal as sig
 
 from ..errors import ParameterError
-from .frequency import ClosedLoop, frequency_response, output_unit
+from ..parameters import SPEED
+from .frequency import output_unit
+from .system import LinearSystem, frequency_response
 
 __all__ = [
     "ISO_CLASSES",
@@ -29,7 +31,6 @@ __all__ = [
     "rms_by_class",
     "spectral_rms",
     "random_road_profile",
-    "simulate_random_road",
 ]
 
 #: ISO 8608 road classes: the geometric mean of each class's displacement PSD ``Gd(n0)``, in m^3.
@@ -201,7 +202,7 @@ class RandomRoadRMS:
         return tuple(output_unit(o) for o in self.outputs)
 
 
-def _track_columns(loop: ClosedLoop):
+def _track_columns(loop: LinearSystem):
     """Input columns of the front and rear tyre of each track: ``{'left': (i_lf, i_lr), 'right': ...}``."""
     cols = {}
     for track, (front, rear) in _TRACKS.items():
@@ -214,7 +215,7 @@ def _track_columns(loop: ClosedLoop):
     return cols
 
 
-def _select(loop: ClosedLoop, outputs):
+def _select(loop: LinearSystem, outputs):
     if outputs is None:
         outputs = tuple(o for o in RANDOM_ROAD_OUTPUTS if o in loop.output_names)
         if not outputs:
@@ -297,14 +298,14 @@ def _road_system(loop, road: _TwoTracks, tau, pade_order):
     return AR, BR, CR, DR
 
 
-def random_road_rms(loop: ClosedLoop, road_class="C", speed: float = 24.59, outputs=None,
+def random_road_rms(loop: LinearSystem, road_class="C", speed: float = SPEED, outputs=None,
                     coherence: float = 0.0, pade_order: int = DEFAULT_PADE_ORDER,
                     crossfall_cutoff: float = DEFAULT_CROSSFALL_CUTOFF) -> RandomRoadRMS:
     """RMS of the outputs of ``loop`` on an ISO 8608 road, from the Lyapunov equation (no simulation).
 
     Parameters
     ----------
-    loop : ClosedLoop
+    loop : LinearSystem
         From :func:`modelgen.linear.frequency.closed_loop`, with the outputs wanted
         (body accelerations ``zdd``, ``thdd``, ``phidd``; ``defl_a``..``defl_d``;
         ``F_t1``..``F_t4``).
@@ -416,7 +417,7 @@ def random_road_rms(loop: ClosedLoop, road_class="C", speed: float = 24.59, outp
                           "crossfall_cutoff": float(crossfall_cutoff)})
 
 
-def rms_by_class(loop: ClosedLoop, classes=tuple(ISO_CLASSES), speed: float = 24.59, outputs=None,
+def rms_by_class(loop: LinearSystem, classes=tuple(ISO_CLASSES), speed: float = SPEED, outputs=None,
                  coherence: float = 0.0, pade_order: int = DEFAULT_PADE_ORDER,
                  crossfall_cutoff: float = DEFAULT_CROSSFALL_CUTOFF) -> dict:
     """:func:`random_road_rms` for several road classes: ``{class: RandomRoadRMS}``.
@@ -438,7 +439,7 @@ def rms_by_class(loop: ClosedLoop, classes=tuple(ISO_CLASSES), speed: float = 24
 
 
 # --------------------------------------------------------------------------- frequency-domain reference
-def spectral_rms(loop: ClosedLoop, road_class="C", speed: float = 24.59, outputs=None, coherence: float = 0.0,
+def spectral_rms(loop: LinearSystem, road_class="C", speed: float = SPEED, outputs=None, coherence: float = 0.0,
                  crossfall_cutoff: float = DEFAULT_CROSSFALL_CUTOFF, omega=None) -> RandomRoadRMS:
     """RMS from the spectral integral with the exact delay ``e^{-jw tau}``: an independent reference.
 
@@ -502,80 +503,3 @@ def random_road_profile(road_class, length: float, dx: float, coherence: float =
     diff = sig.lfilter([1.0], [1.0, -a], drive)          # d_k = a d_{k-1} + drive_k, exactly
     heights = np.vstack([mean + diff / 2, mean - diff / 2])
     return start + dx * np.arange(n), heights
-
-
-def _foh(A, B, dt):
-    """Exact discretisation of ``x' = A x + B u`` for ``u`` linear between samples (first-order hold)."""
-    n, m = B.shape
-    M = np.zeros((n + 2 * m, n + 2 * m))
-    M[:n, :n] = A * dt
-    M[:n, n:n + m] = B * dt
-    M[n:n + m, n + m:] = np.eye(m)
-    E = sla.expm(M)
-    Phi, G1, G2 = E[:n, :n], E[:n, n:n + m], E[:n, n + m:]
-    return Phi, G1 - G2, G2           # x+ = Phi x + Ga u_k + Gb u_k+1
-
-
-def simulate_random_road(loop: ClosedLoop, road_class="C", speed: float = 24.59, duration: float = 300.0,
-                         outputs=None, coherence: float = 0.0, seed=None, samples_per_wheelbase: int = 50,
-                         discard: float = 10.0,
-                         crossfall_cutoff: float = DEFAULT_CROSSFALL_CUTOFF) -> RandomRoadRMS:
-    """Sample RMS of the outputs over a generated random road: the time-domain check of the Lyapunov path.
-
-    The road (:func:`random_road_profile`) is sampled every ``dx = (a + b) /
-    samples_per_wheelbase``, so that each rear tyre sees exactly the samples
-    the front tyre saw ``(a + b) / V`` earlier, and is linear between samples;
-    the loop with the road heights as inputs is integrated exactly for such
-    an input (first-order-hold discretisation) from rest. The recursion runs
-    in the loop's modal coordinates, one ``scipy.signal.lfilter`` per mode,
-    with no Python loop over time. The first ``discard`` seconds are dropped.
-
-    Notes
-    -----
-    A piecewise-linear road lacks the content above about ``V / dx`` that the
-    white-slope road has; with 50 samples per wheelbase at 24.59 m/s that is
-    above 460 Hz, where every response of the car has decayed. The sample
-    RMS has a statistical error: over 400 s of class C at 24.59 m/s it is
-    within about 3% of the Lyapunov value for the thesis's vehicles.
-    """
-    speed = _speed(speed)
-    names, rows = _select(loop, outputs)
-    if not (math.isfinite(duration) and duration > discard >= 0):
-        raise ParameterError(f"`duration` ({duration!r} s) must exceed `discard` ({discard!r} s)")
-    if int(samples_per_wheelbase) < 2:
-        raise ParameterError("`samples_per_wheelbase` must be at least 2")
-    wb = loop.wheelbase
-    if wb is None:
-        raise ParameterError("the loop has no wheelbase (parameters `a`, `b`)")
-    m = int(samples_per_wheelbase)
-    dx = wb / m
-    dt = dx / speed
-    n = int(math.ceil(duration / dt)) + 1
-    _, heights = random_road_profile(road_class, (n + m) * dx, dx, coherence, seed, start=-wb,
-                                     crossfall_cutoff=crossfall_cutoff)
-    cols = _track_columns(loop)
-    A, B, C, D, _ = loop.height_input_form()
-    C, D = C[rows], D[rows]
-    r = np.zeros((len(loop.input_names), n))
-    for j, track in enumerate(("left", "right")):
-        front, rear = cols[track]
-        r[front] = heights[j, m:m + n]          # front tyre at x = V t
-        r[rear] = heights[j, :n]                # rear tyre at x = V t - (a + b)
-    Phi, Ga, Gb = _foh(A, B, dt)
-    lam, V = np.linalg.eig(Phi)
-    if np.linalg.cond(V) > 1e8:
-        raise ParameterError("the discretised loop is too close to defective for the modal recursion")
-    Vinv = np.linalg.inv(V)
-    beta = (Vinv @ Ga) @ r[:, :-1] + (Vinv @ Gb) @ r[:, 1:]          # (modes, n-1)
-    CV = C @ V
-    y = D @ r
-    for i in range(lam.size):
-        xi = sig.lfilter([0.0, 1.0], [1.0, -lam[i]], np.concatenate([beta[i], [0.0]]))
-        y += (CV[:, i:i + 1] * xi[None, :]).real
-    keep = slice(int(math.ceil(discard / dt)), None)
-    yk = y[:, keep]
-    cov = yk @ yk.T / yk.shape[1]
-    return RandomRoadRMS(names, np.sqrt(np.diag(cov)), cov, road_class, roughness(road_class), speed,
-                         float(coherence), "simulation",
-                         {"duration_s": float(duration), "discard_s": float(discard), "dt_s": dt, "seed": seed,
-                          "samples": int(yk.shape[1]), "crossfall_cutoff": float(crossfall_cutoff)})

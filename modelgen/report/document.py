@@ -110,7 +110,7 @@ class _Context:
 def stage_build(ctx):
     """Generate and compile the C code (instant with a warm cache)."""
     from ..codegen import build
-    from ..simulation.simulate import load
+    from ..simulation.backends import load
     diff = build.check(cached=True)   # `build --check` (CI) derives afresh; here the render cache will do
     doc = _Doc("Generated code")
     if diff:
@@ -317,7 +317,7 @@ def stage_time(ctx):
 
 
 def stage_random(ctx):
-    from ..linear.frequency import closed_loop
+    from ..linear.system import closed_loop
     from ..linear.randomroad import RANDOM_ROAD_OUTPUTS, rms_by_class
     from ..simulation.roads import SPEED
     from ..thesis.vehicles import vehicle
@@ -393,7 +393,7 @@ def stage_actuators(ctx):
 
 
 def stage_hydraulics(ctx):
-    from ..simulation.implicit import compare_with_linearisation
+    from ..thesis.hydraulic import compare_with_linearisation
     from ..symbolic.hydraulics import linear_coefficients
     doc = _Doc("The nonlinear servo-valve in the full vehicle")
     coeff = linear_coefficients()

@@ -278,7 +278,7 @@ def thesis_figure(number: str, path, *, frequencies=None, phases_deg=None, loop=
     """Draw the frequency-response figure ``number`` ('3.3' ... '4.12') of a linear vehicle 1-4.
 
     The loop of the vehicle is built with :mod:`modelgen.thesis.vehicles` unless
-    ``loop`` (a :class:`~modelgen.linear.frequency.ClosedLoop`) is given, e.g. a
+    ``loop`` (a :class:`~modelgen.linear.system.LinearSystem`) is given, e.g. a
     vehicle with actuator dynamics for Figures 5.2-5.9. Time-history and
     sweep figures need simulations: draw them with :func:`time_history_figure`
     and :func:`sweep_figure`.
@@ -303,7 +303,7 @@ def thesis_figure(number: str, path, *, frequencies=None, phases_deg=None, loop=
         if "actuator" in spec:
             raise ParameterError(f"figure {key} needs the vehicle with actuator dynamics: pass its `loop`")
         from ..thesis.vehicles import vehicle
-        loop = fr.closed_loop(vehicle(spec["vehicle"]), outputs=fr.BODY_OUTPUTS)
+        loop = vehicle(spec["vehicle"]).loop(outputs=fr.BODY_OUTPUTS)
     family = spec["family"]
     res = fr.phase_family(loop, family, fr.DEFAULT_PHASES_DEG if phases_deg is None else phases_deg, frequencies)
     motion, wheels = _FAMILY_LABEL[family]

@@ -1,356 +1,189 @@
-"""The vehicle with four nonlinear servo-valve actuators, simulated from its generated C with an implicit integrator, and compared with its first-order linearisation.
+"""Implicit stiff methods (scipy's Radau and BDF) on either backend, their Newton matrix the closed loop of the generated Jacobian.
 
-The model is :class:`~modelgen.symbolic.hydraulics.HydraulicVehicle` (force feedback
-with flow compensation, the default): 26 states (the 18 tracking states and
-eight chamber pressures), registered for code generation as
-``vehicle7dof_hydraulic``. Its right-hand side and analytic state Jacobian
-come from the generated C (:meth:`~modelgen.simulation.simulate.CompiledModel.rhs`,
-:meth:`~modelgen.simulation.simulate.CompiledModel.jacobian`, one C call each; the
-closed loop with the controller is the generated ``system_rhs``, with the
-road heights evaluated from the road, never integrated). scipy's Radau
-(implicit, L-stable, order 5) or BDF integrates it; the Newton matrix is the
-closed-loop Jacobian assembled from ``df/dx`` (generated, exact) and
-``df/du`` (forward differences in the four inputs: the only derivative the
-generated code does not give, and one that only affects Newton's
-convergence, not the solution). The run is split where a tyre meets or
-leaves the road feature, as in the reference
-:func:`~modelgen.symbolic.hydraulics.simulate_hydraulic_vehicle`.
+The closed loop ``dy = g(t, y)`` is the backend's (for the compiled model,
+the generated ``system_rhs``: one C call per evaluation, the road evaluated
+in C); the Newton matrix is the closed loop (:func:`~modelgen.linear.system.closed_loop`)
+of the linearisation ``(df/dx, df/du)`` at the present point: ``df/dx``
+from the generated analytic Jacobian, ``df/du`` by forward differences (the
+only derivative the generated code does not give, and one that affects
+only Newton's convergence, not the solution). The run is restarted where
+a tyre meets or leaves the road feature, so that no step straddles a kink
+of the forcing. Road heights are set from the road, never integrated.
 
-Where the stiffness is
-----------------------
-With the default flow compensation the load-pressure equation is exactly
-``F_out' = (F_des - F_out)/tau_h`` and the mean pressure is neutral, so the
-hydraulics themselves are not stiff in this configuration (the Jacobian of
-the uncontrolled model along the bump run has no eigenvalue faster than
-about -140 1/s). Without the compensation (``compensation="none"``) the
-piston flow is a hydraulic spring ``k_3 A_p^2`` = 1.2e7 N/m and a damper
-``A_p^2/k_2`` = 3.7e5 N s/m against the wheel masses: stiff. In the closed
-loop the fastest dynamics are vehicle 4's observer poles near -2253 1/s,
-linear and the same as in the linear study. :func:`compare_with_linearisation`
-measures both integrators.
+Where the hydraulic vehicle is stiff: with the default flow compensation
+the load-pressure equation is exactly ``F_out' = (F_des - F_out)/tau_h``
+and the hydraulics are not stiff; without it (``compensation="none"``) the
+piston flow is a hydraulic spring ``k_3 A_p^2`` = 1.2e7 N/m against the
+wheel masses: stiff. In the closed loop the fastest dynamics are vehicle
+4's observer poles near -2253 1/s.
 """
 
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
 
-from ..linear.controllers import LinearController
 from ..errors import ParameterError, SimulationError
-from ..symbolic.model import check_shape
-from ..results import SimulationResult
+from ..linear.system import LinearSystem, closed_loop
+from ..validation import check_shape, finite_float, positive_int
+from .methods import Method
+from .problem import MAX_STEPS
 
-__all__ = [
-    "MODEL_NAME",
-    "METHODS",
-    "simulate_compiled_implicit",
-    "simulate_hydraulic",
-    "linearised_loop_controller",
-    "compare_with_linearisation",
-]
+__all__ = ["Implicit"]
 
-#: The registered name of the hydraulic vehicle in :data:`modelgen.symbolic.registry.MODELS`.
-MODEL_NAME = "vehicle7dof_hydraulic"
-#: The implicit methods of scipy's ``solve_ivp`` accepted here.
-METHODS = ("Radau", "BDF")
-
-_N_VEHICLE = 14
-_N_TRACKING = 18
+_SOLVERS = {"radau": "Radau", "bdf": "BDF"}
 
 
-def _breaks(road, t_end):
-    """Times where a tyre meets or leaves the road feature (kinks of the forcing), within ``(0, t_end)``."""
-    out = [0.0]
-    if hasattr(road, "arrival"):
-        feature = getattr(road, "duration", None) or getattr(road, "rise_time", 0.0)
-        for a in np.sort(np.concatenate([road.arrival, np.asarray(road.arrival) + feature])):
-            if out[-1] < a < t_end:
-                out.append(float(a))
-    out.append(float(t_end))
-    return out
+def _rtol(name, value):
+    v = finite_float(name, value, positive=True)
+    if v >= 1:
+        raise ParameterError(f"`{name}` must be below 1 (got {v!r})")
+    return v
 
 
-def _widen(controller, n_x):
-    """The controller measuring ``y = M x`` on the tracking states, as one on all ``n_x`` model states."""
-    c = controller
-    check_shape("controller.M", c.M, (None, _N_TRACKING))
-    M = np.zeros((c.n_measurements, n_x))
-    M[:, :_N_TRACKING] = c.M
-    return LinearController(M=M, Dc=c.Dc, Ac=c.Ac, Bc=c.Bc, Cc=c.Cc, state_names=c.state_names)
+def _atol(name, value):
+    if value is None:
+        return None
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim > 1 or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+        raise ParameterError(f"`{name}` must be a positive number or a 1-D array of them")
+    return arr if arr.ndim else float(arr)
 
 
-def simulate_compiled_implicit(model, road, t_end: float, controller: LinearController | None = None,
-                               params=None, *, x0=None, method: str = "Radau", rtol: float = 1e-6,
-                               atol=None, t_eval=None) -> SimulationResult:
-    """Integrate a compiled model in closed loop with scipy's implicit ``method``, using the generated Jacobian.
+class Implicit(Method):
+    """scipy's ``Radau`` (implicit Runge-Kutta, L-stable, order 5) or ``BDF``, with the generated Jacobian.
 
-    Parameters
-    ----------
-    model : CompiledModel or str
-        A compiled model whose first 18 states are the vehicle's tracking
-        states (``vehicle7dof``, ``vehicle7dof_hydraulic``).
-    road : SlantedBump, Step or SampledRoad
-    t_end : float
-    controller : LinearController, optional
-        Measuring ``y = M x_tilde`` on the 18 tracking states (or all states).
-    params : optional
-        As for :func:`modelgen.simulation.simulate.simulate`.
-    x0 : array, optional
-        Initial model state (zeros).
-    method : {'Radau', 'BDF'}
-    rtol : float
-    atol : float or array, optional
-        Per state of ``(x, xc)``; ``rtol`` times a typical size by default
-        (1 cm, 1 mm, 1 mm/s ... and ``1e5 Pa`` for anything else larger).
-    t_eval : array, optional
-        Output times (increasing, within ``[0, t_end]``); the solver's steps otherwise.
-
-    Returns
-    -------
-    SimulationResult
-        States by name (road heights as evaluated), the model's outputs and
-        inputs evaluated by the generated C at every output time, and
-        ``info`` with the solver's counts (``nfev`` closed-loop evaluations,
-        ``njev`` Jacobians, each costing one C Jacobian and 4 extra C right-hand sides,
-        ``nlu``) and the wall time.
-
-    Raises
-    ------
-    ParameterError, ShapeError
-        For bad input.
-    SimulationError
-        If the solver fails, naming the time reached.
+    Options: ``rtol`` (in (0, 1)); ``atol`` (a number or one per state of
+    ``(x, xc)``; by default ``rtol`` times a typical size: 10 mrad for the
+    body angles and their rates, 1 mm and 1 mm/s for the rest, and a state's
+    own size where it starts above 1e3, as pressures do); ``max_steps``
+    (solver steps over the whole run). ``dt`` is optional: outputs at its
+    multiples (and ``t_end``) from the solver's dense output; without it,
+    at the solver's own steps.
     """
-    from scipy.integrate import solve_ivp
 
-    from .simulate import CompiledModel, load
+    needs_dt = False
+    dt_meaning = "the output interval, s (optional)"
+    fixed_steps = False
+    options = {"rtol": (1e-6, _rtol), "atol": (None, _atol),
+               "max_steps": (MAX_STEPS, lambda n, v: positive_int(n, v))}
 
-    cm = load(model, verbose=False) if isinstance(model, str) else model
-    if not isinstance(cm, CompiledModel):
-        raise ParameterError("`model` must be a CompiledModel or the name of a registered model")
-    if method not in METHODS:
-        raise ParameterError(f"unknown implicit `method` {method!r}: use one of {', '.join(METHODS)}")
-    if not (isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end > 0):
-        raise ParameterError(f"`t_end` must be positive and finite (got {t_end!r})")
-    if not (isinstance(rtol, (int, float)) and 0 < rtol < 1):
-        raise ParameterError(f"`rtol` must be in (0, 1) (got {rtol!r})")
-    if controller is None:
-        controller = LinearController(M=np.zeros((0, cm.n_x)), Dc=np.zeros((cm.n_u, 0)))
-    if not isinstance(controller, LinearController):
-        raise ParameterError("`controller` must be a LinearController")
-    c = controller if controller.M.shape[1] == cm.n_x else _widen(controller, cm.n_x)
-    p = cm.parameter_vector(params)
-    g, y0 = cm.closed_loop(road, controller=c, params=p)
-    n_x, nc = cm.n_x, c.n_states
-    if x0 is not None:
-        y0[:n_x] = check_shape("x0", x0, (n_x,))
-    road_idx = list(cm.road_states)
-    M, Dc, Cc = c.M.copy(), c.Dc, c.Cc
-    M[:, road_idx] = 0.0            # road heights are inputs here, not states: no derivative through them
+    def __init__(self, name):
+        self.name = name
+        self.solver = _SOLVERS[name]
 
-    def state_at(t, y):
-        x = np.array(y[:n_x], dtype=float)
-        x[road_idx] = road.heights(t)
-        xc = y[n_x:]
-        return x, xc, -(Cc @ xc + Dc @ (c.M @ x))
+    def runs_in_python(self, backend) -> bool:
+        return True
 
-    counts = {"jac_rhs": 0}
+    def run(self, problem):
+        import scipy.integrate
 
-    def jacobian(t, y):
-        x, xc, u = state_at(t, y)
-        w = road.rates(t)
-        Jx = np.nan_to_num(cm.jacobian(t, x, u, w, p), nan=0.0, posinf=1e30, neginf=-1e30)
-        f0 = cm.rhs(t, x, u, w, p)
-        Ju = np.empty((n_x, cm.n_u))
-        for k in range(cm.n_u):
-            h = 1e-7 * max(1.0, abs(u[k]))
-            du = u.copy()
-            du[k] += h
-            Ju[:, k] = (cm.rhs(t, x, du, w, p) - f0) / h
-        counts["jac_rhs"] += cm.n_u + 1
-        J = np.block([[Jx - Ju @ Dc @ M, -Ju @ Cc], [c.Bc @ M, c.Ac]])
-        J[road_idx, :] = 0.0
-        J[:, road_idx] = 0.0
-        return J
+        b, o = problem.model, problem.options
+        n_x = b.n_x
+        road_idx = [i for i in b.road_states if i >= 0]
+        g = b.system_rhs(problem) if problem.road_kind is not None else _python_loop(problem)
+        nfev = {"g": 0, "jac_rhs": 0}
 
-    if atol is None:
-        scale = np.ones(n_x + nc)
-        scale[:n_x] = [1e-2 if s in ("phi", "theta", "phid", "thd") else 1e-3 for s in cm.state_names]
-        big = np.abs(y0) > 1e3                          # pressures: a fraction of their size
-        scale[big] = np.abs(y0[big])
-        atol = rtol * scale
-    breaks = _breaks(road, float(t_end))
-    grid = None
-    if t_eval is not None:
-        grid = np.asarray(t_eval, dtype=float)
-        if grid.ndim != 1 or grid.size == 0 or grid[0] < 0 or grid[-1] > t_end or np.any(np.diff(grid) <= 0):
-            raise ParameterError("`t_eval` must be a non-empty increasing 1-D array within [0, t_end]")
-    start = time.perf_counter()
-    ts, ys, nfev, njev, nlu = [], [], 0, 0, 0
-    y = y0
-    for k, (t0, t1) in enumerate(zip(breaks[:-1], breaks[1:])):
-        last = k == len(breaks) - 2
-        seg_eval = None
-        if grid is not None:
-            sel = (grid >= t0) & ((grid <= t1) if last else (grid < t1))
-            seg_eval = grid[sel]
-        sol = solve_ivp(g, (t0, t1), y, method=method, jac=jacobian, rtol=rtol, atol=atol,
-                        dense_output=grid is not None)
-        if sol.status != 0 or not np.all(np.isfinite(sol.y)):
-            raise SimulationError(f"{cm.name}: {method} failed at t = {sol.t[-1] if sol.t.size else t0:.6g} s: "
-                                  f"{sol.message}")
-        nfev, njev, nlu = nfev + sol.nfev, njev + sol.njev, nlu + sol.nlu
-        if grid is None:
-            keep = slice(None) if k == 0 else slice(1, None)
-            ts.append(sol.t[keep])
-            ys.append(sol.y[:, keep])
-        elif seg_eval.size:
-            ts.append(seg_eval)
-            ys.append(sol.sol(seg_eval))
-        y = sol.y[:, -1]
-    elapsed = time.perf_counter() - start
-    t = np.concatenate(ts)
-    Y = np.hstack(ys)
-    names = cm.state_names + c.state_names
-    states = {name: Y[i].copy() for i, name in enumerate(names)}
-    heights = road.heights(t)
-    for j, i in enumerate(road_idx):
-        states[cm.state_names[i]] = heights[j]
-    outputs = {name: np.empty(t.size) for name in cm.output_names + cm.input_names}
-    for k, tk in enumerate(t):
-        x, xc, u = state_at(tk, Y[:, k])
-        for name, value in cm.outputs(tk, x, u, road.rates(tk), p).items():
-            outputs[name][k] = value
-        for i, name in enumerate(cm.input_names):
-            outputs[name][k] = u[i]
-    info = {"method": method, "backend": "c+scipy", "model": cm.name, "rtol": rtol, "nfev": nfev, "njev": njev,
-            "nlu": nlu, "jacobian_rhs_evals": counts["jac_rhs"], "segments": len(breaks) - 1,
-            "seconds": elapsed}
-    return SimulationResult(t, states, outputs, info)
+        def fun(t, y):
+            nfev["g"] += 1
+            return g(t, y)
 
+        def state_at(t, y):
+            x = np.array(y[:n_x], dtype=float)
+            if road_idx:
+                x[road_idx] = problem.heights(t)[:len(road_idx)]
+            xc = y[n_x:]
+            return x, xc, problem.control(x, xc)[0]
 
-def simulate_hydraulic(road, t_end: float, controller: LinearController | None = None, params=None, *,
-                       method: str = "Radau", rtol: float = 1e-6, t_eval=None) -> SimulationResult:
-    """The vehicle with four servo-valve actuators from rest (every chamber at ``(p_s + p_0)/2``), compiled, implicit.
+        M0 = np.array(problem.M)
+        M0[:, road_idx] = 0.0            # road heights are known functions of time here: no derivative through them
+        ctrl = problem.controller
+        ctrl0 = None if ctrl is None else type(ctrl)(M=M0, Dc=ctrl.Dc, Ac=ctrl.Ac, Bc=ctrl.Bc, Cc=ctrl.Cc,
+                                                     state_names=ctrl.state_names)
 
-    ``params``: a ParameterSet of the hydraulic vehicle's catalogue (Appendix
-    A and :data:`~modelgen.symbolic.hydraulics.HYDRAULICS`), its defaults when omitted.
-    The result also carries the applied forces as ``F_1 .. F_4`` (the
-    pistons' ``A_p (p_1 - p_2)``), so :mod:`modelgen.thesis.metrics` reads it like
-    any vehicle's. See :func:`simulate_compiled_implicit`.
+        def jacobian(t, y):
+            x, _, u = state_at(t, y)
+            w = problem.inputs(t)
+            Jx = np.nan_to_num(b.jacobian(t, x, u, w, problem.p), nan=0.0, posinf=1e30, neginf=-1e30)
+            Ju = b.input_jacobian(t, x, u, w, problem.p)
+            nfev["jac_rhs"] += b.n_u + 1
+            plant = LinearSystem(Jx, Ju, np.zeros((0, n_x)), np.zeros((0, b.n_u)), b.state_names, b.input_names,
+                                 (), control_inputs=b.input_names)
+            J = np.array(closed_loop(plant, ctrl0, outputs=()).A)
+            J[road_idx, :] = 0.0
+            J[:, road_idx] = 0.0
+            return J
 
-    Raises
-    ------
-    ParameterError
-        Also for a parameter set with no valid operating point (``|p_L0| >= p_s - p_0``).
-    """
-    from ..symbolic.hydraulics import hydraulic_vehicle
-    from ..symbolic.vehicle7dof import CORNERS
-
-    model = hydraulic_vehicle()
-    params = model._checked(params)
-    res = simulate_compiled_implicit(MODEL_NAME, road, t_end, controller, params, x0=model.rest_state(params),
-                                     method=method, rtol=rtol, t_eval=t_eval)
-    for corner in CORNERS:
-        res.outputs[str(corner.force)] = res.outputs[f"F_out_{corner.label}"]
-    return res
+        y = np.array(problem.y0)
+        if road_idx:
+            y[road_idx] = problem.heights(0.0)[:len(road_idx)]
+        atol = o["atol"]
+        if atol is None:
+            scale = np.full(y.size, 1e-3)
+            scale[:n_x] = [1e-2 if s in ("phi", "theta", "phid", "thd") else 1e-3 for s in b.state_names]
+            big = np.abs(y) > 1e3
+            scale[big] = np.abs(y[big])
+            atol = o["rtol"] * scale
+        elif np.ndim(atol):
+            check_shape("atol", atol, (y.size,))
+        road = problem.road
+        breaks = [0.0] + (road.breakpoints(problem.t_end) if road is not None else []) + [problem.t_end]
+        grid = None
+        if not np.isnan(problem.dt):
+            grid = np.array([problem.grid(k) for k in range(problem.n_steps + 1)])
+        solver_cls = getattr(scipy.integrate, self.solver)
+        start = time.perf_counter()
+        ts, ys = [0.0], [y.copy()]
+        steps = njev = nlu = 0
+        for t0, t1 in zip(breaks[:-1], breaks[1:]):
+            solver = solver_cls(fun, t0, y, t1, rtol=o["rtol"], atol=atol, jac=jacobian)
+            while solver.status == "running":
+                t_old = solver.t
+                message = solver.step()
+                if solver.status == "failed" or not np.all(np.isfinite(solver.y)):
+                    raise SimulationError(f"{b.name}: {self.solver} failed at t = {solver.t:.6g} s: "
+                                          f"{message or 'the state is not finite'}")
+                steps += 1
+                if steps > o["max_steps"]:
+                    raise SimulationError(f"{b.name}: more than max_steps = {o['max_steps']} steps before "
+                                          f"t = {solver.t:.6g} s")
+                if grid is None:
+                    ts.append(solver.t)
+                    ys.append(solver.y.copy())
+                else:
+                    sel = grid[(grid > t_old) & (grid <= solver.t)]
+                    if sel.size:
+                        dense = solver.dense_output()
+                        ts.extend(sel)
+                        ys.extend(dense(sel).T)
+            njev, nlu = njev + solver.njev, nlu + solver.nlu
+            y = solver.y
+        seconds = time.perf_counter() - start
+        t = np.array(ts)
+        Y = np.array(ys)
+        n_out = problem.out_index.size
+        U = np.empty((t.size, b.n_u))
+        out = np.empty((t.size, n_out))
+        for k, tk in enumerate(t):
+            x, xc, u = state_at(tk, Y[k])
+            Y[k, :n_x] = x
+            U[k] = u
+            if n_out:
+                values = b.outputs(tk, x, u, problem.inputs(tk), problem.p)
+                out[k] = [values[name] for name in problem.out_names]
+        return b.result(problem, t, Y, U, out, steps=steps, nfev=nfev["g"], njev=njev, seconds=seconds,
+                        nlu=nlu, jacobian_rhs_evals=nfev["jac_rhs"], segments=len(breaks) - 1)
 
 
-def linearised_loop_controller(controller: LinearController, params=None) -> LinearController:
-    """``controller`` with the first-order actuators that linearise the servo-valves (eq 5.26 with eq 5.22's ``tau_h``).
+def _python_loop(problem):
+    """The closed loop from the backend's point right-hand side, for disturbances only Python can evaluate."""
+    b = problem.model
+    n_x = b.n_x
 
-    ``params`` holds the hydraulic parameters (defaults of :data:`~modelgen.symbolic.hydraulics.HYDRAULICS`).
-    """
-    from ..linear.actuators import first_order_actuator
-    from ..symbolic.hydraulics import HYDRAULICS, linear_coefficients
-    from ..thesis.sweeps import actuated_controller
+    def g(t, y):
+        x, xc = y[:n_x], y[n_x:]
+        u, dxc = problem.control(x, xc)
+        return np.concatenate([b.rhs(t, x, u, problem.inputs(t), problem.p), dxc])
 
-    hp = None
-    if params is not None:
-        hp = HYDRAULICS.defaults().replace(**{n: params[n] for n in HYDRAULICS})
-    return actuated_controller(controller, first_order_actuator(linear_coefficients(hp)["tau_h"]))
-
-
-def _relative(a, b):
-    return float((a - b) / b) if b else float("nan")
-
-
-def compare_with_linearisation(road: str = "bump", gains: str = "thesis", *, rtol: float = 1e-6,
-                               dt: float = 0.001, reference: bool = False, height: float | None = None) -> dict:
-    """Vehicle 4 with servo-valve actuators against vehicle 4 with their first-order linearisation, on ``road``.
-
-    Both are the compiled models with the same implicit integrator
-    (Radau, ``rtol``) on the same output grid (``dt``): the nonlinear
-    ``vehicle7dof_hydraulic`` and the ``vehicle7dof`` with the first-order
-    actuator of the same ``tau_h`` folded into the controller, so the
-    difference is the hydraulics alone. Also run: the linearisation on the
-    sweep's path (compiled fixed-step RK4 at ``dt``), and with
-    ``reference=True`` the hydraulics engineer's reference
-    (:func:`~modelgen.symbolic.hydraulics.simulate_hydraulic_vehicle`, lambdified sympy).
-
-    Parameters
-    ----------
-    road : {'bump', 'step'}
-    gains : {'thesis', 'computed'}
-    height : float, optional
-        Override the road feature's height (m), e.g. to see where the valve's
-        nonlinearity starts to show.
-
-    Returns
-    -------
-    dict
-        ``measures`` (nonlinear, linearised, linearised_rk4, reference: each
-        the quantities of :func:`modelgen.thesis.sweeps.ride_measures`),
-        ``relative`` (nonlinear / linearised - 1 per quantity),
-        ``trajectory`` (largest difference of z, theta, phi and F_1 over its
-        largest value), ``pressures`` (range reached, Pa), ``cost`` (wall
-        times and solver counts), ``tau_h``.
-    """
-    from ..symbolic.hydraulics import hydraulic_vehicle, linear_coefficients, simulate_hydraulic_vehicle
-    from ..thesis.roadfit import road_case
-    from .simulate import simulate
-    from ..thesis.sweeps import ride_measures
-    from ..thesis.vehicles import vehicle
-
-    case = road_case(road) if height is None else road_case(road, height=height)
-    v4 = vehicle(4, gains)
-    n = int(round(case.t_end / dt))
-    grid = np.linspace(0.0, n * dt, n + 1)
-    hyd = simulate_hydraulic(case.road, grid[-1], v4.controller, rtol=rtol, t_eval=grid)
-    lin_ctrl = linearised_loop_controller(v4.controller)
-    lin = simulate_compiled_implicit("vehicle7dof", case.road, grid[-1], lin_ctrl, v4.params, rtol=rtol, t_eval=grid)
-    t0 = time.perf_counter()
-    rk4 = simulate("vehicle7dof", case.road, grid[-1], dt, controller=lin_ctrl, params=v4.params)
-    rk4_seconds = time.perf_counter() - t0
-    measures = {"nonlinear": ride_measures(hyd, case.road, v4.params),
-                "linearised": ride_measures(lin, case.road, v4.params),
-                "linearised_rk4": ride_measures(rk4, case.road, v4.params)}
-    cost = {"nonlinear": {k: hyd.info[k] for k in ("seconds", "nfev", "njev", "nlu", "jacobian_rhs_evals")},
-            "linearised": {k: lin.info[k] for k in ("seconds", "nfev", "njev", "nlu")},
-            "linearised_rk4": {"seconds": rk4_seconds, "rhs_evals": rk4.info["rhs_evals"]}}
-    trajectory = {}
-    for name, lname in (("z", "z"), ("theta", "theta"), ("phi", "phi"), ("F_1", "F_1")):
-        ref = np.asarray(lin[lname])
-        trajectory[name] = float(np.max(np.abs(np.asarray(hyd[name]) - ref)) / np.max(np.abs(ref)))
-    pressures = np.array([hyd[str(s)] for s in hydraulic_vehicle().pressure_states])
-    out = {"road": road, "height": case.road.height, "gains": gains, "tau_h": linear_coefficients()["tau_h"],
-           "rtol": rtol, "dt": dt, "measures": measures,
-           "relative": {q: _relative(measures["nonlinear"][q], measures["linearised"][q])
-                        for q in measures["nonlinear"]},
-           "relative_rk4": {q: _relative(measures["linearised_rk4"][q], measures["linearised"][q])
-                            for q in measures["linearised"]},
-           "trajectory": trajectory,
-           "pressures": {"min": float(pressures.min()), "max": float(pressures.max())},
-           "valve_opening_max": float(max(np.max(np.abs(hyd[f"x_v_{c}"])) for c in "abcd")),
-           "cost": cost}
-    if reference:
-        t0 = time.perf_counter()
-        ref = simulate_hydraulic_vehicle(hydraulic_vehicle(), case.road, grid[-1], v4.controller, rtol=rtol,
-                                         t_eval=grid)
-        cost["reference"] = {"seconds": time.perf_counter() - t0, "nfev": ref.info["nfev"], "njev": ref.info["njev"]}
-        out["reference_trajectory"] = {
-            name: float(np.max(np.abs(np.asarray(ref[name]) - np.asarray(hyd[name]))) / np.max(np.abs(hyd[name])))
-            for name in ("z", "theta", "phi", "F_out_a")}
-    return out
+    return g

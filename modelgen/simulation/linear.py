@@ -1,76 +1,27 @@
-"""Linear simulation of a vehicle of the study on a road, in numpy: fixed-step fourth-order Runge-Kutta."""
+"""The ``"linear"`` method: a model's linearisation (or any linear plant) in closed loop, stepped as exact discrete maps."""
 
 from __future__ import annotations
 
-import math
-from functools import lru_cache
+import time
 
 import numpy as np
-import sympy as sp
 
 from ..errors import ParameterError, SimulationError
-from ..results import SimulationResult
-from .roads import SampledRoad, SlantedBump, Step
-from ..symbolic.vehicle7dof import REGULATOR_STATES, vehicle7dof
+from ..linear.system import LinearSystem, closed_loop, linear_plant
+from ..parameters import ParameterSet
+from .backends import Backend
+from .methods import Method, integer_option
+from .problem import MAX_STEPS
 
-__all__ = ["simulate_linear", "check_simulation_grid", "output_matrices", "rk4_step_matrices", "stable_substeps"]
+__all__ = ["Linear", "LinearModel", "rk4_step_matrices", "foh_step_matrices", "stable_substeps"]
 
-_N = 14
-
-
-def check_simulation_grid(road, t_end: float, dt: float) -> int:
-    """Validate the time grid for ``road`` and return the number of steps.
-
-    Raises
-    ------
-    ParameterError
-        If ``dt`` or ``t_end`` is not positive and finite, ``t_end`` is not a
-        whole number of steps, the simulation ends before every tyre has
-        passed the road feature, or a step ramp is shorter than one
-        integration step (the integrator could not resolve it: use
-        ``rise = 0`` for an ideal step, which the integrator sees as a jump).
-    """
-    for name, value in (("dt", dt), ("t_end", t_end)):
-        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-            raise ParameterError(f"simulation parameter `{name}` must be positive and finite (got {value!r})")
-    n = int(round(t_end / dt))
-    if abs(n * dt - t_end) > 1e-9 * t_end:
-        raise ParameterError(f"simulation parameter `t_end` = {t_end} is not a whole number of steps dt = {dt}")
-    if isinstance(road, (SlantedBump, Step)):
-        feature = road.duration if isinstance(road, SlantedBump) else road.rise_time
-        last = float(np.max(road.arrival)) + feature
-        if t_end <= last:
-            raise ParameterError(f"simulation parameter `t_end` = {t_end} s ends before the last tyre has "
-                                 f"passed the road feature (at {last:.4f} s)")
-        if isinstance(road, Step) and 0 < road.rise_time < dt:
-            raise ParameterError(f"road parameter `rise` = {road.rise} m ({road.rise_time:.2e} s at "
-                                 f"{road.speed} m/s) is shorter than the integration step dt = {dt} s: "
-                                 "the step cannot be resolved")
-    elif not isinstance(road, SampledRoad):
-        raise ParameterError(f"`road` must be a SlantedBump, Step or SampledRoad (got {type(road).__name__})")
-    return n
+_DISCRETISATIONS = ("rk4", "foh")
 
 
-@lru_cache(maxsize=None)
-def _output_gradients():
-    model = vehicle7dof()
-    names = list(model.outputs)
-    exprs = sp.Matrix([model.outputs[k] for k in names])
-    zero = {s: 0 for s in model.states + model.inputs + model.road_inputs}
-    mats = [exprs.jacobian(list(v)).xreplace(zero) for v in (model.states, model.inputs)]
-    return names, [model.labelled(f"H{i}", m, names, cols)
-                   for i, (m, cols) in enumerate(zip(mats, (model.state_names, model.input_names)))]
-
-
-def output_matrices(params=None):
-    """``(names, Hx, Hu)``: the model's outputs linearised about rest, ``y = Hx x_tilde + Hu u``.
-
-    The outputs of :class:`~modelgen.symbolic.vehicle7dof.Vehicle7DOF` use the exact
-    kinematics; the linear study evaluates their first-order part, which is
-    what the linear equations of motion are consistent with.
-    """
-    names, (Hx, Hu) = _output_gradients()
-    return names, Hx.numeric(params), Hu.numeric(params)
+def _discretisation(name, value):
+    if value not in _DISCRETISATIONS:
+        raise ParameterError(f"unknown `{name}` {value!r} (known: {', '.join(_DISCRETISATIONS)})")
+    return value
 
 
 def rk4_step_matrices(F, G, dt):
@@ -116,75 +67,161 @@ def stable_substeps(F, G, dt, limit: int = 64):
     raise SimulationError(f"no stable RK4 step found down to dt / {limit} = {dt / limit:.2e} s")
 
 
-def simulate_linear(vehicle, road, t_end: float, dt: float = 0.002, outputs: bool = True) -> SimulationResult:
-    """Simulate ``vehicle`` (a :class:`~modelgen.thesis.vehicles.Vehicle`) from rest on ``road``.
+def foh_step_matrices(F, G, dt):
+    """The exact step of ``z' = F z + G r`` for ``r`` linear over the step: ``z+ = Phi z + Ga r(t) + Gb r(t+dt)``."""
+    import scipy.linalg as sla
 
-    Parameters
-    ----------
-    vehicle : Vehicle
-        Model and controller (vehicle 1-4).
-    road : SlantedBump, Step or SampledRoad
-        Road heights under the four tyres, evaluated as known functions of
-        time at every Runge-Kutta stage (never integrated from their rates).
-    t_end, dt : float
-        Simulation length and integration step, in s. The thesis used a
-        fourth-order Kutta-Merson method with 0.002 s (section 4.2); this is
-        the classical fourth-order Runge-Kutta method with the same step,
-        divided where it would be unstable (:func:`stable_substeps`).
-    outputs : bool
-        Also compute the model's outputs (forces, deflections, relative
-        variables) and the actuator forces ``F_1 .. F_4``.
+    n, m = G.shape
+    M = np.zeros((n + 2 * m, n + 2 * m))
+    M[:n, :n] = F * dt
+    M[:n, n:n + m] = G * dt
+    M[n:n + m, n + m:] = np.eye(m)
+    E = sla.expm(M)
+    Phi, G1, G2 = E[:n, :n], E[:n, n:n + m], E[:n, n + m:]
+    return Phi, G1 - G2, G2
 
-    Returns
-    -------
-    SimulationResult
-        ``states``: the 18 tracking states (road heights as evaluated) and
-        the controller states; ``outputs``: model outputs, the regulator
-        states of eq 3.20 and the forces ``F_1..F_4``.
 
-    Raises
-    ------
-    ParameterError
-        For a bad grid or road (see :func:`check_simulation_grid`).
-    SimulationError
-        If the state becomes non-finite, naming the time and the state.
+class LinearModel(Backend):
+    """A :class:`~modelgen.linear.system.LinearSystem` plant as a model :func:`~modelgen.simulation.simulate` runs.
+
+    Its control inputs are the plant's, its disturbance inputs the rest; a
+    road drives the plant's road-height states. It has no parameters.
     """
-    n = check_simulation_grid(road, t_end, dt)
-    F, G = vehicle.closed_loop()
-    sub, (Phi, G0, Gh, G1) = stable_substeps(F, G, dt)
-    h = dt / sub
-    n *= sub
-    t = np.arange(n + 1) * h
-    r = road.heights(t)
-    rh = road.heights(t[:-1] + h / 2)
-    forcing = G0 @ r[:, :-1] + Gh @ rh + G1 @ r[:, 1:]
-    z = np.zeros((F.shape[0], n + 1))
-    zk = z[:, 0]
-    with np.errstate(over="ignore", invalid="ignore"):       # a blow-up is reported below, with its time
-        for k in range(n):
-            zk = Phi @ zk + forcing[:, k]
-            z[:, k + 1] = zk
-    if not np.all(np.isfinite(z)):
-        k = int(np.argmax(~np.all(np.isfinite(z), axis=0)))
-        bad = int(np.argmax(~np.isfinite(z[:, k])))
-        raise SimulationError(f"vehicle {vehicle.number}: state {vehicle.state_names()[bad]!r} became "
-                              f"non-finite at t = {t[k]:.4f} s")
-    x_t = np.vstack([z[:_N], r])
-    xc = z[_N:]
-    names = vehicle.model.state_names
-    states = {name: x_t[i] for i, name in enumerate(names)}
-    states.update({name: xc[i] for i, name in enumerate(vehicle.controller.state_names)})
-    out = {}
-    if outputs:
-        c = vehicle.controller
-        u = -(c.Cc @ xc + c.Dc @ (c.M @ x_t))
-        onames, Hx, Hu = output_matrices(vehicle.params)
-        y = Hx @ x_t + Hu @ u
-        out = {name: y[i] for i, name in enumerate(onames)}
-        x_reg = vehicle.design.D @ x_t
-        out.update({name: x_reg[i] for i, name in enumerate(map(str, REGULATOR_STATES))})
-        out.update({name: u[i] for i, name in enumerate(vehicle.model.input_names)})
-    info = {"method": "rk4", "step": h, "substeps": sub, "requested_step": dt, "t_end": t_end, "backend": "numpy-linear",
-            "vehicle": vehicle.number, "gains": vehicle.gains}
-    return SimulationResult(t, states, out, info)
 
+    backend = "numpy"
+
+    def __init__(self, plant: LinearSystem):
+        if not isinstance(plant, LinearSystem):
+            raise ParameterError(f"`plant` must be a LinearSystem (got {type(plant).__name__})")
+        road = list(plant.road_states)
+        meta = {"name": plant.name or "linear", "states": plant.state_names, "inputs": plant.control_inputs,
+                "road_inputs": plant.disturbance_inputs,
+                "road_states": road if road else [-1] * len(plant.disturbance_inputs),
+                "parameters": [], "defaults": [], "outputs": list(plant.output_names)}
+        super().__init__(meta)
+        self.plant = plant
+
+
+class Linear(Method):
+    """The model's linearisation about its operating point, closed with the controller, as a discrete map per step.
+
+    The plant is :func:`~modelgen.linear.system.linear_plant` at the run's
+    parameters (or the :class:`~modelgen.linear.system.LinearSystem` given as
+    the model), the loop :func:`~modelgen.linear.system.closed_loop`, road
+    heights known inputs at every step and half step. Options:
+
+    ``discretisation``
+        ``"rk4"`` (default): classical RK4, whose step on a linear system is
+        exactly four matrices; ``dt`` is divided until the map is stable
+        (:func:`stable_substeps`; vehicle 4's observer needs it at 2 ms), and
+        every substep is recorded. ``"foh"``: the exact step for a
+        disturbance linear over each step (a sampled road with samples at the
+        steps).
+    ``max_substeps``
+        The most divisions of ``dt`` tried (64).
+    ``max_steps``
+        Refused before the run if the steps are more.
+
+    Outputs: the model's (linearised), and also any state derivative
+    (``"zdd"``), as :func:`~modelgen.linear.system.closed_loop` names them.
+    """
+
+    name = "linear"
+    backends = ("numpy",)
+    default_backend = "numpy"
+    dt_meaning = "the step, s (divided where RK4 would be unstable)"
+    options = {"discretisation": ("rk4", _discretisation), "max_substeps": (64, integer_option),
+               "max_steps": (MAX_STEPS, integer_option)}
+
+    def runs_in_python(self, backend) -> bool:
+        return True
+
+    def output_known(self, model, name) -> bool:
+        """States and control inputs, and state derivatives (``"zdd"``), are outputs of the linear loop too."""
+        return (name in model.state_names or name in model.input_names
+                or (name.endswith("d") and name[:-1] in model.state_names))
+
+    def plant(self, problem) -> LinearSystem:
+        b = problem.model
+        if isinstance(b, LinearModel):
+            return b.plant
+        if not hasattr(b, "model"):
+            raise ParameterError("method 'linear' needs the model's sympy form: the numpy backend")
+        params = ParameterSet(b.catalogue, dict(zip(b.parameter_names, problem.p)))
+        return linear_plant(b.model, params)
+
+    def run(self, problem):
+        b, o = problem.model, problem.options
+        plant = self.plant(problem)
+        controls = tuple(plant.control_inputs)
+        loop = closed_loop(plant, problem.controller, outputs=tuple(problem.out_names) + controls)
+        road_idx = [i for i in b.road_states if i >= 0]
+        heights = bool(road_idx)
+        form = loop.height_input_form() if heights else loop
+        F, G, C, D = form.A, form.B, form.C, form.D
+        signal = problem.heights if heights else problem.inputs
+        dt, n = problem.dt, problem.n_steps
+        last = problem.t_end - (n - 1) * dt            # the last interval, shortened to end on t_end
+        if o["discretisation"] == "rk4":
+            sub, mats = stable_substeps(F, G, dt, o["max_substeps"])
+            if abs(last - dt) > 1e-12 * dt:
+                sub = max(sub, stable_substeps(F, G, last, o["max_substeps"])[0])
+                mats = rk4_step_matrices(F, G, dt / sub)
+        else:
+            sub, mats = 1, foh_step_matrices(F, G, dt)
+        if sub * n > o["max_steps"]:
+            raise ParameterError(f"{sub * n} steps (dt divided by {sub}) is more than `max_steps` = {o['max_steps']}")
+        h = dt / sub
+        full = n if abs(last - dt) <= 1e-12 * dt else n - 1
+        t = np.arange(full * sub + 1) * h
+        segments = [(mats, full * sub)]
+        if full < n:
+            h_last = last / sub
+            t = np.concatenate([t, t[-1] + h_last * np.arange(1, sub + 1)])
+            tail = rk4_step_matrices(F, G, h_last) if o["discretisation"] == "rk4" else foh_step_matrices(F, G, h_last)
+            segments.append((tail, sub))
+        start = time.perf_counter()
+        m = G.shape[1]
+        r = np.asarray(signal(t), dtype=float).reshape(m, t.size)
+        if o["discretisation"] == "rk4":
+            rh = np.asarray(signal(t[:-1] + np.diff(t) / 2), dtype=float).reshape(m, t.size - 1)
+        z = np.zeros((F.shape[0], t.size))
+        z[:, 0] = np.delete(problem.y0, road_idx) if heights else problem.y0
+        zk = z[:, 0]
+        k = 0
+        with np.errstate(over="ignore", invalid="ignore"):       # a blow-up is reported below, with its time
+            for step, count in segments:
+                Phi = step[0]
+                if o["discretisation"] == "rk4":
+                    _, G0, Gh, G1 = step
+                    forcing = G0 @ r[:, k:k + count] + Gh @ rh[:, k:k + count] + G1 @ r[:, k + 1:k + count + 1]
+                else:
+                    _, Ga, Gb = step
+                    forcing = Ga @ r[:, k:k + count] + Gb @ r[:, k + 1:k + count + 1]
+                for j in range(count):
+                    zk = Phi @ zk + forcing[:, j]
+                    z[:, k + j + 1] = zk
+                k += count
+        seconds = time.perf_counter() - start
+        if not np.all(np.isfinite(z)):
+            k = int(np.argmax(~np.all(np.isfinite(z), axis=0)))
+            bad = int(np.argmax(~np.isfinite(z[:, k])))
+            raise SimulationError(f"{b.name}: state {form.state_names[bad]!r} became non-finite at "
+                                  f"t = {t[k]:.4f} s")
+        y = C @ z + D @ r
+        Y = _with_heights(z, r, road_idx) if heights else z
+        n_out = len(problem.out_names)
+        return b.result(problem, t, Y.T, y[n_out:].T, y[:n_out].T, steps=k, nfev=k,
+                        seconds=seconds, substeps=sub, requested_step=dt, step=h,
+                        discretisation=o["discretisation"])
+
+
+def _with_heights(z, r, road_idx):
+    """The full state rows: the stepped states with the road heights put back at their indices."""
+    n = z.shape[0] + len(road_idx)
+    Y = np.empty((n, z.shape[1]))
+    mask = np.ones(n, dtype=bool)
+    mask[road_idx] = False
+    Y[mask] = z
+    Y[road_idx] = r[:len(road_idx)]
+    return Y

@@ -1,4 +1,4 @@
-"""Road profiles as known functions of time at the four tyres (Figures 3.9 and 3.10)."""
+"""Disturbances: road profiles as known functions of time at the four tyres (Figures 3.9 and 3.10), and sampled or computed signals for any model."""
 
 from __future__ import annotations
 
@@ -9,12 +9,10 @@ import numpy as np
 
 from ..codegen.constants import ROAD_KINDS
 from ..errors import ParameterError
-from ..parameters import APPENDIX_A
+from ..parameters import APPENDIX_A, SPEED
 
-__all__ = ["Road", "SlantedBump", "Step", "SampledRoad", "SPEED", "WHEEL_ORDER"]
+__all__ = ["Road", "SlantedBump", "Step", "SampledRoad", "SampledInput", "FunctionInput", "SPEED", "WHEEL_ORDER"]
 
-#: The speed of every simulation of the thesis, 24.59 m/s (55 mph), section 3.4.
-SPEED = 24.59
 #: The order of the four road heights everywhere: under wheels 1-4.
 WHEEL_ORDER = ("lf", "lr", "rf", "rr")
 
@@ -73,9 +71,22 @@ class Road:
         t = np.asarray(t, dtype=float)
         return self._profile_rate(t[None, ...] - self.arrival.reshape((4,) + (1,) * t.ndim))
 
+    def inputs(self, t) -> np.ndarray:
+        """The disturbance inputs of a vehicle on this road: the height rates, :meth:`rates`."""
+        return self.rates(t)
+
     def c_parameters(self) -> tuple[int, np.ndarray]:
         """``(kind, params)`` as the generated C road evaluator reads them."""
         raise NotImplementedError
+
+    def breakpoints(self, t_end: float) -> list:
+        """The times within ``(0, t_end)`` where a tyre meets or leaves the feature: kinks of the forcing.
+
+        An integrator with error control is restarted there (no step straddles a kink).
+        """
+        feature = self._feature_time()
+        times = np.sort(np.concatenate([self.arrival, self.arrival + feature]))
+        return sorted({float(a) for a in times if 0.0 < a < t_end})
 
 
 @dataclass(frozen=True)
@@ -105,6 +116,9 @@ class SlantedBump(Road):
         inside = (tau >= 0) & (tau <= self.duration)
         omega = np.pi / self.duration
         return np.where(inside, self.height * omega * np.cos(omega * np.clip(tau, 0, None)), 0.0)
+
+    def _feature_time(self):
+        return self.duration
 
     def c_parameters(self):
         return KIND_BUMP, np.array([self.height, self.duration, *self.arrival], dtype=float)
@@ -140,8 +154,31 @@ class Step(Road):
         inside = (tau >= 0) & (tau < self.rise_time)
         return np.where(inside, self.height / self.rise_time, 0.0)
 
+    def _feature_time(self):
+        return self.rise_time
+
     def c_parameters(self):
         return KIND_STEP, np.array([self.height, self.rise_time, *self.arrival], dtype=float)
+
+
+def _samples(kind, what, t, values, rows):
+    """Validated read-only copies of sample times ``t`` (n,) and ``values`` (rows, n) of a sampled road or input."""
+    t = np.array(t, dtype=float)
+    v = np.array(values, dtype=float)
+    if t.ndim != 1 or t.size < 2:
+        raise ParameterError(f"`t` of a sampled {kind} must be 1-D with at least 2 samples (got shape {t.shape})")
+    if v.ndim != 2 or v.shape[1] != t.size or (rows is not None and v.shape[0] != rows):
+        raise ParameterError(f"`{what}` of a sampled {kind}: expected shape ({rows or 'n_disturbances'}, {t.size}) "
+                             f"but found {v.shape}")
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(v))):
+        raise ParameterError(f"sampled {kind} times and {what} must all be finite")
+    if np.any(np.diff(t) <= 0):
+        i = int(np.argmax(np.diff(t) <= 0))
+        raise ParameterError(f"sampled {kind} times must be strictly increasing (t[{i}] = {t[i]} >= "
+                             f"t[{i + 1}] = {t[i + 1]})")
+    for arr in (t, v):
+        arr.setflags(write=False)
+    return t, v
 
 
 @dataclass(frozen=True, eq=False)
@@ -161,17 +198,7 @@ class SampledRoad:
     heights_table: np.ndarray = field()
 
     def __post_init__(self):
-        t = np.ascontiguousarray(self.t, dtype=float)
-        h = np.ascontiguousarray(self.heights_table, dtype=float)
-        if t.ndim != 1 or t.size < 2:
-            raise ParameterError(f"`t` of a sampled road must be 1-D with at least 2 samples (got shape {t.shape})")
-        if h.shape != (4, t.size):
-            raise ParameterError(f"`heights` of a sampled road: expected shape (4, {t.size}) but found {h.shape}")
-        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(h))):
-            raise ParameterError("sampled road times and heights must all be finite")
-        if np.any(np.diff(t) <= 0):
-            i = int(np.argmax(np.diff(t) <= 0))
-            raise ParameterError(f"sampled road times must be strictly increasing (t[{i}] = {t[i]} >= t[{i + 1}] = {t[i + 1]})")
+        t, h = _samples("road", "heights", self.t, self.heights_table, 4)
         object.__setattr__(self, "t", t)
         object.__setattr__(self, "heights_table", h)
 
@@ -186,5 +213,80 @@ class SampledRoad:
         inside = (t >= self.t[0]) & (t < self.t[-1])
         return np.where(inside, slopes[:, idx], 0.0)
 
+    def inputs(self, t) -> np.ndarray:
+        """The disturbance inputs of a vehicle on this road: the height rates, :meth:`rates`."""
+        return self.rates(t)
+
     def c_parameters(self):
         return KIND_SAMPLED, np.concatenate([[self.t.size], self.t, self.heights_table.ravel()])
+
+    def breakpoints(self, t_end: float) -> list:
+        """None: a sampled road kinks at every sample, and the integrator's error control copes."""
+        return []
+
+
+@dataclass(frozen=True, eq=False)
+class SampledInput:
+    """The disturbance inputs ``w`` of any model given directly as samples, linear between them.
+
+    Parameters
+    ----------
+    t : array_like, shape (n,)
+        Strictly increasing sample times, in s.
+    values : array_like, shape (n_disturbances, n)
+        The value of each disturbance input at those times (held outside them).
+
+    Notes
+    -----
+    For a model whose disturbance inputs are integrated into states (a
+    vehicle's road height rates), give the heights instead: a
+    :class:`SampledRoad`. A sampled input runs on the numpy backend and the
+    implicit methods; the generated fixed-step loops read roads only.
+    """
+
+    t: np.ndarray = field()
+    values: np.ndarray = field()
+
+    def __post_init__(self):
+        t, v = _samples("input", "values", self.t, self.values, None)
+        object.__setattr__(self, "t", t)
+        object.__setattr__(self, "values", v)
+
+    @property
+    def n_inputs(self) -> int:
+        return self.values.shape[0]
+
+    def inputs(self, t) -> np.ndarray:
+        """``w(t)``: shape ``(n_disturbances,) + shape(t)``."""
+        t = np.asarray(t, dtype=float)
+        return np.stack([np.interp(t, self.t, row) for row in self.values])
+
+    def breakpoints(self, t_end: float) -> list:
+        return []
+
+
+@dataclass(frozen=True, eq=False)
+class FunctionInput:
+    """The disturbance inputs ``w`` of any model as a Python function of time, ``function(t) -> (n_disturbances,)``.
+
+    Exact where a sampled signal would interpolate (a sinusoidal valve
+    opening, a prescribed velocity). It runs on the numpy backend and the
+    implicit methods, which evaluate it in Python; the generated C cannot
+    call Python.
+    """
+
+    function: object
+    n_inputs: int
+
+    def __post_init__(self):
+        if not callable(self.function):
+            raise ParameterError(f"`function` of a FunctionInput must be callable (got {type(self.function).__name__})")
+
+    def inputs(self, t) -> np.ndarray:
+        w = np.asarray(self.function(float(t)), dtype=float).reshape(-1)
+        if w.shape != (self.n_inputs,) or not np.all(np.isfinite(w)):
+            raise ParameterError(f"FunctionInput returned {w!r} at t = {t!r}: expected {self.n_inputs} finite values")
+        return w
+
+    def breakpoints(self, t_end: float) -> list:
+        return []

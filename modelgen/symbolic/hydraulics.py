@@ -116,10 +116,10 @@ from functools import cached_property, lru_cache
 import numpy as np
 import sympy as sp
 
-from ..errors import ParameterError, ShapeError, SimulationError
-from .model import Model, check_shape
+from ..errors import ParameterError
+from .model import Model
+from .vehicle7dof import N_TRACKING_STATES
 from ..parameters import Catalogue, ParameterSet, ParameterSpec
-from ..results import SimulationResult
 
 __all__ = [
     "HYDRAULICS",
@@ -135,10 +135,9 @@ __all__ = [
     "LoadPressureLinearisation",
     "load_pressure_linearisation",
     "linear_coefficients",
-    "simulate_servo",
+    "servo_bench",
     "HydraulicVehicle",
     "hydraulic_vehicle",
-    "simulate_hydraulic_vehicle",
 ]
 
 #: The hydraulic parameters (see the module docstring for why these values).
@@ -220,7 +219,7 @@ def servo_valve() -> Model:
     -----
     Continuity (eqs 5.5-5.8) is the linearised mass balance of each chamber,
     ``rho_0 (V_i p_i' / beta +- A_p y_p') = rho_0 (flow in - flow out)``, with
-    the chamber volumes constant; :func:`simulate_servo` checks it.
+    the chamber volumes constant; :func:`servo_bench` counts the volumes to check it.
     """
     flows, rates, force = _servo_equations(p_1, p_2, x_v, v_p)
     outputs = {f"Q_{i + 1}": q for i, q in enumerate(flows)}
@@ -374,118 +373,27 @@ def _strip_delta(expr):
     return expr.replace(sp.DiracDelta, lambda *args: sp.S.Zero)
 
 
-def _finite_jacobian(J):
-    """A Newton matrix: an infinite orifice slope (zero pressure drop, measure zero) is capped, not NaN."""
-    return np.nan_to_num(np.asarray(J, dtype=float), nan=0.0, posinf=1e30, neginf=-1e30)
-
-
-def _as_function(name, value):
-    if callable(value):
-        return value
-    try:
-        constant = float(value)
-    except (TypeError, ValueError):
-        raise ShapeError(f"`{name}` must be a number or a callable of t (got {type(value).__name__})") from None
-    if not math.isfinite(constant):
-        raise ParameterError(f"`{name}` must be finite (got {constant!r})")
-    return lambda t: constant
-
-
 @lru_cache(maxsize=None)
-def _servo_numeric():
-    """``f`` and its Jacobian for the servo-valve with the cumulative port volumes and piston travel appended."""
-    model = servo_valve()
-    out = model.outputs
-    flows = [out[f"Q_{i}"] for i in range(1, 5)]
-    rhs = sp.Matrix(list(model.rhs) + flows + [v_p])
-    states = [p_1, p_2]
-    jac = _strip_delta(rhs.jacobian(states))
-    args = [p_1, p_2, x_v, v_p, list(HYDRAULICS.symbols)]
-    return sp.lambdify(args, list(rhs), "numpy"), sp.lambdify(args, jac, "numpy")
+def servo_bench() -> Model:
+    """The servo-valve of :func:`servo_valve` on a test bench: opening and piston velocity prescribed, fluid counted.
 
-
-def simulate_servo(valve, velocity, t_end: float, params: ParameterSet | None = None, *, pressures=None,
-                   rtol: float = 1e-9, t_eval=None, max_step: float = np.inf) -> SimulationResult:
-    """Integrate the nonlinear servo-valve alone (scipy Radau, sympy Jacobian).
-
-    Parameters
-    ----------
-    valve, velocity : float or callable
-        Spool opening ``x(t)`` (m) and piston velocity ``y_p'(t)`` (m/s).
-    t_end : float
-        End time, s.
-    params : ParameterSet of HYDRAULICS, optional
-    pressures : (2,) array, optional
-        Initial ``(p_1, p_2)``; the design operating point by default.
-    rtol : float
-        Relative tolerance (absolute: ``rtol * p_s`` on pressures).
-    t_eval, max_step :
-        Passed to ``solve_ivp``.
-
-    Returns
-    -------
-    SimulationResult
-        ``states``: ``p_1, p_2`` and the bookkeeping states ``V_Q1 .. V_Q4``
-        (volume passed by each port since t = 0, m^3) and ``y_p`` (piston
-        travel, m); ``outputs``: ``F_out``, ``p_L``, ``x_v``, ``v_p`` and
-        ``balance_1``, ``balance_2``: per chamber, the change of stored fluid
-        ``V_i dp_i / beta +- A_p y_p`` minus the net volume that came in
-        through its ports (zero when mass is conserved).
-
-    Raises
-    ------
-    ParameterError
-        For a bad parameter set or time.
-    SimulationError
-        If the integrator fails, with its message and the time reached.
+    States ``p_1, p_2`` (chamber pressures, Pa), then ``V_Q1 .. V_Q4`` (the
+    volume passed by each port since t = 0, m^3); disturbance inputs ``x_v``
+    (spool opening, m) and ``v_p`` (piston velocity, m/s); no control inputs.
+    Outputs ``F_out``, ``p_L`` and the port flows. The counted volumes make
+    mass conservation checkable: per chamber, ``V_i (p_i - p_i0) / beta +-
+    A_p y_p`` equals the net volume that came in through its ports (eqs
+    5.5-5.8), ``y_p`` the piston travel (the integral of ``v_p``, which the
+    bench prescribes).
     """
-    from scipy.integrate import solve_ivp
-
-    params = params or HYDRAULICS.defaults()
-    if not isinstance(params, ParameterSet) or params.catalogue is not HYDRAULICS:
-        raise ParameterError("`params` must be a ParameterSet of the servo-valve and piston")
-    check_operating_point(params)
-    if not (isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end > 0):
-        raise ParameterError(f"`t_end` must be positive and finite (got {t_end!r})")
-    xf, vf = _as_function("valve", valve), _as_function("velocity", velocity)
-    f, jac = _servo_numeric()
-    p = params.vector(HYDRAULICS.symbols)
-    if pressures is None:
-        model = servo_valve()
-        point = model.operating_point()
-        subs = params.symbol_values()
-        pressures = [float(point[s].xreplace(subs)) for s in (p_1, p_2)]
-    pressures = check_shape("pressures", pressures, (2,))
-
-    def rhs(t, y):
-        return np.array(f(y[0], y[1], xf(t), vf(t), p), dtype=float)
-
-    def jacobian(t, y):
-        J = np.zeros((7, 7))
-        J[:, :2] = _finite_jacobian(jac(y[0], y[1], xf(t), vf(t), p))
-        return J
-
-    y0 = np.concatenate([pressures, np.zeros(5)])
-    atol = np.concatenate([np.full(2, rtol * params["p_s"]), np.full(5, 1e-18)])
-    sol = solve_ivp(rhs, (0.0, float(t_end)), y0, method="Radau", jac=jacobian, rtol=rtol, atol=atol,
-                    t_eval=t_eval, max_step=max_step)
-    if sol.status != 0 or not np.all(np.isfinite(sol.y)):
-        raise SimulationError(f"servo-valve simulation failed at t = {sol.t[-1]:.6g} s: {sol.message}")
-    names = ("p_1", "p_2", "V_Q1", "V_Q2", "V_Q3", "V_Q4", "y_p")
-    states = dict(zip(names, sol.y))
-    beta, A = params["beta"], params["A_p"]
-    dp1, dp2 = states["p_1"] - pressures[0], states["p_2"] - pressures[1]
-    outputs = {
-        "F_out": A * (states["p_1"] - states["p_2"]),
-        "p_L": states["p_1"] - states["p_2"],
-        "x_v": np.array([xf(t) for t in sol.t]),
-        "v_p": np.array([vf(t) for t in sol.t]),
-        "balance_1": params["V_1"] / beta * dp1 + A * states["y_p"] - (states["V_Q1"] - states["V_Q2"]),
-        "balance_2": params["V_2"] / beta * dp2 - A * states["y_p"] - (states["V_Q3"] - states["V_Q4"]),
-    }
-    info = {"method": "Radau", "backend": "scipy+sympy", "nfev": sol.nfev, "njev": sol.njev, "nlu": sol.nlu,
-            "rtol": rtol}
-    return SimulationResult(sol.t, states, outputs, info)
+    flows, rates, force = _servo_equations(p_1, p_2, x_v, v_p)
+    counted = sp.symbols("V_Q1 V_Q2 V_Q3 V_Q4", real=True)
+    outputs = {f"Q_{i + 1}": q for i, q in enumerate(flows)}
+    outputs.update({"F_out": force, "p_L": p_1 - p_2})
+    equilibrium = {p_1: (H["p_s"] + H["p_0"] + H["p_L0"]) / 2, p_2: (H["p_s"] + H["p_0"] - H["p_L0"]) / 2}
+    return Model("servo_bench", (p_1, p_2, *counted), (), (x_v, v_p), list(rates) + list(flows),
+                 HYDRAULICS, outputs=outputs, equilibrium=equilibrium,
+                 description="servo-valve and piston on a test bench (section 5.1)")
 
 
 # --------------------------------------------------------------------------- the vehicle with four actuators
@@ -591,13 +499,13 @@ class HydraulicVehicle(Model):
 
     @property
     def pressure_states(self) -> tuple:
-        return self.states[18:]
+        return self.states[N_TRACKING_STATES:]
 
     def rest_state(self, params: ParameterSet | None = None) -> np.ndarray:
         """The state at rest: vehicle at static equilibrium, every chamber at ``(p_s + p_0)/2``."""
         params = self._checked(params)
         x = np.zeros(len(self.states))
-        x[18:] = (params["p_s"] + params["p_0"]) / 2
+        x[N_TRACKING_STATES:] = (params["p_s"] + params["p_0"]) / 2
         return x
 
     def _checked(self, params):
@@ -635,134 +543,3 @@ class HydraulicVehicle(Model):
 def hydraulic_vehicle(command: str = "force_feedback", compensation: str = "flow") -> HydraulicVehicle:
     """The cached :class:`HydraulicVehicle` for ``command`` and ``compensation`` (the sympy work takes seconds)."""
     return HydraulicVehicle(command, compensation)
-
-
-def simulate_hydraulic_vehicle(model: HydraulicVehicle, road, t_end: float, controller=None,
-                               params: ParameterSet | None = None, *, rtol: float = 1e-6,
-                               t_eval=None, max_step: float = np.inf) -> SimulationResult:
-    """Reference simulation of the vehicle with hydraulic actuators (scipy Radau, lambdified sympy Jacobian).
-
-    The road heights are known functions of time, as in the linear
-    simulator; the integration is split at the instants where a tyre meets
-    or leaves the road feature, so no step straddles a kink of the forcing.
-
-    Parameters
-    ----------
-    model : HydraulicVehicle
-    road : SlantedBump, Step or SampledRoad
-    t_end : float
-    controller : LinearController, optional
-        On the 18 tracking states (``y = M x_tilde``), its ``u`` the model's
-        inputs (desired forces). ``None``: zero inputs.
-    params : ParameterSet of ``model.catalogue``, optional
-    rtol : float
-        Relative tolerance; absolute tolerances are ``rtol`` times 1 mm, 1
-        mm/s, 10 mrad and ``p_s``, state by state.
-
-    Returns
-    -------
-    SimulationResult
-        States by name (vehicle, pressures, controller) and outputs
-        ``F_out_a .. F_out_d`` and the inputs ``F_des_1 ..`` (or openings).
-
-    Raises
-    ------
-    ParameterError, ShapeError
-        For bad parameters, times or a controller of the wrong size.
-    SimulationError
-        If the integrator fails, naming the time reached.
-    """
-    from scipy.integrate import solve_ivp
-
-    from ..linear.controllers import LinearController
-
-    if not isinstance(model, HydraulicVehicle):
-        raise ParameterError("`model` must be a HydraulicVehicle")
-    params = model._checked(params)
-    if not (isinstance(t_end, (int, float)) and math.isfinite(t_end) and t_end > 0):
-        raise ParameterError(f"`t_end` must be positive and finite (got {t_end!r})")
-    n_v, n_x = 14, len(model.states)                 # integrated: 14 vehicle states + 8 pressures
-    idx = list(range(n_v)) + list(range(18, n_x))
-    if controller is None:
-        controller = LinearController(M=np.zeros((0, 18)), Dc=np.zeros((4, 0)))
-    if not isinstance(controller, LinearController):
-        raise ParameterError("`controller` must be a LinearController")
-    check_shape("controller.M", controller.M, (None, 18))
-    check_shape("controller.Dc", controller.Dc, (4, None))
-    c = controller
-    nc = c.n_states
-    f, Jx, Ju = model._numeric
-    p = params.vector(model.parameters)
-    x_rest = model.rest_state(params)
-
-    def unpack(t, z):
-        x = x_rest.copy()
-        x[idx] = z[:len(idx)]
-        x[n_v:18] = road.heights(t)
-        xc = z[len(idx):]
-        u = -(c.Cc @ xc + c.Dc @ (c.M @ x[:18]))
-        return x, xc, u
-
-    def rhs(t, z):
-        x, xc, u = unpack(t, z)
-        w = road.rates(t)
-        dx = np.array(f(x, u, w, p), dtype=float)[idx]
-        return np.concatenate([dx, c.Ac @ xc + c.Bc @ (c.M @ x[:18])])
-
-    Mz = np.zeros((c.n_measurements, len(idx)))
-    Mz[:, :n_v] = c.M[:, :n_v]
-
-    def jacobian(t, z):
-        x, xc, u = unpack(t, z)
-        w = road.rates(t)
-        A = _finite_jacobian(Jx(x, u, w, p))[np.ix_(idx, idx)]
-        B = _finite_jacobian(Ju(x, u, w, p))[idx]
-        return np.block([[A - B @ c.Dc @ Mz, -B @ c.Cc], [c.Bc @ Mz, c.Ac]])
-
-    breaks = [0.0]
-    if hasattr(road, "arrival"):
-        feature = getattr(road, "duration", None) or getattr(road, "rise_time", 0.0)
-        for a in np.sort(np.concatenate([road.arrival, road.arrival + feature])):
-            if breaks[-1] < a < t_end:
-                breaks.append(float(a))
-    breaks.append(float(t_end))
-    scale = np.concatenate([np.full(4, 1e-2), np.full(10, 1e-3), np.full(8, params["p_s"])])
-    atol = np.concatenate([rtol * scale, np.full(nc, rtol * 1e-3)])
-    z = np.concatenate([x_rest[idx], np.zeros(nc)])
-    segments, nfev, njev = [], 0, 0
-    for t0, t1 in zip(breaks[:-1], breaks[1:]):
-        sol = solve_ivp(rhs, (t0, t1), z, method="Radau", jac=jacobian, rtol=rtol, atol=atol,
-                        dense_output=t_eval is not None, max_step=max_step)
-        if sol.status != 0 or not np.all(np.isfinite(sol.y)):
-            raise SimulationError(f"hydraulic vehicle simulation failed at t = {sol.t[-1]:.6g} s: {sol.message}")
-        nfev, njev = nfev + sol.nfev, njev + sol.njev
-        segments.append(sol)
-        z = sol.y[:, -1]
-    if t_eval is None:
-        t = np.concatenate([segments[0].t] + [s.t[1:] for s in segments[1:]])
-        Z = np.hstack([segments[0].y] + [s.y[:, 1:] for s in segments[1:]])
-    else:
-        t = np.asarray(t_eval, dtype=float)
-        if t.ndim != 1 or t.size == 0 or t[0] < 0 or t[-1] > t_end or np.any(np.diff(t) < 0):
-            raise ParameterError("`t_eval` must be a non-empty increasing 1-D array within [0, t_end]")
-        which = np.clip(np.searchsorted(breaks, t, side="right") - 1, 0, len(segments) - 1)
-        Z = np.empty((z.size, t.size))
-        for k, seg in enumerate(segments):
-            sel = which == k
-            if np.any(sel):
-                Z[:, sel] = seg.sol(t[sel])
-    names = [model.state_names[i] for i in idx] + list(c.state_names)
-    states = dict(zip(names, Z))
-    heights = road.heights(t)
-    for k, name in enumerate(model.state_names[n_v:18]):
-        states[name] = heights[k]
-    u = np.array([unpack(tk, Z[:, k])[2] for k, tk in enumerate(t)]).T.reshape(4, -1)
-    A_p = params["A_p"]
-    outputs = {name: u[i] for i, name in enumerate(model.input_names)}
-    for lab in "abcd":
-        outputs[f"F_out_{lab}"] = A_p * (states[f"p_1{lab}"] - states[f"p_2{lab}"])
-    info = {"method": "Radau", "backend": "scipy+sympy", "nfev": nfev, "njev": njev, "rtol": rtol,
-            "segments": len(breaks) - 1,
-            "command": model.command, "compensation": model.compensation}
-    return SimulationResult(t, states, outputs, info)
-

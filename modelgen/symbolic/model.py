@@ -10,25 +10,12 @@ import sympy as sp
 
 from ..errors import ParameterError, ShapeError
 from ..parameters import Catalogue, ParameterSet
+from ..validation import check_shape
 
-__all__ = ["LabelledMatrix", "Model", "Linearisation", "check_shape", "TIME"]
+__all__ = ["LabelledMatrix", "Model", "Linearisation", "TIME"]
 
 #: The independent variable; a right-hand side may depend on it explicitly.
 TIME = sp.Symbol("t", real=True)
-
-
-def check_shape(name: str, array, shape) -> np.ndarray:
-    """Return ``array`` as a float array, or raise naming ``name`` and the expected shape.
-
-    ``None`` in ``shape`` matches any length.
-    """
-    arr = np.asarray(array)
-    if arr.dtype.kind not in "fiu":
-        raise ShapeError(f"`{name}` must be a real numeric array (got dtype {arr.dtype})")
-    if arr.ndim != len(shape) or any(e is not None and e != n for e, n in zip(shape, arr.shape)):
-        want = "(" + ", ".join("any" if e is None else str(e) for e in shape) + ("," if len(shape) == 1 else "") + ")"
-        raise ShapeError(f"`{name}`: expected shape {want} but found {arr.shape}")
-    return arr.astype(float, copy=False)
 
 
 class LabelledMatrix:

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..parameters import APPENDIX_A, ParameterSet
+from .vehicle7dof import VEHICLE_STATES
 
 __all__ = ["Mode", "vehicle_modes", "MODE_NAMES"]
 
@@ -45,7 +46,7 @@ def vehicle_modes(A_tilde: np.ndarray, params: ParameterSet | None = None) -> li
         Sorted by undamped frequency.
     """
     p = params or APPENDIX_A.defaults()
-    A = np.asarray(A_tilde, dtype=float)[:14, :14]
+    A = np.asarray(A_tilde, dtype=float)[VEHICLE_STATES, VEHICLE_STATES]
     values, vectors = np.linalg.eig(A)
     # positions of phi, theta, z, z1..z4 in the tracking state, with lever arms
     index = [2, 3, 4, 6, 8, 10, 12]

@@ -14,6 +14,10 @@ __all__ = [
     "Corner",
     "CORNERS",
     "TRACKING_STATES",
+    "N_VEHICLE_STATES",
+    "N_TRACKING_STATES",
+    "VEHICLE_STATES",
+    "ROAD_HEIGHT_STATES",
     "REGULATOR_STATES",
     "INPUTS",
     "ROAD_INPUTS",
@@ -39,6 +43,15 @@ TRACKING_STATES = (phid, thd, phi, theta, z, zd,
                    *road_heights)
 INPUTS = forces
 ROAD_INPUTS = road_rates
+
+#: How many leading states of the tracking (and regulator) vector are the vehicle's own: body and wheels.
+N_VEHICLE_STATES = 14
+#: The whole tracking state of eq 3.9: the vehicle's states, then the four road heights under the tyres.
+N_TRACKING_STATES = len(TRACKING_STATES)
+#: Slices of a tracking or regulator vector (and of any model that starts with it, as the hydraulic
+#: vehicle does): the vehicle's own states, and the road heights.
+VEHICLE_STATES = slice(0, N_VEHICLE_STATES)
+ROAD_HEIGHT_STATES = slice(N_VEHICLE_STATES, N_TRACKING_STATES)
 
 # The regulator state (eq 3.20). The printed eq 3.21 is garbled: it lists
 # "z1'-dot ... z4'-dot" and drops the wheel heights, giving 14 names for 18
@@ -270,9 +283,9 @@ class Vehicle7DOF(Model):
         """
         y = sp.Matrix(list(self.measurement_expressions.values()))
         full = y.jacobian(list(REGULATOR_STATES))
-        if any(e != 0 for e in full[:, 14:]):
+        if any(e != 0 for e in full[:, ROAD_HEIGHT_STATES]):
             raise AssertionError("the measurements of eq 4.34 depend on the road heights")
-        return self.labelled("C", full[:, :14], MEASUREMENTS, map(str, REGULATOR_STATES[:14]))
+        return self.labelled("C", full[:, VEHICLE_STATES], MEASUREMENTS, map(str, REGULATOR_STATES[VEHICLE_STATES]))
 
     def matrices(self) -> dict:
         """Every matrix of the foundation, by name, in the order reports use."""

@@ -10,7 +10,7 @@ import sympy as sp
 from . import transcription
 from ..symbolic.modes import MODE_NAMES, vehicle_modes
 from ..parameters import APPENDIX_A, ParameterSet
-from ..symbolic.vehicle7dof import Vehicle7DOF, vehicle7dof
+from ..symbolic.vehicle7dof import VEHICLE_STATES, Vehicle7DOF, vehicle7dof
 
 __all__ = ["Difference", "CrossCheck", "crosscheck", "observer_gain", "stated_frequencies", "MATRICES",
            "MISPRINT", "MODEL_DIFFERENCE", "UNDECIDED"]
@@ -127,7 +127,7 @@ class _Context:
         self.params = params
         self.A_tilde = derived["A_tilde"].numeric(params)
         self.C = derived["C"].numeric(params)
-        self.K_e_derived = observer_gain(self.A_tilde[:14, :14], self.C, params)
+        self.K_e_derived = observer_gain(self.A_tilde[VEHICLE_STATES, VEHICLE_STATES], self.C, params)
         self.ke_derived_error = float(np.max(np.abs(self.K_e_derived - transcription.K_E)))
         self.modes_derived = _mode_table(vehicle_modes(self.A_tilde, params))
 
@@ -142,7 +142,7 @@ class _Context:
 
     def ke_error(self, A11=None, C=None):
         try:
-            K = observer_gain(self.A_tilde[:14, :14] if A11 is None else A11,
+            K = observer_gain(self.A_tilde[VEHICLE_STATES, VEHICLE_STATES] if A11 is None else A11,
                               self.C if C is None else C, self.params)
         except (np.linalg.LinAlgError, ValueError):
             return float("inf")
@@ -303,7 +303,7 @@ def _judge(name, derived, printed, P, pi, pj, di, dj, values, num_equal, ctx):
             printed_ok = all(abs(with_printed[m] - stated[m]) <= 0.01 for m in moved)
             support_derived |= derived_ok and not printed_ok
             support_printed |= printed_ok and not derived_ok
-        A11 = ctx.A_tilde[:14, :14].copy()
+        A11 = ctx.A_tilde[VEHICLE_STATES, VEHICLE_STATES].copy()
         A11[di, dj] = p0
         err = ctx.ke_error(A11=A11)
         evidence.append(_ke_text(err, ctx.ke_derived_error))

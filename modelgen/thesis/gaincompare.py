@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..linear.control import Design, design, shifted_tracking_lqr
-from ..symbolic.vehicle7dof import INPUTS, MEASUREMENTS, REGULATOR_STATES, vehicle7dof
+from ..symbolic.vehicle7dof import INPUTS, MEASUREMENTS, N_VEHICLE_STATES, REGULATOR_STATES, VEHICLE_STATES, vehicle7dof
 from .vehicles import thesis_gains
 
 __all__ = ["mirror_asymmetry", "compare_gains", "inverse_optimality", "KE_TOLERANCE"]
@@ -53,7 +53,7 @@ def inverse_optimality(K, d: Design | None = None) -> dict:
     import sympy as sp
     from ..linear.control import cost_terms
     d = d or design()
-    n = 14
+    n = N_VEHICLE_STATES
     A, B, R = d.A[:n, :n], d.B1[:n], d.R
     subs = d.params.symbol_values()
     pieces, names, nominal = [], [], []
@@ -119,8 +119,8 @@ def compare_gains(d: Design | None = None) -> dict:
     out = {}
     for key, ours, theirs, rows, cols in (
             ("K_r", d.K_r.T, printed["K_r"].T, rows18, forces),
-            ("K_r_14", d.K_r_14.T, printed["K_r_14"].T, rows18[:14], forces),
-            ("K_e", d.K_e, printed["K_e"], rows18[:14], list(MEASUREMENTS))):
+            ("K_r_14", d.K_r_14.T, printed["K_r_14"].T, rows18[VEHICLE_STATES], forces),
+            ("K_e", d.K_e, printed["K_e"], rows18[VEHICLE_STATES], list(MEASUREMENTS))):
         with np.errstate(divide="ignore", invalid="ignore"):
             rel = np.where(theirs != 0, ours / theirs - 1.0, np.nan)
         out[key] = {"computed": ours, "thesis": theirs, "difference": ours - theirs, "relative": rel,
@@ -135,7 +135,7 @@ def compare_gains(d: Design | None = None) -> dict:
     findings = {
         "K_e_matches_printed_digits": bool(ke_ok),
         "K_e_truncated_not_rounded": _truncation_evidence(ke["computed"], ke["thesis"]),
-        "K_r_14_equals_first_rows_of_K_r": bool(np.array_equal(printed["K_r_14"], printed["K_r"][:, :14])),
+        "K_r_14_equals_first_rows_of_K_r": bool(np.array_equal(printed["K_r_14"], printed["K_r"][:, VEHICLE_STATES])),
         "inverse_optimality_thesis": inverse_optimality(printed["K_r_14"], d),
         "inverse_optimality_computed_rounded": inverse_optimality(np.round(d.K_r_14, 3), d),
     }

@@ -2,20 +2,21 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import least_squares
 
 from ..errors import ParameterError
-from ..simulation.linear import simulate_linear
 from .metrics import J4_DEFINITION, PEAK_FORCE_DEFINITION, QUANTITIES, cost_integrands
-from ..parameters import ParameterSet
-from ..simulation.roads import SPEED, SlantedBump, Step
+from ..parameters import SPEED, ParameterSet
+from ..simulation.problem import check_rise
+from ..simulation.roads import SlantedBump, Step
+from .vehicles import DT
 
 __all__ = [
     "ROADS",
-    "DT",
     "FITTED",
     "BOUNDS",
     "GRID",
@@ -25,13 +26,11 @@ __all__ = [
     "FitResult",
     "fit_road",
     "vehicle1_targets",
+    "check_case",
 ]
 
 #: The roads of the study and the table that gives vehicle 1's response to each.
 ROADS = {"bump": "3.1", "step": "3.2"}
-#: Integration step, s: "The actual step size needed in the simulation is .002 seconds" (section 4.2).
-#: Taken from the text, not fitted: the smooth responses do not depend on it to the printed digits.
-DT = 0.002
 
 #: The fitted road parameters, the defaults of the study: :func:`fit_road` on vehicle 1's column of
 #: Table 3.1 (bump) and Table 3.2 (step), nothing else. ``t_end`` is the simulation length over which
@@ -93,8 +92,9 @@ class RoadCase:
     t_end: float
     dt: float = DT
 
-    def simulate(self, vehicle, outputs=True):
-        return simulate_linear(vehicle, self.road, self.t_end, self.dt, outputs=outputs)
+    def simulate(self, vehicle, outputs=None):
+        """``vehicle`` (1-4) on this road as its tables are computed: the linear method at this case's step."""
+        return vehicle.simulate(self.road, self.t_end, dt=self.dt, outputs=outputs)
 
 
 def _make_road(kind, values):
@@ -111,7 +111,7 @@ def road_case(kind: str, **overrides) -> RoadCase:
     ------
     ParameterError
         For an unknown road or parameter, or a value out of range (the road
-        classes and :func:`~modelgen.simulation.linear.check_simulation_grid` check them).
+        classes and :func:`check_case` check them).
     """
     if kind not in ROADS:
         raise ParameterError(f"unknown road {kind!r}: use one of {', '.join(ROADS)}")
@@ -124,8 +124,28 @@ def road_case(kind: str, **overrides) -> RoadCase:
     t_end = float(values.pop("t_end"))
     t_end = round(t_end / dt) * dt if dt > 0 else t_end
     case = RoadCase(kind, _make_road(kind, values), t_end, dt)
-    from ..simulation.linear import check_simulation_grid
-    check_simulation_grid(case.road, case.t_end, case.dt)
+    check_case(case)
+    return case
+
+
+def check_case(case: RoadCase) -> RoadCase:
+    """Refuse a road case whose tables would be wrong: a simulation that ends before the last tyre has left the feature.
+
+    Raises
+    ------
+    ParameterError
+        If ``dt`` is not positive and finite, a step rises faster than ``dt`` resolves, or ``t_end`` ends
+        before the last tyre has passed the road feature.
+    """
+    if not (math.isfinite(case.dt) and case.dt > 0):
+        raise ParameterError(f"simulation parameter `dt` must be positive and finite (got {case.dt!r})")
+    if isinstance(case.road, Step):
+        check_rise(case.road.rise_time, case.dt)
+    feature = case.road.duration if isinstance(case.road, SlantedBump) else case.road.rise_time
+    last = float(np.max(case.road.arrival)) + feature
+    if case.t_end <= last:
+        raise ParameterError(f"simulation parameter `t_end` = {case.t_end} s ends before the last tyre has "
+                             f"passed the road feature (at {last:.4f} s)")
     return case
 
 
@@ -163,7 +183,7 @@ class FitResult:
 def _entries_over_time(kind, values, vehicle1, params, t_max, peak, j4):
     """Vehicle 1's table entries as functions of the simulation length, from one long run."""
     road = _make_road(kind, values)
-    res = simulate_linear(vehicle1, road, t_max, DT)
+    res = vehicle1.simulate(road, t_max, dt=DT)
     integrands = cost_integrands(res, params, j4)
     t = res.t
     cumulative = {g: np.concatenate([[0.0], np.cumsum((v[1:] + v[:-1]) / 2 * np.diff(t))])

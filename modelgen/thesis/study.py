@@ -10,6 +10,7 @@ import numpy as np
 
 from .metrics import QUANTITIES, RESPONSES, improvement, response_peak, settling_time, table_entries, total_cost
 from ..parameters import APPENDIX_A, ParameterSet
+from ..simulation.simulate import simulate
 from .roadfit import road_case
 from .vehicles import (LINEAR_VEHICLES, SEMIACTIVE_DT, SEMIACTIVE_VEHICLES, check_gain_source, parse_vehicles,
                        semiactive_vehicle, vehicle)
@@ -129,9 +130,9 @@ def run_study(vehicles=(1, 2, 3, 4), gains: str = "computed", params: ParameterS
 def _simulate_c(number, gains, params, kind):
     case = road_case(kind)
     if number == 1:
-        from ..simulation.simulate import simulate
-        return simulate("vehicle7dof", case.road, case.t_end, SEMIACTIVE_DT, backend="c", method="rk4", params=params)
-    return semiactive_vehicle(number, gains, params).simulate(case.road, case.t_end, SEMIACTIVE_DT)
+        return simulate("vehicle7dof", case.road, case.t_end, dt=SEMIACTIVE_DT, backend="c", method="rk4",
+                        params=params)
+    return semiactive_vehicle(number, gains, params).simulate(case.road, case.t_end, dt=SEMIACTIVE_DT)
 
 
 def simulate_vehicle(number: int, road: str, gains: str = "thesis", params: ParameterSet | None = None):

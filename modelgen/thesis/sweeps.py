@@ -19,14 +19,14 @@ can fall below the ideal car's).
 How the runs are made
 ---------------------
 The actuator is linear and not fed back, so it is folded into the
-controller (:func:`actuated_controller`): controller state ``(x_hat,
+controller (:func:`~modelgen.linear.actuators.with_actuator`): controller state ``(x_hat,
 xa)``, the applied force the actuator output. The observer is driven by
 the *commanded* force ``-K_r x_hat``: its model of the plant input is what
-the control law asks for, since the actuator states are not measured (the
-loop is then exactly :func:`~modelgen.linear.actuators.closed_loop_with_actuators`;
-the tests check the matrices and the trajectories). Every run of a sweep -
+the control law asks for, since the actuator states are not measured; the
+closed loop is :func:`~modelgen.linear.system.closed_loop` with that controller,
+as for every vehicle. Every run of a sweep -
 vehicle 1, vehicle 4 and one per actuator - goes to the compiled
-``vehicle7dof`` model in one :func:`~modelgen.simulation.simulate.simulate_batch` call
+``vehicle7dof`` model in one :func:`~modelgen.simulation.simulate_batch` call
 on all cores, with fixed-step RK4. The step is the study's 2 ms divided by
 the smallest ``k`` that makes RK4 stable on every closed loop of the batch
 (:func:`~modelgen.simulation.linear.stable_substeps`, as the linear study does): the
@@ -46,9 +46,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..linear.actuators import ActuatorDynamics, closed_loop_with_actuators, first_order_actuator, second_order_actuator
-from ..linear.controllers import LinearController
+from ..linear.actuators import ActuatorDynamics, first_order_actuator, second_order_actuator, with_actuator
 from ..errors import ParameterError
+from ..linear.system import closed_loop
+from ..simulation.linear import stable_substeps
+from .vehicles import DT
 from .metrics import COST_GROUPS, response_peak, table_entries, total_cost
 
 __all__ = [
@@ -61,7 +63,6 @@ __all__ = [
     "FREQUENCY_FIGURES",
     "SweepResult",
     "actuator",
-    "actuated_controller",
     "sweep_values",
     "percent_of_ideal",
     "ride_measures",
@@ -97,7 +98,6 @@ SWEEP_FIGURES = {"5.5": ("tau", PEAK_QUANTITIES), "5.6": ("tau", COST_QUANTITIES
 FREQUENCY_FIGURES = {"5.2": ("tau", 1.0), "5.3": ("tau", 0.1), "5.4": ("tau", 0.01),
                      "5.7": ("omega", 0.5), "5.8": ("omega", 2.0), "5.9": ("omega", 10.0)}
 
-_BASE_DT = 0.002        # the study's step (section 4.2), divided where RK4 would be unstable
 
 
 def _kind(kind):
@@ -121,34 +121,6 @@ def actuator(kind: str, value: float, zeta: float | None = None) -> ActuatorDyna
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ParameterError(f"actuator parameter `omega_n` must be a number of Hz (got {value!r})")
     return second_order_actuator(2.0 * math.pi * float(value), SWEEPS["omega"]["zeta"] if zeta is None else zeta)
-
-
-def actuated_controller(controller: LinearController, act: ActuatorDynamics) -> LinearController:
-    """``controller`` with ``act`` between its command and the plant, as one :class:`LinearController`.
-
-    The controller state becomes ``(xc, xa)``: ``xc' = Ac xc + Bc y`` (the
-    observer driven by the commanded force, unchanged), ``xa' = Aa xa + Ba
-    u_des`` with ``u_des = -(Cc xc + Dc y)``, and the applied force ``u = Ca
-    xa + Da u_des``. The actuator states are not fed back (section 5.2).
-
-    Raises
-    ------
-    ParameterError
-        If the actuator's channels do not match the controller's inputs.
-    """
-    if not isinstance(controller, LinearController):
-        raise ParameterError("`controller` must be a LinearController")
-    if not isinstance(act, ActuatorDynamics):
-        raise ParameterError("`act` must be an ActuatorDynamics")
-    c, a = controller, act
-    if a.n_channels != c.n_inputs:
-        raise ParameterError(f"the actuator has {a.n_channels} channels for {c.n_inputs} controller outputs")
-    nc, na = c.n_states, a.n_states
-    Ac = np.block([[c.Ac, np.zeros((nc, na))], [-a.B @ c.Cc, a.A]])
-    Bc = np.vstack([c.Bc, -a.B @ c.Dc])
-    Cc = np.hstack([a.D @ c.Cc, -a.C])        # u = -(Cc z + Dc y) = Ca xa - Da (Cc xc + Dc y)
-    Dc = a.D @ c.Dc
-    return LinearController(M=c.M, Dc=Dc, Ac=Ac, Bc=Bc, Cc=Cc, state_names=c.state_names + a.state_names)
 
 
 def sweep_values(kind: str, points: int = DEFAULT_POINTS) -> np.ndarray:
@@ -258,11 +230,9 @@ class SweepResult:
                 "info": dict(self.info)}
 
 
-def _step(loops, base_dt=_BASE_DT):
-    """The largest ``base_dt / k`` with which RK4 is stable on every closed loop ``(F, G)``."""
-    from ..simulation.linear import stable_substeps
-
-    k = max(stable_substeps(F, G, base_dt)[0] for F, G in loops)
+def _step(loops, base_dt=DT):
+    """The largest ``base_dt / k`` with which RK4 is stable on every closed loop (road heights as inputs)."""
+    k = max(stable_substeps(h.A, h.B, base_dt)[0] for h in (loop.height_input_form() for loop in loops))
     return base_dt / k
 
 
@@ -324,10 +294,8 @@ def run_sweep(kind: str, values=None, *, points: int = DEFAULT_POINTS, gains: st
     acts = [actuator(kind, float(v), zeta) for v in values]       # validates every value
     case = road_case(road)
     v4 = vehicle(4, gains)
-    ctrls = [actuated_controller(v4.controller, a) for a in acts]
-    d = v4.design
-    loops = [v4.closed_loop()] + [closed_loop_with_actuators(d.A_tilde, d.B1_tilde, d.B2_tilde, v4.controller,
-                                                             a).closed_loop() for a in acts]
+    ctrls = [with_actuator(v4.controller, a) for a in acts]
+    loops = [v4.loop(outputs=())] + [closed_loop(v4.plant, c, outputs=()) for c in ctrls]
     if dt is None:
         dt = _step(loops)
     runs = [None, v4.controller] + ctrls
@@ -341,7 +309,7 @@ def run_sweep(kind: str, values=None, *, points: int = DEFAULT_POINTS, gains: st
 
     start = time.perf_counter()
     try:
-        measured = simulate_batch("vehicle7dof", case.road, case.t_end, dt, params=v4.params, controllers=runs,
+        measured = simulate_batch("vehicle7dof", case.road, case.t_end, dt=dt, params=v4.params, controllers=runs,
                                   reduce=reduce, workers=workers, backend=backend, outputs=_OUTPUTS)
     finally:
         bar.close()
@@ -421,5 +389,5 @@ def figure_loop(number: str, gains: str = "thesis", outputs=None):
         raise ParameterError(f"figure {number!r} has no actuator loop: figures are {', '.join(FREQUENCY_FIGURES)}")
     kind, value = FREQUENCY_FIGURES[key]
     v4 = vehicle(4, gains)
-    ctrl = actuated_controller(v4.controller, actuator(kind, value))
-    return fr.closed_loop(v4.model, ctrl, outputs=fr.BODY_OUTPUTS if outputs is None else outputs, params=v4.params)
+    ctrl = with_actuator(v4.controller, actuator(kind, value))
+    return closed_loop(v4.plant, ctrl, outputs=fr.BODY_OUTPUTS if outputs is None else outputs)

@@ -3,17 +3,20 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from functools import lru_cache
 
 import numpy as np
 
 from ..linear.control import Design, design
 from ..linear.controllers import LinearController
+from ..linear.system import LinearSystem, closed_loop, linear_plant
 from ..errors import ParameterError
 from ..parameters import APPENDIX_A, ParameterSet
-from ..symbolic.vehicle7dof import REGULATOR_STATES, Vehicle7DOF, vehicle7dof
+from ..simulation.simulate import simulate
+from ..symbolic.vehicle7dof import REGULATOR_STATES, VEHICLE_STATES, Vehicle7DOF, vehicle7dof
 
-__all__ = ["VEHICLES", "SEMIACTIVE_DESCRIPTIONS", "ALL_VEHICLES", "C_LOW_STUDY", "LINEAR_VEHICLES", "SEMIACTIVE_VEHICLES", "GAIN_SOURCES", "SEMIACTIVE_DT",
+__all__ = ["VEHICLES", "SEMIACTIVE_DESCRIPTIONS", "ALL_VEHICLES", "C_LOW_STUDY", "LINEAR_VEHICLES", "SEMIACTIVE_VEHICLES", "GAIN_SOURCES", "DT", "SEMIACTIVE_DT",
            "ACTIVE_DAMPER_FEEDBACK", "Vehicle", "SemiActiveVehicle", "vehicle", "semiactive_vehicle",
            "thesis_gains", "parse_vehicles", "check_gain_source"]
 
@@ -57,7 +60,9 @@ ACTIVE_DAMPER_FEEDBACK = 4
 #: Where the gains can come from.
 GAIN_SOURCES = ("computed", "thesis")
 
-_N = 14
+#: The study's integration step, s: "The actual step size needed in the simulation is .002 seconds"
+#: (section 4.2). Taken from the text, not fitted: the smooth responses do not depend on it to the printed digits.
+DT = 0.002
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,40 +102,51 @@ class Vehicle:
     def active(self) -> bool:
         return self.number != 1
 
-    def closed_loop(self):
-        """``(F, G)`` of the closed loop ``z' = F z + G r(t)``, ``z = (x_tilde[:14], xc)``, ``r`` the road heights.
+    @cached_property
+    def plant(self) -> LinearSystem:
+        """The linear tracking plant of eq 3.8 at this vehicle's parameters (the design's matrices), outputs linearised."""
+        d = self.design
+        return linear_plant(self.model, d.params, matrices=(d.A_tilde, d.B1_tilde, d.B2_tilde),
+                            name=f"vehicle {self.number}")
+
+    def loop(self, outputs=None) -> LinearSystem:
+        """The closed loop of this vehicle with its controller (:func:`modelgen.linear.system.closed_loop`).
 
         Notes
         -----
-        The road heights are known functions of time, so the plant is the 14
-        vehicle rows of eq 3.8, ``x' = A11~ x + A12~ r + B1~ u`` (``B2_tilde``
-        only drives the road states), and the controller sees ``y = M (x, r)``.
+        The plant is the tracking system of eq 3.8, its road heights among
+        the states, the controller seeing ``y = M x_tilde``; its
+        :meth:`~modelgen.linear.system.LinearSystem.height_input_form` has the
+        road heights as known inputs, the form the linear simulation steps.
         For vehicle 4 this is the true closed loop of eqs 4.17-4.19 with the
         plant written in tracking variables. Eq 4.20 writes the same loop in
         regulator variables with the road input removed. Eq 4.37 mixes the
         two: its plant row ``(A, -B1~ K_r)`` and input ``B2~ w`` are of the
         tracking system while the observer row uses the regulator ``A``, and
         its observer input ``K_e C D2 w`` applies to the road *rates* the
-        matrix that maps road *heights* into the measurements. In this
-        function the observer is driven by ``K_e C D2 r`` (heights), which is
-        what ``y = C D x_tilde`` gives; for a frequency response in ``w``
-        that is ``K_e C D2 / (j omega)``.
+        matrix that maps road *heights* into the measurements. Here the
+        observer is driven by ``Bc M x_tilde``, which holds the road heights
+        (``K_e C D2 r``), what ``y = C D x_tilde`` gives.
         """
-        d = self.design
-        c = self.controller
-        A_t, B_t = d.A_tilde, d.B1_tilde
-        M1, M2 = c.M[:, :_N], c.M[:, _N:]
-        F = np.block([[A_t[:_N, :_N] - B_t[:_N] @ c.Dc @ M1, -B_t[:_N] @ c.Cc],
-                      [c.Bc @ M1, c.Ac]])
-        G = np.vstack([A_t[:_N, _N:] - B_t[:_N] @ c.Dc @ M2, c.Bc @ M2])
-        return F, G
+        return closed_loop(self.plant, self.controller, outputs=outputs)
+
+    def simulate(self, road, t_end, *, dt=DT, **options):
+        """This vehicle on ``road`` from rest by the ``"linear"`` method: its tables' simulation.
+
+        The thesis used a fourth-order Kutta-Merson method with 0.002 s
+        (section 4.2); this is classical RK4 with the same step, divided where
+        it would be unstable (vehicle 4's observer). See
+        :func:`modelgen.simulation.simulate` for ``options``.
+        """
+        return simulate(self.model, road, t_end, dt=dt, method="linear", controller=self.controller,
+                        params=self.params, **options)
 
     def poles(self) -> np.ndarray:
-        """Eigenvalues of the closed loop (vehicle and controller states)."""
-        return np.linalg.eigvals(self.closed_loop()[0])
+        """Eigenvalues of the closed loop (vehicle and controller states; the road integrators left out)."""
+        return self.loop(outputs=()).height_input_form().poles()
 
     def state_names(self) -> tuple:
-        return self.model.state_names[:_N] + self.controller.state_names
+        return self.model.state_names[VEHICLE_STATES] + self.controller.state_names
 
 
 def check_gain_source(gains: str) -> str:
@@ -211,11 +227,11 @@ def _vehicle(number, gains, params):
         ctrl = LinearController.state_feedback(K18, D)           # u = -K_r D x_tilde (eq 3.24)
         K_r, K_e = K18, None
     elif number == 3:
-        ctrl = LinearController.state_feedback(K14, D[:_N])      # section 4.1: no road-height gains
+        ctrl = LinearController.state_feedback(K14, D[VEHICLE_STATES])      # section 4.1: no road-height gains
         K_r, K_e = K14, None
     else:
-        names = tuple(f"{s}_hat" for s in map(str, REGULATOR_STATES[:_N]))
-        ctrl = LinearController.observer(d.A[:_N, :_N], d.B1[:_N], d.C, K_e, K14, d.C @ D[:_N], names)
+        names = tuple(f"{s}_hat" for s in map(str, REGULATOR_STATES[VEHICLE_STATES]))
+        ctrl = LinearController.observer(d.A[VEHICLE_STATES, VEHICLE_STATES], d.B1[VEHICLE_STATES], d.C, K_e, K14, d.C @ D[VEHICLE_STATES], names)
         K_r = K14
     return Vehicle(number, VEHICLES[number], gains, model, ctrl, d, K_r, K_e)
 
@@ -248,10 +264,9 @@ class SemiActiveVehicle:
     controller: LinearController | None
     gains: str | None
 
-    def simulate(self, road, t_end, dt=SEMIACTIVE_DT, *, backend="c", **options):
-        """Simulate on ``road`` (see :func:`modelgen.simulation.simulate.simulate`); compiled C by default."""
-        from ..simulation.simulate import simulate
-        return simulate(self.model, road, t_end, dt, backend=backend, method=options.pop("method", "rk4"),
+    def simulate(self, road, t_end, *, dt=SEMIACTIVE_DT, backend="c", method="rk4", **options):
+        """Simulate on ``road`` (see :func:`modelgen.simulation.simulate`); compiled C, RK4 by default."""
+        return simulate(self.model, road, t_end, dt=dt, backend=backend, method=method,
                         controller=self.controller, params=self.params, **options)
 
 

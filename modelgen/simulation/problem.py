@@ -1,0 +1,249 @@
+"""One simulation's input, validated once for every method and backend, with one wording per rule."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..codegen.constants import MAX_CONTROLLER, ROAD_KINDS
+from ..errors import ParameterError, ShapeError
+from ..linear.controllers import LinearController
+from ..validation import check_shape, finite_array, finite_float
+from .roads import SampledRoad
+
+__all__ = ["Problem", "prepare", "check_rise", "MAX_RECORD_BYTES", "MAX_STEPS"]
+
+#: The most memory a run may record (states, inputs and outputs at the recorded steps), bytes.
+MAX_RECORD_BYTES = 2 * 1024 ** 3
+#: The default step limit of every method: more steps than this are refused before the run starts.
+MAX_STEPS = 10_000_000
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """A simulation's input, validated and converted to read-only contiguous arrays: what every method runs.
+
+    Attributes
+    ----------
+    model : Backend
+    method : Method
+    road : road, SampledInput, FunctionInput or None
+    road_kind : int or None
+        The generated C's road kind, when the disturbance is one the C reads.
+    road_params : ndarray
+    controller : LinearController or None
+    M, Dc, Ac, Bc, Cc : ndarray
+        The controller's matrices (empty for none).
+    controller_states : tuple of str
+    p : ndarray (n_p,)
+    y0 : ndarray
+        Initial model and controller states.
+    t_end, dt : float
+        ``dt`` is ``nan`` for a method that takes none.
+    n_steps : int
+        Intervals of ``dt`` up to ``t_end``; the last is shortened to end on ``t_end``.
+    out_names : tuple of str
+    out_index : ndarray of int64
+    options : dict
+        The method's options, each validated, defaults filled in.
+    """
+
+    model: object
+    method: object
+    road: object
+    road_kind: int | None
+    road_params: np.ndarray
+    controller: LinearController | None
+    M: np.ndarray
+    Dc: np.ndarray
+    Ac: np.ndarray
+    Bc: np.ndarray
+    Cc: np.ndarray
+    controller_states: tuple
+    p: np.ndarray
+    y0: np.ndarray
+    t_end: float
+    dt: float
+    n_steps: int
+    out_names: tuple
+    out_index: np.ndarray
+    options: dict
+
+    @property
+    def n_records(self) -> int:
+        return 1 + -(-self.n_steps // self.options.get("record_every", 1))
+
+    def grid(self, k: int) -> float:
+        """The end of interval ``k``: ``k dt``, and ``t_end`` for the last."""
+        return self.t_end if k >= self.n_steps else k * self.dt
+
+    def heights(self, t) -> np.ndarray:
+        """The road heights under the tyres at ``t`` (for the model's road states)."""
+        return np.asarray(self.road.heights(t), dtype=float)[:self.model.n_w]
+
+    def inputs(self, t) -> np.ndarray:
+        """The disturbance inputs ``w(t)``: zeros without a disturbance."""
+        if self.road is None:
+            return np.zeros(self.model.n_w)
+        return np.asarray(self.road.inputs(t), dtype=float)[:self.model.n_w]
+
+    def control(self, x, xc):
+        """``(u, xc')`` of the controller at model state ``x`` and controller state ``xc``: ``y = M x``,
+        ``u = -(Cc xc + Dc y)``, ``xc' = Ac xc + Bc y`` (the C loop's ``control`` does the same)."""
+        y = self.M @ x
+        return -(self.Cc @ xc + self.Dc @ y), self.Ac @ xc + self.Bc @ y
+
+    def with_options(self, **changes) -> "Problem":
+        """The same problem with some validated options changed (the batch path uses it)."""
+        from dataclasses import replace
+        return replace(self, options={**self.options, **changes})
+
+
+def _frozen(arr) -> np.ndarray:
+    arr = np.array(arr, dtype=np.float64, order="C")
+    arr.setflags(write=False)
+    return arr
+
+
+def check_rise(rise_time: float, dt: float) -> None:
+    """Refuse a road step that rises in less than one integration step: the integrator could not resolve it.
+
+    An ideal step (``rise = 0``) is a jump, which is allowed.
+    """
+    if 0 < rise_time < dt:
+        raise ParameterError(f"the step rises in {rise_time:.3g} s, less than the step dt = {dt:g} s resolves; "
+                             f"use rise=0 (an ideal step) or a smaller dt")
+
+
+def _disturbance(model, road, method, dt):
+    """``(road, kind, params)`` checked against the model and what the method can run."""
+    if road is None:
+        if any(i >= 0 for i in model.road_states) or not method.runs_in_python(model):
+            # the C loops read a road: no disturbance is a sampled road that stays at zero
+            if model.n_w > 4:
+                raise ParameterError(f"`road` is None but model {model.name!r} has {model.n_w} disturbance inputs "
+                                     f"and the generated loops read roads of at most 4; use a Python-side method")
+            road = SampledRoad(t=[0.0, 1.0], heights_table=np.zeros((4, 2)))
+        else:
+            return None, None, _frozen(np.zeros(0))
+    if hasattr(road, "c_parameters") and hasattr(road, "heights"):
+        if model.n_w > 4:
+            raise ParameterError(f"model {model.name!r} has {model.n_w} disturbance inputs; a road gives 4")
+        kind, params = road.c_parameters()
+        params = np.ascontiguousarray(params, dtype=np.float64)
+        if not np.all(np.isfinite(params)):
+            raise ParameterError("the road's parameters must all be finite")
+        if kind in (ROAD_KINDS["bump"], ROAD_KINDS["step"]):
+            if params.shape != (6,):
+                raise ShapeError(f"`road` parameters: expected shape (6,) but found {params.shape}")
+            if kind == ROAD_KINDS["step"]:
+                check_rise(params[1], dt)
+            if kind == ROAD_KINDS["bump"] and params[1] <= 0:
+                raise ParameterError("the bump's duration must be positive")
+        elif kind == ROAD_KINDS["sampled"]:
+            n = int(params[0]) if params.size else 0
+            if n < 2 or params[0] != n or params.shape != (1 + 5 * n,):
+                raise ShapeError(f"sampled road parameters: expected n >= 2 samples and shape (1 + 5 n,), "
+                                 f"found {params.shape}")
+            times = params[1:1 + n]
+            if np.any(np.diff(times) <= 0):
+                i = int(np.argmax(np.diff(times) <= 0))
+                raise ParameterError(f"sampled road times must be strictly increasing "
+                                     f"(t[{i}] = {times[i]} >= t[{i + 1}] = {times[i + 1]})")
+        else:
+            raise ParameterError(f"unknown road kind {kind!r}")
+        return road, int(kind), _frozen(params)
+    if hasattr(road, "inputs") and hasattr(road, "n_inputs"):
+        if road.n_inputs != model.n_w:
+            raise ShapeError(f"`road` gives {road.n_inputs} disturbance inputs; model {model.name!r} has "
+                             f"{model.n_w} ({', '.join(model.road_input_names)})")
+        if any(i >= 0 for i in model.road_states):
+            raise ParameterError(f"model {model.name!r} integrates its disturbance inputs into road states; "
+                                 f"give the road heights themselves (a SampledRoad)")
+        if not method.runs_in_python(model):
+            raise ParameterError(f"method {method.name!r} runs in the generated C, which reads roads only; "
+                                 f"a {type(road).__name__} needs backend='numpy' or an implicit method")
+        return road, None, _frozen(np.zeros(0))
+    raise ParameterError(f"`road` must be a road (SlantedBump, Step, SampledRoad), a SampledInput, a "
+                         f"FunctionInput or None (got {type(road).__name__})")
+
+
+def _controller(model, controller):
+    if controller is None:
+        shapes = ((0, model.n_x), (model.n_u, 0), (0, 0), (0, 0), (model.n_u, 0))
+        return (None, *(_frozen(np.zeros(s)) for s in shapes), ())
+    if not isinstance(controller, LinearController):
+        raise ParameterError(f"`controller` must be a LinearController (got {type(controller).__name__})")
+    c = controller
+    check_shape("controller.M", c.M, (c.n_measurements, model.n_x))
+    check_shape("controller.Dc", c.Dc, (model.n_u, c.n_measurements))
+    if c.n_states > MAX_CONTROLLER or c.n_measurements > MAX_CONTROLLER:
+        raise ShapeError(f"controllers are limited to {MAX_CONTROLLER} states and measurements")
+    clash = sorted(set(c.state_names) & set(model.state_names))
+    if clash:
+        raise ParameterError(f"controller state names {clash} clash with the states of {model.name!r}")
+    check_shape("controller.Ac", c.Ac, (c.n_states, c.n_states))
+    check_shape("controller.Bc", c.Bc, (c.n_states, c.n_measurements))
+    check_shape("controller.Cc", c.Cc, (model.n_u, c.n_states))
+    return (c, *(_frozen(getattr(c, k)) for k in ("M", "Dc", "Ac", "Bc", "Cc")), tuple(c.state_names))
+
+
+def _n_steps(t_end, dt):
+    ratio = t_end / dt
+    if not math.isfinite(ratio):
+        raise ParameterError(f"`t_end` / `dt` = {ratio!r} steps: give a larger `dt`")
+    n = int(round(ratio)) if abs(ratio - round(ratio)) <= 1e-9 * ratio else int(math.ceil(ratio))
+    return max(n, 1)
+
+
+def prepare(model, method, road, t_end, *, dt=None, controller=None, params=None, x0=None, xc0=None,
+            outputs=None, options=None) -> Problem:
+    """Validate everything :func:`~modelgen.simulation.simulate` takes, once, for ``method`` on backend ``model``.
+
+    Raises
+    ------
+    ParameterError, ShapeError
+        For anything that is not acceptable, naming the argument; nothing runs.
+    """
+    opts = method.check_options(dict(options or {}))
+    t_end = finite_float("t_end", t_end, positive=True)
+    if dt is None:
+        if method.needs_dt:
+            raise ParameterError(f"method {method.name!r} needs `dt`, its {method.dt_meaning}")
+        dt_value, n_steps = math.nan, 1
+    else:
+        dt_value = finite_float("dt", dt, positive=True)
+        n_steps = _n_steps(t_end, dt_value)
+    if method.fixed_steps and n_steps > opts["max_steps"]:
+        raise ParameterError(f"`t_end` / `dt` = {n_steps} steps is more than `max_steps` = {opts['max_steps']}; "
+                             f"raise `max_steps` or `dt`")
+    road, kind, road_params = _disturbance(model, road, method, dt_value if dt is not None else 0.0)
+    c, M, Dc, Ac, Bc, Cc, cnames = _controller(model, controller)
+    method.check_controller(c)
+    p = _frozen(model.parameter_vector(params))
+    x0 = np.zeros(model.n_x) if x0 is None else finite_array("x0", x0, (model.n_x,))
+    xc0 = np.zeros(len(cnames)) if xc0 is None else finite_array("xc0", xc0, (len(cnames),))
+    if outputs is None:
+        names = model.output_names
+    else:
+        if isinstance(outputs, str):
+            raise ParameterError("`outputs` must be a sequence of output names, not one string")
+        names = tuple(outputs)
+        unknown = [n for n in names if n not in model.output_names and not method.output_known(model, n)]
+        if unknown:
+            raise ParameterError(f"unknown outputs {unknown} of model {model.name!r} "
+                                 f"(known: {', '.join(model.output_names)})")
+    index = np.array([model.output_names.index(n) if n in model.output_names else -1 for n in names],
+                     dtype=np.int64)
+    index.setflags(write=False)
+    problem = Problem(model=model, method=method, road=road, road_kind=kind, road_params=road_params, controller=c,
+                      M=M, Dc=Dc, Ac=Ac, Bc=Bc, Cc=Cc, controller_states=cnames, p=p,
+                      y0=_frozen(np.concatenate([x0, xc0])), t_end=t_end, dt=dt_value, n_steps=n_steps,
+                      out_names=names, out_index=index, options=opts)
+    row = 8 * (1 + problem.y0.size + model.n_u + index.size)
+    if method.fixed_steps and problem.n_records * row > MAX_RECORD_BYTES:
+        raise ParameterError(f"recording {problem.n_records} rows of {row} bytes is more than "
+                             f"{MAX_RECORD_BYTES / 1024 ** 3:g} GiB; raise `record_every` or record fewer `outputs`")
+    return problem
