@@ -229,10 +229,12 @@ def test_unstable_gain_stops_with_time_and_state(backend):
 
 
 @needs_compiler
-def test_step_too_large_for_the_wheel_hop_stops(v7):
+def test_step_too_large_for_the_wheel_hop_is_refused_and_a_blow_up_stops(v7):
     cm, _ = v7
-    with pytest.raises(SimulationError, match="blew up at t ="):
+    with pytest.raises(ParameterError, match="outside the stability region of 'rk4'"):
         simulate(cm, STEP, 5.0, dt=0.06, method="rk4")
+    with pytest.raises(SimulationError, match="blew up at t ="):          # a limit the state does exceed
+        simulate(cm, STEP, 0.5, dt=0.001, method="rk4", blowup=1e-3)
 
 
 # Bad input ---------------------------------------------------------------------------------------
@@ -315,7 +317,7 @@ def test_point_functions_check_sizes(v7):
         cm.rhs(0.0, np.zeros(20))
     with pytest.raises(ShapeError, match=r"`u`: expected shape \(4,\)"):
         cm.jacobian(0.0, np.zeros(18), u=np.zeros(3))
-    g = cm.system_rhs(prepare(cm, METHODS["rk4"], BUMP, 1.0, dt=1.0, outputs=()))
+    g = cm.system_rhs(prepare(cm, METHODS["rk4"], BUMP, 1.0, dt=0.001, outputs=()))
     with pytest.raises(ShapeError):
         g(0.0, np.zeros(5))
 
@@ -356,3 +358,90 @@ def test_modelgen_load_and_simulate_entry_points():
     m = modelgen.load("vehicle7dof", verbose=False)
     res = simulate(m, BUMP, 0.2, dt=0.002, method="kutta-merson")
     assert res.stats.backend == "c" and res.stats.nfev == 500
+
+
+# The one contract ----------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("method, refused", [("rk4", "rtol"), ("kutta-merson", "h_min"),
+                                             ("kutta-merson-adaptive", "discretisation"), ("radau", "record_every"),
+                                             ("linear", "blowup")])
+def test_each_method_refuses_the_options_it_does_not_take(method, refused):
+    with pytest.raises(ParameterError, match=f"method {method!r} does not take {refused!r}"):
+        simulate("vehicle7dof", BUMP, 0.1, dt=0.001, method=method, backend="numpy", **{refused: 1})
+
+
+@needs_compiler
+@pytest.mark.parametrize("method, backend", [("rk4", "c"), ("kutta-merson", "numpy"), ("kutta-merson-adaptive", "c"),
+                                             ("radau", "c"), ("bdf", "numpy"), ("linear", "numpy")])
+def test_every_method_returns_the_same_result_type(method, backend):
+    """One result with one fixed statistics record, whatever the method; the run ends on t_end exactly."""
+    res = simulate("vehicle7dof", BUMP, 0.1005, dt=0.001, method=method, backend=backend, outputs=("F_a",))
+    s = res.stats
+    assert (s.method, s.backend) == (method, backend)
+    assert s.steps > 0 and s.nfev >= s.steps and s.seconds >= 0 and s.rejected >= 0
+    assert set(s.as_dict()) == {"method", "backend", "steps", "rejected", "nfev", "njev", "seconds"}
+    assert res.t[0] == 0.0 and res.t[-1] == pytest.approx(0.1005, abs=1e-12)
+    assert np.all(np.diff(res.t) > 0)
+    assert set(res.outputs) == {"F_a", "F_1", "F_2", "F_3", "F_4"}
+    assert res["z_lf"] == pytest.approx(BUMP.heights(res.t)[0], abs=1e-12)     # road heights set, not integrated
+
+
+@needs_compiler
+def test_methods_agree_on_one_run():
+    """RK4, Kutta-Merson, adaptive, Radau and the linear method on a 1 mm bump: one trajectory (nonlinearity negligible)."""
+    small = SlantedBump(height=0.001, length=9.0, lr_delay=0.37)
+    runs = {m: simulate("vehicle7dof", small, 1.0, dt=0.0005, method=m, outputs=()) for m in
+            ("rk4", "kutta-merson", "kutta-merson-adaptive", "radau", "linear")}
+    ref = runs["rk4"]["z"]
+    for m, r in runs.items():
+        assert r.t.size == ref.size, m
+        assert np.max(np.abs(r["z"] - ref)) <= 2e-4 * np.max(np.abs(ref)), m
+
+
+def test_no_disturbance_leaves_the_vehicle_at_rest_and_any_model_takes_sampled_inputs():
+    rest = simulate("vehicle7dof", None, 0.05, dt=0.001, backend="numpy")
+    assert not np.any(rest["z"]) and not np.any(rest["z_lf"])
+    from modelgen.simulation import FunctionInput, SampledInput
+    from modelgen.symbolic.hydraulics import servo_bench
+    t = np.linspace(0, 0.01, 11)
+    values = np.vstack([np.full(11, 1e-4), np.zeros(11)])
+    x0 = np.array([8e6, 7e6, 0, 0, 0, 0])
+    a = simulate(servo_bench(), SampledInput(t, values), 0.01, dt=0.001, method="radau", backend="numpy", x0=x0)
+    b = simulate(servo_bench(), FunctionInput(lambda _t: [1e-4, 0.0], 2), 0.01, dt=0.001, method="radau",
+                 backend="numpy", x0=x0)
+    np.testing.assert_allclose(a["p_1"], b["p_1"], rtol=1e-9)
+    with pytest.raises(ShapeError, match="gives 1 disturbance inputs"):
+        simulate(servo_bench(), SampledInput(t, values[:1]), 0.01, method="radau", backend="numpy", x0=x0)
+    with pytest.raises(ParameterError, match="give the road heights themselves"):
+        simulate("vehicle7dof", SampledInput(t, np.zeros((4, 11))), 0.01, dt=0.001, backend="numpy")
+    c = simulate(servo_bench(), FunctionInput(lambda _t: [1e-4, 0.0], 2), 0.01, dt=1e-5, method="rk4",
+                 backend="numpy", x0=x0, outputs=())
+    assert c["p_1"][-1] == pytest.approx(b["p_1"][-1], rel=1e-6)         # the explicit loop reads it too
+
+
+def test_a_linear_system_runs_on_the_linear_method():
+    from modelgen.linear.system import linear_plant
+    from modelgen.parameters import APPENDIX_A
+    plant = linear_plant(vehicle7dof(), APPENDIX_A.defaults())
+    a = simulate(plant, BUMP, 0.5, dt=0.002, method="linear")
+    b = simulate("vehicle7dof", BUMP, 0.5, dt=0.002, method="linear")
+    np.testing.assert_array_equal(a["z"], b["z"])
+    with pytest.raises(ParameterError, match="runs on the numpy backend"):
+        simulate("vehicle7dof", BUMP, 0.5, dt=0.002, method="linear", backend="c")
+
+
+@needs_compiler
+@pytest.mark.parametrize("backend", ["c", "numpy"])
+def test_a_step_outside_the_stability_region_is_refused_naming_the_largest_stable_one(backend):
+    """Vehicle 4's observer (poles near -2253 1/s) at RK4 2 ms: refused, where it would diverge silently."""
+    from modelgen.thesis.vehicles import vehicle
+    c = vehicle(4).controller
+    with pytest.raises(ParameterError, match=r"largest stable step is 0\.00124 s"):
+        simulate("vehicle7dof", BUMP, 0.024, dt=0.002, controller=c, backend=backend)
+    ok = simulate("vehicle7dof", BUMP, 0.024, dt=0.0012, controller=c, backend=backend, outputs=())
+    assert np.abs(ok["z"]).max() < 1e-3
+
+
+def test_a_bump_shorter_than_the_step_is_refused():
+    with pytest.raises(ParameterError, match="the integrator would step over it"):
+        simulate("vehicle7dof", SlantedBump(height=0.05, length=1e-6), 1.0, dt=0.001, backend="numpy")

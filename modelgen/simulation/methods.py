@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import numpy as np
+
 from ..codegen.constants import METHOD_CODES
 from ..errors import ParameterError
 from ..validation import finite_float, positive_int
 from .problem import MAX_STEPS
 
-__all__ = ["Method", "FixedStep", "AdaptiveKuttaMerson", "positive_option", "integer_option"]
+__all__ = ["Method", "FixedStep", "AdaptiveKuttaMerson", "stability_function", "largest_stable_step",
+           "positive_option", "integer_option"]
 
 
 def positive_option(name, value):
@@ -87,8 +90,45 @@ class Method:
 _LOOP_OPTIONS = {
     "record_every": (1, integer_option),
     "max_steps": (MAX_STEPS, integer_option),
-    "blowup": (1e6, positive_option),
+    "blowup": (None, _optional_positive),
 }
+
+
+#: Butcher tableaux ``(A, b)`` of the explicit methods, for their stability functions.
+_TABLEAUX = {
+    "rk4": (np.array([[0, 0, 0, 0], [0.5, 0, 0, 0], [0, 0.5, 0, 0], [0, 0, 1, 0]]),
+            np.array([1, 2, 2, 1]) / 6),
+    "kutta-merson": (np.array([[0, 0, 0, 0, 0], [1 / 3, 0, 0, 0, 0], [1 / 6, 1 / 6, 0, 0, 0],
+                               [1 / 8, 0, 3 / 8, 0, 0], [1 / 2, 0, -3 / 2, 2, 0]]),
+                     np.array([1 / 6, 0, 0, 2 / 3, 1 / 6])),
+}
+
+
+def stability_function(method: str, z) -> np.ndarray:
+    """``R(z)`` of ``method``: one step of ``y' = lambda y`` multiplies ``y`` by ``R(lambda h)``."""
+    A, b = _TABLEAUX[method]
+    z = np.atleast_1d(np.asarray(z, dtype=complex))
+    s = len(b)
+    out = np.empty(z.shape, dtype=complex)
+    for i, zi in enumerate(z.ravel()):
+        k = np.linalg.solve(np.eye(s) - zi * A, np.ones(s))
+        out.ravel()[i] = 1 + zi * b @ k
+    return out
+
+
+def largest_stable_step(method: str, eigenvalues, dt: float) -> float:
+    """The largest step ``<= dt`` whose ``|R(lambda h)| <= 1`` for every decaying ``lambda`` (bisection)."""
+    lam = np.asarray([e for e in eigenvalues if e.real < 0])
+    if lam.size == 0:
+        return dt
+    stable = lambda h: bool(np.all(np.abs(stability_function(method, lam * h)) <= 1 + 1e-12))
+    if stable(dt):
+        return dt
+    lo, hi = 0.0, dt
+    for _ in range(60):
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if stable(mid) else (lo, mid)
+    return lo
 
 
 class FixedStep(Method):
@@ -98,7 +138,14 @@ class FixedStep(Method):
     (a discontinuous damper switches at stage resolution). Options:
     ``record_every`` (record every so many steps, and the last),
     ``max_steps`` (refused before the run if ``t_end / dt`` is more),
-    ``blowup`` (a state beyond +-blowup or not finite stops the run).
+    ``blowup`` (a state beyond +-blowup or not finite stops the run; by
+    default ``1e6`` times the run's own scale, the largest of 1 and the
+    initial states' magnitudes).
+
+    Before the run, the closed loop linearised at the initial state is
+    checked against the method's stability region: a step with
+    ``|R(lambda dt)| > 1`` for a decaying mode would diverge and return
+    numbers that mean nothing, so it is refused, naming the largest stable step.
     """
 
     options = dict(_LOOP_OPTIONS)
@@ -108,8 +155,53 @@ class FixedStep(Method):
         self.code = METHOD_CODES[name]
         self.stages = stages
 
+    def check_step(self, problem) -> None:
+        """Refuse a step outside the stability region of the closed loop linearised at ``x0``.
+
+        Raises
+        ------
+        ParameterError
+            Naming the fastest mode, ``|lambda| dt`` and the largest stable step.
+        """
+        from ..linear.system import LinearSystem, closed_loop
+
+        b = problem.model
+        n_x = b.n_x
+        x0 = np.array(problem.y0[:n_x])
+        road = [i for i in b.road_states if i >= 0]
+        if road and problem.road is not None:
+            x0[road] = problem.heights(0.0)[:len(road)]
+        u0 = problem.control(x0, problem.y0[n_x:])[0]
+        w0 = problem.inputs(0.0)
+        Jx = b.jacobian(0.0, x0, u0, w0, problem.p) if b.backend == "c" else _fd_jacobian(b, x0, u0, w0, problem.p)
+        Ju = b.input_jacobian(0.0, x0, u0, w0, problem.p)
+        Jx = np.nan_to_num(Jx, nan=0.0, posinf=0.0, neginf=0.0)
+        plant = LinearSystem(Jx, Ju, np.zeros((0, n_x)), np.zeros((0, b.n_u)), b.state_names, b.input_names, (),
+                             control_inputs=b.input_names)
+        A = np.array(closed_loop(plant, problem.controller, outputs=()).A)
+        keep = [i for i in range(A.shape[0]) if i not in road]
+        lam = np.linalg.eigvals(A[np.ix_(keep, keep)]) if keep else np.zeros(0)
+        h = largest_stable_step(self.name, lam, problem.dt)
+        if h < problem.dt:
+            fast = lam[np.argmax(np.abs(lam) * (lam.real < 0))]
+            raise ParameterError(f"`dt` = {problem.dt:g} s is outside the stability region of {self.name!r} for "
+                                 f"the closed loop's mode at {fast:.4g} 1/s (|lambda| dt = {abs(fast) * problem.dt:.3g}): "
+                                 f"the run would diverge; the largest stable step is {h:.3g} s")
+
     def run(self, problem):
+        self.check_step(problem)
         return problem.model.run_loop(problem)
+
+
+def _fd_jacobian(b, x, u, w, p):
+    """``df/dx`` by central differences of the backend's right-hand side (the numpy backend's, cheaply)."""
+    J = np.empty((b.n_x, b.n_x))
+    for k in range(b.n_x):
+        h = 1e-6 * max(1.0, abs(x[k]))
+        e = np.zeros(b.n_x)
+        e[k] = h
+        J[:, k] = (b.rhs(0.0, x + e, u, w, p) - b.rhs(0.0, x - e, u, w, p)) / (2 * h)
+    return J
 
 
 class AdaptiveKuttaMerson(FixedStep):
@@ -128,3 +220,6 @@ class AdaptiveKuttaMerson(FixedStep):
 
     def __init__(self):
         super().__init__("kutta-merson-adaptive", 5)
+
+    def check_step(self, problem) -> None:
+        """Nothing to check: the step control keeps the error, and so the growth, bounded."""

@@ -142,6 +142,9 @@ def _disturbance(model, road, method, dt):
                 check_rise(params[1], dt)
             if kind == ROAD_KINDS["bump"] and params[1] <= 0:
                 raise ParameterError("the bump's duration must be positive")
+            if kind == ROAD_KINDS["bump"] and params[1] < 2 * dt:
+                raise ParameterError(f"the bump lasts {params[1]:.3g} s under each tyre, less than two steps "
+                                     f"dt = {dt:g} s: the integrator would step over it; use a smaller dt")
         elif kind == ROAD_KINDS["sampled"]:
             n = int(params[0]) if params.size else 0
             if n < 2 or params[0] != n or params.shape != (1 + 5 * n,):
@@ -238,9 +241,12 @@ def prepare(model, method, road, t_end, *, dt=None, controller=None, params=None
     index = np.array([model.output_names.index(n) if n in model.output_names else -1 for n in names],
                      dtype=np.int64)
     index.setflags(write=False)
+    y0 = np.concatenate([x0, xc0])
+    if "blowup" in opts and opts["blowup"] is None:
+        opts["blowup"] = 1e6 * max(1.0, float(np.max(np.abs(y0), initial=0.0)))
     problem = Problem(model=model, method=method, road=road, road_kind=kind, road_params=road_params, controller=c,
                       M=M, Dc=Dc, Ac=Ac, Bc=Bc, Cc=Cc, controller_states=cnames, p=p,
-                      y0=_frozen(np.concatenate([x0, xc0])), t_end=t_end, dt=dt_value, n_steps=n_steps,
+                      y0=_frozen(y0), t_end=t_end, dt=dt_value, n_steps=n_steps,
                       out_names=names, out_index=index, options=opts)
     row = 8 * (1 + problem.y0.size + model.n_u + index.size)
     if method.fixed_steps and problem.n_records * row > MAX_RECORD_BYTES:
