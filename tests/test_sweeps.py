@@ -205,12 +205,12 @@ def test_figure_loops_are_stable_and_bracket_vehicle_4():
 @needs_compiler
 def test_figures_are_drawn(tmp_path, tau_sweep, omega_sweep):
     from modelgen.report import figures
-    paths = sw.draw_sweep_figures(tmp_path, {"tau": tau_sweep, "omega": omega_sweep})
+    paths = figures.draw_sweep_figures(tmp_path, {"tau": tau_sweep, "omega": omega_sweep})
     assert sorted(paths) == ["5.10", "5.11", "5.5", "5.6"]
     for p in paths.values():
         assert p.stat().st_size > 10_000
     with pytest.raises(ParameterError, match="needs the 'omega' sweep"):
-        sw.sweep_figure("5.10", tmp_path / "x.png", tau_sweep)
+        figures.thesis_sweep_figure("5.10", tmp_path / "x.png", tau_sweep)
     assert figures.thesis_figure("5.8", tmp_path / "f58.png", loop=sw.figure_loop("5.8")).exists()
 
 

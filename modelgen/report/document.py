@@ -363,7 +363,7 @@ def stage_actuators(ctx):
         doc.figure(Path(path), f"Figure {number}: bounce frequency response of vehicle 4 with actuators, {what}")
     for number in sorted(sweeps.SWEEP_FIGURES, key=lambda n: float(n.split(".")[1])):
         kind = sweeps.SWEEP_FIGURES[number][0]
-        path = sweeps.sweep_figure(number, ctx.figure_path(f"fig_{number.replace('.', '_')}"), results[kind])
+        path = figures.thesis_sweep_figure(number, ctx.figure_path(f"fig_{number.replace('.', '_')}"), results[kind])
         doc.figure(Path(path), f"Figure {number}: percent of the ideal improvement against the actuator "
                                + ("time constant" if kind == "tau" else "natural frequency"))
     for kind, label in (("tau", "τ_h (s)"), ("omega", "ω_n (Hz)")):

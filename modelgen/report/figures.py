@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import os
+import textwrap
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import ParameterError
+from ..linear import frequency as fr
+from ..thesis import sweeps
+from ..thesis.vehicles import vehicle
 
 __all__ = [
     "FIGURE_KINDS",
@@ -18,6 +22,8 @@ __all__ = [
     "time_history_figure",
     "sweep_figure",
     "thesis_figure",
+    "thesis_sweep_figure",
+    "draw_sweep_figures",
 ]
 
 #: The natural frequencies the thesis states in section 3.3, Hz, with the label drawn for each.
@@ -26,7 +32,6 @@ STATED_MODES_HZ = {"pitch": 0.91, "roll": 1.31, "bounce": 1.38, "front hop": 6.4
 
 def _wrap(title, width=80):
     """Titles wrapped to the figure's width, keeping the line breaks they already have."""
-    import textwrap
     return "\n".join(textwrap.fill(line, width) for line in str(title).splitlines())
 
 
@@ -281,7 +286,7 @@ def thesis_figure(number: str, path, *, frequencies=None, phases_deg=None, loop=
     ``loop`` (a :class:`~modelgen.linear.frequency.ClosedLoop`) is given, e.g. a
     vehicle with actuator dynamics for Figures 5.2-5.9. Time-history and
     sweep figures need simulations: draw them with :func:`time_history_figure`
-    and :func:`sweep_figure`.
+    and :func:`thesis_sweep_figure`.
 
     Raises
     ------
@@ -289,20 +294,17 @@ def thesis_figure(number: str, path, *, frequencies=None, phases_deg=None, loop=
         For a number the thesis does not list, or a figure that is not a
         frequency response (the message says which function draws it).
     """
-    from ..linear import frequency as fr
-
     key = str(number).strip()
     if key not in THESIS_FIGURES:
         raise ParameterError(f"unknown figure {number!r}: the thesis lists {', '.join(THESIS_FIGURES)}")
     spec = THESIS_FIGURES[key]
     if spec["kind"] != "frequency_response":
         raise ParameterError(f"figure {key} is a {spec['kind'].replace('_', ' ')} figure: draw it with "
-                             f"{'time_history_figure' if spec['kind'] == 'time_history' else 'sweep_figure'} "
+                             f"{'time_history_figure' if spec['kind'] == 'time_history' else 'thesis_sweep_figure'} "
                              "from simulated data")
     if loop is None:
         if "actuator" in spec:
             raise ParameterError(f"figure {key} needs the vehicle with actuator dynamics: pass its `loop`")
-        from ..thesis.vehicles import vehicle
         loop = fr.closed_loop(vehicle(spec["vehicle"]), outputs=fr.BODY_OUTPUTS)
     family = spec["family"]
     res = fr.phase_family(loop, family, fr.DEFAULT_PHASES_DEG if phases_deg is None else phases_deg, frequencies)
@@ -316,3 +318,61 @@ def thesis_figure(number: str, path, *, frequencies=None, phases_deg=None, loop=
     return frequency_response_figure(res.frequencies, dict(zip(res.labels, res.magnitude)), path, title=title,
                                      ylabel=f"|H'| {motion} per road height ({res.unit})",
                                      legend_title=f"{lagging} tyres lag")
+
+
+def thesis_sweep_figure(number: str, path, result=None, **sweep_options):
+    """Draw Figure 5.5, 5.6, 5.10 or 5.11 from ``result`` (run with ``sweep_options`` when not given); returns the path.
+
+    Parameters
+    ----------
+    number : str
+        One of :data:`modelgen.thesis.sweeps.SWEEP_FIGURES`.
+    path : str or Path
+        The PNG to write.
+    result : modelgen.thesis.sweeps.SweepResult, optional
+        The figure's sweep; :func:`modelgen.thesis.sweeps.run_sweep` is run with ``sweep_options`` when missing.
+
+    Raises
+    ------
+    ParameterError
+        For another figure number, or a result of the other sweep.
+    """
+    key = str(number).strip()
+    if key not in sweeps.SWEEP_FIGURES:
+        raise ParameterError(f"figure {number!r} is not a sweep figure: sweep figures are "
+                             f"{', '.join(sweeps.SWEEP_FIGURES)}")
+    kind, quantities = sweeps.SWEEP_FIGURES[key]
+    if result is None:
+        result = sweeps.run_sweep(kind, **sweep_options)
+    elif not isinstance(result, sweeps.SweepResult) or result.kind != kind:
+        raise ParameterError(f"figure {key} needs the {kind!r} sweep (got {getattr(result, 'kind', result)!r})")
+    what = "roll, pitch and bounce peak values" if quantities == sweeps.PEAK_QUANTITIES else "cost integral values"
+    order = "first" if kind == "tau" else "second"
+    title = (f"Figure {key}: percent of the ideal actuator's improvement in {what}\n"
+             f"vs {order} order actuator {'time constant' if kind == 'tau' else 'natural frequency'}, "
+             f"vehicle 4 on the slanted bump")
+    series = {q if q != "total" else "J1+J2+J3+J4": result.percent[q] for q in quantities}
+    return sweep_figure(result.values, series, path, xlabel=sweeps.SWEEPS[kind]["label"],
+                        ylabel="% of the ideal actuator's improvement", title=title, logx=True)
+
+
+def draw_sweep_figures(directory, results: dict | None = None, **sweep_options) -> dict:
+    """Draw Figures 5.5, 5.6, 5.10 and 5.11 into ``directory`` (``figure_5_5.png`` ...); returns ``{number: path}``.
+
+    ``results`` maps ``'tau'``/``'omega'`` to :class:`~modelgen.thesis.sweeps.SweepResult` (run when missing).
+
+    Raises
+    ------
+    ParameterError
+        If ``directory`` does not exist.
+    """
+    folder = Path(directory)
+    if not folder.is_dir():
+        raise ParameterError(f"`directory` does not exist: {str(folder)!r}")
+    results = dict(results or {})
+    out = {}
+    for number, (kind, _) in sweeps.SWEEP_FIGURES.items():
+        if kind not in results:
+            results[kind] = sweeps.run_sweep(kind, **sweep_options)
+        out[number] = thesis_sweep_figure(number, folder / f"figure_{number.replace('.', '_')}.png", results[kind])
+    return out

@@ -42,7 +42,6 @@ import math
 import numbers
 import sys
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -66,8 +65,6 @@ __all__ = [
     "percent_of_ideal",
     "ride_measures",
     "run_sweep",
-    "sweep_figure",
-    "draw_sweep_figures",
     "figure_loop",
 ]
 
@@ -354,52 +351,6 @@ def run_sweep(kind: str, values=None, *, points: int = DEFAULT_POINTS, gains: st
                        (SWEEPS["omega"]["zeta"] if zeta is None else float(zeta)) if kind == "omega" else None,
                        {"runs": len(runs), "seconds": elapsed, "t_end": case.t_end,
                         "backend": backend or "c", "method": "rk4"})
-
-
-# --------------------------------------------------------------------------- figures
-def sweep_figure(number: str, path, result: SweepResult | None = None, **sweep_options):
-    """Draw Figure 5.5, 5.6, 5.10 or 5.11 from ``result`` (run with ``sweep_options`` when not given); returns the path.
-
-    Raises
-    ------
-    ParameterError
-        For another figure number, or a result of the other sweep.
-    """
-    from ..report import figures
-
-    key = str(number).strip()
-    if key not in SWEEP_FIGURES:
-        raise ParameterError(f"figure {number!r} is not a sweep figure: sweep figures are {', '.join(SWEEP_FIGURES)}")
-    kind, quantities = SWEEP_FIGURES[key]
-    if result is None:
-        result = run_sweep(kind, **sweep_options)
-    elif not isinstance(result, SweepResult) or result.kind != kind:
-        raise ParameterError(f"figure {key} needs the {kind!r} sweep (got {getattr(result, 'kind', result)!r})")
-    what = "roll, pitch and bounce peak values" if quantities == PEAK_QUANTITIES else "cost integral values"
-    order = "first" if kind == "tau" else "second"
-    title = (f"Figure {key}: percent of the ideal actuator's improvement in {what}\n"
-             f"vs {order} order actuator {'time constant' if kind == 'tau' else 'natural frequency'}, "
-             f"vehicle 4 on the slanted bump")
-    series = {q if q != "total" else "J1+J2+J3+J4": result.percent[q] for q in quantities}
-    return figures.sweep_figure(result.values, series, path, xlabel=SWEEPS[kind]["label"],
-                                ylabel="% of the ideal actuator's improvement", title=title, logx=True)
-
-
-def draw_sweep_figures(directory, results: dict | None = None, **sweep_options) -> dict:
-    """Draw Figures 5.5, 5.6, 5.10 and 5.11 into ``directory`` (``figure_5_5.png`` ...); returns ``{number: path}``.
-
-    ``results`` maps ``'tau'``/``'omega'`` to :class:`SweepResult` (run when missing).
-    """
-    folder = Path(directory)
-    if not folder.is_dir():
-        raise ParameterError(f"`directory` does not exist: {str(folder)!r}")
-    results = dict(results or {})
-    out = {}
-    for number, (kind, _) in SWEEP_FIGURES.items():
-        if kind not in results:
-            results[kind] = run_sweep(kind, **sweep_options)
-        out[number] = sweep_figure(number, folder / f"figure_{number.replace('.', '_')}.png", results[kind])
-    return out
 
 
 def figure_loop(number: str, gains: str = "thesis", outputs=None):
