@@ -1,7 +1,5 @@
 """The servo-valve and piston of section 5.1: symbolic linearisation against eqs 5.12-5.22, mass balance, small openings."""
 
-import re
-
 import numpy as np
 import pytest
 import sympy as sp
@@ -9,6 +7,7 @@ import sympy as sp
 from modelgen.symbolic import hydraulics as hy
 from modelgen.errors import ParameterError
 from modelgen.symbolic.hydraulics import H, HYDRAULICS, V_0
+from modelgen.thesis import ledgers
 
 P0 = {H["p_0"]: 0}   # the thesis's sump pressure
 
@@ -139,24 +138,25 @@ def test_symbolic_jacobian_matches_finite_differences(seed):
 
 
 # --------------------------------------------------------------------------- the parameter set
-def _docstring_table():
-    rows = re.findall(r"^(k_1|k_2|k_3|tau_h|k_v)\s+([0-9.e+-]+)\s", hy.__doc__, flags=re.M)
-    return {name: float(value) for name, value in rows}
+def _ledger():
+    return {e["name"]: e["value"] for e in ledgers.load("hydraulic_coefficients")["entries"]}
 
 
-def test_documented_coefficients_are_those_of_the_formulas():
-    table = _docstring_table()
-    assert set(table) == {"k_1", "k_2", "k_3", "tau_h", "k_v"}
+def test_recorded_coefficients_are_those_of_the_formulas():
+    """The ledger ``hydraulic_coefficients`` against eqs 5.15-5.22 written out by hand (k_3 for one chamber)."""
+    table = _ledger()
     d = HYDRAULICS.defaults()
     ps, pL0, c, x0 = d["p_s"] - d["p_0"], d["p_L0"], d["c_v"], d["x_0"]
     formulas = {"k_1": c * np.sqrt((ps - pL0) / 2), "k_2": c * x0 / (2 * np.sqrt(2 * (ps - pL0))),
                 "k_3": 2 * d["beta"] / d["V_1"]}
     formulas["tau_h"] = 1 / (formulas["k_2"] * formulas["k_3"])
     formulas["k_v"] = formulas["k_2"] / (formulas["k_1"] * d["A_p"])
+    formulas["tau_h_printed_total_volume"] = 2 * formulas["tau_h"]
     computed = hy.linear_coefficients()
-    for name, value in table.items():
-        assert value == pytest.approx(formulas[name], rel=5e-5), name
+    for name in ("k_1", "k_2", "k_3", "tau_h", "k_v"):
+        assert table[name] == pytest.approx(formulas[name], rel=1e-12), name
         assert computed[name] == pytest.approx(formulas[name], rel=1e-12), name
+    assert table["tau_h_printed_total_volume"] == pytest.approx(formulas["tau_h_printed_total_volume"], rel=1e-12)
 
 
 def test_default_parameter_set_is_a_realistic_ride_actuator():

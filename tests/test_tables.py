@@ -8,7 +8,10 @@ import pytest
 from modelgen.thesis import transcription as thesis
 from modelgen.cli import main
 from modelgen.commands.tables import RECOMMENDED_GAINS
-from modelgen.thesis.study import OUTSIDE_TOLERANCE, STUDY_TABLES, chapter7, response_reductions, table_records, tolerance
+from modelgen.thesis.ledgers import outside_tolerance
+from modelgen.thesis.study import STUDY_TABLES, chapter7, response_reductions, table_records, tolerance
+
+OUTSIDE_TOLERANCE = outside_tolerance("outside_tolerance_3_4")
 
 # Chapter 7 as printed: "improves the sum of the cost integrals 75.5%", "by 76.0%", "by 62.6%".
 CHAPTER_7 = {2: 75.5, 3: 76.0, 4: 62.6}

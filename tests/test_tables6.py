@@ -10,11 +10,13 @@ from _codegen_support import HAVE_COMPILER
 from modelgen.thesis import transcription as thesis
 from modelgen.cli import main
 from modelgen.commands.tables import RECOMMENDED_GAINS
-from modelgen.thesis.study import CHAPTER6_TABLES, OUTSIDE_TOLERANCE_CHAPTER6, chapter7, table_records
+from modelgen.thesis.ledgers import outside_tolerance
+from modelgen.thesis.study import CHAPTER6_TABLES, chapter7, table_records
 
 pytestmark = [pytest.mark.compiler,
               pytest.mark.skipif(not HAVE_COMPILER, reason="no C compiler found (install gcc; CI has one)")]
 ALL = (1, 2, 3, 4, 5, 6, 7, 8)
+OUTSIDE_TOLERANCE_CHAPTER6 = outside_tolerance("outside_tolerance_6")
 
 
 @pytest.fixture(scope="module")

@@ -224,7 +224,8 @@ def stage_tables(ctx):
     from ..thesis.vehicles import ALL_VEHICLES
     vehicles = tuple(sorted(ALL_VEHICLES))
     records = study.table_records(vehicles, ctx.gains, ctx.params)
-    reasons = {**study.OUTSIDE_TOLERANCE, **study.OUTSIDE_TOLERANCE_CHAPTER6}
+    from ..thesis import ledgers
+    reasons = {**ledgers.outside_tolerance("outside_tolerance_3_4"), **ledgers.outside_tolerance("outside_tolerance_6")}
     doc = _Doc("Tables: the thesis's values beside ours")
     n_miss = sum(1 for r in records if r.within is False)
     n_all = sum(1 for r in records if r.within is not None)

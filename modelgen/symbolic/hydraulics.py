@@ -16,24 +16,12 @@ x_0         0.1 mm                          design opening, 20 % of a 0.5 mm rat
 p_L0        0 Pa                            design load pressure: the springs carry the static load
 ==========  ==============================  ======================================================
 
-At the rated opening of 0.5 mm the valve passes 24.0 L/min with no load
-(``c x sqrt(p_s/2)``) and 16.4 L/min at the 7 MPa valve drop used for rating
-servo-valves. The linear coefficients of eqs 5.15-5.17 and the time constant
-of eq 5.22 for this set (:func:`linear_coefficients`; ``k_3`` derived, see
-below):
-
-==========  ======================  =================
-quantity    value                   unit
-==========  ======================  =================
-k_1         0.80104                 m^2/s
-k_2         2.6701e-12              m^3/(s Pa)
-k_3         1.2000e+13              Pa/m^3
-tau_h       0.031209                s
-k_v         3.3333e-09              m/N
-==========  ======================  =================
-
-The thesis's own closed form of eq 5.22 with ``V_0 = V_1 + V_2`` gives twice
-that, 0.0624 s; both lie in 0.01-0.1 s.
+The valve's flows at the rated opening of 0.5 mm, the linear coefficients of
+eqs 5.15-5.17 and the time constant of eq 5.22 for this set
+(:func:`linear_coefficients`; ``k_3`` derived, see below), and the thesis's
+own closed form of eq 5.22 with ``V_0 = V_1 + V_2`` (twice the derived
+``tau_h``; both lie in 0.01-0.1 s) are the measured ledger
+``hydraulic_coefficients`` of :mod:`modelgen.thesis.ledgers`.
 
 What the symbolic check of the linearisation shows
 --------------------------------------------------
@@ -65,9 +53,9 @@ forces ``p_s - p_1 = p_2 - p_0`` (the thesis's ``p_s - p_1 = p_2`` with
 ``V_1 = V_2``, which decouples the mean pressure ``p_1 + p_2`` from ``p_L``
 (checked, not assumed); constant volumes (the piston stroke is small against
 ``V / A_p = 0.25 m``). The operating point is a moving one: ``x_0 > 0`` and
-``p_L0 < p_s`` need the piston to move at ``y_p' = Q_L0 / A_p`` (0.080 m/s
-here); at rest with the valve at null, ``k_2 = 0`` and the open-loop valve is
-an integrator.
+``p_L0 < p_s`` need the piston to move at ``y_p' = Q_L0 / A_p`` (the
+ledger's ``steady_piston_velocity``); at rest with the valve at null,
+``k_2 = 0`` and the open-loop valve is an integrator.
 
 Coupling to the vehicle
 -----------------------
@@ -85,10 +73,10 @@ time constant is eq 5.22's, and the steady-state gain is exactly 1 also in
 the nonlinear model. The command must also supply the flow the moving
 piston displaces, measured as the deflection rate of eq 4.34: without it
 (``compensation="none"``) the ``-A_p y_p'`` term of eq 5.14, which eq 5.26
-leaves out, acts as a parallel damper of ``A_p^2 / k_2`` (3.7e5 N s/m here,
-a thousand times ``c_f``) below ``1/tau_h``. ``"linear"`` adds ``(A_p/k_1)
-y_p'``, exact in the linearisation at rest, which then is the vehicle with
-the first-order actuators of eq 5.26 exactly; but the land drops move with
+leaves out, acts as a parallel damper of ``A_p^2 / k_2`` (the ledger's
+``parallel_damper_without_compensation``, a thousand times ``c_f``) below
+``1/tau_h``. ``"linear"`` adds ``(A_p/k_1) y_p'``, exact in the
+linearisation at rest, which then is the vehicle with the first-order actuators of eq 5.26 exactly; but the land drops move with
 the load pressure, and a fraction of a per cent of that enormous damper
 comes back (vehicle 4 on a 1 cm slanted bump: bounce, roll and pitch differ
 from the linear model's by 23-40 % of their peaks; with ``"none"`` by several

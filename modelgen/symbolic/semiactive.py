@@ -11,7 +11,6 @@ from .vehicle7dof import CORNERS, Vehicle7DOF
 
 __all__ = [
     "C_LOW",
-    "C_LOW_SENSITIVITY",
     "onoff_damper",
     "onoff_vehicle",
     "AD_PARALLEL",
@@ -26,26 +25,9 @@ __all__ = [
 #: kept for the generated code and its tests; the study's vehicles 5 and 7 use the idealised limit,
 #: zero (:data:`modelgen.thesis.vehicles.C_LOW_STUDY`): the switched-off damper transmits no force. With
 #: it, vehicle 5's ten entries of Tables 6.1-6.2 are all within 1.6% of the printed values; the
-#: effect of the choice is :data:`C_LOW_SENSITIVITY`.
+#: effect of the choice is the measured ledger ``c_low_sensitivity`` (:mod:`modelgen.thesis.ledgers`).
 C_LOW = ParameterSpec("c_low", 35.0, "N s/m", "nonnegative",
                       "on/off damper: damping when switched off (not given in the thesis; assumed)")
-
-#: The effect of ``c_low`` (N s/m) on the entries of Tables 6.1-6.4, simulated on the compiled path
-#: (RK4, 1 ms, the fitted roads), as percent change from ``c_low = 0``. ``tests/test_semiactive.py``
-#: re-runs the sweep and checks these within 0.5 points. The step's integrals move most: the
-#: switched-off damper is what lets the wheel ride over the step without loading the body. A tenth
-#: of c_f (35 N s/m, the earlier assumption) moves vehicle 5's step J2 by +12% and J3 by -6%, taking
-#: both out of the 5% tolerance; the printed values are matched best at the low end of the range.
-#: (key: (vehicle, road, quantity) -> {c_low: percent change})
-C_LOW_SENSITIVITY = {
-    (5, "bump", "J2"): {10.0: 0.5, 35.0: 1.9, 100.0: 5.2},
-    (5, "step", "J2"): {10.0: 3.3, 35.0: 12.3, 100.0: 40.9},
-    (5, "step", "J3"): {10.0: -1.7, 35.0: -6.2, 100.0: -15.7},
-    (5, "step", "J4"): {10.0: -1.7, 35.0: -5.5, 100.0: -12.3},
-    (7, "bump", "peak_force"): {10.0: 0.2, 35.0: 0.8, 100.0: 2.2},
-    (7, "step", "J2"): {10.0: 2.6, 35.0: 9.2, 100.0: 27.5},
-    (7, "step", "J4"): {10.0: -1.4, 35.0: -4.5, 100.0: -11.6},
-}
 
 
 def onoff_damper(corner, rate, corner_rate):
@@ -93,7 +75,7 @@ AD_PASSIVE_TARGET = ParameterSpec("ad_passive_target", 0.0, "1", "nonnegative",
 #: The readings of section 6.2 the model can take, as ``(ad_parallel, ad_passive_target)``.
 #: ``"parallel"`` is the one adopted (the defaults; see :func:`modelgen.thesis.vehicles.semiactive_vehicle`
 #: for why); the others are kept so that the tables can test the reading
-#: (:data:`modelgen.thesis.study.ACTIVE_DAMPER_ALTERNATIVES`).
+#: (the measured ledger ``active_damper_alternatives``, :mod:`modelgen.thesis.ledgers`).
 ACTIVE_DAMPER_LAWS = {
     "parallel": (1.0, 0.0),          # the passive damper stays; the active damper adds u when it can
     "replacing": (0.0, 0.0),         # the active damper is the only damper and follows u when it can

@@ -18,7 +18,6 @@ __all__ = [
     "STUDY_TABLES",
     "CHAPTER6_TABLES",
     "run_chapter6",
-    "ACTIVE_DAMPER_ALTERNATIVES",
     "PRINTED_DECIMALS",
     "tolerance",
     "Record",
@@ -27,9 +26,7 @@ __all__ = [
     "chapter7",
     "response_reductions",
     "SETTLING_BAND",
-    "OUTSIDE_TOLERANCE",
     "simulate_vehicle",
-    "OUTSIDE_TOLERANCE_CHAPTER6",
 ]
 
 #: The tables of chapters 3 and 4: their road and the vehicle each compares with vehicle 1.
@@ -333,87 +330,3 @@ def response_reductions(gains: str = "computed", params: ParameterSet | None = N
                             "thesis_more_than": (kind, "settling", motion) in flagged,
                             "ours": ours, "more_than": more, "seconds": (s1, sv)})
     return out
-
-
-#: The entries of Tables 3.1-4.4 outside tolerance with the recommended gains (Appendix B's), each
-#: with its reason. ``tests/test_tables.py`` pins this list: a change in the model, the roads or the
-#: metrics that moves an entry in or out of tolerance fails the suite until the list is updated.
-OUTSIDE_TOLERANCE = {
-    ("3.2", 2, "J1"): "vehicle 2's step J1 is .0025 against .0021 (+17%) while vehicle 3, the same gains "
-                      "without the road-height columns, matches to 1%: the difference enters through "
-                      "vehicle 2's road-height feedback. With the printed -0.25 of D's z' row instead of "
-                      "eq 3.15's b/(2(a+b)) (roads refitted) this entry comes in, but vehicle 1's step can "
-                      "then be fitted only to J1 -3.6% and vehicle 3's step J1 goes out (-11%): 7 misses "
-                      "against 8, no better overall. Not resolved",
-    ("3.2", 2, "improvement:J1"): "follows from vehicle 2's step J1 (above)",
-    ("3.2", 2, "improvement:peak_force"): "vehicle 2's step peak force is 1.2% low (1808 N against 1830 N, "
-                                          "within tolerance); an improvement of 17.7% magnifies that 4.6 times",
-    ("4.3", 4, "improvement:peak_force"): "vehicle 4's bump peak force is 1.3% high (763.3 N against 753.14 N, "
-                                          "within tolerance); an improvement of 18.9% magnifies that 4.3 times",
-    ("4.4", 4, "J1"): "printed .0038, two significant digits; ours .00403 is 0.00023 off against a "
-                      "tolerance of 0.0002 (2 units of the last digit)",
-    ("4.4", 4, "improvement:J1"): "follows from vehicle 4's step J1 (above)",
-    ("4.4", 4, "improvement:peak_force"): "a 1.96% improvement is the difference of two nearly equal peaks: "
-                                          "vehicle 4's step peak is 0.23% high (2184.4 N against 2179.4 N), "
-                                          "which moves the percentage by 0.15 points: 50 times magnified",
-    ("4.4", 4, "improvement:J4"): "vehicle 4's step J4 is 1.7% high (.5482 against .5392, within tolerance); "
-                                  "an improvement of 19.8% magnifies that 4 times",
-}
-
-_V2_STEP = "repeats Table 3.2's vehicle-2 column (see ('3.2', 2, {!r}))"
-_TWO_DIGITS = ("J3 is printed with two significant digits ({printed}); the printed percentage is computed "
-               "from the rounded values. Ours, {ours}, both within tolerance, give {pct}")
-
-#: The entries of Tables 6.1-6.6 outside tolerance (recommended gains, vehicles 1-8), with their reasons.
-#: ``tests/test_tables6.py`` pins this list.
-OUTSIDE_TOLERANCE_CHAPTER6 = {
-    ("6.1", 5, "improvement:J3"): _TWO_DIGITS.format(printed=".0028 -> .0029", ours=".00280 -> .00295",
-                                                     pct="-5.3% against -3.57%"),
-    ("6.2", 2, "improvement:peak_force"): _V2_STEP.format("improvement:peak_force"),
-    ("6.2", 2, "improvement:J1"): _V2_STEP.format("improvement:J1"),
-    ("6.2", 5, "improvement:J4"): "a -3.26% improvement is the difference of two nearly equal integrals: vehicle 5's "
-                                  "step J4 is 0.6% high (.6986 against .6943, within tolerance), which moves the "
-                                  "percentage by 0.5 points against a tolerance of 0.16",
-    ("6.3", 6, "improvement:peak_force"): "a 3.36% improvement of nearly equal peaks: vehicle 6's bump peak is 0.8% "
-                                          "high (905.0 N against 897.72 N, within tolerance)",
-    ("6.3", 6, "improvement:J3"): _TWO_DIGITS.format(printed=".0028 -> .0022", ours=".00280 -> .00224",
-                                                     pct="19.8% against 21.42%"),
-    ("6.3", 7, "improvement:J3"): _TWO_DIGITS.format(printed=".0028 -> .0024", ours=".00280 -> .00235",
-                                                     pct="16.0% against 14.29%"),
-    ("6.4", 6, "improvement:peak_force"): "vehicle 6's step peak is 3.1% high (3228 N against 3132.0 N, within "
-                                          "tolerance); the percentage magnifies that 3 times",
-    ("6.4", 7, "peak_force"): "not resolved: our peak (2396 N against 1548.2 N) is the rear damper switched on at "
-                              "0.19 s during the rear wheel's rebound from the step (suspension extending at 2.0 m/s "
-                              "while the body corner rises at 0.04 m/s, so eq 6.3 says on; spring 739 N, damper "
-                              "-3135 N). Without that event the peak is vehicle 5's spring-only kind (1154-1370 N); "
-                              "the printed 1548.2 N is 15% above vehicle 5's 1347.5 N, as if the thesis's damper were "
-                              "off there. The sign of the small corner velocity decides it; c_low and the step do not "
-                              "(0-100 N s/m: 2373-2396 N; 2 ms to 0.125 ms: 0.05%)",
-    ("6.4", 7, "J2"): "vehicle 7's step J2 is 7% low (.0347 against .0374); it rises with c_low (+9% at 35 N s/m) "
-                      "while vehicle 5's step J2, matched to 1% at c_low = 0, rises with it too: no single c_low "
-                      "matches both. Not resolved (the rebound event of ('6.4', 7, 'peak_force') is a candidate)",
-    ("6.4", 7, "J3"): "vehicle 7's step J3 is 9% high (.0733 against .0673); as for its J2, moving c_low trades it "
-                      "against vehicle 5's. Not resolved",
-    ("6.4", 7, "improvement:peak_force"): "follows from vehicle 7's step peak (above)",
-    ("6.4", 7, "improvement:J3"): "follows from vehicle 7's step J3 (above)",
-    ("6.4", 7, "improvement:J4"): "vehicle 7's step J4 is 2.7% low (.9954 against 1.0233, within tolerance); "
-                                  "an improvement of -52% magnifies that to 4.3 points against a tolerance of 2.6",
-    ("6.6", 2, "improvement:peak_force"): _V2_STEP.format("improvement:peak_force"),
-    ("6.6", 2, "improvement:J1"): _V2_STEP.format("improvement:J1"),
-    ("6.6", 8, "improvement:peak_force"): "a -0.64% improvement of nearly equal peaks: vehicle 8's step peak is 0.8% "
-                                          "high (2256 N against 2237.1 N, within tolerance), which moves the "
-                                          "percentage by 0.8 points against a tolerance of 0.03",
-}
-
-#: The readings of section 6.2 for vehicle 8 tested against Tables 6.5-6.6 (10 value entries; compiled
-#: path, RK4 at 1 ms), as (control law of vehicle, damper law of :data:`modelgen.symbolic.semiactive.ACTIVE_DAMPER_LAWS`)
-#: -> (entries outside tolerance, chapter 7's percentage against the stated 60.1). The feedback source
-#: (vehicle 4's) was chosen from the text before this was run, and is a prediction the tables confirm. The
-#: damper law was not: the first reading of section 6.2 ('replacing') misses all ten entries, and
-#: 'parallel' is adopted from this comparison of three discrete readings, with the argument of
-#: :func:`modelgen.thesis.vehicles.semiactive_vehicle`. ``tests/test_semiactive.py`` re-runs it.
-ACTIVE_DAMPER_ALTERNATIVES = {
-    (2, "parallel"): (6, 74.0), (2, "replacing"): (10, 69.4), (2, "replacing-total"): (7, 71.6),
-    (3, "parallel"): (7, 74.4), (3, "replacing"): (10, 69.7), (3, "replacing-total"): (9, 72.2),
-    (4, "parallel"): (0, 60.0), (4, "replacing"): (10, 32.6), (4, "replacing-total"): (5, 60.2),
-}

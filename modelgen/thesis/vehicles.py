@@ -49,7 +49,7 @@ SEMIACTIVE_DT = 0.0005
 
 #: The switched-off damping of vehicles 5 and 7, N s/m: the idealised limit of section 6.1's "very low
 #: damping condition" (the model's own default, ``modelgen.symbolic.semiactive.C_LOW``, stays at the code
-#: generator's 35 N s/m). See :data:`modelgen.symbolic.semiactive.C_LOW_SENSITIVITY` for its effect.
+#: generator's 35 N s/m). Its effect is the ledger ``c_low_sensitivity`` (:mod:`modelgen.thesis.ledgers`).
 C_LOW_STUDY = 0.0
 
 #: Where vehicle 8's desired force comes from: the control law of this vehicle (see :func:`semiactive_vehicle`).
@@ -278,7 +278,7 @@ def semiactive_vehicle(number: int, gains: str = "thesis", params: ParameterSet 
     gains misses 6-10 of the 10 entries). The parallel damper was not: the first reading of
     section 6.2 ("the damping force must be zero", the active damper replacing the passive one)
     misses all ten; with the passive damper kept none is missed. See
-    :data:`modelgen.thesis.study.ACTIVE_DAMPER_ALTERNATIVES`.
+    the ledger ``active_damper_alternatives`` (:mod:`modelgen.thesis.ledgers`).
 
     Raises
     ------
