@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from modelgen.report import document as report
+from modelgen.report import sections
 from modelgen.errors import ParameterError
 
 
@@ -90,10 +91,10 @@ def _boom(ctx):
 
 def test_a_failed_stage_leaves_the_previous_report_alone(tmp_path):
     out = tmp_path / "report"
-    index = report.build_report(out, stages=[("cross-check", report.stage_crosscheck)], progress=False)
+    index = report.build_report(out, stages=[("cross-check", sections.stage_crosscheck)], progress=False)
     before = index.read_text()
     with pytest.raises(RuntimeError, match="on purpose"):
-        report.build_report(out, stages=[("cross-check", report.stage_crosscheck), ("boom", _boom)], progress=False)
+        report.build_report(out, stages=[("cross-check", sections.stage_crosscheck), ("boom", _boom)], progress=False)
     assert index.read_text() == before
     assert [p.name for p in tmp_path.iterdir()] == ["report"]      # no partial folder left behind
 

@@ -1,0 +1,147 @@
+"""The report's page: the blocks a section is made of, and their layout by the jinja2 templates in ``templates/``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import jinja2
+import numpy as np
+
+__all__ = [
+    "Text",
+    "Bullets",
+    "Table",
+    "Figure",
+    "Section",
+    "SectionBuilder",
+    "format_cell",
+    "markdown_cell",
+    "environment",
+    "render_page",
+]
+
+
+@dataclass(frozen=True)
+class Text:
+    """A paragraph or a heading of plain text (``kind`` 'paragraph' or 'heading'), escaped by the HTML template."""
+
+    kind: str
+    text: str
+
+
+@dataclass(frozen=True)
+class Bullets:
+    """A bulleted list of plain-text items."""
+
+    items: tuple
+    kind: str = field(default="bullets", init=False)
+
+
+@dataclass(frozen=True)
+class Table:
+    """A table: header labels, rows of raw values, a highlight flag per row and an optional caption.
+
+    The templates format each value with :func:`format_cell`; ``flags[i]`` true marks row ``i`` as
+    beyond tolerance.
+    """
+
+    header: tuple
+    rows: tuple
+    flags: tuple
+    caption: str = ""
+    kind: str = field(default="table", init=False)
+
+
+@dataclass(frozen=True)
+class Figure:
+    """A figure: its path relative to the report's folder and its caption."""
+
+    src: str
+    caption: str
+    kind: str = field(default="figure", init=False)
+
+
+@dataclass(frozen=True)
+class Section:
+    """One part of the report: its title and its blocks, in order."""
+
+    title: str
+    blocks: tuple = ()
+
+    @property
+    def figures(self) -> list:
+        """The sources of the section's figures, relative to the report's folder."""
+        return [b.src for b in self.blocks if isinstance(b, Figure)]
+
+
+class SectionBuilder:
+    """Collects the blocks of one section in order; :meth:`done` returns the :class:`Section`."""
+
+    def __init__(self, title: str):
+        self.title = title
+        self._blocks = []
+
+    def para(self, text: str):
+        self._blocks.append(Text("paragraph", str(text)))
+
+    def bullets(self, items):
+        self._blocks.append(Bullets(tuple(str(i) for i in items)))
+
+    def heading(self, text: str):
+        self._blocks.append(Text("heading", str(text)))
+
+    def table(self, header, rows, flags=None, caption: str = ""):
+        """``flags[i]`` true marks row ``i`` as beyond tolerance (highlighted)."""
+        rows = tuple(tuple(r) for r in rows)
+        flags = tuple(bool(f) for f in flags) if flags is not None else (False,) * len(rows)
+        self._blocks.append(Table(tuple(header), rows, flags, caption))
+
+    def figure(self, path, caption: str):
+        self._blocks.append(Figure(f"figures/{Path(path).name}", caption))
+
+    def done(self) -> Section:
+        return Section(self.title, tuple(self._blocks))
+
+
+def format_cell(value) -> str:
+    """A table cell as text: ``-`` for a missing or non-finite number, four significant digits (six above 1e5)."""
+    if value is None:
+        return "-"
+    if isinstance(value, (float, np.floating)):
+        if not np.isfinite(value):
+            return "-"
+        return f"{value:.4g}" if abs(value) < 1e5 else f"{value:.6g}"
+    return str(value)
+
+
+def markdown_cell(text) -> str:
+    """Text for a Markdown table cell: ``|`` escaped, line breaks as spaces."""
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def environment() -> jinja2.Environment:
+    """The templates' environment: autoescaped HTML, strict about undefined names.
+
+    Filters: ``cell`` (:func:`format_cell`) for table cells, ``md`` (:func:`markdown_cell`) for the cells
+    of a Markdown table.
+    """
+    env = jinja2.Environment(
+        loader=jinja2.PackageLoader("modelgen.report", "templates"),
+        autoescape=jinja2.select_autoescape(enabled_extensions=("html.j2",), disabled_extensions=("md.j2",),
+                                            default=True),
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+    )
+    env.filters["cell"] = format_cell
+    env.filters["md"] = markdown_cell
+    return env
+
+
+def render_page(template: str, *, sections, timings, version: str) -> str:
+    """Render ``template`` ("report.html.j2" or "report.md.j2") for the sections and the stage times ``(name, s)``."""
+    timings = list(timings)
+    return environment().get_template(template).render(
+        sections=list(sections), timings=timings, total=sum(t for _, t in timings), version=version)
