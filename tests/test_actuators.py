@@ -9,6 +9,8 @@ from modelgen.linear import actuators as act
 from modelgen.linear.system import closed_loop
 from modelgen.thesis.vehicles import vehicle
 
+from _numerics import actuated_loop_by_hand
+
 F_HZ = np.array([0.05, 0.3, 2.0, 9.0, 55.0, 400.0])
 OMEGA = 2 * np.pi * F_HZ
 
@@ -87,15 +89,11 @@ def test_actuator_states_are_not_fed_back(v4):
 def test_actuated_loop_equals_the_loop_written_out(v4):
     """``with_actuator`` + ``closed_loop`` against the plant, observer and actuator equations assembled by hand."""
     a = act.first_order_actuator(0.05)
-    d, c = v4.design, v4.controller
-    n, nc, na = 18, c.n_states, a.n_states
-    Kx, Kc = -c.Dc @ c.M, -c.Cc                              # the commanded force u_des = Kx x + Kc xc
-    top = np.hstack([d.A_tilde + d.B1_tilde @ a.D @ Kx, d.B1_tilde @ a.D @ Kc, d.B1_tilde @ a.C])
-    mid = np.hstack([c.Bc @ c.M, c.Ac, np.zeros((nc, na))])
-    bot = np.hstack([a.B @ Kx, a.B @ Kc, a.A])
-    A = np.vstack([top, mid, bot])
-    loop = closed_loop(v4.plant, act.with_actuator(c, a), outputs=())
+    A, B = actuated_loop_by_hand(v4, a)
+    loop = closed_loop(v4.plant, act.with_actuator(v4.controller, a), outputs=())
     np.testing.assert_allclose(loop.A, A, rtol=1e-13, atol=1e-9)
+    np.testing.assert_array_equal(loop.B, B)
+
 
 
 def _eigen_distance(ideal, other):

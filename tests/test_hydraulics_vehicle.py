@@ -74,7 +74,6 @@ def test_without_compensation_the_piston_flow_is_a_huge_parallel_damper():
 def test_bump_response_agrees_with_the_linear_vehicle_4_with_first_order_actuators():
     """Flow-compensated force control on a 5 cm slanted bump: Radau on the nonlinear model vs the linear loop."""
     v4 = vehicle(4)
-    d = v4.design
     road = SlantedBump(height=0.05, lr_delay=0.05)
     r = simulate_hydraulic(road, 2.0, v4.controller, dt=0.01, rtol=1e-6, backend="numpy")
     t = r.t

@@ -16,6 +16,8 @@ from modelgen.simulation.linear import stable_substeps
 from modelgen.thesis.roadfit import road_case
 from modelgen.thesis.vehicles import vehicle
 
+from _numerics import actuated_loop_by_hand
+
 TAU_POINTS = (0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0)
 OMEGA_POINTS = (0.5, 1.0, 2.0, 5.0, 10.0, 20.0)
 
@@ -42,17 +44,6 @@ def _rk4(F, G, road, t_end, dt):
 
 
 # ----------------------------------------------------------------------------- the folded controller
-def _actuated_by_hand(v, a):
-    """Plant, observer and actuator written out: ``(A, B_w)`` on ``(x, xc, xa)``, the actuator states not fed back."""
-    d, c = v.design, v.controller
-    n, nc, na = d.A_tilde.shape[0], c.n_states, a.n_states
-    Kx, Kc = -c.Dc @ c.M, -c.Cc                       # the commanded force u_des = Kx x + Kc xc
-    top = np.hstack([d.A_tilde + d.B1_tilde @ a.D @ Kx, d.B1_tilde @ a.D @ Kc, d.B1_tilde @ a.C])
-    mid = np.hstack([c.Bc @ c.M, c.Ac, np.zeros((nc, na))])
-    bot = np.hstack([a.B @ Kx, a.B @ Kc, a.A])
-    return np.vstack([top, mid, bot]), np.vstack([d.B2_tilde, np.zeros((nc + na, d.B2_tilde.shape[1]))])
-
-
 def _height_form(A):
     """Road heights (states 14-17) as known inputs: ``(F, G)``."""
     keep = list(range(14)) + list(range(18, A.shape[0]))
@@ -63,7 +54,7 @@ def _height_form(A):
                                       act.ideal_actuator()], ids=["first", "second", "ideal"])
 def test_folded_controller_is_the_loop_written_out(actuator):
     v4 = vehicle(4, "thesis")
-    A, B = _actuated_by_hand(v4, actuator)
+    A, B = actuated_loop_by_hand(v4, actuator)
     loop = closed_loop(v4.plant, act.with_actuator(v4.controller, actuator), outputs=())
     np.testing.assert_allclose(loop.A, A, rtol=1e-14, atol=1e-12)     # (x, x_hat, xa) both: folding adds nothing
     assert np.array_equal(loop.B, B)
@@ -73,7 +64,7 @@ def test_folded_controller_trajectories_match_the_loop_written_out():
     """Same bump run of both forms (numpy RK4, 0.6 s): equal to round-off."""
     v4 = vehicle(4, "thesis")
     a = act.first_order_actuator(0.03)
-    F1, G1 = _height_form(_actuated_by_hand(v4, a)[0])
+    F1, G1 = _height_form(actuated_loop_by_hand(v4, a)[0])
     h = closed_loop(v4.plant, act.with_actuator(v4.controller, a), outputs=()).height_input_form()
     road = road_case("bump").road
     _, z1 = _rk4(F1, G1, road, 0.6, 0.002)
@@ -88,7 +79,7 @@ def test_compiled_run_of_folded_controller_matches_the_linear_loop():
     v4 = vehicle(4, "thesis")
     a = act.second_order_actuator(2 * np.pi * 2.0, 1.0)
     case = road_case("bump")
-    F, G = _height_form(_actuated_by_hand(v4, a)[0])
+    F, G = _height_form(actuated_loop_by_hand(v4, a)[0])
     t, z = _rk4(F, G, case.road, 1.5, 0.001)
     res = simulate("vehicle7dof", case.road, 1.5, dt=0.001, controller=act.with_actuator(v4.controller, a),
                    params=v4.params, outputs=())
@@ -216,12 +207,12 @@ def test_figure_loops_are_stable_and_bracket_vehicle_4():
 @needs_compiler
 def test_figures_are_drawn(tmp_path, tau_sweep, omega_sweep):
     from modelgen.report import figures
-    paths = sw.draw_sweep_figures(tmp_path, {"tau": tau_sweep, "omega": omega_sweep})
+    paths = figures.draw_sweep_figures(tmp_path, {"tau": tau_sweep, "omega": omega_sweep})
     assert sorted(paths) == ["5.10", "5.11", "5.5", "5.6"]
     for p in paths.values():
         assert p.stat().st_size > 10_000
     with pytest.raises(ParameterError, match="needs the 'omega' sweep"):
-        sw.sweep_figure("5.10", tmp_path / "x.png", tau_sweep)
+        figures.thesis_sweep_figure("5.10", tmp_path / "x.png", tau_sweep)
     assert figures.thesis_figure("5.8", tmp_path / "f58.png", loop=sw.figure_loop("5.8")).exists()
 
 
