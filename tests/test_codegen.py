@@ -14,6 +14,7 @@ import sympy as sp
 
 from _codegen_support import copy_templates, needs_compiler, toy_model
 from modelgen.codegen import build
+from modelgen.codegen import constants
 from modelgen.codegen import render as codegen
 from modelgen.codegen.render import CPrinter, count_flops, cse_block, describe, function_body, render
 from modelgen.symbolic.semiactive import onoff_vehicle
@@ -109,14 +110,33 @@ def test_strict_undefined(tmp_path):
         render(toy_model(), templates)
 
 
+def test_c_constants_come_from_python(monkeypatch):
+    """The enums and MAX_CONTROLLER of the generated C are rendered from modelgen.codegen.constants."""
+    monkeypatch.setattr(codegen, "MAX_CONTROLLER", 77)
+    monkeypatch.setattr(codegen, "ROAD_KINDS", {"bump": 0, "step": 1, "sampled": 2, "washboard": 3})
+    files = render(toy_model())
+    assert "#define MAX_CONTROLLER 77\n" in files["toy_simulate.c"]
+    assert "#define TOY_ROAD_WASHBOARD 3\n" in files["toy.h"]
+    monkeypatch.setattr(codegen, "STATUS", {"bad_input": 0, "ok": 1})
+    with pytest.raises(ValueError, match="'ok' status must be 0"):
+        render(toy_model())
+    monkeypatch.setattr(codegen, "STATUS", constants.STATUS)
+    monkeypatch.setattr(codegen, "METHOD_CODES", {"rk4": 0, "kutta-merson": 2})
+    with pytest.raises(ValueError, match="METHOD_CODES must be numbered 0..1"):
+        render(toy_model())
+
+
 @pytest.fixture(scope="module")
-def toy_compiled(tmp_path_factory):
-    from modelgen.simulation.simulate import CompiledModel
+def toy_extension(tmp_path_factory):
     folder = tmp_path_factory.mktemp("toy")
-    model = toy_model()
-    build.generate([model], folder / "gen")
-    ext = build.load_extension("toy", folder / "gen", folder / "cache", verbose=False)
-    return CompiledModel(ext), model
+    build.generate([toy_model()], folder / "gen")
+    return build.load_extension("toy", folder / "gen", folder / "cache", verbose=False)
+
+
+@pytest.fixture(scope="module")
+def toy_compiled(toy_extension):
+    from modelgen.simulation.simulate import CompiledModel
+    return CompiledModel(toy_extension), toy_model()
 
 
 @needs_compiler
@@ -136,3 +156,12 @@ def test_generated_c_equals_lambdify_on_every_construct(toy_compiled):
         oc, on = cm.outputs(t, xs, u, w, p), nm.outputs(t, xs, u, w, p)
         np.testing.assert_allclose(list(oc.values()), list(on.values()), rtol=1e-13, atol=1e-13, equal_nan=True)
     assert np.isnan(cm.outputs(0.0, [-1.0, 0, 0])["positive_part"])
+
+
+@needs_compiler
+def test_compiled_enums_equal_the_python_constants(toy_extension):
+    lib = toy_extension.lib
+    for table, prefix in ((constants.METHOD_CODES, "TOY_"), (constants.ROAD_KINDS, "TOY_ROAD_"),
+                          (constants.STATUS, "TOY_")):
+        for name, code in table.items():
+            assert getattr(lib, prefix + name.upper().replace("-", "_")) == code, name

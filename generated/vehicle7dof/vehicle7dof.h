@@ -23,17 +23,17 @@
 #define VEHICLE7DOF_N_P 25
 #define VEHICLE7DOF_N_OUT 47
 
-/* Road kinds of the road evaluator (modelgen.roads: KIND_BUMP, KIND_STEP, KIND_SAMPLED). */
+/* Road kinds of the road evaluator (modelgen.codegen.constants.ROAD_KINDS). */
 #define VEHICLE7DOF_ROAD_BUMP 0
 #define VEHICLE7DOF_ROAD_STEP 1
 #define VEHICLE7DOF_ROAD_SAMPLED 2
 
-/* Integration methods. */
+/* Integration methods (modelgen.codegen.constants.METHOD_CODES). */
 #define VEHICLE7DOF_RK4 0
 #define VEHICLE7DOF_KUTTA_MERSON 1
 #define VEHICLE7DOF_KUTTA_MERSON_ADAPTIVE 2
 
-/* Status codes of vehicle7dof_simulate. */
+/* Status codes of vehicle7dof_simulate (modelgen.codegen.constants.STATUS). */
 #define VEHICLE7DOF_OK 0
 #define VEHICLE7DOF_BAD_INPUT 1
 #define VEHICLE7DOF_BLOWUP 2

@@ -23,17 +23,17 @@
 #define VEHICLE7DOF_ACTIVE_DAMPER_N_P 27
 #define VEHICLE7DOF_ACTIVE_DAMPER_N_OUT 51
 
-/* Road kinds of the road evaluator (modelgen.roads: KIND_BUMP, KIND_STEP, KIND_SAMPLED). */
+/* Road kinds of the road evaluator (modelgen.codegen.constants.ROAD_KINDS). */
 #define VEHICLE7DOF_ACTIVE_DAMPER_ROAD_BUMP 0
 #define VEHICLE7DOF_ACTIVE_DAMPER_ROAD_STEP 1
 #define VEHICLE7DOF_ACTIVE_DAMPER_ROAD_SAMPLED 2
 
-/* Integration methods. */
+/* Integration methods (modelgen.codegen.constants.METHOD_CODES). */
 #define VEHICLE7DOF_ACTIVE_DAMPER_RK4 0
 #define VEHICLE7DOF_ACTIVE_DAMPER_KUTTA_MERSON 1
 #define VEHICLE7DOF_ACTIVE_DAMPER_KUTTA_MERSON_ADAPTIVE 2
 
-/* Status codes of vehicle7dof_active_damper_simulate. */
+/* Status codes of vehicle7dof_active_damper_simulate (modelgen.codegen.constants.STATUS). */
 #define VEHICLE7DOF_ACTIVE_DAMPER_OK 0
 #define VEHICLE7DOF_ACTIVE_DAMPER_BAD_INPUT 1
 #define VEHICLE7DOF_ACTIVE_DAMPER_BLOWUP 2

@@ -23,17 +23,17 @@
 #define VEHICLE7DOF_HYDRAULIC_N_P 34
 #define VEHICLE7DOF_HYDRAULIC_N_OUT 75
 
-/* Road kinds of the road evaluator (modelgen.roads: KIND_BUMP, KIND_STEP, KIND_SAMPLED). */
+/* Road kinds of the road evaluator (modelgen.codegen.constants.ROAD_KINDS). */
 #define VEHICLE7DOF_HYDRAULIC_ROAD_BUMP 0
 #define VEHICLE7DOF_HYDRAULIC_ROAD_STEP 1
 #define VEHICLE7DOF_HYDRAULIC_ROAD_SAMPLED 2
 
-/* Integration methods. */
+/* Integration methods (modelgen.codegen.constants.METHOD_CODES). */
 #define VEHICLE7DOF_HYDRAULIC_RK4 0
 #define VEHICLE7DOF_HYDRAULIC_KUTTA_MERSON 1
 #define VEHICLE7DOF_HYDRAULIC_KUTTA_MERSON_ADAPTIVE 2
 
-/* Status codes of vehicle7dof_hydraulic_simulate. */
+/* Status codes of vehicle7dof_hydraulic_simulate (modelgen.codegen.constants.STATUS). */
 #define VEHICLE7DOF_HYDRAULIC_OK 0
 #define VEHICLE7DOF_HYDRAULIC_BAD_INPUT 1
 #define VEHICLE7DOF_HYDRAULIC_BLOWUP 2

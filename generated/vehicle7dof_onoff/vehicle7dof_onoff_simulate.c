@@ -25,7 +25,8 @@
 #define NU1 (NU > 0 ? NU : 1)
 #define NW1 (NW > 0 ? NW : 1)
 #define NOUT1 (NOUT > 0 ? NOUT : 1)
-/* Controllers larger than this are refused (their work arrays live on the stack). */
+/* Controllers larger than this are refused (their work arrays live on the stack;
+ * modelgen.codegen.constants.MAX_CONTROLLER). */
 #define MAX_CONTROLLER 4096
 
 /* road_state[j]: the state holding the height of road input j (zd_lf, zd_lr, zd_rf, zd_rr),

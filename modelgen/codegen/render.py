@@ -14,6 +14,7 @@ from sympy.printing.c import C99CodePrinter
 from sympy.printing.precedence import PRECEDENCE
 
 from ..symbolic.model import TIME, Model
+from .constants import MAX_CONTROLLER, METHOD_CODES, ROAD_KINDS, STATUS
 
 __all__ = [
     "REPO_ROOT",
@@ -22,6 +23,7 @@ __all__ = [
     "CodeBlock",
     "CModel",
     "cse_block",
+    "constants_context",
     "describe",
     "render",
     "template_environment",
@@ -259,6 +261,37 @@ def describe(model: Model) -> CModel:
                   tuple(outputs), road_state_indices(model), rhs, jac, out, comments)
 
 
+def _c_macro(name: str) -> str:
+    """``"kutta-merson"`` -> ``"KUTTA_MERSON"``: the C macro suffix of a constant's name."""
+    macro = name.upper().replace("-", "_")
+    if not _C_IDENTIFIER.match(macro):
+        raise ValueError(f"constant name {name!r} does not make a C macro name")
+    return macro
+
+
+def _enum(table: dict, what: str) -> dict:
+    # The C compares against the first and last code and zero-fills its status, so every table must
+    # number its entries 0, 1, ..., n-1.
+    if sorted(table.values()) != list(range(len(table))):
+        raise ValueError(f"{what} must be numbered 0..{len(table) - 1}, found {sorted(table.values())}")
+    return dict(table)
+
+
+def constants_context() -> dict:
+    """The constants of :mod:`modelgen.codegen.constants`, as every template receives them (``c``).
+
+    Raises
+    ------
+    ValueError
+        If an enumeration is not numbered 0..n-1 (the generated C relies on
+        it) or the ``ok`` status is not 0.
+    """
+    if STATUS.get("ok") != 0:
+        raise ValueError(f"the 'ok' status must be 0 (the C zero-fills its status), found {STATUS.get('ok')!r}")
+    return {"method_codes": _enum(METHOD_CODES, "METHOD_CODES"), "road_kinds": _enum(ROAD_KINDS, "ROAD_KINDS"),
+            "status": _enum(STATUS, "STATUS"), "max_controller": int(MAX_CONTROLLER)}
+
+
 def template_environment(templates: Path | str = TEMPLATES) -> jinja2.Environment:
     """The jinja2 environment every generated file is rendered with (strict, trimmed, deterministic)."""
     env = jinja2.Environment(
@@ -271,6 +304,7 @@ def template_environment(templates: Path | str = TEMPLATES) -> jinja2.Environmen
     )
     env.filters["tojson"] = lambda v: json.dumps(v)
     env.filters["cdouble"] = lambda v: repr(float(v))
+    env.filters["cmacro"] = _c_macro
     return env
 
 
@@ -278,10 +312,11 @@ def render(model: Model | CModel, templates: Path | str = TEMPLATES) -> dict[str
     """Render every template for ``model``: ``{file name: text}``, byte-for-byte deterministic."""
     cm = model if isinstance(model, CModel) else describe(model)
     env = template_environment(templates)
+    constants = constants_context()
     files = {}
     for template, target in _FILES:
         files[target.format(name=cm.name)] = env.get_template(template).render(
-            m=cm, template=f"templates/{template}", file=target.format(name=cm.name))
+            m=cm, c=constants, template=f"templates/{template}", file=target.format(name=cm.name))
     return files
 
 
