@@ -1,32 +1,53 @@
-"""modelgen: vehicle ride models written once in sympy, linearised, checked against the thesis, and emitted as C."""
+"""modelgen: vehicle ride models written once in sympy, linearised, checked against the thesis, and emitted as C.
+
+What a user types is here: ``modelgen.load("vehicle7dof")``,
+``modelgen.simulate(model, modelgen.SlantedBump(height=0.05), 1.0, dt=0.001)``,
+``modelgen.vehicle7dof()``, ``modelgen.Model(...)``. Importing the package
+is cheap: the names below are imported on first use (PEP 562), so that
+``import modelgen`` loads neither sympy nor jinja2 nor matplotlib.
+"""
+
+import importlib
 
 from .errors import BuildError, ModelgenError, ParameterError, ShapeError, SimulationError
-from .symbolic.model import LabelledMatrix, Linearisation, Model
-from .parameters import APPENDIX_A, Catalogue, ParameterSet, ParameterSpec
-
-__all__ = [
-    "APPENDIX_A", "Catalogue", "ParameterSet", "ParameterSpec",
-    "Model", "LabelledMatrix", "Linearisation",
-    "ModelgenError", "ParameterError", "ShapeError", "BuildError", "SimulationError",
-    "vehicle7dof", "quarter_car", "load",
-]
 
 __version__ = "0.1.0"
 
+# Name -> the module that defines it; imported on first access.
+_LAZY = {
+    "Model": "modelgen.symbolic.model",
+    "Catalogue": "modelgen.parameters",
+    "ParameterSpec": "modelgen.parameters",
+    "ParameterSet": "modelgen.parameters",
+    "load": "modelgen.simulation.simulate",
+    "simulate": "modelgen.simulation.simulate",
+    "simulate_batch": "modelgen.simulation.simulate",
+    "summary": "modelgen.simulation.simulate",
+    "SlantedBump": "modelgen.simulation.roads",
+    "Step": "modelgen.simulation.roads",
+    "SampledRoad": "modelgen.simulation.roads",
+    "vehicle7dof": "modelgen.symbolic.vehicle7dof",
+    "quarter_car": "modelgen.symbolic.quarter_car",
+}
 
-def vehicle7dof():
-    """The 7-DOF ride model of the thesis (see :mod:`modelgen.symbolic.vehicle7dof`)."""
-    from .symbolic.vehicle7dof import vehicle7dof as build
-    return build()
+__all__ = [
+    "Model", "Catalogue", "ParameterSpec", "ParameterSet",
+    "load", "simulate", "simulate_batch", "summary",
+    "SlantedBump", "Step", "SampledRoad",
+    "vehicle7dof", "quarter_car",
+    "ModelgenError", "ParameterError", "ShapeError", "BuildError", "SimulationError",
+]
 
 
-def quarter_car():
-    """The 2-DOF quarter car (see :mod:`modelgen.symbolic.quarter_car`)."""
-    from .symbolic.quarter_car import quarter_car as build
-    return build()
+def __getattr__(name):
+    try:
+        module = _LAZY[name]
+    except KeyError:
+        raise AttributeError(f"module 'modelgen' has no attribute {name!r}") from None
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value      # later lookups do not come back here
+    return value
 
 
-def load(name="vehicle7dof", **options):
-    """The compiled model ``name``, built on first use (see :func:`modelgen.simulation.simulate.load`)."""
-    from .simulation.simulate import load as _load
-    return _load(name, **options)
+def __dir__():
+    return sorted(set(globals()) | set(__all__))

@@ -11,7 +11,7 @@ import pytest
 
 from _codegen_support import copy_templates, needs_compiler, toy_model
 from modelgen.codegen import build
-from modelgen.codegen.render import REPO_ROOT
+from modelgen.codegen.paths import SOURCE_TREE
 from modelgen.errors import BuildError
 
 
@@ -31,7 +31,7 @@ def test_check_command_fails_with_exit_2_and_a_diff(tmp_path):
     shutil.copytree(build.GENERATED / "vehicle7dof", stale / "vehicle7dof")
     (stale / "vehicle7dof" / "vehicle7dof.h").write_text("/* stale */\n")
     proc = subprocess.run([sys.executable, "-m", "modelgen", "build", "--check", "--model", "vehicle7dof",
-                           "--output", str(stale)], capture_output=True, text=True, cwd=REPO_ROOT)
+                           "--output", str(stale)], capture_output=True, text=True, cwd=SOURCE_TREE)
     assert proc.returncode == 2
     assert "-/* stale */" in proc.stdout
     assert "out of date" in proc.stderr
@@ -95,7 +95,7 @@ def test_two_concurrent_builds_both_succeed_and_leave_one_module(tmp_path):
     out, cache = tmp_path / "gen", tmp_path / "cache"
     cmd = [sys.executable, "-m", "modelgen", "build", "--model", "vehicle7dof", "--output", str(out),
            "--cache-dir", str(cache)]
-    procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO_ROOT)
+    procs = [subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=SOURCE_TREE)
              for _ in range(2)]
     results = [p.communicate(timeout=300) + (p.returncode,) for p in procs]
     for stdout, stderr, code in results:

@@ -16,6 +16,7 @@ from _codegen_support import copy_templates, needs_compiler, toy_model
 from modelgen.codegen import build
 from modelgen.codegen import constants
 from modelgen.codegen import render as codegen
+from modelgen.codegen.paths import SOURCE_TREE
 from modelgen.codegen.render import CPrinter, count_flops, cse_block, describe, function_body, render
 from modelgen.symbolic.semiactive import onoff_vehicle
 from modelgen.symbolic.vehicle7dof import TRACKING_STATES, vehicle7dof
@@ -98,7 +99,7 @@ def test_generated_folder_is_current_under_another_hash_seed():
     """`build --check` in a fresh process with a different hash seed: generated/ is byte-for-byte stable."""
     env = dict(os.environ, PYTHONHASHSEED="12345")
     proc = subprocess.run([sys.executable, "-m", "modelgen", "build", "--check"], capture_output=True,
-                          text=True, env=env, cwd=codegen.REPO_ROOT)
+                          text=True, env=env, cwd=SOURCE_TREE)
     assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-2000:]
     assert "up to date" in proc.stdout
 

@@ -19,13 +19,13 @@ from functools import lru_cache
 from pathlib import Path
 
 from ..symbolic.registry import MODELS, model_factory
-from .render import REPO_ROOT, TEMPLATES, render
+from .paths import GENERATED, TEMPLATES, cache_root, inside_package, installed
+from .render import render
 from ..errors import BuildError
 
 __all__ = [
     "MODELS",
     "GENERATED",
-    "CACHE",
     "CFLAGS",
     "model_factory",
     "generate",
@@ -37,14 +37,15 @@ __all__ = [
     "Extension",
 ]
 
-#: Where the generated C sources are checked in.
-GENERATED = REPO_ROOT / "generated"
-#: Where compiled extensions are cached (gitignored); ``MODELGEN_CACHE`` overrides it.
-CACHE = Path(os.environ.get("MODELGEN_CACHE", REPO_ROOT / ".cache" / "modelgen"))
 #: Compiler flags: optimised, but IEEE arithmetic kept (no -ffast-math), so that
 #: the NaN checks of the simulator work and results match the numpy backend.
 CFLAGS = ("-O3", "-fPIC", "-std=c99", "-fno-math-errno", "-Wall", "-Wno-unused-variable",
           "-Wno-unused-but-set-variable")
+
+
+def _cache(cache_dir) -> Path:
+    """``cache_dir``, or the default build cache (:func:`modelgen.codegen.paths.cache_root`)."""
+    return Path(cache_dir) if cache_dir is not None else cache_root()[0]
 
 
 def _write_if_changed(path: Path, text: str) -> bool:
@@ -76,8 +77,7 @@ def rendered(name: str, templates: Path | str = TEMPLATES, cache_dir: Path | str
     hashes the templates and every source file of the package, so any edit
     re-renders.
     """
-    cache_dir = Path(cache_dir) if cache_dir is not None else CACHE
-    path = cache_dir / f"render-{name}-{_render_key(name, Path(templates))}.json"
+    path = _cache(cache_dir) / f"render-{name}-{_render_key(name, Path(templates))}.json"
     if path.exists():
         try:
             return json.loads(path.read_text("utf-8"))
@@ -88,13 +88,28 @@ def rendered(name: str, templates: Path | str = TEMPLATES, cache_dir: Path | str
     return files
 
 
-def generate(models=None, directory: Path | str = GENERATED, templates: Path | str = TEMPLATES,
+def generate(models=None, directory: Path | str | None = None, templates: Path | str = TEMPLATES,
              cache_dir: Path | str | None = None) -> dict:
     """Render the templates of ``models`` (names or :class:`~modelgen.symbolic.model.Model` objects) into ``directory/<name>/``.
 
-    Returns ``{path: changed}``. Files are written atomically and only when
-    their content changes.
+    ``directory`` defaults to the repository's ``generated/`` in a source
+    checkout; an installed package has no default and never writes inside
+    itself. Returns ``{path: changed}``. Files are written atomically and
+    only when their content changes.
+
+    Raises
+    ------
+    BuildError
+        If ``directory`` is missing in an installed package, or lies inside it.
     """
+    if directory is None:
+        if installed():
+            raise BuildError("modelgen is installed, not a source checkout: say where the generated sources go "
+                             "(`directory=` here, `--output DIR` on the command line)")
+        directory = GENERATED
+    if inside_package(directory):
+        raise BuildError(f"`directory` {directory} is inside the installed modelgen package; "
+                         f"generated sources go to a folder of your own")
     directory = Path(directory)
     written = {}
     for name, files in _renderings(models, templates, cache_dir=cache_dir):
@@ -249,7 +264,7 @@ def compile_model(name: str, source_dir: Path | str = GENERATED, cache_dir: Path
         If there is no compiler, or it fails (the message carries its output).
     """
     source_dir = Path(source_dir)
-    cache_dir = Path(cache_dir) if cache_dir is not None else CACHE
+    cache_dir = _cache(cache_dir)
     sources = _sources(name, source_dir)
     cc = find_compiler()
     digest = _digest(name, sources, cc, cflags)
@@ -310,11 +325,13 @@ def load_extension(name: str, source_dir: Path | str = GENERATED, cache_dir: Pat
     on stderr when ``verbose``.
     """
     source_dir = Path(source_dir)
+    cache_dir = _cache(cache_dir)
     if not (source_dir / name / f"{name}.json").exists():
+        if inside_package(source_dir):       # an installed package is read-only: render into the cache
+            source_dir = cache_dir / "generated"
         if verbose:
             print(f"modelgen: generating C for {name} into {source_dir / name}", file=sys.stderr)
         generate([name], source_dir, cache_dir=cache_dir)
-    cache_dir = Path(cache_dir) if cache_dir is not None else CACHE
     sources = _sources(name, source_dir)
     digest = _digest(name, sources, find_compiler(), cflags)
     key = (name, digest)

@@ -15,9 +15,9 @@ from sympy.printing.precedence import PRECEDENCE
 
 from ..symbolic.model import TIME, Model
 from .constants import MAX_CONTROLLER, METHOD_CODES, ROAD_KINDS, STATUS
+from .paths import TEMPLATES
 
 __all__ = [
-    "REPO_ROOT",
     "TEMPLATES",
     "CPrinter",
     "CodeBlock",
@@ -32,11 +32,6 @@ __all__ = [
     "road_state_indices",
     "state_jacobian",
 ]
-
-#: The repository root (the package is installed editable; templates live beside it).
-REPO_ROOT = Path(__file__).resolve().parents[2]
-#: Where the jinja2 templates of the generated C live.
-TEMPLATES = REPO_ROOT / "templates"
 
 # Templates rendered for every model, and the file each becomes ({name} is the model name).
 _FILES = (

@@ -18,17 +18,19 @@ def add_arguments(parser):
                              "(writes nothing, compiles nothing)")
     parser.add_argument("--model", action="append", choices=sorted(_build.MODELS), metavar="NAME",
                         help=f"only this model (repeatable; default all: {', '.join(_build.MODELS)})")
-    parser.add_argument("--output", metavar="DIR", default=None,
-                        help="where the generated sources go (default: generated/ in the repository)")
+    parser.add_argument("--output", "--out", dest="output", metavar="DIR", default=None,
+                        help="where the generated sources go (default: generated/ in a source checkout; "
+                             "required when modelgen is installed)")
     parser.add_argument("--cache-dir", metavar="DIR", default=None,
-                        help="where compiled extensions are cached (default: .cache/modelgen, or $MODELGEN_CACHE)")
+                        help="where compiled extensions are cached (default: $MODELGEN_CACHE, else .cache/modelgen "
+                             "in a source checkout, else $XDG_CACHE_HOME/modelgen or ~/.cache/modelgen)")
     parser.add_argument("--no-compile", action="store_true", help="only generate the sources")
     parser.add_argument("--verbose", action="store_true", help="print the compiler command")
 
 
 def run(args) -> int:
-    output = Path(args.output) if args.output else _build.GENERATED
     models = args.model or list(_build.MODELS)
+    output = Path(args.output) if args.output else _build.GENERATED
     if args.check:
         diff = _build.check(models, output)
         if diff:
@@ -37,7 +39,8 @@ def run(args) -> int:
                              f"(diff above); run `python -m modelgen build` to update it")
         print(f"{output}: up to date ({', '.join(models)})")
         return 0
-    for path, changed in _build.generate(models, output, cache_dir=args.cache_dir).items():
+    # generate() gets None for the default, so that an installed package refuses to write into itself
+    for path, changed in _build.generate(models, args.output, cache_dir=args.cache_dir).items():
         if changed:
             print(f"wrote {path}")
     if args.no_compile:
