@@ -79,7 +79,7 @@ def test_numpy_backend_agrees_with_the_compiled_one(number):
     case = road_case("bump")
     a = v.simulate(case.road, 0.4, backend="c")
     b = v.simulate(case.road, 0.4, backend="numpy")
-    assert a.info["backend"] == "c" and b.info["backend"] == "numpy"
+    assert a.stats.backend == "c" and b.stats.backend == "numpy"
     for name in ("z", "phi", "theta", "z1", "F_a", "F_d"):
         scale = np.abs(b[name]).max()
         assert np.max(np.abs(a[name] - b[name])) <= 1e-9 * scale, name
@@ -129,11 +129,11 @@ def test_table_entries_do_not_change_when_the_step_is_halved(number):
 
 
 def test_the_text_s_2_ms_step_is_not_enough_for_the_switching_or_the_observer():
-    """At 2 ms vehicle 7's step J4 moves by about 2% against 0.25 ms, and vehicle 8's observer makes RK4 diverge."""
-    from modelgen.errors import SimulationError
+    """At 2 ms vehicle 7's step J4 moves by about 2% against 0.25 ms, and vehicle 8's observer puts RK4 outside
+    its stability region (refused before the run, where it would diverge)."""
     v7 = semiactive_vehicle(7)
     assert abs(_entries(v7, "step", 0.002)["J4"] / _entries(v7, "step", 0.00025)["J4"] - 1) > 0.01
-    with pytest.raises(SimulationError, match="blew up"):
+    with pytest.raises(ParameterError, match="outside the stability region"):
         _entries(semiactive_vehicle(8), "step", 0.002)
 
 
