@@ -40,6 +40,8 @@
 #define VEHICLE7DOF_HYDRAULIC_STEP_UNDERFLOW 3
 #define VEHICLE7DOF_HYDRAULIC_TOO_MANY_STEPS 4
 #define VEHICLE7DOF_HYDRAULIC_NO_MEMORY 5
+#define VEHICLE7DOF_HYDRAULIC_INTERRUPTED 6
+#define VEHICLE7DOF_HYDRAULIC_BAD_SIZE 7
 
 /* The closed-loop system the simulator integrates: the model, its road and a
  * linear controller (modelgen.controllers.LinearController):
@@ -57,6 +59,14 @@ typedef struct {
     const double *Ac;         /* Ac[nc][nc] */
     const double *Bc;         /* Bc[nc][ny] */
     const double *Cc;         /* Cc[N_U][nc] */
+    /* The dimensions of the arrays above as the caller allocated them: checked against the
+     * compiled sizes and against ny, nc before anything is read or written (BAD_SIZE). */
+    int64_t n_p;              /* length of p: N_P */
+    int64_t M_rows, M_cols;   /* ny, N_X */
+    int64_t Dc_rows, Dc_cols; /* N_U, ny */
+    int64_t Ac_rows, Ac_cols; /* nc, nc */
+    int64_t Bc_rows, Bc_cols; /* nc, ny */
+    int64_t Cc_rows, Cc_cols; /* N_U, nc */
 } vehicle7dof_hydraulic_system;
 
 typedef struct {
@@ -69,13 +79,17 @@ typedef struct {
     double h_min;             /* adaptive: smallest step before giving up, s */
     int64_t max_steps;        /* adaptive: most steps before giving up */
     double blowup;            /* a state beyond +-blowup (or not finite) stops the run */
+    int64_t n_y0;             /* length of y0: N_X + nc */
+    const int32_t *stop;      /* may be NULL; nonzero stops the run (INTERRUPTED), read every 1024 steps */
 } vehicle7dof_hydraulic_options;
 
 typedef struct {
     int64_t n_rec;            /* rows of every array below */
     double *t;                /* t[n_rec] */
-    double *y;                /* y[n_rec][N_X + nc] */
-    double *u;                /* u[n_rec][N_U] */
+    double *y;                /* y[n_rec][n_y] */
+    int64_t n_y;              /* columns of y: N_X + nc */
+    double *u;                /* u[n_rec][n_u] */
+    int64_t n_u;              /* columns of u: N_U */
     int64_t n_out;            /* number of selected outputs */
     const int64_t *out_index; /* out_index[n_out]: indices into the outputs of vehicle7dof_hydraulic_outputs */
     double *out;              /* out[n_rec][n_out] */
@@ -128,7 +142,11 @@ void vehicle7dof_hydraulic_outputs(double t, const double *x, const double *u, c
 /* Road heights h[N_W] and rates r[N_W] at time t. */
 void vehicle7dof_hydraulic_road(const vehicle7dof_hydraulic_system *sys, double t, double *h, double *r);
 
-/* Derivative of the closed-loop state y[N_X + nc] (road heights evaluated, not integrated). */
+/* 1 if every dimension of sys agrees with the compiled sizes and with itself, else 0. */
+int vehicle7dof_hydraulic_system_sizes_ok(const vehicle7dof_hydraulic_system *sys);
+
+/* Derivative of the closed-loop state y[N_X + nc] (road heights evaluated, not integrated);
+ * call only with a sys that vehicle7dof_hydraulic_system_sizes_ok accepts. */
 void vehicle7dof_hydraulic_system_rhs(const vehicle7dof_hydraulic_system *sys, double t, const double *y, double *dy);
 
 /* A whole simulation: y0[N_X + nc] in; results into rec; returns status->code. */

@@ -256,26 +256,47 @@ static int64_t records_needed(const vehicle7dof_onoff_options *o)
     return 1 + (o->n_steps + o->record_every - 1) / o->record_every;
 }
 
+int vehicle7dof_onoff_system_sizes_ok(const vehicle7dof_onoff_system *s)
+{
+    const int64_t ny = s->ny, nc = s->nc;
+    if (ny < 0 || nc < 0 || ny > MAX_CONTROLLER || nc > MAX_CONTROLLER) return 0;
+    return s->n_p == VEHICLE7DOF_ONOFF_N_P
+        && s->M_rows == ny && s->M_cols == NX
+        && s->Dc_rows == NU && s->Dc_cols == ny
+        && s->Ac_rows == nc && s->Ac_cols == nc
+        && s->Bc_rows == nc && s->Bc_cols == ny
+        && s->Cc_rows == NU && s->Cc_cols == nc;
+}
+
+/* Sizes first (BAD_SIZE: nothing may be read or written), then values (BAD_INPUT). */
 static int valid(const vehicle7dof_onoff_system *s, const vehicle7dof_onoff_options *o, const vehicle7dof_onoff_record *rec)
 {
     int64_t i;
-    if (!(o->dt > 0.0) || !(o->t_end > 0.0) || o->n_steps < 1 || o->record_every < 1) return 0;
-    if (o->method < VEHICLE7DOF_ONOFF_RK4 || o->method > VEHICLE7DOF_ONOFF_KUTTA_MERSON_ADAPTIVE) return 0;
-    if (s->ny < 0 || s->nc < 0 || s->ny > MAX_CONTROLLER || s->nc > MAX_CONTROLLER) return 0;
+    if (!vehicle7dof_onoff_system_sizes_ok(s) || o->n_y0 != NX + s->nc || rec->n_y != NX + s->nc || rec->n_u != NU)
+        return VEHICLE7DOF_ONOFF_BAD_SIZE;
+    if (!(o->dt > 0.0) || !(o->t_end > 0.0) || o->n_steps < 1 || o->record_every < 1)
+        return VEHICLE7DOF_ONOFF_BAD_INPUT;
+    if (o->method < VEHICLE7DOF_ONOFF_RK4 || o->method > VEHICLE7DOF_ONOFF_KUTTA_MERSON_ADAPTIVE) return VEHICLE7DOF_ONOFF_BAD_INPUT;
     if (s->road_kind == VEHICLE7DOF_ONOFF_ROAD_BUMP || s->road_kind == VEHICLE7DOF_ONOFF_ROAD_STEP) {
-        if (s->n_road != 6) return 0;
+        if (s->n_road != 6) return VEHICLE7DOF_ONOFF_BAD_SIZE;
     } else if (s->road_kind == VEHICLE7DOF_ONOFF_ROAD_SAMPLED) {
         int64_t n;
-        if (s->n_road < 1) return 0;
+        if (s->n_road < 1) return VEHICLE7DOF_ONOFF_BAD_SIZE;
         n = (int64_t)s->road[0];
-        if (n < 2 || s->n_road != 1 + 5 * n) return 0;
+        if (n < 2 || s->n_road != 1 + 5 * n) return VEHICLE7DOF_ONOFF_BAD_SIZE;
     } else {
-        return 0;
+        return VEHICLE7DOF_ONOFF_BAD_INPUT;
     }
-    if (rec->n_rec < records_needed(o) || rec->n_out < 0 || rec->n_out > NOUT) return 0;
+    if (rec->n_rec < records_needed(o) || rec->n_out < 0 || rec->n_out > NOUT) return VEHICLE7DOF_ONOFF_BAD_SIZE;
     for (i = 0; i < rec->n_out; i++)
-        if (rec->out_index[i] < 0 || rec->out_index[i] >= NOUT) return 0;
-    return 1;
+        if (rec->out_index[i] < 0 || rec->out_index[i] >= NOUT) return VEHICLE7DOF_ONOFF_BAD_SIZE;
+    return VEHICLE7DOF_ONOFF_OK;
+}
+
+/* Whether the caller asked the run to stop (Ctrl-C in Python): a read it cannot cache. */
+static int stop_requested(const vehicle7dof_onoff_options *o)
+{
+    return o->stop != NULL && *(const volatile int32_t *)o->stop != 0;
 }
 
 int vehicle7dof_onoff_simulate(const vehicle7dof_onoff_system *s, const vehicle7dof_onoff_options *o,
@@ -288,10 +309,9 @@ int vehicle7dof_onoff_simulate(const vehicle7dof_onoff_system *s, const vehicle7
 
     memset(st, 0, sizeof *st);
     st->bad_index = -1;
-    if (!valid(s, o, rec)) {
-        st->code = VEHICLE7DOF_ONOFF_BAD_INPUT;
+    st->code = valid(s, o, rec);
+    if (st->code != VEHICLE7DOF_ONOFF_OK)
         return st->code;
-    }
     buf = malloc((size_t)(9 * n) * sizeof(double));
     if (!buf) {
         st->code = VEHICLE7DOF_ONOFF_NO_MEMORY;
@@ -304,6 +324,11 @@ int vehicle7dof_onoff_simulate(const vehicle7dof_onoff_system *s, const vehicle7
 
     for (step = 0; step < o->n_steps; step++) {
         const double t0 = grid_time(o, step), t1 = grid_time(o, step + 1);
+        if (step % 1024 == 0 && stop_requested(o)) {
+            st->code = VEHICLE7DOF_ONOFF_INTERRUPTED;
+            st->bad_time = t0;
+            break;
+        }
         if (o->method == VEHICLE7DOF_ONOFF_RK4 || o->method == VEHICLE7DOF_ONOFF_KUTTA_MERSON) {
             if (o->method == VEHICLE7DOF_ONOFF_RK4) {
                 rk4_step(s, n, t0, t1 - t0, y, ynew, k, tmp);
@@ -362,6 +387,12 @@ int vehicle7dof_onoff_simulate(const vehicle7dof_onoff_system *s, const vehicle7
                         failed = 1;
                         break;
                     }
+                }
+                if ((st->steps + st->rejected) % 1024 == 0 && stop_requested(o)) {
+                    st->code = VEHICLE7DOF_ONOFF_INTERRUPTED;
+                    st->bad_time = t;
+                    failed = 1;
+                    break;
                 }
                 if (st->steps + st->rejected >= o->max_steps) {
                     st->code = VEHICLE7DOF_ONOFF_TOO_MANY_STEPS;

@@ -14,7 +14,7 @@ from sympy.printing.c import C99CodePrinter
 from sympy.printing.precedence import PRECEDENCE
 
 from ..symbolic.model import TIME, Model
-from .constants import MAX_CONTROLLER, METHOD_CODES, ROAD_KINDS, STATUS
+from .constants import MAX_CONTROLLER, METHOD_CODES, ROAD_KINDS, STATUS, STOP_POLL_STEPS
 from .paths import TEMPLATES
 
 __all__ = [
@@ -284,7 +284,8 @@ def constants_context() -> dict:
     if STATUS.get("ok") != 0:
         raise ValueError(f"the 'ok' status must be 0 (the C zero-fills its status), found {STATUS.get('ok')!r}")
     return {"method_codes": _enum(METHOD_CODES, "METHOD_CODES"), "road_kinds": _enum(ROAD_KINDS, "ROAD_KINDS"),
-            "status": _enum(STATUS, "STATUS"), "max_controller": int(MAX_CONTROLLER)}
+            "status": _enum(STATUS, "STATUS"), "max_controller": int(MAX_CONTROLLER),
+            "stop_poll_steps": int(STOP_POLL_STEPS)}
 
 
 def template_environment(templates: Path | str = TEMPLATES) -> jinja2.Environment:

@@ -126,6 +126,11 @@ class Backend:
             raise SimulationError(f"{self.name}: more than max_steps = {o['max_steps']} steps before t = {t:.6g} s")
         if code == 5:
             raise SimulationError(f"{self.name}: the simulator could not allocate its work arrays")
+        if code == 6:
+            raise KeyboardInterrupt(f"{self.name}: stopped at t = {t:.6g} s")
+        if code == 7:
+            raise ShapeError(f"{self.name}: the generated C refused arrays whose sizes do not match the model "
+                             f"(y0 {problem.y0.shape}, M {problem.M.shape}, Ac {problem.Ac.shape})")
         raise SimulationError(f"{self.name}: the C simulator refused its input (status {code}); "
                               f"this is a bug of the wrapper, which should have refused it first")
 
@@ -148,7 +153,7 @@ class CompiledModel(Backend):
         self._ffi = extension.ffi
         self._lib = extension.lib
         self._f = {k: getattr(self._lib, f"{self.name}_{k}")
-                   for k in ("rhs", "jacobian", "outputs", "simulate", "system_rhs", "road")}
+                   for k in ("rhs", "jacobian", "outputs", "simulate", "system_rhs", "road", "system_sizes_ok")}
 
     def _ptr(self, arr, kind="double"):
         return self._ffi.from_buffer(f"{kind}[]", _nonempty(arr), require_writable=False)
@@ -188,8 +193,19 @@ class CompiledModel(Backend):
         sys_.road = self._ptr(arrays["road_params"])
         sys_.ny = problem.M.shape[0]
         sys_.nc = problem.Ac.shape[0]
+        sys_.n_p = problem.p.size
         for k in ("M", "Dc", "Ac", "Bc", "Cc"):
+            a = getattr(problem, k)
+            if a.ndim != 2:
+                raise ShapeError(f"`{k}` must be 2-dimensional (found shape {a.shape})")
             setattr(sys_, k, self._ptr(arrays[k]))
+            setattr(sys_, f"{k}_rows", a.shape[0])
+            setattr(sys_, f"{k}_cols", a.shape[1])
+        if not self._f["system_sizes_ok"](sys_):
+            raise ShapeError(f"{self.name}: the controller's matrices do not fit the model "
+                             f"(M {problem.M.shape}, Dc {problem.Dc.shape}, Ac {problem.Ac.shape}, "
+                             f"Bc {problem.Bc.shape}, Cc {problem.Cc.shape}, p {problem.p.shape}); "
+                             f"the generated C refuses them")
         return sys_
 
     def system_rhs(self, problem):
@@ -214,8 +230,14 @@ class CompiledModel(Backend):
         g._keep = (keep, sys_)
         return g
 
-    def run_loop(self, problem) -> SimulationResult:
-        """Run a fixed-step or adaptive problem in C: one call, the GIL released while it runs."""
+    def run_loop(self, problem, stop=None) -> SimulationResult:
+        """Run a fixed-step or adaptive problem in C: one call, the GIL released while it runs.
+
+        ``stop`` (an int32 array of one entry) stops the run when set nonzero; in the
+        main thread without one, the call runs in a worker thread so that Ctrl-C sets it
+        and the run ends within milliseconds, leaving nothing behind (KeyboardInterrupt).
+        """
+        import threading
         import time
 
         ffi = self._ffi
@@ -228,6 +250,10 @@ class CompiledModel(Backend):
         opt.rtol, opt.atol = o.get("rtol", 1e-6), o.get("atol", 1e-9)
         opt.h_min = o.get("h_min") or problem.dt * 1e-9
         opt.max_steps, opt.blowup = o["max_steps"], o["blowup"]
+        opt.n_y0 = problem.y0.size
+        flag = np.zeros(1, dtype=np.int32) if stop is None else stop
+        keep.append(flag)
+        opt.stop = ffi.from_buffer("int32_t[]", flag, require_writable=False)
         n, n_rec, n_out = problem.y0.size, problem.n_records, problem.out_index.size
         t = np.empty(n_rec)
         y = np.empty((n_rec, n))
@@ -238,17 +264,43 @@ class CompiledModel(Backend):
         bufs = [_nonempty(a) for a in (t, y, u, out)]
         keep.append(bufs)
         rec.t, rec.y, rec.u, rec.out = (ffi.from_buffer("double[]", b) for b in bufs)
+        rec.n_y, rec.n_u = y.shape[1], u.shape[1]
         rec.n_out = n_out
         rec.out_index = ffi.from_buffer("int64_t[]", _nonempty(problem.out_index), require_writable=False)
         st = ffi.new(f"{self.name}_status *")
+        call = lambda: self._f["simulate"](sys_, opt, self._ptr(problem.y0), rec, st)
         start = time.perf_counter()
-        code = self._f["simulate"](sys_, opt, self._ptr(problem.y0), rec, st)
+        if stop is None and threading.current_thread() is threading.main_thread():
+            code = _interruptible(call, flag)
+        else:
+            code = call()
         seconds = time.perf_counter() - start
         if code != 0:
             self.failure(problem, code, st.bad_time, st.bad_index, st.bad_value)
         k = st.n_recorded
         return self.result(problem, t[:k], y[:k], u[:k], out[:k] if n_out else np.empty((k, 0)),
                            steps=st.steps, rejected=st.rejected, nfev=st.rhs_evals, seconds=seconds)
+
+
+def _interruptible(call, flag):
+    """``call()`` in a worker thread, waited for in slices: Ctrl-C sets ``flag`` (polled by the C loop), waits, re-raises."""
+    import threading
+
+    out = {}
+
+    def target():
+        out["code"] = call()
+
+    worker = threading.Thread(target=target, name="modelgen-simulate", daemon=True)
+    worker.start()
+    try:
+        while worker.is_alive():
+            worker.join(0.05)
+    except KeyboardInterrupt:
+        flag[0] = 1
+        worker.join()
+        raise
+    return out["code"]
 
 
 def load(model="vehicle7dof", *, verbose=True, **build_options) -> CompiledModel:
@@ -356,7 +408,7 @@ class NumpyModel(Backend):
         """The closed-loop right-hand side ``dy = g(t, y)`` of ``problem`` in numpy."""
         return self._pieces(problem)[2]
 
-    def run_loop(self, problem) -> SimulationResult:
+    def run_loop(self, problem, stop=None) -> SimulationResult:
         """Run a fixed-step or adaptive problem step by step in numpy: the same arithmetic as the C loop."""
         import time
 
@@ -409,6 +461,8 @@ class NumpyModel(Backend):
         h = problem.dt
         for step in range(problem.n_steps):
             t0, t1 = problem.grid(step), problem.grid(step + 1)
+            if stop is not None and stop[0]:
+                raise KeyboardInterrupt(f"{self.name}: stopped at t = {t0:.6g} s")
             if code in (0, 1):
                 y = rk4(t0, t1 - t0, y) if code == 0 else km(t0, t1 - t0, y)[0]
                 counts["nfev"] += problem.method.stages

@@ -76,7 +76,7 @@ class Implicit(Method):
     def runs_in_python(self, backend) -> bool:
         return True
 
-    def run(self, problem):
+    def run(self, problem, stop=None):
         import scipy.integrate
 
         b, o = problem.model, problem.options

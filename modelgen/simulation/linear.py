@@ -150,7 +150,7 @@ class Linear(Method):
         params = ParameterSet(b.catalogue, dict(zip(b.parameter_names, problem.p)))
         return linear_plant(b.model, params)
 
-    def run(self, problem):
+    def run(self, problem, stop=None):
         b, o = problem.model, problem.options
         plant = self.plant(problem)
         controls = tuple(plant.control_inputs)

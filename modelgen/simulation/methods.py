@@ -42,7 +42,9 @@ class Method:
         and the memory estimate apply before the run).
     backends : tuple of str
         The backends it runs on; ``default_backend`` when none is asked for.
-    run(problem) -> SimulationResult
+    run(problem, stop=None) -> SimulationResult
+        ``stop``: an int32 array of one entry that ends the run when set
+        (a batch's Ctrl-C); a Python-driven method is interruptible anyway.
     """
 
     name = "?"
@@ -80,7 +82,7 @@ class Method:
         """Whether ``name`` is an output this method computes beyond the model's own."""
         return False
 
-    def run(self, problem):
+    def run(self, problem, stop=None):
         raise NotImplementedError
 
     def __repr__(self):
@@ -188,9 +190,9 @@ class FixedStep(Method):
                                  f"the closed loop's mode at {fast:.4g} 1/s (|lambda| dt = {abs(fast) * problem.dt:.3g}): "
                                  f"the run would diverge; the largest stable step is {h:.3g} s")
 
-    def run(self, problem):
+    def run(self, problem, stop=None):
         self.check_step(problem)
-        return problem.model.run_loop(problem)
+        return problem.model.run_loop(problem, stop)
 
 
 def _fd_jacobian(b, x, u, w, p):

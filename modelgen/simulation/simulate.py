@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
 
 import numpy as np
 
@@ -185,17 +185,37 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
                          outputs=outputs, backend=None, options=options)
                 for p, c, r in zip(ps, cs, rs)]
 
+    stop = np.zeros(1, dtype=np.int32)         # Ctrl-C sets it; every compiled run polls it
+
     def one(i):
         try:
-            res = problems[i].method.run(problems[i])
+            res = problems[i].method.run(problems[i], stop)
         except SimulationError as exc:
             raise SimulationError(f"run {i} of the batch: {exc}") from None
         return reduce(res) if reduce is not None else res
 
     if b.backend != "c" or n == 1:
         return [one(i) for i in range(n)]
-    with ThreadPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
-        return list(pool.map(one, range(n)))
+    pool = ThreadPoolExecutor(max_workers=workers or os.cpu_count() or 1)
+    futures = [pool.submit(one, i) for i in range(n)]
+    failed = False
+    try:
+        pending = set(futures)
+        while pending and not failed:           # waited for in slices, so that Ctrl-C reaches this thread
+            done, pending = wait(pending, timeout=0.05, return_when=FIRST_EXCEPTION)
+            failed = any(f.exception() is not None for f in done)
+    except KeyboardInterrupt:
+        stop[0] = 1
+        raise
+    finally:
+        if failed:
+            stop[0] = 1                           # the other runs stop too: the batch has failed
+        pool.shutdown(wait=True, cancel_futures=True)
+    if failed:
+        first = next(f for f in futures if not f.cancelled() and f.done() and f.exception() is not None
+                     and not isinstance(f.exception(), KeyboardInterrupt))
+        raise first.exception()
+    return [f.result() for f in futures]
 
 
 def summary(names):

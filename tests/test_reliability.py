@@ -1,0 +1,140 @@
+"""The reproducers of issue 10 at the simulator boundary: each ends in a typed error or a correct result, never a crash."""
+
+import dataclasses
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import numpy as np
+import pytest
+from _codegen_support import needs_compiler
+
+from modelgen.errors import ParameterError, ShapeError, SimulationError
+from modelgen.linear.controllers import LinearController
+from modelgen.simulation import METHODS, SlantedBump, load, simulate, simulate_batch
+from modelgen.simulation.problem import prepare
+
+BUMP = SlantedBump(height=0.05)
+
+
+def _in_subprocess(code: str, timeout=120):
+    return subprocess.run([sys.executable, "-c", textwrap.dedent(code)], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+@needs_compiler
+def test_a_controller_reshaped_after_construction_cannot_reach_c():
+    """Reproducer 1: ``c.Ac.shape = (4, 1)`` after construction used to overflow the record buffer (rc 139)."""
+    proc = _in_subprocess("""
+        import numpy as np
+        from modelgen.errors import ShapeError
+        from modelgen.linear.controllers import LinearController
+        from modelgen.simulation import SlantedBump, load, simulate
+        c = LinearController(M=np.eye(18), Dc=np.zeros((4, 18)), Ac=-np.eye(2), Bc=np.zeros((2, 18)),
+                             Cc=np.zeros((4, 2)))
+        c.Ac.shape = (4, 1)
+        try:
+            simulate(load("vehicle7dof", verbose=False), SlantedBump(height=0.05), 0.002, dt=0.002, controller=c,
+                     outputs=())
+        except ShapeError as exc:
+            print("refused:", exc)
+    """)
+    assert proc.returncode == 0, proc.stderr
+    assert "refused: `controller.Ac`: expected shape (4, 4) but found (4, 1)" in proc.stdout
+
+
+def test_controller_arrays_are_read_only_copies():
+    M = np.eye(18)
+    c = LinearController.state_feedback(np.zeros((4, 18)), M)
+    M[0, 0] = 5.0
+    assert c.M[0, 0] == 1.0
+    with pytest.raises(ValueError, match="read-only"):
+        c.M[0, 0] = 2.0
+
+
+@needs_compiler
+@pytest.mark.parametrize("change", [{"y0": np.zeros(1)}, {"y0": np.zeros(40)}, {"M": np.ones((8, 3))},
+                                    {"p": np.zeros(3)}, {"Cc": np.zeros((2, 0))}])
+def test_a_prepared_problem_with_sizes_that_do_not_fit_is_refused_by_the_c_itself(change):
+    """Reproducer 1 again, below the validation: the C checks every dimension it is given before the first write."""
+    proc = _run_replaced(change)
+    assert proc.returncode == 0, proc.stderr
+    assert "refused:" in proc.stdout, proc.stdout
+
+
+def _run_replaced(change):
+    (key, value), = change.items()
+    return _in_subprocess(f"""
+        import dataclasses
+        import numpy as np
+        from modelgen.errors import ShapeError
+        from modelgen.simulation import METHODS, SlantedBump, load
+        from modelgen.simulation.problem import prepare
+        cm = load("vehicle7dof", verbose=False)
+        problem = prepare(cm, METHODS["rk4"], SlantedBump(height=0.05), 0.01, dt=0.002, outputs=())
+        try:
+            cm.run_loop(dataclasses.replace(problem, {key}=np.zeros({value.shape})))
+        except ShapeError as exc:
+            print("refused:", exc)
+    """)
+
+
+@needs_compiler
+def test_diverging_observer_at_2_ms_is_refused_not_returned():
+    """Reproducer 2: vehicle 4 at RK4 2 ms used to return z = 0.0152 m (true 5e-5) without a word."""
+    from modelgen.thesis.vehicles import vehicle
+    with pytest.raises(ParameterError, match="outside the stability region"):
+        simulate(load(verbose=False), BUMP, 0.024, dt=0.002, controller=vehicle(4).controller)
+
+
+@needs_compiler
+@pytest.mark.parametrize("batch", [False, True], ids=["single", "batch"])
+def test_ctrl_c_stops_a_long_compiled_run(batch):
+    """Reproducer 3: a run of 1e9 steps used to ignore Ctrl-C; now it stops, promptly, with KeyboardInterrupt."""
+    call = ("simulate_batch(cm, [SlantedBump(height=0.05)] * 4, 1e4, dt=1e-5" if batch else
+            "simulate(cm, SlantedBump(height=0.05), 1e4, dt=1e-5")
+    proc = subprocess.Popen([sys.executable, "-c", textwrap.dedent(f"""
+        import sys
+        from modelgen.simulation import SlantedBump, load, simulate, simulate_batch
+        cm = load("vehicle7dof", verbose=False)
+        print("ready", flush=True)
+        try:
+            {call}, max_steps=10**9, record_every=10**5, outputs=())
+        except KeyboardInterrupt:
+            print("interrupted", flush=True)
+            sys.exit(3)
+    """)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "ready"
+    time.sleep(0.5)
+    sent = time.perf_counter()
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    waited = time.perf_counter() - sent
+    assert proc.returncode == 3 and "interrupted" in out, err
+    # The whole run would take hours; it ended with the interrupt (a bound for a loaded machine, not a benchmark).
+    assert waited < 30
+
+
+def test_every_method_has_a_step_limit():
+    with pytest.raises(ParameterError, match="more than `max_steps`"):
+        simulate("vehicle7dof", BUMP, 1e4, dt=1e-6, backend="numpy")
+    with pytest.raises(ParameterError, match="more than `max_steps`"):
+        simulate("vehicle7dof", BUMP, 100.0, dt=1e-3, method="linear", max_steps=1000)
+
+
+@needs_compiler
+def test_a_failing_run_stops_the_batch_and_names_itself():
+    K = np.zeros((4, 18))
+    K[:, 4] = -2e5                                    # positive feedback of the bounce: the body runs away
+    with pytest.raises(SimulationError, match=r"run 1 of the batch: .* blew up at t = 0\.\d+ s: state 'zd'"):
+        simulate_batch(load(verbose=False), BUMP, 2.0, dt=1e-3, controllers=[None, LinearController.state_feedback(K)])
+
+
+@needs_compiler
+def test_point_functions_and_system_rhs_check_sizes():
+    cm = load(verbose=False)
+    problem = prepare(cm, METHODS["rk4"], BUMP, 0.01, dt=0.001, outputs=())
+    with pytest.raises(ShapeError):
+        cm.system_rhs(dataclasses.replace(problem, Ac=np.zeros((3, 3))))
