@@ -6,6 +6,7 @@ import numpy as np
 
 from ..codegen.constants import METHOD_CODES
 from ..errors import ParameterError
+from ..linear.system import LinearSystem, closed_loop
 from ..validation import finite_float, positive_int
 from .problem import MAX_STEPS
 
@@ -165,8 +166,6 @@ class FixedStep(Method):
         ParameterError
             Naming the fastest mode, ``|lambda| dt`` and the largest stable step.
         """
-        from ..linear.system import LinearSystem, closed_loop
-
         b = problem.model
         n_x = b.n_x
         x0 = np.array(problem.y0[:n_x])

@@ -106,7 +106,7 @@ import sympy as sp
 
 from ..errors import ParameterError
 from .model import Model
-from .vehicle7dof import N_TRACKING_STATES
+from .vehicle7dof import CORNERS, N_TRACKING_STATES, Vehicle7DOF
 from ..parameters import Catalogue, ParameterSet, ParameterSpec
 
 __all__ = [
@@ -432,8 +432,6 @@ class HydraulicVehicle(Model):
     """
 
     def __init__(self, command: str = "force_feedback", compensation: str = "flow"):
-        from .vehicle7dof import CORNERS, Vehicle7DOF
-
         if command not in COMMANDS:
             raise ParameterError(f"unknown valve command {command!r}: use one of {', '.join(COMMANDS)}")
         if compensation not in COMPENSATIONS:
