@@ -49,8 +49,8 @@ def test_import_modelgen_is_light_and_exports_what_a_user_types():
             "assert set(modelgen.__all__) <= set(dir(modelgen))\n"
             "import types\n"
             "assert isinstance(modelgen.simulate, types.FunctionType), modelgen.simulate\n"
-            "from modelgen.simulation import simulate as module\n"
-            "assert modelgen.simulate is module.simulate and modelgen.load is module.load\n"
+            "import modelgen.simulation as sim\n"
+            "assert modelgen.simulate is sim.simulate and modelgen.load is sim.load\n"
             "for name in modelgen.__all__:\n"
             "    getattr(modelgen, name)\n"
             "print('ok')\n")
@@ -161,6 +161,10 @@ def test_wheel_installs_and_runs_from_another_folder(tmp_path):
     assert Path(got["file"]) == package / "__init__.py"
     assert got["installed"] and Path(got["templates"]) == package / "_templates"
     assert Path(got["generated"]) == package / "_generated"
+    # and the data files of the subpackages: the report's templates, the thesis's measured ledgers
+    assert (package / "report" / "templates" / "report.html.j2").is_file()
+    assert sorted(p.name for p in (package / "thesis" / "ledgers").glob("*.json")) == \
+        sorted(p.name for p in (ROOT / "modelgen" / "thesis" / "ledgers").glob("*.json"))
     assert (package / "_generated" / "vehicle7dof" / "vehicle7dof_model.c").read_bytes() == \
         (ROOT / "generated" / "vehicle7dof" / "vehicle7dof_model.c").read_bytes()
     # the build went to MODELGEN_CACHE and nothing was written into the installed package

@@ -292,22 +292,27 @@ def test_c_refuses_arrays_smaller_than_it_needs(v7):
     opt = ffi.new("vehicle7dof_options *")
     opt.method, opt.t_end, opt.dt, opt.n_steps, opt.record_every = 0, 0.1, 0.001, job.n_steps, 1
     opt.rtol, opt.atol, opt.h_min, opt.max_steps, opt.blowup = 1e-6, 1e-9, 1e-12, 1000, 1e6
+    opt.n_y0 = job.y0.size
     rows = job.n_records - 1                       # one row short
     t = np.full(rows + 1, 7.0)                     # a sentinel beyond the declared size
     y, u, out = np.zeros((rows, 18)), np.zeros((rows, 4)), np.zeros((rows, 1))
     rec = ffi.new("vehicle7dof_record *")
-    rec.n_rec, rec.n_out = rows, 1
+    rec.n_rec, rec.n_out, rec.n_y, rec.n_u = rows, 1, 18, 4
     rec.t, rec.y, rec.u, rec.out = (ffi.from_buffer("double[]", a) for a in (t, y, u, out))
     index = np.array([0], dtype=np.int64)
     rec.out_index = ffi.from_buffer("int64_t[]", index)
     st = ffi.new("vehicle7dof_status *")
-    assert lib.vehicle7dof_simulate(sys_, opt, ffi.from_buffer("double[]", job.y0), rec, st) == lib.VEHICLE7DOF_BAD_INPUT
+    y0 = ffi.from_buffer("double[]", job.y0, require_writable=False)
+    assert lib.vehicle7dof_simulate(sys_, opt, y0, rec, st) == lib.VEHICLE7DOF_BAD_SIZE
     assert np.all(t == 7.0)
     index[0] = 10_000                              # an output index out of range
     rec.n_rec = job.n_records
     t2 = np.empty(job.n_records)
     rec.t = ffi.from_buffer("double[]", t2)
-    assert lib.vehicle7dof_simulate(sys_, opt, ffi.from_buffer("double[]", job.y0), rec, st) == lib.VEHICLE7DOF_BAD_INPUT
+    assert lib.vehicle7dof_simulate(sys_, opt, y0, rec, st) == lib.VEHICLE7DOF_BAD_SIZE
+    index[0] = 0
+    opt.dt = -1.0                                  # a value, not a size, that is wrong
+    assert lib.vehicle7dof_simulate(sys_, opt, y0, rec, st) == lib.VEHICLE7DOF_BAD_INPUT
 
 
 @needs_compiler
