@@ -1,4 +1,4 @@
-"""The build: render the templates into ``generated/``, check it is current, and compile it with cffi into a cached extension."""
+"""The build: render the templates into ``generated/``, check it is current, and compile it with cffi into a verified cache."""
 
 from __future__ import annotations
 
@@ -9,19 +9,23 @@ import importlib.util
 import json
 import os
 import platform
+import shlex
 import shutil
 import subprocess
 import sys
 import sysconfig
 import tempfile
+import warnings
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
-from ..symbolic.registry import MODELS, model_factory
-from .paths import GENERATED, TEMPLATES, cache_root, inside_package, installed
-from .render import render
 from ..errors import BuildError
+from ..symbolic.registry import MODELS, model_factory
+from . import cache
+from .paths import GENERATED, TEMPLATES, inside_package, installed
+from .render import render
+from .rendercache import rendered
 
 __all__ = [
     "MODELS",
@@ -29,7 +33,6 @@ __all__ = [
     "CFLAGS",
     "model_factory",
     "generate",
-    "rendered",
     "check",
     "compile_model",
     "load_extension",
@@ -42,51 +45,29 @@ __all__ = [
 CFLAGS = ("-O3", "-fPIC", "-std=c99", "-fno-math-errno", "-Wall", "-Wno-unused-variable",
           "-Wno-unused-but-set-variable")
 
-
-def _cache(cache_dir) -> Path:
-    """``cache_dir``, or the default build cache (:func:`modelgen.codegen.paths.cache_root`)."""
-    return Path(cache_dir) if cache_dir is not None else cache_root()[0]
+_EXT = sysconfig.get_config_var("EXT_SUFFIX") or ".so"
+# The first bytes of a shared library, by platform; a "compiler" that writes anything else is not one.
+_LIBRARY_MAGIC = {"linux": (b"\x7fELF",), "darwin": (b"\xcf\xfa\xed\xfe", b"\xce\xfa\xed\xfe", b"\xca\xfe\xba\xbe"),
+                  "win32": (b"MZ",)}
+_INSTALL_HINT = ("Install one, for example `apt-get install gcc` on Debian/Ubuntu, `dnf install gcc` on Fedora, or "
+                 "`xcode-select --install` on macOS. Without one, simulate with backend='numpy'.")
 
 
 def _write_if_changed(path: Path, text: str) -> bool:
     data = text.encode("utf-8")
-    if path.exists() and path.read_bytes() == data:
-        return False
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "wb") as fh:
-        fh.write(data)
-    os.replace(tmp, path)          # atomic: a concurrent reader sees the old file or the new one
+    try:
+        if path.is_file() and not path.is_symlink() and path.read_bytes() == data:
+            if path.stat().st_mode & 0o777 != 0o644:
+                path.chmod(0o644)          # files written before modes were kept (mkstemp makes 0600)
+            return False
+        path.parent.mkdir(parents=True, exist_ok=True)
+        cache.atomic_write(path, data)     # a concurrent reader sees the old file or the new one; mode 0644
+    except OSError as exc:
+        raise BuildError(f"cannot write {path}: {exc.strerror or exc}") from None
     return True
 
 
-def _render_key(name: str, templates: Path) -> str:
-    """Hash of everything a rendering depends on: the templates, the package source and sympy."""
-    import sympy
-    h = hashlib.sha256(f"{name}\0{sympy.__version__}\0".encode())
-    package = Path(__file__).resolve().parent
-    for path in sorted(Path(templates).glob("*.j2")) + sorted(package.rglob("*.py")):
-        h.update(str(path.name).encode() + b"\0" + path.read_bytes() + b"\0")
-    return h.hexdigest()[:16]
-
-
-def rendered(name: str, templates: Path | str = TEMPLATES, cache_dir: Path | str | None = None) -> dict:
-    """``render`` of the registered model ``name``, reused from the cache while nothing it depends on changed.
-
-    Deriving the model and its Jacobian in sympy takes seconds; the cache key
-    hashes the templates and every source file of the package, so any edit
-    re-renders.
-    """
-    path = _cache(cache_dir) / f"render-{name}-{_render_key(name, Path(templates))}.json"
-    if path.exists():
-        try:
-            return json.loads(path.read_text("utf-8"))
-        except (OSError, ValueError):
-            pass
-    files = render(model_factory(name)(), templates)
-    _write_if_changed(path, json.dumps(files, sort_keys=True))
-    return files
-
+# generated/ -------------------------------------------------------------------
 
 def generate(models=None, directory: Path | str | None = None, templates: Path | str = TEMPLATES,
              cache_dir: Path | str | None = None) -> dict:
@@ -94,13 +75,15 @@ def generate(models=None, directory: Path | str | None = None, templates: Path |
 
     ``directory`` defaults to the repository's ``generated/`` in a source
     checkout; an installed package has no default and never writes inside
-    itself. Returns ``{path: changed}``. Files are written atomically and
-    only when their content changes.
+    itself. Returns ``{path: changed}``. Files are written atomically, with
+    mode 0644, and only when their bytes change (so CRLF or damaged files are
+    rewritten).
 
     Raises
     ------
     BuildError
-        If ``directory`` is missing in an installed package, or lies inside it.
+        If ``directory`` is missing in an installed package, or lies inside
+        it, or a file cannot be written.
     """
     if directory is None:
         if installed():
@@ -128,47 +111,96 @@ def _renderings(models, templates, cached=True, cache_dir=None):
             yield m.name, render(m, templates)
 
 
+def _compare(rel: str, old: bytes | None, new: str | None, problems: list, diffs: list) -> None:
+    """Compare one file on disk (``old``, ``None`` if absent) with its fresh rendering (``new``, ``None`` if stray)."""
+    if new is not None and old == new.encode("utf-8"):
+        return
+    if old is None:
+        diffs.extend(difflib.unified_diff([], new.splitlines(True), fromfile="/dev/null", tofile=f"b/{rel}"))
+        return
+    try:
+        text = old.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        problems.append(f"{rel}: not UTF-8 (byte 0x{old[exc.start]:02x} at offset {exc.start})")
+        return
+    if new is None:
+        problems.append(f"{rel}: stray {'empty ' if not old else ''}file, not generated by modelgen; remove it")
+        diffs.extend(difflib.unified_diff(text.splitlines(True), [], fromfile=f"a/{rel}", tofile="/dev/null"))
+        return
+    if "\r" in text:
+        problems.append(f"{rel}: CRLF line endings (generated files have LF; check git's core.autocrlf)")
+        text = text.replace("\r\n", "\n")
+        if text == new:
+            return
+    diffs.extend(difflib.unified_diff(text.splitlines(True), new.splitlines(True), fromfile=f"a/{rel}",
+                                      tofile=f"b/{rel}"))
+
+
 def check(models=None, directory: Path | str = GENERATED, templates: Path | str = TEMPLATES, *,
           cached: bool = False) -> str:
-    """Regenerate into a temporary folder and compare with ``directory``.
+    """Regenerate in memory and compare, byte for byte, with ``directory``.
 
-    Returns a unified diff (empty when ``directory`` is current). Missing
-    and stray files of the checked models count as differences. By default
-    the models are derived afresh (no render cache), so that the check also
-    catches output that is not deterministic; ``cached=True`` reuses the
-    render cache, for callers that only need to know that ``directory``
-    matches the current templates and models (the report's build stage).
-    """
-    directory = Path(directory)
-    diffs = []
-    for name, fresh in _renderings(models, templates, cached=cached):
-        folder = directory / name
-        on_disk = sorted(p.name for p in folder.iterdir() if p.is_file()) if folder.is_dir() else []
-        for fname in sorted(set(fresh) | set(on_disk)):
-            old_path = folder / fname
-            old = old_path.read_text("utf-8") if old_path.exists() else ""
-            new = fresh.get(fname, "")
-            if old != new:
-                rel = f"{directory.name}/{name}/{fname}"
-                diffs.extend(difflib.unified_diff(old.splitlines(True), new.splitlines(True),
-                                                  fromfile=f"a/{rel}" if old_path.exists() else "/dev/null",
-                                                  tofile=f"b/{rel}" if fname in fresh else "/dev/null"))
-    return "".join(diffs)
-
-
-# Compilation ---------------------------------------------------------------
-
-def find_compiler() -> list[str]:
-    """The C compiler command: ``$CC``, else the one Python was built with, else ``cc``/``gcc``/``clang``.
+    Returns a report, empty when ``directory`` is current: one line per
+    problem that a diff cannot show (CRLF line endings, bytes that are not
+    UTF-8, stray files, empty ones included, and, when all models are
+    checked, stray entries beside the model folders), then a unified diff.
+    By default the models are derived afresh (no render cache), so that the
+    check also catches output that is not deterministic; ``cached=True``
+    reuses the render cache, for callers that only need to know that
+    ``directory`` matches the current templates and models (the report's
+    build stage).
 
     Raises
     ------
     BuildError
-        If none is installed, saying how to install one.
+        If ``directory`` cannot be read.
     """
+    directory = Path(directory)
+    problems, diffs = [], []
+    try:
+        for name, fresh in _renderings(models, templates, cached=cached):
+            folder = directory / name
+            on_disk = {p.name: p for p in folder.iterdir()} if folder.is_dir() else {}
+            for fname in sorted(set(fresh) | set(on_disk)):
+                rel = f"{directory.name}/{name}/{fname}"
+                path = on_disk.get(fname)
+                if path is not None and (path.is_symlink() or not path.is_file()):
+                    problems.append(f"{rel}: not a regular file")
+                    continue
+                _compare(rel, path.read_bytes() if path is not None else None, fresh.get(fname), problems, diffs)
+        if models is None and directory.is_dir():
+            for path in sorted(directory.iterdir()):
+                if path.name not in MODELS:
+                    problems.append(f"{directory.name}/{path.name}: stray {'folder' if path.is_dir() else 'file'}, "
+                                    f"not a registered model; remove it")
+    except OSError as exc:
+        raise BuildError(f"cannot read {directory}: {exc.strerror or exc}") from None
+    return "".join(f"{line}\n" for line in problems) + "".join(diffs)
+
+
+# Compilation ------------------------------------------------------------------
+
+def find_compiler() -> list[str]:
+    """The C compiler command: ``$CC`` when set, else the one Python was built with, else ``cc``/``gcc``/``clang``.
+
+    Raises
+    ------
+    BuildError
+        If ``$CC`` is set but not a command, or no compiler is installed,
+        saying how to install one.
+    """
+    chosen = os.environ.get("CC", "").strip()
+    if chosen:
+        try:
+            cmd = shlex.split(chosen)
+        except ValueError as exc:
+            raise BuildError(f"$CC ({chosen!r}) cannot be split into a command: {exc}") from None
+        found = shutil.which(cmd[0]) if cmd else None
+        if not found:
+            raise BuildError(f"$CC is {chosen!r}, which is not a command found on PATH; set CC to a C compiler "
+                             f"or unset it. {_INSTALL_HINT}")
+        return [found] + cmd[1:]
     candidates = []
-    if os.environ.get("CC"):
-        candidates.append(os.environ["CC"].split())
     configured = sysconfig.get_config_var("CC")
     if configured:
         candidates.append(configured.split()[:1])
@@ -176,21 +208,13 @@ def find_compiler() -> list[str]:
     for cmd in candidates:
         if cmd and shutil.which(cmd[0]):
             return [shutil.which(cmd[0])] + cmd[1:]
-    raise BuildError(
-        "no C compiler found (tried $CC, cc, gcc, clang). Install one, for example "
-        "`apt-get install gcc` on Debian/Ubuntu, `dnf install gcc` on Fedora, or "
-        "`xcode-select --install` on macOS. Without one, simulate with backend='numpy'.")
-
-
-def _compiler_identity(cc) -> str:
-    return _identity(tuple(cc))
+    raise BuildError(f"no C compiler found (tried $CC, cc, gcc, clang). {_INSTALL_HINT}")
 
 
 @lru_cache(maxsize=None)
 def _identity(cc: tuple) -> str:
-    cc = list(cc)
     try:
-        proc = subprocess.run(cc + ["--version"], capture_output=True, text=True, timeout=60)
+        proc = subprocess.run(list(cc) + ["--version"], capture_output=True, text=True, timeout=60)
         return proc.stdout.strip().splitlines()[0] if proc.stdout.strip() else " ".join(cc)
     except (OSError, subprocess.TimeoutExpired):
         return " ".join(cc)
@@ -224,14 +248,28 @@ class Extension:
         return self.module.lib
 
 
-def _sources(name: str, source_dir: Path) -> dict:
+def _wanted(name: str) -> list[str]:
+    return [f"{name}.h", f"{name}_model.c", f"{name}_simulate.c", f"{name}.json"]
+
+
+def _read_sources(name: str, source_dir: Path) -> dict | None:
+    """The generated files of ``name`` in ``source_dir`` as bytes, or ``None`` if any is missing."""
     folder = source_dir / name
-    wanted = [f"{name}.h", f"{name}_model.c", f"{name}_simulate.c", f"{name}.json"]
-    missing = [f for f in wanted if not (folder / f).exists()]
-    if missing:
-        raise BuildError(f"generated sources of {name!r} missing in {folder}: {', '.join(missing)} "
+    try:
+        return {f: (folder / f).read_bytes() for f in _wanted(name)}
+    except FileNotFoundError:
+        return None
+    except OSError as exc:
+        raise BuildError(f"cannot read the generated sources in {folder}: {exc.strerror or exc}") from None
+
+
+def _sources(name: str, source_dir: Path) -> dict:
+    sources = _read_sources(name, source_dir)
+    if sources is None:
+        missing = [f for f in _wanted(name) if not (source_dir / name / f).exists()]
+        raise BuildError(f"generated sources of {name!r} missing in {source_dir / name}: {', '.join(missing)} "
                          f"(run `python -m modelgen build`)")
-    return {f: (folder / f).read_bytes() for f in wanted}
+    return sources
 
 
 def _digest(name, sources, cc, cflags) -> str:
@@ -239,19 +277,94 @@ def _digest(name, sources, cc, cflags) -> str:
     for key in sorted(sources):
         h.update(key.encode() + b"\0" + sources[key] + b"\0")
     import cffi
-    for part in (" ".join(cc), _compiler_identity(cc), " ".join(cflags), cffi.__version__,
-                 sysconfig.get_config_var("EXT_SUFFIX") or "", sys.version, platform.machine()):
+    for part in (" ".join(cc), _identity(tuple(cc)), " ".join(cflags), cffi.__version__, _EXT, sys.version,
+                 platform.machine()):
         h.update(part.encode() + b"\0")
     return h.hexdigest()[:16]
 
 
+def _compile(name, sources, root: Path, key: str, module_name: str, cc, cflags, show_command) -> dict:
+    """Compile in a private ``.build-*`` folder, record every file's hash, and rename it to ``root/key``."""
+    work = Path(tempfile.mkdtemp(dir=root, prefix=f".build-{key}-"))
+    try:
+        for fname, data in sources.items():
+            (work / fname).write_bytes(data)
+        import cffi
+        from cffi import recompiler
+        ffi = cffi.FFI()
+        ffi.cdef(_cdef(sources[f"{name}.h"].decode()))
+        module_c = work / f"{module_name}.c"
+        recompiler.make_c_source(ffi, module_name, f'#include "{name}.h"\n', str(module_c), verbose=False)
+        library = work / f"{module_name}{_EXT}"
+        include = sysconfig.get_paths()["include"]
+        cmd = cc + list(cflags) + ["-shared", f"-I{include}", f"-I{work}", str(module_c),
+                                   str(work / f"{name}_model.c"), str(work / f"{name}_simulate.c"),
+                                   "-o", str(library), "-lm"]
+        if sys.platform == "darwin":
+            cmd[1:1] = ["-undefined", "dynamic_lookup"]
+        if show_command:
+            print("modelgen: " + " ".join(cmd), file=sys.stderr)
+        try:
+            proc = subprocess.run(cmd, capture_output=True, text=True, errors="replace")
+        except OSError as exc:
+            raise BuildError(f"cannot run the C compiler {cc[0]}: {exc}") from None
+        if proc.returncode != 0:
+            raise BuildError(f"compiling {name} failed (exit status {proc.returncode}):\n"
+                             f"$ {' '.join(cmd)}\n{proc.stdout}{proc.stderr}")
+        head = library.read_bytes()[:4] if library.is_file() else b""
+        magic = _LIBRARY_MAGIC.get(sys.platform)
+        if not head or (magic and not head.startswith(magic)):
+            what = "wrote no library" if not head else "wrote a file that is not a shared library"
+            raise BuildError(f"the C compiler {' '.join(cc)} exited with status 0 but {what} ({library.name}); "
+                             f"is it a C compiler? (it comes from $CC when that is set)")
+        marker = cache.write_marker(work, name=name, module=module_name, library=library.name,
+                                    cflags=list(cflags), compiler=_identity(tuple(cc)))
+        os.rename(work, root / key)
+        return marker
+    except BaseException:
+        shutil.rmtree(work, ignore_errors=True)
+        raise
+
+
+def _build(name: str, sources: dict, cache_dir, cflags, announce=False, show_command=False):
+    """The verified cache entry of ``sources``, compiled first when there is none: ``(folder, module, compiled, marker)``."""
+    cc = find_compiler()
+    digest = _digest(name, sources, cc, cflags)
+    key, module_name = f"{name}-{digest}", f"_modelgen_{name}_{digest}"
+    required = [f"{module_name}{_EXT}"]
+    root, origin = cache.resolve(cache_dir)
+    target = root / key
+    try:
+        return target, module_name, False, cache.verify(target, required)   # a read-only cache is fine here
+    except cache.CacheError:
+        pass
+    root = cache.writable(cache_dir)
+    try:
+        with cache.entry_lock(root, key):
+            try:                                  # another process may have built it while this one waited
+                return target, module_name, False, cache.verify(target, required)
+            except cache.CacheError as exc:
+                reason = str(exc)
+            if target.exists() or target.is_symlink():
+                cache.discard(root, target, key, reason)
+            cache.clean_stale(root, held=key)
+            if announce:
+                print(f"modelgen: compiling {name} (first use; cached in {root})", file=sys.stderr)
+            marker = _compile(name, sources, root, key, module_name, cc, cflags, show_command)
+            return target, module_name, True, marker
+    except OSError as exc:
+        raise cache.unwritable(root, origin, exc) from None
+
+
 def compile_model(name: str, source_dir: Path | str = GENERATED, cache_dir: Path | str | None = None,
                   cflags=CFLAGS, verbose=False) -> tuple[Path, str, bool]:
-    """Compile the generated sources of ``name`` with cffi (API mode) unless a cached build matches.
+    """Compile the generated sources of ``name`` with cffi (API mode) unless a verified cached build matches.
 
-    The cache key is a hash of the sources, the flags and the compiler.
-    The build happens in a private folder that is renamed into place, so two
-    builds at once both succeed and leave one complete module.
+    The cache key is a hash of the sources, the flags and the compiler; an
+    entry is used only when every file matches the sha256 recorded when it
+    was built (see :mod:`modelgen.codegen.cache`), and is rebuilt, with a
+    warning, when one does not. Concurrent builds of one entry wait for
+    each other and all succeed.
 
     Returns
     -------
@@ -261,96 +374,107 @@ def compile_model(name: str, source_dir: Path | str = GENERATED, cache_dir: Path
     Raises
     ------
     BuildError
-        If there is no compiler, or it fails (the message carries its output).
+        If there is no compiler, it fails (the message carries its output) or
+        writes no library, or the cache cannot be written (one line, naming
+        ``MODELGEN_CACHE``).
     """
-    source_dir = Path(source_dir)
-    cache_dir = _cache(cache_dir)
-    sources = _sources(name, source_dir)
-    cc = find_compiler()
-    digest = _digest(name, sources, cc, cflags)
-    module_name = f"_modelgen_{name}_{digest}"
-    target = cache_dir / f"{name}-{digest}"
-    if (target / "COMPLETE").exists():
-        return target, module_name, False
-    cache_dir.mkdir(parents=True, exist_ok=True)
-    work = Path(tempfile.mkdtemp(dir=cache_dir, prefix=f".build-{name}-"))
+    folder, module_name, compiled, _ = _build(name, _sources(name, Path(source_dir)), cache_dir, cflags,
+                                              show_command=verbose)
+    return folder, module_name, compiled
+
+
+def _current_sources(name: str, source_dir, cache_dir, verbose) -> dict:
+    """The sources to compile for ``name``: the generated files, unless they are missing or stale.
+
+    For a registered model the files are compared with the rendering of the
+    current model and templates (:func:`rendered`); stale files are not
+    compiled: the fresh rendering is, with a warning.
+    """
+    source_dir = Path(source_dir) if source_dir is not None else GENERATED
+    on_disk = _read_sources(name, source_dir)
+    if name not in MODELS:
+        return on_disk if on_disk is not None else _sources(name, source_dir)
+    fresh = {fname: text.encode("utf-8") for fname, text in rendered(name, cache_dir=cache_dir).items()}
+    if on_disk is None:
+        if not inside_package(source_dir):       # an installed package is read-only: compile from memory
+            if verbose:
+                print(f"modelgen: generating C for {name} into {source_dir / name}", file=sys.stderr)
+            generate([name], source_dir, cache_dir=cache_dir)
+        return fresh
+    if on_disk != fresh:
+        warnings.warn(f"modelgen: {source_dir / name} does not match the model {name!r} and the templates (it is "
+                      f"stale); compiling a fresh rendering instead. Run `python -m modelgen build` to update it.",
+                      RuntimeWarning, stacklevel=3)
+        return fresh
+    return on_disk
+
+
+# The descriptors libraries were loaded through stay open for the life of the process: the dynamic
+# loader remembers a library by the name it was opened under (/proc/self/fd/N) and would hand back the
+# old library for a reused descriptor number.
+_OPEN_LIBRARIES: list = []
+
+
+def _import_verified(module_name: str, path: Path, digest: str):
+    """Import the extension at ``path`` once its bytes match ``digest``, loading the very file that was hashed."""
+    fd = cache.open_verified(path, digest)
+    # On Linux, load through the descriptor: a file swapped in after hashing is not the one loaded.
+    through_fd = f"/proc/self/fd/{fd}"
+    keep = sys.platform.startswith("linux") and os.path.exists(through_fd)
+    origin = through_fd if keep else str(path)
     try:
-        for fname, data in sources.items():
-            (work / fname).write_bytes(data)
-        import cffi
-        ffi = cffi.FFI()
-        ffi.cdef(_cdef(sources[f"{name}.h"].decode()))
-        module_c = work / f"{module_name}.c"
-        from cffi import recompiler
-        recompiler.make_c_source(ffi, module_name, f'#include "{name}.h"\n', str(module_c), verbose=False)
-        ext = sysconfig.get_config_var("EXT_SUFFIX") or ".so"
-        include = sysconfig.get_paths()["include"]
-        cmd = cc + list(cflags) + ["-shared", f"-I{include}", f"-I{work}", str(module_c),
-                                   str(work / f"{name}_model.c"), str(work / f"{name}_simulate.c"),
-                                   "-o", str(work / f"{module_name}{ext}"), "-lm"]
-        if sys.platform == "darwin":
-            cmd[1:1] = ["-undefined", "dynamic_lookup"]
-        if verbose:
-            print("modelgen: " + " ".join(cmd), file=sys.stderr)
-        try:
-            proc = subprocess.run(cmd, capture_output=True, text=True)
-        except OSError as exc:
-            raise BuildError(f"cannot run the C compiler {cc[0]}: {exc}") from None
-        if proc.returncode != 0:
-            raise BuildError(f"compiling {name} failed (exit status {proc.returncode}):\n"
-                             f"$ {' '.join(cmd)}\n{proc.stdout}{proc.stderr}")
-        (work / "COMPLETE").write_text(json.dumps({"cflags": list(cflags), "compiler": _compiler_identity(cc)}))
-        try:
-            os.rename(work, target)
-        except OSError:
-            if not (target / "COMPLETE").exists():   # not a concurrent build that won the race
-                raise
-            shutil.rmtree(work, ignore_errors=True)
-            return target, module_name, False
-        return target, module_name, True
+        loader = importlib.machinery.ExtensionFileLoader(module_name, origin)
+        spec = importlib.util.spec_from_file_location(module_name, origin, loader=loader)
+        module = importlib.util.module_from_spec(spec)
+        loader.exec_module(module)
     except BaseException:
-        shutil.rmtree(work, ignore_errors=True)
+        keep = False
         raise
+    finally:
+        if keep:
+            _OPEN_LIBRARIES.append(fd)
+        else:
+            os.close(fd)
+    module.__file__ = str(path)
+    return module
 
 
 _LOADED: dict = {}
 
 
-def load_extension(name: str, source_dir: Path | str = GENERATED, cache_dir: Path | str | None = None,
+def load_extension(name: str, source_dir: Path | str | None = None, cache_dir: Path | str | None = None,
                    cflags=CFLAGS, verbose=True) -> Extension:
     """Import the compiled model ``name``, generating and compiling it first when needed.
 
-    Generates ``source_dir/<name>`` if it does not exist (a model that is not
-    checked in); compiles when no cached build matches the sources, saying so
-    on stderr when ``verbose``.
+    ``source_dir`` defaults to the checked-in ``generated/``. A registered
+    model whose generated files are missing is rendered (into
+    ``source_dir`` unless that is inside the installed package); one whose
+    files no longer match the model and templates is compiled from a fresh
+    rendering instead, with a warning, so stale code never runs. Compiles
+    when no verified cached build matches, saying so on stderr when
+    ``verbose``; the library is hashed again as it is loaded.
+
+    Raises
+    ------
+    BuildError
+        See :func:`compile_model`; also when the cached library changes
+        between its verification and its loading.
     """
-    source_dir = Path(source_dir)
-    cache_dir = _cache(cache_dir)
-    if not (source_dir / name / f"{name}.json").exists():
-        if inside_package(source_dir):       # an installed package is read-only: render into the cache
-            source_dir = cache_dir / "generated"
-        if verbose:
-            print(f"modelgen: generating C for {name} into {source_dir / name}", file=sys.stderr)
-        generate([name], source_dir, cache_dir=cache_dir)
-    sources = _sources(name, source_dir)
-    digest = _digest(name, sources, find_compiler(), cflags)
-    key = (name, digest)
-    if key in _LOADED:
-        return _LOADED[key]
-    if verbose and not (cache_dir / f"{name}-{digest}" / "COMPLETE").exists():
-        print(f"modelgen: compiling {name} (first use; cached in {cache_dir})", file=sys.stderr)
-    folder, module_name, compiled = compile_model(name, source_dir, cache_dir, cflags)
-    ext = sysconfig.get_config_var("EXT_SUFFIX") or ".so"
-    path = folder / f"{module_name}{ext}"
+    sources = _current_sources(name, source_dir, cache_dir, verbose)
+    loaded = _LOADED.get((name, _digest(name, sources, find_compiler(), cflags)))
+    if loaded is not None:
+        return loaded
+    folder, module_name, compiled, marker = _build(name, sources, cache_dir, cflags, announce=verbose)
+    path = folder / f"{module_name}{_EXT}"
     if module_name in sys.modules:
         module = sys.modules[module_name]
     else:
-        loader = importlib.machinery.ExtensionFileLoader(module_name, str(path))
-        spec = importlib.util.spec_from_file_location(module_name, str(path), loader=loader)
-        module = importlib.util.module_from_spec(spec)
-        loader.exec_module(module)
+        try:
+            module = _import_verified(module_name, path, marker["artifacts"][path.name])
+        except cache.CacheError as exc:
+            raise BuildError(f"the cached library {path} changed between its verification and its loading "
+                             f"({exc}); load it again to rebuild it") from None
         sys.modules[module_name] = module
-    meta = json.loads(sources[f"{name}.json"])
-    extension = Extension(name, module, meta, path, compiled)
-    _LOADED[key] = extension
+    extension = Extension(name, module, json.loads(sources[f"{name}.json"]), path, compiled)
+    _LOADED[name, folder.name.rpartition("-")[2]] = extension
     return extension

@@ -32,11 +32,11 @@ def run(args) -> int:
     models = args.model or list(_build.MODELS)
     output = Path(args.output) if args.output else _build.GENERATED
     if args.check:
-        diff = _build.check(models, output)
-        if diff:
-            sys.stdout.write(diff)
+        report = _build.check(models, output)
+        if report:
+            sys.stdout.write(report)
             raise BuildError(f"{output} is out of date with the models and templates "
-                             f"(diff above); run `python -m modelgen build` to update it")
+                             f"(problems and diff above); run `python -m modelgen build` to update it")
         print(f"{output}: up to date ({', '.join(models)})")
         return 0
     # generate() gets None for the default, so that an installed package refuses to write into itself

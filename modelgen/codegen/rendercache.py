@@ -1,0 +1,155 @@
+"""The render cache: the rendering of each registered model, keyed by a hash of what it depends on and verified before reuse."""
+
+from __future__ import annotations
+
+import ast
+import hashlib
+import importlib.metadata
+import inspect
+import json
+import warnings
+from functools import lru_cache
+from pathlib import Path
+
+from ..symbolic.registry import model_factory
+from . import cache
+from .paths import PACKAGE, TEMPLATES
+from .render import render
+
+__all__ = ["render_key", "rendered"]
+
+# What the rendering of a registered model depends on, besides the templates: these modules and,
+# transitively, every module of the package they import.
+_RENDER_ROOTS = ("modelgen.symbolic.registry", "modelgen.codegen.render")
+
+
+def _module_file(module: str) -> Path | None:
+    parts = module.split(".")
+    if parts[0] != "modelgen":
+        return None
+    base = PACKAGE.joinpath(*parts[1:])
+    for candidate in (base / "__init__.py", base.with_suffix(".py")):
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def _imported(path: Path, module: str) -> frozenset:
+    """The modules ``path`` (the module ``module``) imports, in-function imports included."""
+    st = path.stat()
+    return _parse_imports(path, module, st.st_mtime_ns, st.st_size)
+
+
+@lru_cache(maxsize=256)
+def _parse_imports(path: Path, module: str, mtime_ns: int, size: int) -> frozenset:
+    # keyed by the file's modification time and size: parsed again only when the file changes
+    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+    found = set()
+    for node in ast.walk(ast.parse(path.read_bytes(), str(path))):
+        if isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                parts = package.split(".")
+                base = ".".join(parts[:len(parts) - node.level + 1])
+                source = f"{base}.{node.module}" if node.module else base
+            else:
+                source = node.module or ""
+            found.add(source)
+            found.update(f"{source}.{alias.name}" for alias in node.names)   # `from . import x` imports x
+    return frozenset(found)
+
+
+def _rendering_sources() -> list[Path]:
+    """The package's source files a rendering depends on, found from their imports (nothing is imported)."""
+    seen: dict = {}
+    todo = list(_RENDER_ROOTS)
+    while todo:
+        parts = todo.pop().split(".")
+        for i in range(1, len(parts) + 1):           # a module's packages run their __init__ first
+            module = ".".join(parts[:i])
+            if module not in seen:
+                seen[module] = _module_file(module)
+                if seen[module] is not None:
+                    todo.extend(_imported(seen[module], module))
+    return sorted({path for path in seen.values() if path is not None})
+
+
+def _sympy_version() -> str:
+    try:
+        return importlib.metadata.version("sympy")
+    except importlib.metadata.PackageNotFoundError:
+        import sympy
+        return sympy.__version__
+
+
+def render_key(name: str, templates: Path | str = TEMPLATES) -> str | None:
+    """A hash of everything the rendering of the registered model ``name`` depends on, computed without sympy.
+
+    The templates, the package modules that the model registry and the
+    renderer import (found by reading their imports), the file of the
+    model's factory when it is not part of the package, and the sympy
+    version. ``None`` when the factory's source file cannot be found (a
+    model defined interactively): such a rendering is never cached.
+    """
+    h = hashlib.sha256(f"render\0{name}\0sympy {_sympy_version()}\0".encode())
+    files = [(f"templates/{p.name}", p) for p in sorted(Path(templates).glob("*.j2"))]
+    files += [(p.relative_to(PACKAGE).as_posix(), p) for p in _rendering_sources()]
+    try:
+        factory_file = Path(inspect.getsourcefile(inspect.unwrap(model_factory(name))) or "")
+    except TypeError:
+        return None
+    if not factory_file.is_file():
+        return None
+    if PACKAGE.resolve() not in factory_file.resolve().parents:
+        files.append((f"factory:{factory_file}", factory_file))
+    for label, path in files:
+        data = path.read_bytes()
+        h.update(f"{label}\0{len(data)}\0".encode() + data)
+    return h.hexdigest()[:20]
+
+
+def _files_digest(files: dict) -> str:
+    return hashlib.sha256(json.dumps(files, sort_keys=True).encode()).hexdigest()
+
+
+def _read_rendering(path: Path, key: str) -> dict | None:
+    """The files of a render-cache entry, or ``None`` (with a warning) when it fails verification."""
+    try:
+        record = json.loads(path.read_bytes())
+        files = record["files"]
+        if record.get("key") == key and isinstance(files, dict) and record.get("sha256") == _files_digest(files):
+            return files
+        reason = "its content does not match its recorded sha256"
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        reason = f"it cannot be read ({type(exc).__name__})"
+    warnings.warn(f"modelgen: the cached rendering {path} is not usable ({reason}); rendering again",
+                  RuntimeWarning, stacklevel=4)
+    return None
+
+
+def rendered(name: str, templates: Path | str = TEMPLATES, cache_dir: Path | str | None = None) -> dict:
+    """``render`` of the registered model ``name``, reused from the cache while nothing it depends on changed.
+
+    Deriving the model and its Jacobian in sympy takes seconds; the cache key
+    (:func:`render_key`) hashes what the rendering depends on, so an edit of
+    any of it re-renders. A cached rendering carries the sha256 of its
+    content and is checked before use. A cache that cannot be written only
+    means the rendering is not kept.
+    """
+    key = render_key(name, templates)
+    root, _ = cache.resolve(cache_dir)
+    path = root / f"render-{name}-{key}.json"
+    if key is not None and path.is_file():
+        files = _read_rendering(path, key)
+        if files is not None:
+            return files
+    files = render(model_factory(name)(), templates)
+    if key is not None:
+        record = {"format": 1, "name": name, "key": key, "sha256": _files_digest(files), "files": files}
+        try:
+            root.mkdir(parents=True, exist_ok=True, mode=0o700)
+            cache.atomic_write(path, json.dumps(record, sort_keys=True).encode())
+        except OSError:
+            pass
+    return files
