@@ -6,13 +6,14 @@ import difflib
 import json
 import math
 import numbers
+import os
+import stat
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import sympy as sp
 
 from .errors import ParameterError
 
@@ -23,6 +24,10 @@ __all__ = [
     "ParameterSet",
     "APPENDIX_A",
     "RULES",
+    "MAX_MAGNITUDE",
+    "MIN_POSITIVE",
+    "MAX_FILE_BYTES",
+    "catalogue_from_names",
 ]
 
 #: The validation rules a parameter can carry, with the sentence used when it is broken.
@@ -31,6 +36,16 @@ RULES = {
     "nonnegative": ("must be non-negative", lambda v: v >= 0),
     "finite": ("must be finite", lambda v: True),
 }
+
+#: The plausibility bounds every value must meet besides its rule: ``|value| <= MAX_MAGNITUDE``, and a
+#: ``"positive"`` value (a mass, inertia, length, stiffness, weight) at least ``MIN_POSITIVE``. Every
+#: parameter of the thesis's models lies between 1e-10 and 1.5e9 in SI units; outside these bounds the
+#: linearised matrices (``k a^2 / I_x`` and the like) and the Riccati solutions overflow or lose all
+#: precision, so such a value is refused here, naming it, instead of giving NaN or Infinity later.
+MAX_MAGNITUDE = 1e12
+MIN_POSITIVE = 1e-12
+#: The largest parameter file read, bytes (1 MiB); a file is refused unless it is a regular file.
+MAX_FILE_BYTES = 1024 ** 2
 
 
 @dataclass(frozen=True)
@@ -60,14 +75,17 @@ class ParameterSpec:
     def __post_init__(self):
         if self.rule not in RULES:
             raise ValueError(f"unknown rule {self.rule!r} for parameter {self.name!r}")
+        _checked_value(self, self.value, "default of ")
 
     @property
-    def symbol(self) -> sp.Symbol:
+    def symbol(self):
         """The sympy symbol of this parameter (real; positive where the rule says so)."""
         return _symbol(self.name, self.rule)
 
 
-def _symbol(name: str, rule: str) -> sp.Symbol:
+def _symbol(name: str, rule: str):
+    import sympy as sp          # not at import: a backend that only validates values needs no sympy
+
     if rule == "positive":
         return sp.Symbol(name, positive=True)
     if rule == "nonnegative":
@@ -86,7 +104,7 @@ class Catalogue(Mapping):
         self._specs = {}
         for spec in specs:
             if spec.name in self._specs:
-                raise ValueError(f"parameter {spec.name!r} is listed twice in {title}")
+                raise ParameterError(f"parameter {spec.name!r} is listed twice in {title}")
             self._specs[spec.name] = spec
 
     def __getitem__(self, name):
@@ -98,12 +116,12 @@ class Catalogue(Mapping):
     def __len__(self):
         return len(self._specs)
 
-    def symbol(self, name: str) -> sp.Symbol:
+    def symbol(self, name: str):
         """The sympy symbol of parameter ``name``."""
         return self[name].symbol
 
     @property
-    def symbols(self) -> tuple[sp.Symbol, ...]:
+    def symbols(self) -> tuple:
         """All symbols, in catalogue order."""
         return tuple(spec.symbol for spec in self._specs.values())
 
@@ -143,6 +161,9 @@ class ParameterSet(Mapping):
         self.source = source
         merged = {name: float(spec.value) for name, spec in catalogue.items()}
         prefix = f"{source}: " if source else ""
+        if values is not None and not isinstance(values, Mapping):
+            raise ParameterError(f"{prefix}parameter values must be a mapping of name to value "
+                                 f"(got {type(values).__name__})")
         for name, raw in (values or {}).items():
             if name not in catalogue:
                 raise ParameterError(prefix + _unknown_message(name, catalogue))
@@ -187,38 +208,55 @@ class ParameterSet(Mapping):
         The file is one flat table of ``name = value``. Nothing is used unless
         the whole file is valid.
 
+        Notes
+        -----
+        Only a regular file (or a link to one) is read, never a FIFO or a
+        device, and at most :data:`MAX_FILE_BYTES`; its text must be UTF-8.
+        A parameter file has no nesting: a table or list anywhere is refused,
+        also one nested too deeply for the parser to follow. Every value must
+        be a real number meeting its rule and the bounds :data:`MAX_MAGNITUDE`
+        and :data:`MIN_POSITIVE` (so an integer of more than 13 digits is out).
+
         Raises
         ------
         ParameterError
             If the file cannot be read or parsed, is not a flat table, or any
-            entry is invalid; the message names the file and the parameter.
+            entry is invalid; the one-line message names the file and the
+            parameter.
         """
         path = Path(path)
-        try:
-            text = path.read_bytes()
-        except OSError as exc:
-            raise ParameterError(f"{path}: cannot read parameter file ({exc.strerror})") from None
         suffix = path.suffix.lower()
+        if suffix not in (".toml", ".json"):
+            raise ParameterError(
+                f"{path}: parameter files must end in .toml or .json (got {suffix or 'no suffix'!r})"
+            )
+        text = _read_regular_file(path)
+        kind = suffix[1:].upper()
         try:
             if suffix == ".toml":
                 data = tomllib.loads(text.decode("utf-8"))
-            elif suffix == ".json":
-                data = json.loads(text.decode("utf-8"), object_pairs_hook=_no_duplicates)
             else:
-                raise ParameterError(
-                    f"{path}: parameter files must end in .toml or .json (got {suffix or 'no suffix'!r})"
-                )
-        except UnicodeDecodeError:
-            raise ParameterError(f"{path}: parameter file is not UTF-8 text") from None
+                data = json.loads(text.decode("utf-8"), object_pairs_hook=_no_duplicates)
+        except UnicodeDecodeError as exc:
+            raise ParameterError(f"{path}: parameter file is not UTF-8 text (byte {exc.start})") from None
         except (tomllib.TOMLDecodeError, json.JSONDecodeError) as exc:
-            raise ParameterError(f"{path}: not valid {suffix[1:].upper()}: {exc}") from None
+            raise ParameterError(f"{path}: not valid {kind}: {_one_line(exc)}") from None
         except _DuplicateKey as exc:
-            raise ParameterError(f"{path}: parameter {exc.args[0]!r} is given twice") from None
+            raise ParameterError(f"{path}: parameter {_short(exc.args[0])} is given twice") from None
+        except RecursionError:
+            raise ParameterError(f"{path}: nested too deeply to read; a parameter file is one flat table "
+                                 "of name = value") from None
+        except ValueError as exc:
+            if "integer string conversion" in str(exc):
+                # Python refuses an integer literal of more than sys.get_int_max_str_digits() digits
+                raise ParameterError(f"{path}: not valid {kind}: an integer is too long to read (values must be "
+                                     f"at most {MAX_MAGNITUDE:g} in magnitude)") from None
+            raise ParameterError(f"{path}: not valid {kind}: {_one_line(exc)}") from None
         if not isinstance(data, dict):
             raise ParameterError(f"{path}: expected a table of name = value, got {type(data).__name__}")
         for key, value in data.items():
             if isinstance(value, (dict, list)):
-                raise ParameterError(f"{path}: {key!r} is a {'table' if isinstance(value, dict) else 'list'}; "
+                raise ParameterError(f"{path}: {_short(key)} is a {'table' if isinstance(value, dict) else 'list'}; "
                                      "a parameter file is one flat table of name = value")
         return cls(catalogue, data, source=str(path))
 
@@ -250,24 +288,132 @@ def _no_duplicates(pairs):
     return seen
 
 
+def _read_regular_file(path: Path) -> bytes:
+    """The bytes of ``path`` if it is a regular file of at most :data:`MAX_FILE_BYTES`, else a ParameterError.
+
+    The type is checked before opening (a FIFO would block ``open``, a device
+    would never end) and again on the open descriptor, which is opened
+    non-blocking, so that a file swapped in between cannot hang or flood the read.
+    """
+    try:
+        info = os.stat(path)
+        if not stat.S_ISREG(info.st_mode):
+            raise ParameterError(f"{path}: not a regular file ({_file_kind(info.st_mode)}); "
+                                 "a parameter file must be a regular file")
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
+        try:
+            info = os.fstat(fd)
+            if not stat.S_ISREG(info.st_mode):
+                raise ParameterError(f"{path}: not a regular file ({_file_kind(info.st_mode)}); "
+                                     "a parameter file must be a regular file")
+            if info.st_size > MAX_FILE_BYTES:
+                raise ParameterError(f"{path}: parameter file is {info.st_size} bytes, more than the limit of "
+                                     f"{MAX_FILE_BYTES} bytes (1 MiB)")
+            chunks, size = [], 0
+            while size <= MAX_FILE_BYTES:
+                chunk = os.read(fd, MAX_FILE_BYTES + 1 - size)
+                if not chunk:
+                    break
+                chunks.append(chunk)
+                size += len(chunk)
+        finally:
+            os.close(fd)
+    except OSError as exc:
+        raise ParameterError(f"{path}: cannot read parameter file ({exc.strerror or exc})") from None
+    if size > MAX_FILE_BYTES:
+        raise ParameterError(f"{path}: parameter file is more than the limit of {MAX_FILE_BYTES} bytes (1 MiB)")
+    return b"".join(chunks)
+
+
+def _file_kind(mode) -> str:
+    for test, kind in ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO"), (stat.S_ISCHR, "a character device"),
+                       (stat.S_ISBLK, "a block device"), (stat.S_ISSOCK, "a socket")):
+        if test(mode):
+            return kind
+    return "not a regular file"
+
+
+def _short(value, limit: int = 60) -> str:
+    """``repr(value)``, cut to ``limit`` characters: a message stays one readable line."""
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit - 5] + "...'" if text[:1] in "'\"" else text[:limit - 3] + "..."
+
+
+def _one_line(exc) -> str:
+    return " ".join(str(exc).split())[:200]
+
+
 def _unknown_message(name, catalogue) -> str:
-    close = difflib.get_close_matches(str(name), list(catalogue), n=1)
+    close = difflib.get_close_matches(str(name), list(catalogue), n=1) if isinstance(name, str) and len(name) < 100 else []
     hint = f"; did you mean {close[0]!r}?" if close else ""
-    return f"unknown parameter {name!r}{hint} (known: {', '.join(catalogue)})"
+    return f"unknown parameter {_short(name)}{hint} (known: {', '.join(catalogue)})"
 
 
 def _checked_value(spec: ParameterSpec, raw, prefix: str) -> float:
+    """``raw`` as a float meeting ``spec``'s rule and the bounds, or a ParameterError naming the parameter."""
+    name = f"{prefix}parameter {spec.name!r}"
     if isinstance(raw, bool) or not isinstance(raw, numbers.Real):
-        raise ParameterError(
-            f"{prefix}parameter {spec.name!r} must be a number (got {type(raw).__name__} {raw!r})"
-        )
-    value = float(raw)
+        raise ParameterError(f"{name} must be a number (got {type(raw).__name__} {_short(raw)})")
+    if isinstance(raw, numbers.Integral) and abs(int(raw)) > MAX_MAGNITUDE:
+        # compared as an integer: float() of a 400-digit integer would overflow
+        n = abs(int(raw))
+        digits = len(str(n)) if n.bit_length() < 13000 else f"about {int(n.bit_length() * math.log10(2)) + 1}"
+        raise ParameterError(f"{name} must be at most {MAX_MAGNITUDE:g} in magnitude "
+                             f"(got an integer of {digits} digits)")
+    try:
+        value = float(raw)
+    except (OverflowError, ValueError, TypeError):
+        raise ParameterError(f"{name} must be a finite number (got {type(raw).__name__} {_short(raw)})") from None
     if not math.isfinite(value):
-        raise ParameterError(f"{prefix}parameter {spec.name!r} must be finite (got {value!r})")
+        raise ParameterError(f"{name} must be finite (got {value!r})")
     sentence, ok = RULES[spec.rule]
     if not ok(value):
-        raise ParameterError(f"{prefix}parameter {spec.name!r} {sentence} (got {value!r})")
+        raise ParameterError(f"{name} {sentence} (got {value!r})")
+    if abs(value) > MAX_MAGNITUDE:
+        raise ParameterError(f"{name} must be at most {MAX_MAGNITUDE:g} in magnitude (got {value!r}): "
+                             "outside the bounds modelgen accepts for any parameter")
+    if spec.rule == "positive" and value < MIN_POSITIVE:
+        raise ParameterError(f"{name} must be at least {MIN_POSITIVE:g} (got {value!r}): smaller positive values "
+                             "make the model's matrices overflow")
     return value
+
+
+def catalogue_from_names(title: str, names, defaults, specs=(), rules=None) -> Catalogue:
+    """A catalogue for parameters known by name and default only (a compiled model's metadata).
+
+    Parameters
+    ----------
+    title : str
+    names, defaults : sequences of equal length
+        The parameters in the model's order and their default values.
+    specs : iterable of ParameterSpec
+        Where each name's unit, rule and description are taken from (the
+        first spec of that name); a name none of them has gets the rule
+        ``"finite"`` (and the bounds every value meets).
+    rules : sequence of str, optional
+        One rule per name; where given, it overrides the spec's.
+
+    Raises
+    ------
+    ParameterError
+        If the lengths differ, or a default breaks its rule.
+    """
+    names, defaults = list(names), list(defaults)
+    if len(names) != len(defaults) or (rules is not None and len(rules) != len(names)):
+        raise ParameterError(f"{title}: {len(names)} parameter names, {len(defaults)} defaults"
+                             + ("" if rules is None else f" and {len(rules)} rules"))
+    known = {}
+    for spec in specs:
+        known.setdefault(spec.name, spec)
+    out = []
+    for i, (name, value) in enumerate(zip(names, defaults)):
+        spec = known.get(name)
+        rule = rules[i] if rules is not None else (spec.rule if spec else "finite")
+        if rule not in RULES:
+            raise ParameterError(f"{title}: unknown rule {rule!r} for parameter {name!r} (known: {', '.join(RULES)})")
+        out.append(ParameterSpec(name, float(value), spec.unit if spec else "", rule,
+                                 spec.description if spec else ""))
+    return Catalogue(title, out)
 
 
 def _spec(name, value, unit, rule, description):
