@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
 
@@ -39,7 +40,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    """Run the command line; returns the exit status (2 for bad input, no traceback)."""
+    """Run the command line; returns the exit status.
+
+    0 on success; 2 for input that is refused (a usage error, or any
+    :class:`~modelgen.errors.ModelgenError`: one line on stderr, no
+    traceback, nothing on stdout from a command that refuses before it
+    prints); 130 when interrupted. A closed pipe on stdout ends quietly.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
@@ -47,5 +54,19 @@ def main(argv=None) -> int:
     except ModelgenError as exc:
         print(f"modelgen {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print(f"modelgen {args.command}: interrupted", file=sys.stderr)
+        return 130
     except BrokenPipeError:
+        _silence_stdout()
         return 0
+
+
+def _silence_stdout():
+    """After the reader closed the pipe, point stdout at /dev/null so that the flush at exit cannot complain."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):
+        pass

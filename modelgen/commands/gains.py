@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import ParameterError
 from ..linear.control import design
 from ..thesis.gaincompare import KE_TOLERANCE, compare_gains
-from ._common import add_format_argument, add_params_argument, emit_json, load_params
+from ._common import add_format_argument, add_params_argument, emit_json, load_params, require_finite
 
 __all__ = ["NAME", "HELP", "add_arguments", "run"]
 
@@ -22,7 +23,15 @@ def add_arguments(parser):
 def run(args) -> int:
     params = load_params(args)
     d = design(params)
-    cmp = compare_gains(d)
+    require_finite("gains", {"K_r": d.K_r, "K_r_14": d.K_r_14, "K_e": d.K_e}, params)
+    try:
+        # a division by zero or an overflow in the comparison is refused here, before LAPACK is handed a NaN
+        with np.errstate(divide="raise", invalid="raise", over="raise"):
+            cmp = compare_gains(d)
+    except (FloatingPointError, np.linalg.LinAlgError) as exc:
+        changed = ", ".join(f"{k} = {v:g}" for k, v in params.changed().items()) or "the defaults"
+        raise ParameterError(f"the comparison of the gains with Appendix B is not defined with {changed} "
+                             f"({exc}); choose values nearer the defaults") from None
     if args.format == "json":
         emit_json({"K_r": cmp["K_r"]["computed"].tolist(), "K_r_14": cmp["K_r_14"]["computed"].tolist(),
                    "K_e": cmp["K_e"]["computed"].tolist(),

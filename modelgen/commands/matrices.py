@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..symbolic.vehicle7dof import MEASUREMENTS, vehicle7dof
-from ._common import add_format_argument, add_params_argument, emit_json, load_params
+from ._common import add_format_argument, add_params_argument, emit_json, load_params, require_finite
 
 __all__ = ["NAME", "HELP", "add_arguments", "run"]
 
@@ -31,13 +31,19 @@ def numeric_matrices(params) -> dict:
     return out
 
 
+def _values(params) -> dict:
+    return {name: m.numeric(params) for name, m in vehicle7dof().matrices().items()}
+
+
 def run(args) -> int:
     params = load_params(args)
+    values = _values(params)
+    require_finite("matrices", values, params, evaluate=_values)
     if args.format == "json":
         emit_json(numeric_matrices(params))
         return 0
     for name, matrix in vehicle7dof().matrices().items():
-        print(format_matrix(name, matrix.numeric(params), matrix.rows, matrix.cols))
+        print(format_matrix(name, values[name], matrix.rows, matrix.cols))
         print()
     return 0
 

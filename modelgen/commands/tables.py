@@ -8,7 +8,7 @@ from ..thesis.roadfit import FITTED
 from ..thesis.study import CHAPTER6_TABLES, STUDY_TABLES, chapter7, response_reductions, table_records
 from ..thesis.vehicles import (ACTIVE_DAMPER_FEEDBACK, ALL_VEHICLES, GAIN_SOURCES, LINEAR_VEHICLES, SEMIACTIVE_DT,
                         check_gain_source, parse_vehicles)
-from ._common import add_format_argument, add_params_argument, emit_json, load_params
+from ._common import add_format_argument, add_params_argument, emit_json, load_params, require_finite
 
 __all__ = ["NAME", "HELP", "add_arguments", "run"]
 
@@ -42,6 +42,7 @@ def run(args) -> int:
     records = table_records(numbers, args.gains, params)
     actives = [v for v in numbers if v != 1]
     ch7 = chapter7(args.gains, params, actives) if actives else {}
+    require_finite("tables", {"records": [r.as_dict() for r in records], "chapter 7": ch7}, params)
     if args.format == "json":
         out = [r.as_dict() for r in records]
         for v, c in ch7.items():
