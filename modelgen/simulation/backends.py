@@ -62,6 +62,8 @@ class Backend:
                 extra = sorted(set(names) - set(self.parameter_names))
                 raise ParameterError(f"`params` is a ParameterSet of {params.catalogue.title!r}, not of model "
                                      f"{self.name!r} (missing {missing}, unknown {extra})")
+            if catalogue is not None and params.catalogue is not catalogue:
+                params = ParameterSet(catalogue, dict(params))      # this model's rules, not the set's own
             return finite_array("params", [params[n] for n in self.parameter_names], (self.n_p,))
         if isinstance(params, dict):
             unknown = sorted(set(params) - set(self.parameter_names))
@@ -132,6 +134,32 @@ class Backend:
 
 # The compiled backend ----------------------------------------------------------
 
+def compiled_catalogue(meta: dict):
+    """The :class:`~modelgen.parameters.Catalogue` of a compiled model from its metadata, so that its parameters
+    meet the same rules on the compiled path as on the numpy one.
+
+    A ``"rules"`` list in the metadata (one rule per parameter) is used as it
+    is. Without one, a registered model (:data:`~modelgen.symbolic.registry.MODELS`)
+    takes each parameter's rule from the specs its catalogue is made of
+    (Appendix A and the extras of the semi-active and hydraulic variants),
+    without building its sympy form; any other model's parameters are only
+    required to be finite and within the bounds of :mod:`modelgen.parameters`.
+    The defaults are the metadata's, which the generated code was built with.
+    """
+    from ..parameters import catalogue_from_names
+
+    names, defaults, rules = meta["parameters"], meta["defaults"], meta.get("rules")
+    specs = ()
+    if rules is None:
+        from ..symbolic.registry import MODELS
+        if meta["name"] in MODELS:
+            from ..parameters import APPENDIX_A
+            from ..symbolic.hydraulics import HYDRAULIC_SPECS
+            from ..symbolic.semiactive import AD_PARALLEL, AD_PASSIVE_TARGET, C_LOW
+            specs = (*APPENDIX_A.values(), C_LOW, AD_PARALLEL, AD_PASSIVE_TARGET, *HYDRAULIC_SPECS)
+    return catalogue_from_names(f"{meta['name']} (compiled)", names, defaults, specs, rules)
+
+
 def _nonempty(a):
     """C needs a valid pointer even for an empty array."""
     return a if a.size else np.zeros(1, dtype=a.dtype)
@@ -149,6 +177,12 @@ class CompiledModel(Backend):
         self._lib = extension.lib
         self._f = {k: getattr(self._lib, f"{self.name}_{k}")
                    for k in ("rhs", "jacobian", "outputs", "simulate", "system_rhs", "road")}
+
+    @cached_property
+    def catalogue(self):
+        """The model's parameter rules, without its sympy form: the metadata's ``rules`` where the generated
+        ``meta.json`` carries them, else the catalogues of the registered models (see :func:`compiled_catalogue`)."""
+        return compiled_catalogue(self.meta)
 
     def _ptr(self, arr, kind="double"):
         return self._ffi.from_buffer(f"{kind}[]", _nonempty(arr), require_writable=False)
