@@ -9,7 +9,7 @@ import numpy as np
 
 from .errors import ParameterError, ShapeError
 
-__all__ = ["check_shape", "finite_float", "finite_array", "positive_int"]
+__all__ = ["check_shape", "finite_float", "finite_array", "positive_int", "MAX_INT"]
 
 
 def check_shape(name: str, array, shape) -> np.ndarray:
@@ -57,10 +57,16 @@ def finite_array(name: str, value, shape) -> np.ndarray:
     return np.array(arr, dtype=np.float64, order="C")
 
 
+#: The largest count any option may be: the generated C holds counts in ``int64_t``.
+MAX_INT = 2 ** 63 - 1
+
+
 def positive_int(name: str, value, *, maximum: int | None = None) -> int:
-    """``value`` as a positive ``int`` (at most ``maximum``), or a :class:`ParameterError` naming ``name``."""
+    """``value`` as a positive ``int`` (at most ``maximum``, and never above :data:`MAX_INT`), or a
+    :class:`ParameterError` naming ``name``."""
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
         raise ParameterError(f"`{name}` must be a positive integer (got {value!r})")
-    if maximum is not None and value > maximum:
-        raise ParameterError(f"`{name}` must be at most {maximum} (got {value!r})")
+    limit = MAX_INT if maximum is None else min(maximum, MAX_INT)
+    if value > limit:
+        raise ParameterError(f"`{name}` must be at most {limit} (got {value!r})")
     return int(value)

@@ -243,7 +243,8 @@ def prepare(model, method, road, t_end, *, dt=None, controller=None, params=None
                       y0=_frozen(np.concatenate([x0, xc0])), t_end=t_end, dt=dt_value, n_steps=n_steps,
                       out_names=names, out_index=index, options=opts)
     row = 8 * (1 + problem.y0.size + model.n_u + index.size)
-    if method.fixed_steps and problem.n_records * row > MAX_RECORD_BYTES:
+    # a method without fixed steps that is given `dt` records at its multiples: the same estimate holds
+    if (method.fixed_steps or dt is not None) and problem.n_records * row > MAX_RECORD_BYTES:
         raise ParameterError(f"recording {problem.n_records} rows of {row} bytes is more than "
                              f"{MAX_RECORD_BYTES / 1024 ** 3:g} GiB; raise `record_every` or record fewer `outputs`")
     return problem

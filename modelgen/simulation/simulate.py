@@ -17,6 +17,7 @@ from .linear import Linear, LinearModel
 from .methods import AdaptiveKuttaMerson, FixedStep
 from .problem import Problem, prepare
 from ..results import SimulationResult
+from ..validation import positive_int
 
 __all__ = ["METHODS", "simulate", "simulate_batch", "summary"]
 
@@ -163,8 +164,8 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
     """
     m = _method(method)
     b = LinearModel(model) if isinstance(model, LinearSystem) else as_backend(model, backend, m.default_backend)
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise ParameterError(f"`workers` must be a positive integer (got {workers!r})")
+    if workers is not None:
+        workers = positive_int("workers", workers)
     is_params = lambda v: (v is None or isinstance(v, (ParameterSet, dict))
                            or (isinstance(v, np.ndarray) and v.ndim == 1))
     if isinstance(params, np.ndarray) and params.ndim == 2:
