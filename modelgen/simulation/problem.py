@@ -230,7 +230,13 @@ def prepare(model, method, road, t_end, *, dt=None, controller=None, params=None
     else:
         if isinstance(outputs, str):
             raise ParameterError("`outputs` must be a sequence of output names, not one string")
-        names = tuple(outputs)
+        try:
+            names = tuple(outputs)
+        except TypeError:
+            raise ParameterError(f"`outputs` must be a sequence of output names (got {type(outputs).__name__})") from None
+        odd = [n for n in names if not isinstance(n, str)]
+        if odd:
+            raise ParameterError(f"`outputs` must be output names (str); got {odd[0]!r} ({type(odd[0]).__name__})")
         unknown = [n for n in names if n not in model.output_names and not method.output_known(model, n)]
         if unknown:
             raise ParameterError(f"unknown outputs {unknown} of model {model.name!r} "
