@@ -13,10 +13,22 @@ NAME = "crosscheck"
 HELP = "compare the derived matrices with the thesis's printed ones and explain every difference"
 
 
+def _seed(text):
+    """A seed numpy takes: an integer from 0 to 2**63 - 1 (a negative one is a usage error, not a traceback)."""
+    import argparse
+    try:
+        n = int(text)
+    except ValueError:
+        n = -1
+    if not 0 <= n < 2 ** 63:
+        raise argparse.ArgumentTypeError(f"must be an integer from 0 to 2**63 - 1 (got {text!r})")
+    return n
+
+
 def add_arguments(parser):
     parser.add_argument("--format", choices=("text", "json"), default="text",
                         help="text table (default) or a JSON list of records")
-    parser.add_argument("--seed", type=int, default=0, help="seed of the random parameter sets (default 0)")
+    parser.add_argument("--seed", type=_seed, default=0, help="seed of the random parameter sets (default 0)")
 
 
 def run(args) -> int:
