@@ -111,3 +111,11 @@ def test_interrupt_and_closed_pipe_end_without_traceback(monkeypatch, capsys):
     proc = subprocess.run(f"{sys.executable} -m modelgen matrices | head -c 10", shell=True, capture_output=True,
                           text=True, timeout=120)
     assert proc.stdout == "A_tilde (1" and proc.stderr == ""
+
+
+@pytest.mark.parametrize("seed", ["-1", str(2 ** 63), "x"])
+def test_crosscheck_seed_out_of_range_is_a_usage_error(seed, capsys):
+    with pytest.raises(SystemExit) as info:
+        main(["crosscheck", "--seed", seed])
+    assert info.value.code == 2
+    assert "argument --seed: must be an integer from 0 to 2**63 - 1" in capsys.readouterr().err

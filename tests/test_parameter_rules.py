@@ -111,3 +111,11 @@ def test_workers_and_the_output_grid_of_an_implicit_run(cm):
     # dt is the output interval of an implicit method: the same memory estimate as a fixed-step run
     with pytest.raises(ParameterError, match="recording 10000000000001 rows"):
         simulate(cm, BUMP, 1e4, dt=1e-9, method="radau")
+
+
+def test_outputs_must_be_names_on_every_method():
+    from modelgen.simulation import numpy_model
+    nm = numpy_model("vehicle7dof")
+    for outputs, match in (([1, 2], "got 1 \\(int\\)"), (5, "got int"), ("z", "not one string")):
+        with pytest.raises(ParameterError, match=match):
+            simulate(nm, BUMP, 0.01, dt=0.002, method="linear", outputs=outputs)
