@@ -119,3 +119,10 @@ def test_outputs_must_be_names_on_every_method():
     for outputs, match in (([1, 2], "got 1 \\(int\\)"), (5, "got int"), ("z", "not one string")):
         with pytest.raises(ParameterError, match=match):
             simulate(nm, BUMP, 0.01, dt=0.002, method="linear", outputs=outputs)
+
+
+@needs_compiler
+@pytest.mark.parametrize("atol", ["", "x", [1e-9, "a"], 1j, [[1e-9]], -1e-9])
+def test_implicit_atol_that_is_not_positive_numbers_is_refused(cm, atol):
+    with pytest.raises(ParameterError, match="`atol` must be a positive number or a 1-D array of them"):
+        simulate(cm, BUMP, 0.01, dt=0.002, method="radau", atol=atol)

@@ -45,7 +45,10 @@ def _rtol(name, value):
 def _atol(name, value):
     if value is None:
         return None
-    arr = np.asarray(value, dtype=float)
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        arr = np.full(2, np.nan)        # not numbers: refused below with the one wording
     if arr.ndim > 1 or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
         raise ParameterError(f"`{name}` must be a positive number or a 1-D array of them")
     return arr if arr.ndim else float(arr)
