@@ -233,7 +233,13 @@ def prepare(model, method, road, t_end, *, dt=None, controller=None, params=None
     else:
         if isinstance(outputs, str):
             raise ParameterError("`outputs` must be a sequence of output names, not one string")
-        names = tuple(outputs)
+        try:
+            names = tuple(outputs)
+        except TypeError:
+            raise ParameterError(f"`outputs` must be a sequence of output names (got {type(outputs).__name__})") from None
+        odd = [n for n in names if not isinstance(n, str)]
+        if odd:
+            raise ParameterError(f"`outputs` must be output names (str); got {odd[0]!r} ({type(odd[0]).__name__})")
         unknown = [n for n in names if n not in model.output_names and not method.output_known(model, n)]
         if unknown:
             raise ParameterError(f"unknown outputs {unknown} of model {model.name!r} "
@@ -249,7 +255,8 @@ def prepare(model, method, road, t_end, *, dt=None, controller=None, params=None
                       y0=_frozen(y0), t_end=t_end, dt=dt_value, n_steps=n_steps,
                       out_names=names, out_index=index, options=opts)
     row = 8 * (1 + problem.y0.size + model.n_u + index.size)
-    if method.fixed_steps and problem.n_records * row > MAX_RECORD_BYTES:
+    # a method without fixed steps that is given `dt` records at its multiples: the same estimate holds
+    if (method.fixed_steps or dt is not None) and problem.n_records * row > MAX_RECORD_BYTES:
         raise ParameterError(f"recording {problem.n_records} rows of {row} bytes is more than "
                              f"{MAX_RECORD_BYTES / 1024 ** 3:g} GiB; raise `record_every` or record fewer `outputs`")
     return problem
