@@ -91,7 +91,7 @@ def _boom(ctx):
 
 def test_a_failed_stage_leaves_the_previous_report_alone(tmp_path):
     out = tmp_path / "report"
-    index = report.build_report(out, stages=[("cross-check", sections.stage_crosscheck)], progress=False)
+    index = report.build_report(out, stages=[("cross-check", sections.stage_crosscheck)], progress=False).index
     before = index.read_text()
     with pytest.raises(RuntimeError, match="on purpose"):
         report.build_report(out, stages=[("cross-check", sections.stage_crosscheck), ("boom", _boom)], progress=False)

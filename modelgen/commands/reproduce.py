@@ -11,13 +11,15 @@ HELP = "run the whole study and write the reproduction report (HTML with PNG fig
 
 
 def add_arguments(parser):
-    parser.add_argument("--out", default="report", metavar="DIR", help="folder of the report (default: report)")
+    parser.add_argument("--out", default="report", metavar="DIR",
+                        help="folder of the report (default: report); it must be new, empty or an unchanged report "
+                             "written by this command: a folder holding anything else is never replaced")
     parser.add_argument("--gains", default=None, metavar="SOURCE",
                         help="thesis or computed (default: the source that reproduces the tables better)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def run(args) -> int:
-    path = build_report(args.out, gains=args.gains, progress=not args.no_progress)
-    print(f"report: {path}")
+    summary = build_report(args.out, gains=args.gains, progress=not args.no_progress)
+    print(f"report: {summary.index}")
     return 0

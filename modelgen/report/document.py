@@ -8,95 +8,130 @@ report atomically.
 
 from __future__ import annotations
 
-import os
 import shutil
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from importlib.metadata import version
 from pathlib import Path
 
 from ..errors import ParameterError
 from ..thesis.vehicles import check_gain_source
+from .folder import MARKER, check_output_folder, filesystem_error, replace, write_manifest
 from .page import Section, render_page
 from .sections import STAGES, Context
 
-__all__ = ["Section", "build_report", "STAGES", "MARKER"]
-
-#: The file that marks a folder as a modelgen report (so that --out never replaces anything else).
-MARKER = ".modelgen-report"
+__all__ = ["Section", "build_report", "ReportSummary", "STAGES", "MARKER"]
 
 
-def _check_output_folder(out: Path) -> Path:
-    out = Path(out).resolve()
-    if out.exists() and not out.is_dir():
-        raise ParameterError(f"--out {out} exists and is not a folder")
-    if out.exists() and any(out.iterdir()) and not (out / MARKER).exists():
-        raise ParameterError(f"--out {out} exists and is not a modelgen report: refusing to replace it")
-    parent = out.parent
-    if not parent.is_dir():
-        raise ParameterError(f"--out {out}: its parent folder {parent} does not exist")
-    if not os.access(parent, os.W_OK):
-        raise ParameterError(f"--out {out}: cannot write in {parent}")
-    return out
+@dataclass(frozen=True)
+class ReportSummary:
+    """What :func:`build_report` wrote: the page, every file with its sha256, the time of each stage.
+
+    ``replaced`` is the number of files of the previous report at ``folder``
+    that were checked against its manifest and replaced (0 for an empty
+    folder), None if ``folder`` did not exist.
+    """
+
+    folder: Path
+    files: dict
+    stages: tuple
+    gains: str | None
+    replaced: int | None
+
+    @property
+    def index(self) -> Path:
+        """The HTML page."""
+        return self.folder / "index.html"
+
+    @property
+    def markdown(self) -> Path:
+        """The Markdown copy."""
+        return self.folder / "report.md"
+
+    def as_dict(self) -> dict:
+        """The summary as JSON-ready data (``reproduce --format json``)."""
+        return {"index": str(self.index), "markdown": str(self.markdown), "folder": str(self.folder),
+                "manifest": str(self.folder / MARKER), "gains": self.gains,
+                "stages": [{"name": n, "seconds": s} for n, s in self.stages],
+                "seconds": sum(s for _, s in self.stages),
+                "files": [{"path": p, **e} for p, e in sorted(self.files.items())],
+                "checks": {"out_was": "absent" if self.replaced is None else "empty" if not self.replaced
+                           else "a report", "previous_files_verified": self.replaced or 0}}
 
 
-def build_report(out, *, gains: str | None = None, stages=None, progress: bool = True) -> Path:
-    """Run the whole study and write the report into ``out``; returns the path of ``index.html``.
+def build_report(out, *, gains: str | None = None, stages=None, progress: bool = True) -> ReportSummary:
+    """Run the whole study and write the report into ``out``; returns what was written.
 
     The report is built in a temporary folder beside ``out`` and moved into
-    place only when every stage has succeeded, so a failed run leaves no
-    half-written report (and an earlier report stays as it was).
+    place only when every stage has succeeded, so a failed or interrupted run
+    leaves no half-written report (and an earlier report stays as it was).
+    ``out`` must not exist, or be empty, or be a report this function wrote
+    and nobody changed: the rules are those of :mod:`modelgen.report.folder`,
+    checked at the start and again when the report replaces ``out``.
 
     Raises
     ------
     ParameterError
-        If ``out`` cannot be written or is a folder that is not a modelgen report.
+        If ``out`` is refused, at the start or at the end (then the new
+        report is kept beside it, and the message says where), or cannot be
+        written (the message is the file system's reason, on one line).
     """
-    out = _check_output_folder(out)
+    out = check_output_folder(out)
     if gains is not None:
         check_gain_source(gains)
     stages = STAGES if stages is None else stages
-    work = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
-    work.chmod(0o755)  # mkdtemp makes it private; a report is for reading
     try:
-        (work / "figures").mkdir()
+        work = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+        work.chmod(0o755)  # mkdtemp makes it private; a report is for reading
+    except OSError as exc:
+        raise ParameterError(f"--out {out}: cannot create a folder in {out.parent}: {exc.strerror or exc}") from None
+    try:
         ctx = Context(work / "figures", gains)
         sections, timings = [], []
-        bar = _progress(stages, progress)
-        for name, func in bar:
-            if hasattr(bar, "set_description"):
-                bar.set_description(name)
-            start = time.perf_counter()
-            sections += func(ctx)
-            timings.append((name, time.perf_counter() - start))
-        _write(work, sections, timings)
-        (work / MARKER).write_text("modelgen reproduction report\n")
-        _replace(work, out)
+        try:
+            ctx.figures_dir.mkdir()
+            bar = _progress(stages, progress)
+            for name, func in bar:
+                if hasattr(bar, "set_description"):
+                    bar.set_description(name)
+                start = time.perf_counter()
+                sections += func(ctx)
+                timings.append((name, time.perf_counter() - start))
+            _write(work, sections, timings)
+            files = write_manifest(work)
+            replaced = replace(work, out)
+        except OSError as exc:
+            if not _within(exc, work, out):
+                raise
+            raise filesystem_error(out, exc) from None
     except BaseException:
-        shutil.rmtree(work, ignore_errors=True)
+        shutil.rmtree(work, ignore_errors=True)    # gone already if it was moved into place or kept
         raise
-    return out / "index.html"
+    return ReportSummary(out, files, tuple(timings), ctx.gains, replaced)
+
+
+def _within(exc: OSError, work: Path, out: Path) -> bool:
+    """Whether ``exc`` is about the report's own folders (not, say, the build cache)."""
+    for name in (exc.filename, exc.filename2):
+        if isinstance(name, (str, Path)):
+            path = Path(name).absolute()
+            if path == out or out in path.parents or work in path.parents or path == work:
+                return True
+            if path.parent == out.parent and path.name.startswith((f".{out.name}.", f"{out.name}.")):
+                return True
+    return False
 
 
 def _progress(stages, enabled):
-    if not enabled:
+    """The stages, wrapped in a progress bar on stderr if ``enabled`` and stderr is a terminal."""
+    stream = sys.stderr
+    if not enabled or stream is None or not stream.isatty():
         return stages
-    try:
-        from tqdm import tqdm
-    except ImportError:  # pragma: no cover - tqdm is a dependency
-        return stages
-    return tqdm(stages, unit="stage", file=sys.stderr, leave=True)
+    from tqdm import tqdm
 
-
-def _replace(work: Path, out: Path):
-    old = None
-    if out.exists():
-        old = out.parent / f".{out.name}.old-{os.getpid()}"
-        out.rename(old)
-    work.rename(out)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+    return tqdm(stages, unit="stage", file=stream, leave=True)
 
 
 def _write(folder: Path, sections, timings):
