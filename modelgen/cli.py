@@ -32,11 +32,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="python -m modelgen",
                      description="Symbolic-to-numeric vehicle ride models: the 1988 active-suspension thesis, reproduced.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    sub.required = True
     for module in _command_modules():
         p = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP)
         module.add_arguments(p)
-        p.set_defaults(_run=module.run)
+        p.set_defaults(_run=module.run, _parser=p)
     return parser
 
 
@@ -51,7 +50,12 @@ def _terminate(signum, frame):
 def main(argv=None) -> int:
     """Run the command line; returns the exit status (2 for bad input, no traceback; 130 on Ctrl-C, 143 on SIGTERM)."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:                       # said by the command's parser, so that its name is in the message
+        getattr(args, "_parser", parser).error(f"unrecognized arguments: {' '.join(extra)}")
+    if args.command is None:
+        parser.print_help(sys.stderr)
+        return 2
     in_main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _terminate) if in_main else None
     try:

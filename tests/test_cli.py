@@ -1,12 +1,22 @@
-"""The command line: matrices as text and JSON, usage errors."""
+"""The command line: every command's JSON and 100-column text, one error prefix, the usage, wide tables."""
 
+import argparse
+import io
 import json
+import re
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
+import pytest
 
+from modelgen import cli
+from modelgen.commands._common import format_table
+from modelgen.errors import ShapeError
+from modelgen.report import document, sections
 from modelgen.symbolic.vehicle7dof import vehicle7dof
+from modelgen.thesis.vehicles import GAIN_SOURCES
 
 
 def run(*args):
@@ -43,3 +53,142 @@ def test_usage_errors_exit_2_without_traceback():
         proc = run(*args)
         assert proc.returncode == 2, args
         assert "Traceback" not in proc.stderr
+
+
+# Every command, found as cli.py finds them: a new command is covered without editing this file (if it needs
+# arguments to run quickly, give them here).
+COMMANDS = [m.NAME for m in cli._command_modules()]
+FAST_ARGS = {"build": ["--output", "{tmp}/generated"], "reproduce": ["--out", "{tmp}/report"],
+             "sweep": ["tau", "--points", "2"], "tables": ["--vehicles", "1"]}
+#: Slow even with FAST_ARGS (derive or simulate for more than a few seconds on a busy 2-core machine).
+SLOW = {"crosscheck", "gains", "matrices", "sweep", "tables", "build", "reproduce"}
+QUICK_STAGES = [("build", sections.stage_build), ("cross-check", sections.stage_crosscheck)]
+
+
+def _params(*marks_for):
+    return [pytest.param(name, marks=[m for names, m in marks_for if name in names]) for name in COMMANDS]
+
+
+def _main(name, tmp_path, capsys, monkeypatch, *extra):
+    """``python -m modelgen <name> <fast arguments> <extra>`` in this process: (status, stdout, stderr)."""
+    monkeypatch.setattr(document, "STAGES", QUICK_STAGES)     # reproduce: the real command, two stages
+    args = [a.format(tmp=tmp_path) for a in FAST_ARGS.get(name, [])]
+    status = cli.main([name, *args, *extra])
+    out, err = capsys.readouterr()
+    return status, out, err
+
+
+def test_every_command_is_listed():
+    assert {"build", "crosscheck", "gains", "matrices", "reproduce", "sweep", "tables"} <= set(COMMANDS)
+
+
+@pytest.mark.parametrize("name", _params((SLOW, pytest.mark.slow)))
+def test_every_command_prints_json(name, tmp_path, capsys, monkeypatch):
+    status, out, err = _main(name, tmp_path, capsys, monkeypatch, "--format", "json")
+    assert status == 0, err
+    data = json.loads(out)
+    assert data
+    if name == "build":
+        assert data["written"] and all(Path(p).is_file() for p in data["written"])
+        assert set(data["compiled"]) == set(data["models"]) and data["seconds"]["generate"] > 0
+    if name == "reproduce":
+        assert data["index"] == str(tmp_path / "report" / "index.html")
+        assert [s["name"] for s in data["stages"]] == ["build", "cross-check"]
+        assert {f["path"] for f in data["files"]} >= {"index.html", "report.md"}
+
+
+def _measured(line):
+    """The width of ``line``, an absolute file path counted as six columns (a path is as long as it is)."""
+    return len(re.sub(r"(^|(?<=[\s(]))/[^\s()]*/[^\s()]*", "<path>", line))
+
+
+@pytest.mark.parametrize("name", _params((SLOW, pytest.mark.slow), ({"sweep"}, pytest.mark.xfail(
+    strict=True, reason="commands/sweep.py (the Dask helper's) prints a 130-column line"))))
+def test_the_text_of_every_command_fits_100_columns(name, tmp_path, capsys, monkeypatch):
+    status, out, err = _main(name, tmp_path, capsys, monkeypatch)
+    assert status == 0, err
+    assert out.strip()
+    wide = [line for line in out.splitlines() if _measured(line) > 100]
+    assert not wide, "\n".join(wide[:5])
+
+
+def test_wide_tables_wrap_in_column_blocks_with_the_labels_repeated():
+    header = ["", *(f"c{j}" for j in range(12))]
+    rows = [[f"row{i}", *(f"{-1234.5678 * (i + j):.3f}" for j in range(12))] for i in range(3)]
+    text = format_table(header, rows, width=60)
+    blocks = text.split("\n\n")
+    assert len(blocks) > 1 and all(max(map(len, b.splitlines())) <= 60 for b in blocks)
+    for b in blocks:
+        assert [line.split()[0] for line in b.splitlines()[1:]] == ["row0", "row1", "row2"]
+    cells = [c for b in blocks for line in b.splitlines()[1:] for c in line.split()[1:]]
+    assert sorted(cells) == sorted(c for r in rows for c in r[1:])                  # every cell, once
+    assert "  -14814.814" in text                                       # right-aligned, two spaces apart
+
+
+def test_groups_are_never_split_and_keep_their_heading():
+    header = ["", *["computed", "printed", "rel"] * 4]
+    rows = [["z2d", *["-334.202", "22.884", "-1560.4%"] * 4]]
+    text = format_table(header, rows, width=70, group=3, group_names=["F_1", "F_2", "F_3", "F_4"])
+    for block in text.split("\n\n"):
+        names, head, row = block.splitlines()
+        assert head.split().count("computed") == head.split().count("rel") == len(names.split())
+        assert "22.884  -1560.4%" in row
+
+
+def test_format_table_refuses_ragged_rows():
+    with pytest.raises(ShapeError, match="2 cells where the header has 3"):
+        format_table(["", "a", "b"], [["x", "1"]])
+
+
+def test_one_error_prefix_for_usage_and_modelgen_errors(capsys):
+    for name in COMMANDS:
+        with pytest.raises(SystemExit) as exc:
+            cli.main([name, "--no-such-option"])
+        assert exc.value.code == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"python -m modelgen {name}: error: ") and len(err.splitlines()) == 1, err
+    assert cli.main(["tables", "--vehicles", "99"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("python -m modelgen tables: error: ") and len(err.splitlines()) == 1, err
+
+
+def test_gains_shows_its_choices_everywhere():
+    parser = cli.build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    having = []
+    for name, p in sub.choices.items():
+        for action in p._actions:
+            if "--gains" in action.option_strings:
+                having.append(name)
+                assert set(action.choices) == set(GAIN_SOURCES), name
+                assert re.search(r"--gains \{(computed,thesis|thesis,computed)\}", p.format_help()), name
+    assert {"reproduce", "sweep", "tables"} <= set(having)
+
+
+def test_no_command_prints_the_usage_and_exits_2():
+    proc = run()
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr.startswith("usage: python -m modelgen")
+    for name in COMMANDS:
+        assert f"    {name}" in proc.stderr, name
+
+
+def test_progress_bars_only_on_a_terminal(monkeypatch):
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+    stages = [("a", None)]
+    monkeypatch.setattr(sys, "stderr", io.StringIO())
+    assert document._progress(stages, True) is stages
+    monkeypatch.setattr(sys, "stderr", Terminal())
+    assert document._progress(stages, False) is stages
+    bar = document._progress(stages, True)
+    assert bar is not stages and list(bar) == stages
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="commands/sweep.py (the Dask helper's) asks for its bar whatever stderr is")
+def test_sweep_draws_no_progress_bar_into_a_log(tmp_path, capsys, monkeypatch):
+    status, out, err = _main("sweep", tmp_path, capsys, monkeypatch)
+    assert status == 0, err
+    assert "\r" not in err and "run/s" not in err

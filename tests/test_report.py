@@ -1,5 +1,7 @@
 """The reproduction report: complete, atomic, refusing bad output folders, and it opens in a real browser."""
 
+import hashlib
+import json
 import os
 import re
 import shutil
@@ -24,17 +26,27 @@ def find_browser():
 
 @pytest.fixture(scope="module")
 def built(tmp_path_factory):
+    # The progress bar is left on: stderr is a pipe here, so there must be none (no carriage returns in logs).
     out = tmp_path_factory.mktemp("rep") / "report"
-    proc = subprocess.run([sys.executable, "-m", "modelgen", "reproduce", "--out", str(out), "--no-progress"],
-                          capture_output=True, text=True, timeout=600)
+    proc = subprocess.run([sys.executable, "-m", "modelgen", "reproduce", "--out", str(out), "--format", "json"],
+                          capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stderr
     return out, proc
 
 
-def test_reproduce_ends_with_the_report_path(built):
+def test_reproduce_json_names_the_report_every_file_and_stage(built):
     out, proc = built
-    assert proc.stdout.strip().splitlines()[-1] == f"report: {out / 'index.html'}"
+    data = json.loads(proc.stdout)
+    assert data["index"] == str(out / "index.html") and data["markdown"] == str(out / "report.md")
     assert (out / "index.html").is_file() and (out / "report.md").is_file() and (out / report.MARKER).is_file()
+    assert [s["name"] for s in data["stages"]] == [name for name, _ in sections.STAGES]
+    assert all(s["seconds"] > 0 for s in data["stages"])
+    assert data["gains"] in ("thesis", "computed") and data["checks"]["out_was"] == "absent"
+    listed = {f["path"]: f["sha256"] for f in data["files"]}
+    on_disk = {p.relative_to(out).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+               for p in out.rglob("*") if p.is_file() and p.name != report.MARKER}
+    assert listed == on_disk and len(listed) > 30
+    assert "\r" not in proc.stderr and "stage/s" not in proc.stderr
 
 
 def test_report_has_every_part(built):
@@ -126,7 +138,7 @@ def test_refuses_outputs_that_cannot_be_written(tmp_path):
 def test_cli_bad_gains_and_folder(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "modelgen", "reproduce", "--out", str(tmp_path / "r"),
                            "--gains", "guessed"], capture_output=True, text=True)
-    assert proc.returncode == 2 and "unknown gain source 'guessed'" in proc.stderr
+    assert proc.returncode == 2 and "invalid choice: 'guessed' (choose from 'computed', 'thesis')" in proc.stderr
     assert "Traceback" not in proc.stderr
     assert not (tmp_path / "r").exists()
 

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import sys
+import time
 from pathlib import Path
 
 from ..codegen import build as _build
 from ..errors import BuildError
+from ._common import add_format_argument, emit_json
 
 __all__ = ["NAME", "HELP", "add_arguments", "run"]
 
@@ -28,26 +30,43 @@ def add_arguments(parser):
                              "in a source checkout, else $XDG_CACHE_HOME/modelgen or ~/.cache/modelgen)")
     parser.add_argument("--no-compile", action="store_true", help="only generate the sources")
     parser.add_argument("--verbose", action="store_true", help="print the compiler command")
+    add_format_argument(parser)
 
 
 def run(args) -> int:
     models = args.model or list(_build.MODELS)
     output = Path(args.output) if args.output else _build.GENERATED
+    # --format json: what was written, checked and compiled, and how long each step took, printed at the end
+    record = {"models": models, "output": str(output.resolve()), "check": None, "written": [], "unchanged": [],
+              "compiled": {}, "seconds": {}}
+    say = print if args.format == "text" else (lambda *a, **k: None)
+    start = time.perf_counter()
     if args.check:
         diff = _build.check(models, output)
+        record["check"] = {"up_to_date": not diff, "diff": diff}
+        record["seconds"]["check"] = time.perf_counter() - start
+        if args.format == "json":
+            emit_json(record)
         if diff:
-            sys.stdout.write(diff)
+            if args.format == "text":
+                sys.stdout.write(diff)
             raise BuildError(f"{output} is out of date with the models and templates "
-                             f"(diff above); run `python -m modelgen build` to update it")
-        print(f"{output}: up to date ({', '.join(models)})")
+                             f"({'diff above' if args.format == 'text' else 'the diff is in the JSON'}); "
+                             f"run `python -m modelgen build` to update it")
+        say(f"{output}: up to date ({', '.join(models)})")
         return 0
     # generate() gets None for the default, so that an installed package refuses to write into itself
     for path, changed in _build.generate(models, args.output, cache_dir=args.cache_dir).items():
+        record["written" if changed else "unchanged"].append(str(path))
         if changed:
-            print(f"wrote {path}")
-    if args.no_compile:
-        return 0
-    for name in models:
+            say(f"wrote {path}")
+    record["seconds"]["generate"] = time.perf_counter() - start
+    for name in [] if args.no_compile else models:
+        start = time.perf_counter()
         folder, module, compiled = _build.compile_model(name, output, args.cache_dir, verbose=args.verbose)
-        print(f"{name}: {'compiled' if compiled else 'up to date'} ({folder})")
+        record["compiled"][name] = {"cache": str(folder), "module": module, "compiled": compiled,
+                                    "seconds": time.perf_counter() - start}
+        say(f"{name}: {'compiled' if compiled else 'up to date'} ({folder})")
+    if args.format == "json":
+        emit_json(record)
     return 0

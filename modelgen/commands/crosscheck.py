@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import textwrap
-
 from ..thesis.crosscheck import MATRICES, crosscheck
-from ._common import emit_json
+from ._common import emit_json, format_table, wrap
 
 __all__ = ["NAME", "HELP", "add_arguments", "run"]
 
@@ -37,41 +35,41 @@ def render_text(result) -> str:
         n = len(result.by_matrix(name))
         out.append(f"  {name:<9} {result.compared[name]:4d} compared, {n:2d} differ")
     out.append("")
-    header = f"{'matrix':<9} {'row':>4} {'col':>4}  {'labels':<16} {'printed':<28} {'derived':<28} verdict"
-    out += [header, "-" * len(header)]
-    for d in result.differences:
-        col = "-" if d.col is None else str(d.col)
-        labels = f"{d.row_label}, {d.col_label}"
-        out.append(f"{d.matrix:<9} {d.row:>4} {col:>4}  {labels:<16} {_cut(d.printed, 28):<28} "
-                   f"{_cut(d.derived, 28):<28} {d.verdict}")
+    out.append(format_table(["entry", "labels", "printed", "derived", "verdict"],
+                            [[_entry(d), f"{d.row_label}, {d.col_label}", _cut(d.printed, 28), _cut(d.derived, 28),
+                              d.verdict] for d in result.differences], labels=2))
     out.append("")
     out.append("Evidence")
     for d in result.differences:
-        where = f"{d.matrix}({d.row},{'-' if d.col is None else d.col}) [{d.row_label}, {d.col_label}]"
-        out.append(f"* {where}: {d.verdict}")
-        for e in d.evidence:
-            out += textwrap.wrap(e, 100, initial_indent="    - ", subsequent_indent="      ")
+        where = f"{_entry(d)} [{d.row_label}, {d.col_label}]"
+        out.append(wrap(f"{where}: {d.verdict}", indent="* "))
+        out += [wrap(e, indent="    - ") for e in d.evidence]
     out.append("")
     out.append("Natural frequencies (Hz): stated in section 3.3 / chapter 5, and computed")
-    out.append(f"  {'mode':<16} {'stated':>7} {'derived |lambda|':>17} {'derived Im(lambda)':>19} {'printed A_tilde':>16}")
+    rows = []
     for row in result.frequencies:
         printed = row["printed_undamped_hz"]
         printed = "no such mode" if printed != printed else f"{printed:.3f}"
-        out.append(f"  {row['mode']:<16} {row['stated_hz']:7.2f} {row['derived_undamped_hz']:17.3f} "
-                   f"{row['derived_damped_hz']:19.3f} {printed:>16}")
-    out.append("  The stated values are undamped natural frequencies |lambda|/2pi; the damped ones Im(lambda)/2pi "
-               "differ by up to 0.03 Hz.")
-    out.append("  With the printed A_tilde as a whole, wheel 4 has no stiffness of its own (row 14), and no mode is "
-               "bounce-dominated.")
+        rows.append([row["mode"], f"{row['stated_hz']:.2f}", f"{row['derived_undamped_hz']:.3f}",
+                     f"{row['derived_damped_hz']:.3f}", printed])
+    out.append(format_table(["mode", "stated", "derived |lambda|", "derived Im(lambda)", "printed A_tilde"], rows,
+                            indent="  "))
+    out.append(wrap("The stated values are undamped natural frequencies |lambda|/2pi; the damped ones "
+                    "Im(lambda)/2pi differ by up to 0.03 Hz.", indent="  "))
+    out.append(wrap("With the printed A_tilde as a whole, wheel 4 has no stiffness of its own (row 14), and no "
+                    "mode is bounce-dominated.", indent="  "))
     out.append("")
     obs = result.observer
-    out.append(f"Observer gain K_e (eqs 4.28-4.29) from the derived A_tilde and C: all {obs['entries']} entries "
-               f"within {obs['max_abs_deviation_from_appendix_B']:.4f} of Appendix B.")
+    out.append(wrap(f"Observer gain K_e (eqs 4.28-4.29) from the derived A_tilde and C: all {obs['entries']} "
+                    f"entries within {obs['max_abs_deviation_from_appendix_B']:.4f} of Appendix B."))
     out.append("")
     out.append("Other findings")
-    for note in result.notes:
-        out += textwrap.wrap(note, 100, initial_indent="* ", subsequent_indent="  ")
+    out += [wrap(note, indent="* ") for note in result.notes]
     return "\n".join(out)
+
+
+def _entry(d):
+    return f"{d.matrix}({d.row},{'-' if d.col is None else d.col})"
 
 
 def _cut(text, n):

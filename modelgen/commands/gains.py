@@ -6,7 +6,7 @@ import numpy as np
 
 from ..linear.control import design
 from ..thesis.gaincompare import KE_TOLERANCE, compare_gains
-from ._common import add_format_argument, add_params_argument, emit_json, load_params
+from ._common import add_format_argument, add_params_argument, emit_json, format_table, load_params, wrap
 
 __all__ = ["NAME", "HELP", "add_arguments", "run"]
 
@@ -29,53 +29,54 @@ def run(args) -> int:
                    "thesis": {k: cmp[k]["thesis"].tolist() for k in ("K_r", "K_r_14", "K_e")}})
         return 0
     changed = params.changed()
-    print("Feedback gains: computed from the model and eq 3.25 (u = -K x; rows are states, as Appendix B prints them)")
+    _say("Feedback gains: computed from the model and eq 3.25 (u = -K x; rows are states, as Appendix B prints them)")
     if changed:
-        print(f"parameters changed from Appendix A: {changed} (Appendix B is for Appendix A)")
-    print(f"Riccati residuals: K_r {d.lqr.residual11:.1e} (14-state Riccati), {d.lqr.residual12:.1e} "
+        _say(f"parameters changed from Appendix A: {changed} (Appendix B is for Appendix A)")
+    _say(f"Riccati residuals: K_r {d.lqr.residual11:.1e} (14-state Riccati), {d.lqr.residual12:.1e} "
           f"(road-gain Sylvester equation); K_e {d.kalman_residual:.1e}")
     for key, title in (("K_r", "K_r, 18 states (type 2)"), ("K_r_14", "K_r, 14 states (types 3, 4, 9)"),
                        ("K_e", "K_e, optimal observer (14 x 8)")):
         c = cmp[key]
         print()
-        print(f"{title}: largest difference {c['max_absolute']:.4g} absolute; "
+        _say(f"{title}: largest difference {c['max_absolute']:.4g} absolute; "
               f"mirror asymmetry computed {c['asymmetry_computed']:.1e}, printed {c['asymmetry_thesis']:.1e}")
         print(_side_by_side(c))
     f = cmp["findings"]
     print()
-    print("Findings")
-    print(f"* K_e matches Appendix B to its printed digits (within {KE_TOLERANCE['absolute']} or "
+    _say("Findings")
+    _say(f"* K_e matches Appendix B to its printed digits (within {KE_TOLERANCE['absolute']} or "
           f"{100 * KE_TOLERANCE['relative']:.2f}%): {f['K_e_matches_printed_digits']}; the printed digits are the "
           f"computed values truncated (not rounded) to 3 decimals in "
           f"{100 * f['K_e_truncated_not_rounded']['fraction_truncated']:.0f}% of the entries "
           f"(rounding would give {100 * f['K_e_truncated_not_rounded']['fraction_rounded']:.0f}%).")
-    print(f"* The printed 14-state K_r is the first 14 rows of the printed 18-state K_r: "
+    _say(f"* The printed 14-state K_r is the first 14 rows of the printed 18-state K_r: "
           f"{f['K_r_14_equals_first_rows_of_K_r']} (what the exact block structure predicts).")
     inv = f["inverse_optimality_thesis"]["residual"]
     ref = f["inverse_optimality_computed_rounded"]["residual"]
-    print(f"* No cost of the form of eq 3.25 (18 free weights) makes the printed K_r optimal for this plant: "
+    _say(f"* No cost of the form of eq 3.25 (18 free weights) makes the printed K_r optimal for this plant: "
           f"least-squares residual {inv:.1e}, against {ref:.1e} for the computed gain rounded to 3 decimals.")
-    print("* The printed K_r is left/right asymmetric while the printed K_e (same A and C) is exactly symmetric: "
+    _say("* The printed K_r is left/right asymmetric while the printed K_e (same A and C) is exactly symmetric: "
           "the thesis's LQR computation differs from its observer computation in its input matrix or cost.")
     shifts = ", ".join(f"{s:g}: {v:.1e}" for s, v in f["q7_shift_relative_gain_change"].items())
-    print(f"* q_7: shifting the road integrators to -s makes a general Riccati solver work; the gain moves by "
+    _say(f"* q_7: shifting the road integrators to -s makes a general Riccati solver work; the gain moves by "
           f"O(s) (relative change {shifts}), so q_7 = 1e-10 cannot explain the difference.")
-    print("* Closed-loop spectral abscissa (1/s): " + ", ".join(f"{k} {v:.3f}" for k, v in f["spectral_abscissa"].items()))
+    _say("* Closed-loop spectral abscissa (1/s): " + ", ".join(f"{k} {v:.3f}" for k, v in f["spectral_abscissa"].items()))
     return 0
 
 
+def _say(text):
+    """Print ``text`` wrapped to the terminal's width (a bullet's lines indented under its text)."""
+    print(wrap(text[2:], indent="* ") if text.startswith("* ") else wrap(text))
+
+
 def _side_by_side(c) -> str:
-    rows, cols = c["rows"], c["cols"]
     ours, theirs, rel = c["computed"], c["thesis"], c["relative"]
-    lead = max(len(r) for r in rows) + 1
-    head = " " * lead + "".join(f"{col:>30s}" for col in cols)
-    sub = " " * lead + "".join(f"{'computed':>11s}{'printed':>11s}{'rel':>8s}" for _ in cols)
-    lines = [head, sub]
-    for i, r in enumerate(rows):
-        cells = []
-        for j in range(len(cols)):
+    rows = []
+    for i, label in enumerate(c["rows"]):
+        row = [label]
+        for j in range(len(c["cols"])):
             rr = rel[i, j]
-            rs = "   -" if not np.isfinite(rr) else f"{100 * rr:+.1f}%"
-            cells.append(f"{ours[i, j]:11.3f}{theirs[i, j]:11.3f}{rs:>8s}")
-        lines.append(r.ljust(lead) + "".join(cells))
-    return "\n".join(lines)
+            row += [f"{ours[i, j]:.3f}", f"{theirs[i, j]:.3f}", f"{100 * rr:+.1f}%" if np.isfinite(rr) else "-"]
+        rows.append(row)
+    return format_table([""] + ["computed", "printed", "rel"] * len(c["cols"]), rows, group=3,
+                        group_names=c["cols"])

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..symbolic.vehicle7dof import MEASUREMENTS, vehicle7dof
-from ._common import add_format_argument, add_params_argument, emit_json, load_params
+from ._common import add_format_argument, add_params_argument, emit_json, format_table, load_params
 
 __all__ = ["NAME", "HELP", "add_arguments", "run"]
 
@@ -43,16 +43,10 @@ def run(args) -> int:
 
 
 def format_matrix(name, values, rows, cols) -> str:
-    """A labelled text table of a numeric matrix."""
+    """A labelled text table of a numeric matrix, in column blocks that fit the terminal's 100 columns."""
     values = np.asarray(values)
-    cells = [[_cell(v) for v in row] for row in values]
-    width = max([len(c) for row in cells for c in row] + [len(c) for c in cols]) + 1
-    lead = max(len(r) for r in rows) + 1
-    lines = [f"{name} ({values.shape[0]}x{values.shape[1]})",
-             " " * lead + "".join(c.rjust(width) for c in cols)]
-    for label, row in zip(rows, cells):
-        lines.append(label.ljust(lead) + "".join(c.rjust(width) for c in row))
-    return "\n".join(lines)
+    table = format_table([""] + list(cols), [[label] + [_cell(v) for v in row] for label, row in zip(rows, values)])
+    return f"{name} ({values.shape[0]}x{values.shape[1]})\n{table}"
 
 
 def _cell(v):

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 from ..report.document import build_report
+from ..thesis.vehicles import GAIN_SOURCES
+from ._common import add_format_argument, emit_json
 
 __all__ = ["NAME", "HELP", "add_arguments", "run"]
 
@@ -14,12 +16,18 @@ def add_arguments(parser):
     parser.add_argument("--out", default="report", metavar="DIR",
                         help="folder of the report (default: report); it must be new, empty or an unchanged report "
                              "written by this command: a folder holding anything else is never replaced")
-    parser.add_argument("--gains", default=None, metavar="SOURCE",
-                        help="thesis or computed (default: the source that reproduces the tables better)")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    parser.add_argument("--gains", default=None, choices=GAIN_SOURCES,
+                        help="where the gains come from: Appendix B's printed ones or computed from the model "
+                             "(default: the source that reproduces the tables better)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar (there is none unless stderr "
+                                                                   "is a terminal)")
+    add_format_argument(parser)
 
 
 def run(args) -> int:
     summary = build_report(args.out, gains=args.gains, progress=not args.no_progress)
+    if args.format == "json":
+        emit_json(summary.as_dict())
+        return 0
     print(f"report: {summary.index}")
     return 0

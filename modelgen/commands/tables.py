@@ -8,7 +8,7 @@ from ..thesis.roadfit import FITTED
 from ..thesis.study import CHAPTER6_TABLES, STUDY_TABLES, chapter7, response_reductions, table_records
 from ..thesis.vehicles import (ACTIVE_DAMPER_FEEDBACK, ALL_VEHICLES, GAIN_SOURCES, LINEAR_VEHICLES, SEMIACTIVE_DT,
                         check_gain_source, parse_vehicles)
-from ._common import add_format_argument, add_params_argument, emit_json, load_params
+from ._common import add_format_argument, add_params_argument, emit_json, format_table, load_params, wrap
 
 __all__ = ["NAME", "HELP", "add_arguments", "run"]
 
@@ -28,8 +28,8 @@ _LABELS = {"peak_force": "Peak force transmitted (N)", "J1": "J1 = int q1 (phi'^
 def add_arguments(parser):
     parser.add_argument("--vehicles", default=",".join(map(str, ALL_VEHICLES)), metavar="LIST",
                         help=f"comma-separated vehicle numbers among {', '.join(map(str, ALL_VEHICLES))} (default: all)")
-    parser.add_argument("--gains", default=RECOMMENDED_GAINS, metavar="SOURCE",
-                        help=f"where the gains come from: {' or '.join(GAIN_SOURCES)} "
+    parser.add_argument("--gains", default=RECOMMENDED_GAINS, choices=GAIN_SOURCES,
+                        help=f"where the gains come from: Appendix B's printed ones or computed from the model "
                              f"(default: {RECOMMENDED_GAINS}, the recommended source)")
     add_params_argument(parser)
     add_format_argument(parser)
@@ -61,14 +61,16 @@ def run(args) -> int:
     print(f"Tables with gains = {args.gains!r}"
           + (" (recommended)" if args.gains == RECOMMENDED_GAINS else f" (recommended: {RECOMMENDED_GAINS!r})"))
     b, s = FITTED["bump"], FITTED["step"]
-    print(f"roads (fitted to vehicle 1 only): bump {b['height']} m high, {b['length']} m long, right side "
-          f"{b['lr_delay']} s after the left, {b['t_end']} s; step {s['height']} m, rise {s['rise']} m, {s['t_end']} s")
+    print(wrap(f"roads (fitted to vehicle 1 only): bump {b['height']} m high, {b['length']} m long, right side "
+               f"{b['lr_delay']} s after the left, {b['t_end']} s; step {s['height']} m, rise {s['rise']} m, "
+               f"{s['t_end']} s"))
     print("tolerance: 5% of the printed value or 2 units of its last printed digit, whichever is larger")
     if any(v not in LINEAR_VEHICLES for v in numbers):
-        print(f"Tables 6.1-6.6: every vehicle (1 included) on the compiled C path, nonlinear 7-DOF model, RK4 at "
-              f"dt = {1e3 * SEMIACTIVE_DT:g} ms with the switching laws evaluated at every stage (halving the step "
-              f"moves no entry by more than 0.5%); on/off c_low = 0 (the thesis gives none); vehicle 8's dampers "
-              f"follow vehicle {ACTIVE_DAMPER_FEEDBACK}'s observer-based control force, passive dampers kept in parallel")
+        print(wrap(f"Tables 6.1-6.6: every vehicle (1 included) on the compiled C path, nonlinear 7-DOF model, RK4 "
+                   f"at dt = {1e3 * SEMIACTIVE_DT:g} ms with the switching laws evaluated at every stage (halving the "
+                   f"step moves no entry by more than 0.5%); on/off c_low = 0 (the thesis gives none); vehicle 8's "
+                   f"dampers follow vehicle {ACTIVE_DAMPER_FEEDBACK}'s observer-based control force, passive dampers "
+                   f"kept in parallel"))
     by_table = {}
     for r in records:
         by_table.setdefault(r.table, []).append(r)
@@ -81,13 +83,13 @@ def run(args) -> int:
             against = "vehicles " + " and ".join(map(str, shown)) if len(shown) > 1 else f"vehicle {shown[0]}"
         print()
         print(f"Table {table} ({road}, {against} against vehicle 1)")
-        print(f"  {'':44s}{'veh':>4s}{'thesis':>12s}{'ours':>12s}{'deviation':>12s}{'':>4s}")
+        rows = []
         for r in recs:
             label = _LABELS[r.quantity] if r.kind == "value" else f"% improvement, {r.quantity}"
             flag = "" if r.within is None else ("ok" if r.within else "MISS")
-            th = "-" if r.thesis is None else _fmt(r.thesis)
-            dev = "-" if r.deviation is None else _fmt(r.deviation)
-            print(f"  {label:44s}{r.vehicle:>4d}{th:>12s}{_fmt(r.ours):>12s}{dev:>12s}  {flag}")
+            rows.append([label, str(r.vehicle), "-" if r.thesis is None else _fmt(r.thesis), _fmt(r.ours),
+                         "-" if r.deviation is None else _fmt(r.deviation), flag])
+        print(format_table(["", "veh", "thesis", "ours", "deviation", ""], rows, indent="  "))
     if ch7:
         print()
         print("Chapter 7: % improvement of the sum of the four cost integrals on the bump over vehicle 1")
@@ -95,25 +97,27 @@ def run(args) -> int:
             basis = "" if c["basis"] == 1 else f" over vehicle {c['basis']}"
             printed = f", printed tables {c['tables']:.1f}" if "tables" in c else ""
             if c["thesis"] is None:
-                print(f"  vehicle {v}{basis}: not stated, ours {c['ours']:.1f}{printed}")
+                print(wrap(f"vehicle {v}{basis}: not stated, ours {c['ours']:.1f}{printed}", indent="  "))
             else:
-                print(f"  vehicle {v}{basis}: thesis {c['thesis']:.1f}, ours {c['ours']:.1f} "
-                      f"({c['ours'] - c['thesis']:+.1f} points){printed}")
+                print(wrap(f"vehicle {v}{basis}: thesis {c['thesis']:.1f}, ours {c['ours']:.1f} "
+                           f"({c['ours'] - c['thesis']:+.1f} points){printed}", indent="  "))
             if "over_vehicle_1" in c:
-                print(f"  vehicle {v} over vehicle 1: not stated, ours {c['over_vehicle_1']:.1f}, "
-                      f"printed tables {c['tables_over_vehicle_1']:.1f}")
+                print(wrap(f"vehicle {v} over vehicle 1: not stated, ours {c['over_vehicle_1']:.1f}, "
+                           f"printed tables {c['tables_over_vehicle_1']:.1f}", indent="  "))
         if 7 in ch7:
-            print(f"  ({_V7_NOTE})")
+            print(wrap(f"({_V7_NOTE})", indent="  "))
         linear_actives = [v for v in actives if v in LINEAR_VEHICLES]
         if linear_actives:
             print()
-            print("Peak and settling-time reductions over vehicle 1 stated in the text "
-                  "(settling: 5% band of vehicle 1's peak)")
-        for rec in response_reductions(args.gains, params, linear_actives) if linear_actives else []:
-            th = "-" if rec["thesis"] is None else (">" if rec["thesis_more_than"] else "") + f"{rec['thesis']:.1f}"
-            ours = "unsettled" if not math.isfinite(rec["ours"]) else (">" if rec["more_than"] else "") + f"{rec['ours']:.1f}"
-            print(f"  vehicle {rec['vehicle']} {rec['road']:4s} {rec['measure']:8s} {rec['motion']:6s} "
-                  f"thesis {th:>6s}  ours {ours:>6s}")
+            print(wrap("Peak and settling-time reductions over vehicle 1 stated in the text "
+                       "(settling: 5% band of vehicle 1's peak)"))
+            rows = []
+            for rec in response_reductions(args.gains, params, linear_actives):
+                th = "-" if rec["thesis"] is None else (">" if rec["thesis_more_than"] else "") + f"{rec['thesis']:.1f}"
+                ours = ("unsettled" if not math.isfinite(rec["ours"])
+                        else (">" if rec["more_than"] else "") + f"{rec['ours']:.1f}")
+                rows.append([f"vehicle {rec['vehicle']}", rec["road"], rec["measure"], rec["motion"], th, ours])
+            print(format_table(["", "road", "measure", "motion", "thesis %", "ours %"], rows, labels=4, indent="  "))
     missed = sum(1 for r in records if r.within is False)
     print()
     print(f"{missed} of {sum(1 for r in records if r.within is not None)} entries outside tolerance")
