@@ -6,12 +6,14 @@ import argparse
 import importlib
 import os
 import pkgutil
+import signal
 import sys
+import threading
 
 from . import commands
 from .errors import ModelgenError
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "Terminated"]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -31,12 +33,19 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="python -m modelgen",
                      description="Symbolic-to-numeric vehicle ride models: the 1988 active-suspension thesis, reproduced.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    sub.required = True
     for module in _command_modules():
         p = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP)
         module.add_arguments(p)
-        p.set_defaults(_run=module.run)
+        p.set_defaults(_run=module.run, _parser=p)
     return parser
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where Ctrl-C raises KeyboardInterrupt, so that it is cleaned up the same way."""
+
+
+def _terminate(signum, frame):
+    raise Terminated("terminated (SIGTERM)")
 
 
 def main(argv=None) -> int:
@@ -45,21 +54,33 @@ def main(argv=None) -> int:
     0 on success; 2 for input that is refused (a usage error, or any
     :class:`~modelgen.errors.ModelgenError`: one line on stderr, no
     traceback, nothing on stdout from a command that refuses before it
-    prints); 130 when interrupted. A closed pipe on stdout ends quietly.
+    prints); 130 when interrupted, 143 on SIGTERM (cleaned up the same way).
+    A closed pipe on stdout ends quietly.
     """
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
+    if extra:                       # said by the command's parser, so that its name is in the message
+        getattr(args, "_parser", parser).error(f"unrecognized arguments: {' '.join(extra)}")
+    if args.command is None:
+        parser.print_help(sys.stderr)
+        return 2
+    in_main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminate) if in_main else None
     try:
         return int(args._run(args) or 0)
     except ModelgenError as exc:
-        print(f"modelgen {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{parser.prog} {args.command}: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"modelgen {args.command}: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        what = "terminated" if isinstance(exc, Terminated) else "interrupted"
+        print(f"{parser.prog} {args.command}: {what}", file=sys.stderr)
+        return 143 if isinstance(exc, Terminated) else 130
     except BrokenPipeError:
         _silence_stdout()
         return 0
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 def _silence_stdout():

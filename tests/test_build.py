@@ -398,7 +398,7 @@ def test_an_unwritable_cache_from_the_command_line(tmp_path):
                            str(tmp_path / "gen")], capture_output=True, text=True, cwd=SOURCE_TREE, env=env)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     line, = proc.stderr.splitlines()
-    assert line.startswith("modelgen build: error: cannot write the build cache /proc/modelgen-cache")
+    assert line.startswith("python -m modelgen build: error: cannot write the build cache /proc/modelgen-cache")
     assert "MODELGEN_CACHE" in line
 
 
