@@ -1,0 +1,407 @@
+"""Parameter sweeps and Monte Carlo: many runs of one model, each reduced to named metrics, embedded or on a Dask cluster.
+
+The metrics are reductions of a :class:`~modelgen.results.SimulationResult`
+to floats: given as ``{name: callable}``, or by name from :data:`METRICS`,
+which the later stages fill (``modelgen.thesis.sweep_metrics`` registers
+the thesis's five, peak suspension force and J1-J4, as the default).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import sys
+import tempfile
+import time
+from collections.abc import Mapping
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ModelgenError, ParameterError
+from ..linear.system import LinearSystem
+from ..parameters import RULES, ParameterSet
+from ..symbolic.registry import MODELS
+from ..validation import positive_int
+from . import cluster
+from .backends import as_backend
+from .designs import run_table
+from .linear import LinearModel
+from .problem import prepare
+from .simulate import METHODS, simulate
+
+__all__ = ["Reduction", "METRICS", "DEFAULT_METRICS", "register_metrics", "sweep", "STATUS_OK", "MAX_CHUNK"]
+
+#: The ``status`` of a run that finished and was measured; any other status is the name of the error that stopped it.
+STATUS_OK = "ok"
+#: The largest chunk the automatic choice makes (runs per task).
+MAX_CHUNK = 1000
+
+
+@dataclass(frozen=True, eq=False)
+class Reduction:
+    """Named metrics of one run, computed together.
+
+    Attributes
+    ----------
+    names : tuple of str
+        The metrics it gives.
+    fn : callable
+        ``fn(result)`` (or ``fn(result, params)`` with ``with_params``): a
+        float when it gives one metric, else a mapping holding every name.
+        ``params`` is the run's ``{parameter: value}``. A function at module
+        level of an importable module travels to workers by reference.
+    outputs : tuple of str or None
+        The model outputs it reads (states and control inputs are always
+        recorded); ``None``: every output is recorded.
+    with_params : bool
+    description : str
+    units : dict of str to str
+        The unit of each metric that has one (for tables and figures).
+    """
+
+    names: tuple
+    fn: object
+    outputs: tuple | None = None
+    with_params: bool = False
+    description: str = ""
+    units: dict = field(default_factory=dict)
+
+    def __call__(self, result, params) -> dict:
+        out = self.fn(result, params) if self.with_params else self.fn(result)
+        if isinstance(out, Mapping):
+            return {n: float(out[n]) for n in self.names}
+        if len(self.names) != 1:
+            raise TypeError(f"metrics {self.names} must be returned as a mapping (got {type(out).__name__})")
+        return {self.names[0]: float(out)}
+
+
+#: Metrics known by name: ``{name: Reduction}``, filled by :func:`register_metrics` (the later stages).
+METRICS: dict = {}
+#: The names :func:`sweep` measures when ``metrics`` is not given, in order.
+DEFAULT_METRICS: list = []
+
+
+def register_metrics(reduction: Reduction, *, default: bool = False) -> Reduction:
+    """Make the metrics of ``reduction`` known to :func:`sweep` by name (and its default, with ``default``).
+
+    Registering the same function again (a module imported twice) is a no-op.
+
+    Raises
+    ------
+    ParameterError
+        If a name is already taken by another function.
+    """
+    if not isinstance(reduction, Reduction):
+        raise ParameterError(f"`reduction` must be a Reduction (got {type(reduction).__name__})")
+    ident = (getattr(reduction.fn, "__module__", None), getattr(reduction.fn, "__qualname__", None))
+    for name in reduction.names:
+        old = METRICS.get(name)
+        if old is not None and (old.fn.__module__, old.fn.__qualname__) != ident:
+            raise ParameterError(f"metric {name!r} is already registered by {old.fn.__module__}.{old.fn.__qualname__}")
+    for name in reduction.names:
+        METRICS[name] = reduction
+        if default and name not in DEFAULT_METRICS:
+            DEFAULT_METRICS.append(name)
+    return reduction
+
+
+def _reductions(metrics) -> list:
+    """``[(Reduction, names kept)]`` for ``metrics``, names in the order asked, each once."""
+    if metrics is None:
+        if not DEFAULT_METRICS:
+            raise ParameterError("no `metrics` given and none registered as the default: pass "
+                                 "metrics={name: callable} or names, or import modelgen.thesis.sweep_metrics "
+                                 "(the thesis's five)")
+        metrics = list(DEFAULT_METRICS)
+    if isinstance(metrics, str):
+        metrics = [metrics]
+    if isinstance(metrics, Mapping):
+        items = []
+        for name, fn in metrics.items():
+            if not isinstance(name, str) or not callable(fn):
+                raise ParameterError(f"`metrics` must map names to callables (got {name!r}: {fn!r})")
+            items.append(fn if isinstance(fn, Reduction) and fn.names == (name,) else Reduction((name,), fn))
+        names = list(metrics)
+    else:
+        names, items = list(metrics), []
+        for name in names:
+            if name not in METRICS:
+                known = ", ".join(METRICS) or "none registered; import modelgen.thesis.sweep_metrics"
+                raise ParameterError(f"unknown metric {name!r} (known: {known})")
+            items.append(METRICS[name])
+    if not names:
+        raise ParameterError("`metrics` is empty: name at least one")
+    if len(set(names)) != len(names):
+        raise ParameterError(f"`metrics` names a metric twice: {names}")
+    groups = {}
+    for name, red in zip(names, items):
+        groups.setdefault(id(red), (red, []))[1].append(name)
+    return list(groups.values()), names
+
+
+def _outputs(groups, model, method):
+    """The outputs to record: what the metrics read, checked against the model (``None``: every output)."""
+    if any(red.outputs is None for red, _ in groups):
+        return None
+    always = set(model.state_names) | set(model.input_names)
+    wanted = []
+    for red, names in groups:
+        missing = [o for o in red.outputs
+                   if o not in always and o not in model.output_names and not method.output_known(model, o)]
+        if missing:
+            raise ParameterError(f"metrics {names} read {missing}, which model {model.name!r} does not have")
+        wanted += [o for o in red.outputs if o not in always and o not in wanted]
+    return tuple(wanted)
+
+
+class _Job:
+    """Everything a chunk needs, the same for every run; pickled once per sweep for a cluster."""
+
+    def __init__(self, ref, live, method, roads, t_end, dt, controller, p0, names, positions, columns,
+                 outputs, options, groups):
+        self.ref, self._live, self.method, self.roads = ref, live, method, roads
+        self.t_end, self.dt, self.controller, self.p0 = t_end, dt, controller, p0
+        self.names, self.positions, self.columns = names, positions, columns
+        self.outputs, self.options, self.groups = outputs, options, groups
+        self.n_sets = columns.shape[0]
+
+    def __getstate__(self):
+        return {k: v for k, v in self.__dict__.items() if k != "_live"}
+
+    def backend(self):
+        return self._live if getattr(self, "_live", None) is not None else self.ref.resolve()
+
+    def run(self, model, i):
+        """Run ``i``: ``(metric values, status, message)``; a failure of any kind is reported, not raised."""
+        p = self.p0.copy()
+        p[self.positions] = self.columns[i % self.n_sets]
+        try:
+            result = simulate(model, self.roads[i // self.n_sets], self.t_end, dt=self.dt, method=self.method,
+                              controller=self.controller, params=p, outputs=self.outputs, **self.options)
+            values = dict(zip(self.names, p.tolist()))
+            out = []
+            for red, keep in self.groups:
+                got = red(result, values)
+                out += [got[n] for n in keep]
+            return out, STATUS_OK, ""
+        except Exception as exc:            # a run's failure is its row: blow-up, refused input, a metric's error
+            return None, type(exc).__name__, str(exc)
+
+
+def _run_chunk(job, idx, pool=None) -> list:
+    model = job.backend()
+    one = lambda i: job.run(model, int(i))
+    return list(pool.map(one, idx)) if pool is not None else [one(i) for i in idx]
+
+
+def _chunk_task(job, idx) -> list:
+    """A chunk on a worker: its runs one after another (the worker runs as many chunks as it has threads)."""
+    return _run_chunk(job, idx)
+
+
+def _refused(table, catalogue) -> dict:
+    """``{parameter set: message}`` for the sets that break a parameter's rule: those runs are rows, not runs."""
+    if catalogue is None:
+        return {}
+    bad = np.zeros(table.n, dtype=bool)
+    for name in table.names:
+        bad |= ~np.asarray(RULES[catalogue[name].rule][1](table.columns[name]), dtype=bool)
+    out = {}
+    for j in np.flatnonzero(bad):
+        try:
+            ParameterSet(catalogue, {n: float(table.columns[n][j]) for n in table.names})
+        except ParameterError as exc:
+            out[int(j)] = str(exc)
+    return out
+
+
+def _catalogue(model):
+    if model.catalogue is not None:
+        return model.catalogue
+    return MODELS[model.name]().catalogue if model.name in MODELS else None
+
+
+def _pandas():
+    try:
+        import pandas
+    except ImportError:
+        raise ImportError("sweep() returns a pandas DataFrame: pip install 'modelgen[distributed]' "
+                          "(or pandas alone for the embedded path)") from None
+    return pandas
+
+
+def _write_parquet(frame, out: Path) -> None:
+    fd, tmp = tempfile.mkstemp(dir=out.parent, prefix=f".{out.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        frame.to_parquet(tmp)
+        os.replace(tmp, out)                    # atomic: a reader sees the old file or the whole new one
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _out_path(out):
+    if out is None:
+        return None
+    try:
+        import pyarrow  # noqa: F401
+    except ImportError:
+        raise ImportError("writing Parquet needs pyarrow: pip install 'modelgen[distributed]'") from None
+    path = Path(out)
+    if not path.parent.is_dir():
+        raise ParameterError(f"`out`: the folder {str(path.parent)!r} does not exist")
+    return path
+
+
+def sweep(model, roads, t_end, *, dt=None, params, base=None, controller=None, metrics=None, client=None,
+          chunk=None, method="rk4", backend=None, workers=None, out=None, progress=None, **options):
+    """Run ``model`` once per parameter set (and road) and measure each run: one row per run.
+
+    Parameters
+    ----------
+    model, t_end, dt, method, backend, controller, **options
+        As for :func:`~modelgen.simulation.simulate` (the same for every run;
+        the controller is held fixed while the parameters vary).
+    roads : road or list of roads
+        A list: every parameter set runs on every road (a ``road`` column
+        holds the road's position in the list).
+    params : dict, DataFrame or design
+        A grid ``{"k_f": np.linspace(1e4, 2e4, 11), "c_f": [...]}`` (full
+        factorial, the last name fastest), a table of samples (DataFrame or
+        :class:`~modelgen.simulation.designs.Samples`), or a seeded design
+        (:class:`~modelgen.simulation.designs.Uniform`, ``Normal``,
+        ``LatinHypercube``).
+    base : ParameterSet or dict, optional
+        The values of the parameters that do not vary (the model's defaults).
+    metrics : dict of name to callable, list of names, or None
+        ``{name: fn(result) -> float}``, names of :data:`METRICS`, or (None)
+        :data:`DEFAULT_METRICS`.
+    client : distributed.Client, optional
+        Run the chunks as tasks on its cluster; without it the runs are
+        embedded: chunk after chunk on a thread pool over all cores (the
+        compiled loop releases the GIL).
+    chunk : int, optional
+        Runs per chunk (task); by default about four chunks per thread,
+        at most :data:`MAX_CHUNK`.
+    workers : int, optional
+        Threads of the embedded path (default: the CPUs).
+    out : path, optional
+        Also write the table to this Parquet file (atomically).
+    progress : bool, optional
+        A progress bar of finished runs on stderr (default: when stderr is a terminal).
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by ``run``; columns ``road`` (with a list of roads), the
+        varied parameters, the metrics, ``status`` (``"ok"`` or the error's
+        type) and ``message``. A run that fails is a row with NaN metrics;
+        the others are kept. ``attrs`` say how it was made.
+
+    Raises
+    ------
+    ParameterError, ShapeError
+        For unacceptable input (an unknown parameter, an empty grid, a
+        sample count below 1, an unknown metric ...), before any run.
+    ImportError
+        Without pandas (or pyarrow, with ``out``): the ``modelgen[distributed]`` extra.
+    """
+    pandas = _pandas()
+    out = _out_path(out)
+    if not isinstance(method, str) or method not in METHODS:
+        raise ParameterError(f"unknown `method` {method!r} (known: {', '.join(METHODS)})")
+    m = METHODS[method]
+    b = LinearModel(model) if isinstance(model, LinearSystem) else as_backend(model, backend, m.default_backend)
+    m.check_backend(b.backend)
+    table = run_table(params, b.parameter_names)
+    groups, metric_names = _reductions(metrics)
+    outputs = _outputs(groups, b, m)
+    road_list = list(roads) if isinstance(roads, (list, tuple)) else [roads]
+    if not road_list:
+        raise ParameterError("`roads` is an empty list")
+    p0 = b.parameter_vector(base)
+    for road in road_list:                          # every shared input checked before any run
+        prepare(b, m, road, t_end, dt=dt, controller=controller, params=p0, outputs=outputs, options=options)
+    if client is not None and not (hasattr(client, "submit") and hasattr(client, "nthreads")):
+        raise ParameterError(f"`client` must be a distributed.Client (got {type(client).__name__})")
+    if workers is not None:
+        workers = positive_int("workers", workers)
+    threads = (max(1, sum(client.nthreads().values())) if client is not None
+               else (workers or os.cpu_count() or 1) if b.backend == "c" else 1)
+    catalogue = _catalogue(b)
+    refused = _refused(table, catalogue)
+    n_sets, n = table.n, table.n * len(road_list)
+    runnable = np.array([i for i in range(n) if i % n_sets not in refused], dtype=np.int64)
+    if chunk is None:
+        chunk = max(1, min(MAX_CHUNK, math.ceil(runnable.size / (4 * threads))))
+    chunk = positive_int("chunk", chunk)
+    chunks = [runnable[k:k + chunk] for k in range(0, runnable.size, chunk)]
+    positions = np.array([b.parameter_names.index(name) for name in table.names], dtype=np.int64)
+    columns = np.column_stack([table.columns[name] for name in table.names])
+    job = _Job(cluster.model_ref(b) if client is not None else None, b, method, road_list, t_end, dt,
+               controller, p0, b.parameter_names, positions, columns, outputs, dict(options), groups)
+
+    values = np.full((n, len(metric_names)), np.nan)
+    status = np.full(n, STATUS_OK, dtype=object)
+    message = np.full(n, "", dtype=object)
+    filled = np.zeros(n, dtype=bool)
+    for i in range(n):
+        if i % n_sets in refused:
+            status[i], message[i], filled[i] = "ParameterError", refused[i % n_sets], True
+
+    from tqdm import tqdm
+    bar = tqdm(total=n, desc="sweep", unit="run", file=sys.stderr, leave=False,
+               disable=not (sys.stderr.isatty() if progress is None else progress))
+    bar.update(int(filled.sum()))
+
+    def done(idx, result):
+        fresh = ~filled[idx]                         # a chunk run twice (its worker lost) counts once
+        if isinstance(result, BaseException):
+            for i in idx[fresh]:
+                status[i], message[i] = type(result).__name__, f"the chunk's task failed: {result}"
+        else:
+            for i, (vals, st, msg) in zip(idx[fresh], (r for r, f in zip(result, fresh) if f)):
+                if vals is not None:
+                    values[i] = vals
+                status[i], message[i] = st, msg
+        filled[idx] = True
+        bar.update(int(fresh.sum()))
+
+    start = time.perf_counter()
+    try:
+        if client is None:
+            with ThreadPoolExecutor(max_workers=threads) as pool:
+                for idx in chunks:
+                    done(idx, _run_chunk(job, idx, pool if threads > 1 else None))
+        else:
+            cluster.run_chunks(client, _chunk_task, job, chunks, done)
+    finally:
+        bar.close()
+    seconds = time.perf_counter() - start
+    if not filled.all():
+        raise ModelgenError(f"runs {np.flatnonzero(~filled)[:10].tolist()} have no result: a bug of the sweep")
+
+    data = {}
+    if len(road_list) > 1:
+        data["road"] = np.arange(n) // n_sets
+    for name in table.names:
+        data[name] = np.tile(table.columns[name], len(road_list))
+    for k, name in enumerate(metric_names):
+        data[name] = values[:, k]
+    data["status"], data["message"] = status, message
+    frame = pandas.DataFrame(data, index=pandas.RangeIndex(n, name="run"))
+    frame.attrs.update({"model": b.name, "method": method, "backend": b.backend, "parameters": list(table.names),
+                        "metrics": list(metric_names), "design": table.kind, "description": table.description,
+                        "grid": table.axes, "roads": [repr(r) for r in road_list], "t_end": float(t_end),
+                        "dt": None if dt is None else float(dt), "runs": n, "chunks": len(chunks),
+                        "chunk": chunk, "threads": threads, "seconds": seconds,
+                        "where": client.scheduler.address if client is not None else "embedded",
+                        "units": {**({n: catalogue[n].unit for n in table.names} if catalogue else {}),
+                                  **{n: u for red, keep in groups for n, u in red.units.items() if n in keep}}})
+    if out is not None:
+        _write_parquet(frame, out)
+    return frame
