@@ -1,15 +1,26 @@
-"""``python -m modelgen sweep tau|omega``: percent of the ideal actuator's improvement against the actuator's speed (section 5.2)."""
+"""``python -m modelgen sweep tau|omega|params``: the actuator sweeps of section 5.2, and parameter sweeps of any vehicle."""
 
 from __future__ import annotations
 
+import argparse
+import math
+import sys
+
+import numpy as np
+
+from ..errors import ParameterError
 from ..thesis.sweeps import DEFAULT_POINTS, QUANTITIES, SWEEPS, run_sweep
 from ._common import emit_json
 
-__all__ = ["NAME", "HELP", "add_arguments", "run"]
+__all__ = ["NAME", "HELP", "add_arguments", "run", "parse_grid", "parse_vary"]
 
 NAME = "sweep"
 HELP = ("sweep vehicle 4's actuator over the slanted bump: first-order tau_h 0.01-1 s ('tau') or second-order "
-        "omega_n 0.5-20 Hz, zeta = 1 ('omega'); percent of the ideal actuator's improvement (Figures 5.5-5.11)")
+        "omega_n 0.5-20 Hz, zeta = 1 ('omega'), percent of the ideal actuator's improvement (Figures 5.5-5.11); "
+        "or any vehicle's parameters over a grid or random samples ('params'), embedded or on a Dask cluster")
+
+#: The designs of ``--samples``: Latin hypercube (default), independent uniform, independent normal.
+DESIGNS = ("lhs", "uniform", "normal")
 
 
 def _points(text):
@@ -18,23 +29,140 @@ def _points(text):
     except ValueError:
         n = None
     if n is None or n < 2:
-        import argparse
         raise argparse.ArgumentTypeError(f"must be an integer of at least 2 (got {text!r})")
     return n
 
 
+def _split(text, option):
+    name, sep, spec = text.partition("=")
+    if not sep or not name.strip() or not spec.strip():
+        raise ParameterError(f"{option} {text!r}: expected NAME=SPEC")
+    return name.strip(), spec.strip()
+
+
+def _number(text, option):
+    try:
+        value = float(text)
+    except ValueError:
+        raise ParameterError(f"{option}: {text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise ParameterError(f"{option}: {text!r} is not finite")
+    return value
+
+
+def parse_grid(specs) -> dict:
+    """``["k_f=10000:20000:11", "c_f=200,400,800"]`` as a grid: ``LO:HI:N`` is N evenly spaced values, or a list.
+
+    Raises
+    ------
+    ParameterError
+        For a malformed spec, a count below 1, or a parameter given twice.
+    """
+    grid = {}
+    for text in specs:
+        name, spec = _split(text, "--grid")
+        if name in grid:
+            raise ParameterError(f"--grid: {name!r} is given twice")
+        if ":" in spec:
+            parts = spec.split(":")
+            if len(parts) != 3:
+                raise ParameterError(f"--grid {text!r}: expected NAME=LO:HI:N or NAME=V1,V2,...")
+            lo, hi = (_number(p, f"--grid {name}") for p in parts[:2])
+            try:
+                count = int(parts[2])
+            except ValueError:
+                count = 0
+            if count < 1:
+                raise ParameterError(f"--grid {text!r}: N must be a positive integer (got {parts[2]!r})")
+            grid[name] = np.linspace(lo, hi, count)
+        else:
+            grid[name] = np.array([_number(p, f"--grid {name}") for p in spec.split(",")])
+    return grid
+
+
+def parse_vary(specs, value, design: str) -> dict:
+    """``["k_f=10%", "c_f=200:800"]`` as design bounds: ``P%`` about the base value ``value(name)``, or ``LO:HI``.
+
+    For ``design='normal'`` only ``P%`` is accepted: a normal of the base
+    value as mean and P% of it as standard deviation. For ``'lhs'`` and
+    ``'uniform'`` ``P%`` is the range ``value (1 -+ P/100)``.
+    """
+    out = {}
+    for text in specs:
+        name, spec = _split(text, "--vary")
+        if name in out:
+            raise ParameterError(f"--vary: {name!r} is given twice")
+        if spec.endswith("%"):
+            share = _number(spec[:-1], f"--vary {name}") / 100.0
+            if share <= 0:
+                raise ParameterError(f"--vary {text!r}: the share must be positive")
+            v = value(name)
+            out[name] = (v, abs(v) * share) if design == "normal" else (v - abs(v) * share, v + abs(v) * share)
+        else:
+            if design == "normal":
+                raise ParameterError(f"--vary {text!r}: the normal design takes NAME=P% (the standard deviation)")
+            parts = spec.split(":")
+            if len(parts) != 2:
+                raise ParameterError(f"--vary {text!r}: expected NAME=P% or NAME=LO:HI")
+            out[name] = tuple(_number(p, f"--vary {name}") for p in parts)
+    return out
+
+
+def _actuator_arguments(p):
+    p.add_argument("--points", type=_points, default=DEFAULT_POINTS, metavar="N",
+                   help=f"number of log-spaced sweep points, at least 2 (default {DEFAULT_POINTS})")
+    p.add_argument("--gains", choices=("thesis", "computed"), default="thesis",
+                   help="vehicle 4's gains: Appendix B's printed ones (default) or computed")
+    p.add_argument("--format", choices=("text", "json"), default="text", help="output format (default: text)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+
+
+def _params_arguments(p):
+    from ..simulation.cluster import CONNECT_TIMEOUT
+
+    p.add_argument("--vehicle", type=int, required=True, metavar="N", help="the vehicle, 1-8")
+    p.add_argument("--road", choices=("bump", "step"), default="bump", help="the road case (default: bump)")
+    p.add_argument("--gains", choices=("thesis", "computed"),
+                   help="the controller's gains (default: computed for 2-4, the thesis's for 8); the controller is "
+                        "designed once at the base parameters and held fixed over the sweep")
+    p.add_argument("--grid", action="append", default=[], metavar="NAME=LO:HI:N",
+                   help="a grid axis: N values from LO to HI, or NAME=V1,V2,...; repeat for a full factorial")
+    p.add_argument("--samples", type=int, metavar="N", help="N random runs over the --vary ranges")
+    p.add_argument("--seed", type=int, default=0, help="the seed of --samples (default 0)")
+    p.add_argument("--vary", action="append", default=[], metavar="NAME=P%",
+                   help="a sampled parameter: P%% about its base value, or NAME=LO:HI; repeat for more")
+    p.add_argument("--design", choices=DESIGNS, default="lhs",
+                   help="how --samples draws: Latin hypercube (default), uniform, or normal (P%% is the std)")
+    p.add_argument("--metric", action="append", default=None, metavar="NAME",
+                   help="a metric to measure (default: peak_force, J1, J2, J3, J4); repeat for more")
+    p.add_argument("--chunk", type=int, metavar="N", help="runs per task (default: about four tasks per thread)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask scheduler at ADDRESS (tcp://host:8786)")
+    where.add_argument("--local-cluster", type=int, metavar="WORKERS",
+                       help="run on a local Dask cluster of WORKERS processes (one thread each)")
+    p.add_argument("--connect-timeout", type=float, default=CONNECT_TIMEOUT, metavar="S",
+                   help=f"seconds to wait for --scheduler to answer (default {CONNECT_TIMEOUT:g})")
+    p.add_argument("--out", metavar="PATH", help="also write the table to this Parquet file")
+    p.add_argument("--figure", metavar="PNG", help="also draw the table (heat map of a grid, pair plot of samples)")
+    p.add_argument("--figure-metric", default="peak_force", metavar="NAME", help="the figure's metric (peak_force)")
+    p.add_argument("--format", choices=("text", "json"), default="text", help="output format (default: text)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (shown on a terminal otherwise)")
+
+
 def add_arguments(parser):
-    parser.add_argument("kind", metavar="tau|omega", choices=tuple(SWEEPS),
-                        help="the sweep: 'tau' (first-order time constant) or 'omega' (second-order natural frequency)")
-    parser.add_argument("--points", type=_points, default=DEFAULT_POINTS, metavar="N",
-                        help=f"number of log-spaced sweep points, at least 2 (default {DEFAULT_POINTS})")
-    parser.add_argument("--gains", choices=("thesis", "computed"), default="thesis",
-                        help="vehicle 4's gains: Appendix B's printed ones (default) or computed")
-    parser.add_argument("--format", choices=("text", "json"), default="text", help="output format (default: text)")
-    parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    kinds = parser.add_subparsers(dest="kind", metavar="tau|omega|params")
+    kinds.required = True
+    for kind, spec in SWEEPS.items():
+        _actuator_arguments(kinds.add_parser(kind, help=spec["description"], description=spec["description"]))
+    text = "sweep a vehicle's parameters: a full-factorial --grid, or --samples over --vary ranges"
+    _params_arguments(kinds.add_parser("params", help=text, description=text))
 
 
 def run(args) -> int:
+    return _run_params(args) if args.kind == "params" else _run_actuator(args)
+
+
+def _run_actuator(args) -> int:
     result = run_sweep(args.kind, points=args.points, gains=args.gains, progress=not args.no_progress)
     if args.format == "json":
         emit_json(result.as_dict())
@@ -51,4 +179,66 @@ def run(args) -> int:
     for rec in result.records():
         value = rec["tau_h_s" if args.kind == "tau" else "omega_n_hz"]
         print(f"{value:12.4g}" + "".join(f"{rec[q]:9.1f}" for q in QUANTITIES))
+    return 0
+
+
+def _design(args, case):
+    from ..simulation.designs import LatinHypercube, Normal, Uniform
+
+    if args.grid and (args.samples is not None or args.vary):
+        raise ParameterError("give either --grid, or --samples with --vary, not both")
+    if args.grid:
+        return parse_grid(args.grid)
+    if args.samples is None:
+        raise ParameterError("nothing to sweep: give --grid NAME=LO:HI:N, or --samples N with --vary NAME=P%")
+    if args.samples < 1:
+        raise ParameterError(f"--samples must be a positive number of runs (got {args.samples})")
+    if not args.vary:
+        raise ParameterError("--samples needs at least one --vary NAME=P% (or NAME=LO:HI)")
+    bounds = parse_vary(args.vary, case.value, args.design)
+    kind = {"lhs": LatinHypercube, "uniform": Uniform, "normal": Normal}[args.design]
+    return kind(bounds, n=args.samples, seed=args.seed)
+
+
+def _run_params(args) -> int:
+    from ..simulation.cluster import connect, local_cluster
+    from ..thesis.vehicle_sweep import vehicle_case
+
+    case = vehicle_case(args.vehicle, args.road, args.gains)
+    design = _design(args, case)
+    cluster = client = None
+    try:
+        if args.scheduler:
+            client = connect(args.scheduler, timeout=args.connect_timeout)
+        elif args.local_cluster is not None:
+            cluster, client = local_cluster(args.local_cluster)
+        frame = case.sweep(design, metrics=args.metric, client=client, chunk=args.chunk, out=args.out,
+                           progress=False if args.no_progress else None)
+    finally:
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
+    if args.figure:
+        from ..report.sweep_figures import sweep_figure
+        sweep_figure(frame, args.figure_metric, args.figure)
+    a = frame.attrs
+    failed = int((frame["status"] != "ok").sum())
+    if args.format == "json":
+        records = [{k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in rec.items()}
+                   for rec in frame.reset_index().to_dict(orient="records")]
+        emit_json({"vehicle": case.number, "description": case.description, "road": case.road, "gains": case.gains,
+                   "controller": a["controller"], "method": a["method"], "dt": a["dt"], "t_end": a["t_end"],
+                   "design": a["description"], "parameters": a["parameters"], "metrics": a["metrics"],
+                   "runs": a["runs"], "failed": failed, "seconds": a["seconds"], "where": a["where"],
+                   "out": args.out, "records": records})
+        return 0
+    controller = f"; controller ({case.gains} gains) {a['controller']}" if a["controller"] else ""
+    print(f"Parameter sweep: vehicle {case.number} ({case.description}) on the {case.road}{controller}")
+    print(f"method {a['method']}, dt = {1e3 * a['dt']:g} ms, t_end = {a['t_end']:g} s; {a['description']}")
+    print(f"{a['runs']} runs in {a['seconds']:.2f} s ({a['where']}, {a['chunks']} chunks of up to {a['chunk']}); "
+          f"{failed} failed" + (f"; written to {args.out}" if args.out else ""))
+    shown = frame.drop(columns=["message"]) if failed == 0 else frame
+    print(shown.to_string(max_rows=40, float_format=lambda v: f"{v:.6g}"))
+    sys.stdout.flush()
     return 0
