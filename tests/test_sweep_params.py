@@ -1,0 +1,442 @@
+"""Parameter sweeps: designs, validation before any run, failing runs as rows, the figure, the command, and a Dask cluster."""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import sys
+import time
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+import modelgen.thesis.sweep_metrics as sweep_metrics
+from modelgen.errors import ParameterError
+from modelgen.parameters import APPENDIX_A
+from modelgen.simulation import cluster as cl
+from modelgen.simulation import sweep as sw
+from modelgen.simulation.designs import MAX_RUNS, LatinHypercube, Normal, Samples, Uniform, run_table
+from modelgen.thesis.metrics import QUANTITIES, table_entries
+from modelgen.thesis.roadfit import road_case
+
+from _codegen_support import needs_compiler
+
+pd = pytest.importorskip("pandas", reason="sweep tables need pandas: pip install 'modelgen[distributed]'")
+
+#: A short bump (1 s: the rear tyres have left it): a run costs a few ms.
+CASE = road_case("bump", t_end=1.0)
+DT = 0.002
+NAMES = APPENDIX_A.defaults().keys()
+
+
+def _sweep(params, **kw):
+    return sw.sweep("vehicle7dof", CASE.road, CASE.t_end, dt=DT, params=params, **kw)
+
+
+# --------------------------------------------------------------------------- designs
+def test_a_grid_is_the_full_factorial_with_the_last_axis_fastest():
+    t = run_table({"k_f": [1.0, 2.0, 3.0], "c_f": [10.0, 20.0]}, NAMES)
+    assert t.kind == "grid" and t.n == 6 and t.names == ("k_f", "c_f")
+    assert t.columns["k_f"].tolist() == [1, 1, 2, 2, 3, 3]
+    assert t.columns["c_f"].tolist() == [10, 20, 10, 20, 10, 20]
+    assert t.axes == {"k_f": [1.0, 2.0, 3.0], "c_f": [10.0, 20.0]}
+
+
+def test_samples_come_as_a_mapping_or_a_dataframe():
+    frame = pd.DataFrame({"k_f": [1.0, 2.0], "M_s": [800.0, 900.0]})
+    for given in (frame, Samples({"k_f": [1.0, 2.0], "M_s": [800.0, 900.0]})):
+        t = run_table(given, NAMES)
+        assert t.kind == "samples" and t.n == 2 and t.columns["M_s"].tolist() == [800.0, 900.0]
+
+
+def test_seeded_designs_repeat_stay_in_their_box_and_the_hypercube_fills_every_stratum():
+    bounds = {"k_f": (10000.0, 20000.0), "c_f": (200.0, 800.0)}
+    for kind in (Uniform, LatinHypercube):
+        a, b, c = (kind(bounds, n=50, seed=s).columns() for s in (3, 3, 4))
+        assert all(np.array_equal(a[k], b[k]) for k in bounds) and not np.array_equal(a["k_f"], c["k_f"])
+        for k, (lo, hi) in bounds.items():
+            assert np.all((a[k] >= lo) & (a[k] <= hi))
+    lhs = LatinHypercube(bounds, n=40, seed=1).columns()
+    for k, (lo, hi) in bounds.items():                   # one sample in each of the 40 equal strata
+        strata = np.floor((lhs[k] - lo) / (hi - lo) * 40).astype(int)
+        assert sorted(strata) == list(range(40))
+    z = Normal({"M_s": (876.0, 40.0)}, n=20000, seed=2).columns()["M_s"]
+    assert abs(z.mean() - 876.0) < 4 * 40.0 / np.sqrt(z.size) and abs(z.std() / 40.0 - 1) < 0.03
+
+
+@pytest.mark.parametrize("make, match", [
+    (lambda: Uniform({"k_f": (1.0, 2.0)}, n=-3, seed=0), "`n` must be a positive integer"),
+    (lambda: LatinHypercube({"k_f": (1.0, 2.0)}, n=0, seed=0), "`n` must be a positive integer"),
+    (lambda: Uniform({"k_f": (1.0, 2.0)}, n=True, seed=0), "`n` must be a positive integer"),
+    (lambda: Uniform({"k_f": (2.0, 1.0)}, n=3, seed=0), "must be below"),
+    (lambda: Normal({"k_f": (1.0, 0.0)}, n=3, seed=0), "standard deviation must be positive"),
+    (lambda: Uniform({}, n=3, seed=0), "non-empty mapping"),
+    (lambda: Uniform({"k_f": (1.0, 2.0)}, n=3, seed=-1), "`seed`"),
+    (lambda: Samples({"k_f": [1.0], "c_f": [1.0, 2.0]}), "one length"),
+    (lambda: Samples({"k_f": []}), "no rows"),
+    (lambda: run_table({"k_f": [], "c_f": [1.0]}, NAMES), r"params\['k_f'\]`: the grid axis has no values"),
+    (lambda: run_table({"k_f": ["soft"]}, NAMES), "must be numbers"),
+    (lambda: run_table({"k_f": [1.0, np.nan]}, NAMES), "must be finite"),
+    (lambda: run_table({"k_f": np.ones(MAX_RUNS // 10), "c_f": np.ones(11)}, NAMES), "more than"),
+])
+def test_designs_refuse_bad_input(make, match):
+    with pytest.raises(ParameterError, match=match):
+        make()
+
+
+# --------------------------------------------------------------------------- validation before any run
+def _counting():
+    calls = []
+
+    def peak(result):
+        calls.append(1)
+        return float(np.max(np.abs(result["F_a"])))
+    return calls, peak
+
+
+@needs_compiler
+@pytest.mark.parametrize("kwargs, match", [
+    ({"params": {"k_ff": [1e4]}}, r"unknown parameter 'k_ff'; did you mean 'k_f'\?"),
+    ({"params": {}}, "empty grid"),
+    ({"params": {"k_f": []}}, "no values"),
+    ({"params": pd.DataFrame({"k_f": []})}, "no rows"),
+    ({"params": {"k_f": [1e4]}, "metrics": ["peak_farce"]}, "unknown metric 'peak_farce'"),
+    ({"params": {"k_f": [1e4]}, "metrics": ["J1", "J1"]}, "names a metric twice"),
+    ({"params": {"k_f": [1e4]}, "metrics": []}, "is empty"),
+    ({"params": {"k_f": [1e4]}, "metrics": {"x": sw.Reduction(("x",), len, outputs=("F_nowhere",))}},
+     r"read \['F_nowhere'\]"),
+    ({"params": {"k_f": [1e4]}, "chunk": 0}, "`chunk` must be a positive integer"),
+    ({"params": {"k_f": [1e4]}, "client": "tcp://127.0.0.1:8786"}, "must be a distributed.Client"),
+    ({"params": {"k_f": [1e4]}, "max_stepz": 3}, "does not take 'max_stepz'"),
+    ({"params": {"k_f": [1e4]}, "base": {"k_f": np.inf}}, "must be finite"),
+    ({"params": [1e4]}, "must be a grid"),
+])
+def test_bad_input_is_one_error_before_any_run(kwargs, match):
+    calls, peak = _counting()
+    kwargs.setdefault("metrics", {"peak": peak})
+    with pytest.raises(ParameterError, match=match):
+        _sweep(**kwargs)
+    assert calls == []
+
+
+@needs_compiler
+def test_a_metric_that_is_not_registered_says_what_is():
+    with pytest.raises(ParameterError, match="known: peak_force, J1, J2, J3, J4"):
+        _sweep({"k_f": [1e4]}, metrics=["J5"])
+
+
+# --------------------------------------------------------------------------- the embedded path
+@needs_compiler
+def test_each_row_is_its_simulation_measured_by_the_thesis_metrics():
+    from modelgen.simulation import simulate
+
+    grid = {"k_f": [11000.0, 16000.0], "M_s": [850.0, 900.0]}
+    frame = _sweep(grid, chunk=3)
+    assert list(frame.columns) == ["k_f", "M_s", *QUANTITIES, "status", "message"]
+    assert frame.index.name == "run" and frame.index.tolist() == [0, 1, 2, 3]
+    assert (frame["status"] == "ok").all() and (frame["message"] == "").all()
+    for run, row in frame.iterrows():
+        params = APPENDIX_A.defaults().replace(k_f=row["k_f"], M_s=row["M_s"])
+        ref = table_entries(simulate("vehicle7dof", CASE.road, CASE.t_end, dt=DT, params=params), params)
+        assert [row[q] for q in QUANTITIES] == [ref[q] for q in QUANTITIES]
+    assert frame.attrs["design"] == "grid" and frame.attrs["units"]["k_f"] == "N/m"
+    assert frame.attrs["units"]["peak_force"] == "N" and frame.attrs["where"] == "embedded"
+
+
+def _raises_on_soft_springs(result, params):
+    if params["k_f"] < 11000:
+        raise ZeroDivisionError("the metric divided by zero")
+    return float(np.max(np.abs(result["F_a"])))
+
+
+@needs_compiler
+def test_failing_runs_are_rows_with_their_error_and_the_other_runs_are_kept():
+    grid = {"k_f": [10000.0, 14000.0], "c_f": [-1.0, 500.0], "k_t": [240000.0, 1e12]}
+    metrics = {"peak": lambda r: float(np.max(np.abs(r["F_a"]))),
+               "odd": sw.Reduction(("odd",), _raises_on_soft_springs, with_params=True)}
+    frame = _sweep(grid, metrics=metrics, chunk=2)
+    refused = frame["c_f"] < 0
+    blown = ~refused & (frame["k_t"] > 1e9)
+    odd = ~refused & ~blown & (frame["k_f"] < 11000)
+    assert (frame.loc[refused, "status"] == "ParameterError").all()
+    assert frame.loc[refused, "message"].str.contains("parameter 'c_f' must be non-negative").all()
+    assert (frame.loc[blown, "status"] == "SimulationError").all()
+    assert frame.loc[blown, "message"].str.contains("blew up").all()
+    assert (frame.loc[odd, "status"] == "ZeroDivisionError").all()
+    good = ~(refused | blown | odd)
+    assert good.sum() == 1 and (frame.loc[good, "status"] == "ok").all()
+    assert frame.loc[~good, "peak"].isna().all() and frame.loc[good, "peak"].notna().all()
+    alone = _sweep({"k_f": [14000.0], "c_f": [500.0], "k_t": [240000.0]}, metrics=metrics)
+    assert frame.loc[good, "peak"].tolist() == alone["peak"].tolist()
+
+
+@needs_compiler
+def test_a_list_of_roads_runs_every_set_on_every_road():
+    step = road_case("step", t_end=1.0)
+    frame = sw.sweep("vehicle7dof", [CASE.road, step.road], 1.0, dt=DT, params={"k_f": [1e4, 2e4]})
+    assert frame["road"].tolist() == [0, 0, 1, 1] and frame["k_f"].tolist() == [1e4, 2e4, 1e4, 2e4]
+    again = sw.sweep("vehicle7dof", step.road, 1.0, dt=DT, params={"k_f": [1e4, 2e4]})
+    assert frame["J2"].tolist()[2:] == again["J2"].tolist()
+
+
+@needs_compiler
+def test_the_table_is_written_to_parquet_with_its_attrs(tmp_path):
+    path = tmp_path / "runs.parquet"
+    frame = _sweep(LatinHypercube({"k_f": (1e4, 2e4)}, n=5, seed=1), out=path)
+    back = pd.read_parquet(path)
+    pd.testing.assert_frame_equal(back, frame, check_index_type=False)
+    assert back.attrs["metrics"] == list(QUANTITIES)
+    assert [p.name for p in tmp_path.iterdir()] == ["runs.parquet"]          # no temporary file left
+    with pytest.raises(ParameterError, match="does not exist"):
+        _sweep({"k_f": [1e4]}, out=tmp_path / "nowhere" / "x.parquet")
+
+
+def test_without_pandas_the_error_names_the_extra(monkeypatch):
+    monkeypatch.setitem(sys.modules, "pandas", None)
+    with pytest.raises(ImportError, match=r"modelgen\[distributed\]"):
+        _sweep({"k_f": [1e4]})
+
+
+def test_the_registry_keeps_one_function_per_name():
+    assert sw.DEFAULT_METRICS[:5] == list(QUANTITIES)
+    assert sw.register_metrics(sweep_metrics.THESIS_METRICS, default=True) is sweep_metrics.THESIS_METRICS
+    assert sw.DEFAULT_METRICS.count("J1") == 1
+    with pytest.raises(ParameterError, match="'J1' is already registered"):
+        sw.register_metrics(sw.Reduction(("J1",), len))
+
+
+class _FakeClient:
+    """Enough of a Client for :func:`sweep` to take the cluster path; :func:`run_chunks` is replaced."""
+
+    scheduler = SimpleNamespace(address="fake://scheduler")
+
+    def submit(self, *args, **kwargs):
+        raise AssertionError("run_chunks is replaced in this test")
+
+    def nthreads(self):
+        return {"w": 1}
+
+
+@needs_compiler
+def test_a_chunk_that_runs_twice_counts_once(monkeypatch):
+    """A lost worker's chunk runs again: its second result (or a late failure) changes nothing."""
+    def twice(client, task, job, chunks, on_done):
+        for idx in chunks:
+            first = task(job, idx)
+            on_done(idx, first)
+            on_done(idx, [([-1.0] * 5, "ok", "")] * len(idx))
+            on_done(idx, RuntimeError("lost"))
+
+    monkeypatch.setattr(cl, "run_chunks", twice)
+    grid = {"k_f": [1e4, 1.5e4, 2e4]}
+    frame = _sweep(grid, client=_FakeClient(), chunk=2)
+    assert frame.index.tolist() == [0, 1, 2] and (frame["status"] == "ok").all()
+    pd.testing.assert_frame_equal(frame, _sweep(grid, chunk=2), check_exact=True)
+
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_a_scheduler_that_does_not_answer_is_a_clear_error_within_the_timeout():
+    pytest.importorskip("distributed", reason="needs modelgen[distributed]")
+    address = f"tcp://127.0.0.1:{_free_port()}"
+    start = time.perf_counter()
+    with pytest.raises(ParameterError, match=f"no Dask scheduler answered at '{address}' within 1 s"):
+        cl.connect(address, timeout=1)
+    assert time.perf_counter() - start < 6
+    with pytest.raises(ParameterError, match="not a scheduler address"):
+        cl.connect("nowhere", timeout=1)
+
+
+# --------------------------------------------------------------------------- the thesis's vehicles
+@needs_compiler
+def test_a_vehicle_case_runs_as_its_tables_do_with_the_controller_held_fixed():
+    from modelgen.thesis.vehicle_sweep import vehicle_case
+    from modelgen.thesis.vehicles import vehicle
+
+    case = vehicle_case(2, "bump")
+    v2 = vehicle(2)
+    assert case.method == "linear" and case.controller is v2.controller and case.base == v2.params
+    frame = case.sweep({"k_f": [v2.params["k_f"]]})
+    ref = table_entries(v2.simulate(case.disturbance, case.t_end), v2.params)
+    assert [frame.loc[0, q] for q in QUANTITIES] == [ref[q] for q in QUANTITIES]
+    assert frame.attrs["controller"].startswith("held fixed") and frame.attrs["vehicle"] == 2
+    assert vehicle_case(7).method == "rk4" and vehicle_case(7).model == "vehicle7dof_onoff"
+    with pytest.raises(ParameterError, match="unknown vehicle 9"):
+        vehicle_case(9)
+
+
+# --------------------------------------------------------------------------- the command
+def _main(capsys, *args):
+    from modelgen.cli import main
+    code = main(["sweep", "params", *args])
+    return code, capsys.readouterr()
+
+
+@needs_compiler
+def test_the_command_sweeps_a_grid_and_samples(capsys, tmp_path):
+    code, out = _main(capsys, "--vehicle", "6", "--grid", "k_f=10000:20000:3", "--grid", "c_f=400,800",
+                      "--format", "json", "--out", str(tmp_path / "g.parquet"), "--figure", str(tmp_path / "g.png"))
+    assert code == 0, out.err
+    data = json.loads(out.out)
+    assert data["runs"] == 6 and data["failed"] == 0 and data["parameters"] == ["k_f", "c_f"]
+    assert [r["k_f"] for r in data["records"]] == [1e4, 1e4, 1.5e4, 1.5e4, 2e4, 2e4]
+    assert pd.read_parquet(tmp_path / "g.parquet")["J1"].tolist() == [r["J1"] for r in data["records"]]
+    assert (tmp_path / "g.png").stat().st_size > 10_000
+    code, out = _main(capsys, "--vehicle", "5", "--samples", "4", "--seed", "2", "--vary", "k_f=10%",
+                      "--vary", "M_s=850:900", "--metric", "J2", "--no-progress")
+    assert code == 0, out.err
+    assert "LatinHypercube(k_f 11232..13728, M_s 850..900; n=4, seed=2)" in out.out
+    assert "4 runs" in out.out and "0 failed" in out.out and out.err == ""
+
+
+@needs_compiler
+@pytest.mark.parametrize("args, match", [
+    (("--vehicle", "5"), "nothing to sweep"),
+    (("--vehicle", "5", "--samples", "-3", "--vary", "k_f=10%"), "--samples must be a positive number"),
+    (("--vehicle", "5", "--samples", "3"), "needs at least one --vary"),
+    (("--vehicle", "5", "--grid", "k_f=1:2"), "expected NAME=LO:HI:N"),
+    (("--vehicle", "5", "--grid", "k_f=1:2:0"), "N must be a positive integer"),
+    (("--vehicle", "5", "--grid", "kf=1:2:3"), "unknown parameter 'kf'"),
+    (("--vehicle", "5", "--grid", "k_f=1:2:3", "--samples", "3"), "either --grid"),
+    (("--vehicle", "5", "--samples", "3", "--vary", "k_f=1:2", "--design", "normal"), "normal design takes"),
+    (("--vehicle", "5", "--grid", "k_f=1e4", "--metric", "J9"), "unknown metric 'J9'"),
+    (("--vehicle", "9", "--grid", "k_f=1e4"), "unknown vehicle 9"),
+])
+def test_the_command_refuses_bad_input_in_one_line(capsys, args, match):
+    code, out = _main(capsys, *args)
+    assert code == 2 and len(out.err.strip().splitlines()) == 1 and match in out.err
+
+
+def test_the_command_says_when_no_scheduler_answers(capsys):
+    pytest.importorskip("distributed", reason="needs modelgen[distributed]")
+    address = f"tcp://127.0.0.1:{_free_port()}"
+    code, out = _main(capsys, "--vehicle", "5", "--grid", "k_f=1e4", "--scheduler", address,
+                      "--connect-timeout", "1")
+    assert code == 2 and f"no Dask scheduler answered at '{address}' within 1 s" in out.err
+
+
+# --------------------------------------------------------------------------- the figure
+@needs_compiler
+def test_one_call_draws_a_heat_map_a_line_or_a_pair_plot(tmp_path):
+    from modelgen.report.sweep_figures import sweep_figure
+
+    grid = _sweep({"k_f": [1e4, 1.5e4, 2e4], "c_f": [300.0, 600.0]}, metrics=["peak_force", "J2"])
+    line = _sweep({"k_f": [1e4, 1.5e4, 2e4]}, metrics=["J2"])
+    samples = _sweep(Uniform({"k_f": (1e4, 2e4), "c_f": (300, 600), "M_s": (800, 900)}, n=12, seed=0),
+                     metrics=["J2"])
+    for frame, name in ((grid, "grid"), (line, "line"), (samples, "pairs")):
+        path = sweep_figure(frame, "J2", tmp_path / f"{name}.png")
+        assert path.stat().st_size > 10_000
+    with pytest.raises(ParameterError, match="unknown `metric` 'J7'"):
+        sweep_figure(grid, "J7", tmp_path / "x.png")
+    with pytest.raises(ParameterError, match="is a parameter"):
+        sweep_figure(grid, "k_f", tmp_path / "x.png")
+    with pytest.raises(ParameterError, match="pass `parameters=`"):
+        sweep_figure(pd.DataFrame(grid), "J2", tmp_path / "x.png")
+    assert sweep_figure(pd.DataFrame(grid), "J2", tmp_path / "y.png", parameters=["k_f", "c_f"]).exists()
+
+
+# --------------------------------------------------------------------------- on a Dask cluster
+class _WorkerCache:
+    """A worker plugin: each worker builds into a cache of its own, ``root/<worker name>``."""
+
+    name = "modelgen-worker-cache"
+
+    def __init__(self, root):
+        self.root = str(root)
+
+    def setup(self, worker):
+        os.environ["MODELGEN_CACHE"] = os.path.join(self.root, str(worker.name))
+
+
+class _KillOnce:
+    """A metric that kills its own worker process once, after ``after`` runs anywhere (files mark it)."""
+
+    def __init__(self, folder, after):
+        self.count, self.marker, self.after = str(folder / "count"), str(folder / "killed"), after
+
+    def __call__(self, result):
+        with open(self.count, "a") as fh:
+            fh.write("x")
+        if os.path.getsize(self.count) >= self.after:
+            try:
+                fd = os.open(self.marker, os.O_CREAT | os.O_EXCL | os.O_WRONLY)
+            except FileExistsError:
+                pass
+            else:
+                os.write(fd, str(os.getpid()).encode())
+                os.close(fd)
+                os._exit(1)                      # the worker process dies mid-chunk
+        return float(np.max(np.abs(result["F_a"])))
+
+
+@pytest.fixture(scope="module")
+def cluster(tmp_path_factory):
+    distributed = pytest.importorskip("distributed", reason="needs modelgen[distributed]")
+    import cloudpickle
+    from distributed.diagnostics.plugin import WorkerPlugin
+
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])    # the plugin and metrics travel by value
+    root = tmp_path_factory.mktemp("worker-caches")
+    plugin = type("WorkerCache", (_WorkerCache, WorkerPlugin), {})(root)
+    local = distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None)
+    client = distributed.Client(local, set_as_default=False)
+    client.register_plugin(plugin)
+    yield client, root
+    client.close()
+    local.close()
+    cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
+
+
+GRID = {"k_f": np.linspace(1e4, 2e4, 6), "c_f": [-1.0, 350.0, 700.0], "k_t": [240000.0, 1e12]}
+
+
+@needs_compiler
+@pytest.mark.slow
+def test_a_cluster_gives_the_embedded_table_and_each_worker_builds_its_own(cluster):
+    client, root = cluster
+    embedded = _sweep(GRID, chunk=3)
+    remote = _sweep(GRID, chunk=3, client=client)
+    assert remote.attrs["where"] == client.scheduler.address
+    pd.testing.assert_frame_equal(remote[["status", "message"]], embedded[["status", "message"]])
+    np.testing.assert_allclose(remote[list(QUANTITIES)].to_numpy(), embedded[list(QUANTITIES)].to_numpy(),
+                               rtol=1e-12, atol=0)
+    assert set(remote["status"]) == {"ok", "ParameterError", "SimulationError"}
+    for worker in ("0", "1"):                      # sources verified and compiled in each worker's own cache
+        cache = root / worker
+        assert list(cache.glob("sources/vehicle7dof-*/vehicle7dof/vehicle7dof_model.c"))
+        assert list(cache.glob("vehicle7dof-*/COMPLETE"))
+
+
+@needs_compiler
+@pytest.mark.slow
+def test_a_worker_killed_mid_sweep_leaves_every_run_exactly_once(cluster, tmp_path):
+    client, _ = cluster
+    before = set(client.run(os.getpid).values())
+    grid = {"k_f": np.linspace(1e4, 2e4, 8), "c_f": np.linspace(300.0, 700.0, 5)}
+    plain = _sweep(grid, metrics={"peak": lambda r: float(np.max(np.abs(r["F_a"])))}, chunk=4)
+    remote = _sweep(grid, metrics={"peak": _KillOnce(tmp_path, after=12)}, chunk=4, client=client)
+    killed = int((tmp_path / "killed").read_text())
+    assert killed in before                                      # a worker process really died ...
+    assert (tmp_path / "count").stat().st_size > 12              # ... mid-sweep, and the runs went on
+    client.wait_for_workers(2, timeout=60)
+    assert killed not in set(client.run(os.getpid).values())    # the nanny started a new one
+    assert remote.index.tolist() == list(range(40)) and (remote["status"] == "ok").all()
+    assert remote["peak"].tolist() == plain["peak"].tolist()
+
+
+@needs_compiler
+@pytest.mark.slow
+def test_the_command_runs_on_a_scheduler(cluster, capsys):
+    client, _ = cluster
+    code, out = _main(capsys, "--vehicle", "6", "--grid", "k_f=10000:20000:4", "--scheduler",
+                      client.scheduler.address, "--format", "json")
+    assert code == 0, out.err
+    data = json.loads(out.out)
+    assert data["where"] == client.scheduler.address and data["runs"] == 4 and data["failed"] == 0
