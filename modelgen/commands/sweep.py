@@ -135,7 +135,7 @@ def _params_arguments(p):
                    help="how --samples draws: Latin hypercube (default), uniform, or normal (P%% is the std)")
     p.add_argument("--metric", action="append", default=None, metavar="NAME",
                    help="a metric to measure (default: peak_force, J1, J2, J3, J4); repeat for more")
-    p.add_argument("--chunk", type=int, metavar="N", help="runs per task (default: about four tasks per thread)")
+    p.add_argument("--chunk", type=int, metavar="N", help="runs per task (default: 16 tasks per thread, at most 1000 runs each)")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask scheduler at ADDRESS (tcp://host:8786)")
     where.add_argument("--local-cluster", type=int, metavar="WORKERS",

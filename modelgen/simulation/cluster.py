@@ -198,8 +198,8 @@ def run_chunks(client, task, job, chunks, on_done) -> None:
     distributed = _require("a sweep on a cluster")
     token = uuid.uuid4().hex[:12]
     held = client.submit(_hold, job, key=f"modelgen-sweep-job-{token}", pure=False)
-    futures = {client.submit(task, held, idx, key=f"modelgen-sweep-chunk-{token}-{k}", pure=False): idx
-               for k, idx in enumerate(chunks)}
+    keys = [f"modelgen-sweep-chunk-{token}-{k}" for k in range(len(chunks))]
+    futures = dict(zip(client.map(task, [held] * len(chunks), chunks, key=keys, pure=False), chunks))
     try:
         for future, result in distributed.as_completed(futures, loop=client.loop, with_results=True,
                                                              raise_errors=False):

@@ -32,12 +32,16 @@ from .linear import LinearModel
 from .problem import prepare
 from .simulate import METHODS, simulate
 
-__all__ = ["Reduction", "METRICS", "DEFAULT_METRICS", "register_metrics", "sweep", "STATUS_OK", "MAX_CHUNK"]
+__all__ = ["Reduction", "METRICS", "DEFAULT_METRICS", "register_metrics", "sweep", "STATUS_OK", "MAX_CHUNK",
+           "CHUNKS_PER_THREAD"]
 
 #: The ``status`` of a run that finished and was measured; any other status is the name of the error that stopped it.
 STATUS_OK = "ok"
 #: The largest chunk the automatic choice makes (runs per task).
 MAX_CHUNK = 1000
+#: Chunks per thread the automatic choice aims at: enough that a slow worker's last task is a small
+#: share of the sweep, few enough that a task's overhead (~10 ms on a busy 2-core machine) is small too.
+CHUNKS_PER_THREAD = 16
 
 
 @dataclass(frozen=True, eq=False)
@@ -285,8 +289,8 @@ def sweep(model, roads, t_end, *, dt=None, params, base=None, controller=None, m
         embedded: chunk after chunk on a thread pool over all cores (the
         compiled loop releases the GIL).
     chunk : int, optional
-        Runs per chunk (task); by default about four chunks per thread,
-        at most :data:`MAX_CHUNK`.
+        Runs per chunk (task); by default :data:`CHUNKS_PER_THREAD` chunks
+        per thread, at most :data:`MAX_CHUNK` runs each.
     workers : int, optional
         Threads of the embedded path (default: the CPUs).
     out : path, optional
@@ -337,7 +341,7 @@ def sweep(model, roads, t_end, *, dt=None, params, base=None, controller=None, m
     n_sets, n = table.n, table.n * len(road_list)
     runnable = np.array([i for i in range(n) if i % n_sets not in refused], dtype=np.int64)
     if chunk is None:
-        chunk = max(1, min(MAX_CHUNK, math.ceil(runnable.size / (4 * threads))))
+        chunk = max(1, min(MAX_CHUNK, math.ceil(runnable.size / (CHUNKS_PER_THREAD * threads))))
     chunk = positive_int("chunk", chunk)
     chunks = [runnable[k:k + chunk] for k in range(0, runnable.size, chunk)]
     positions = np.array([b.parameter_names.index(name) for name in table.names], dtype=np.int64)
