@@ -28,8 +28,6 @@ unstable
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import math
 import os
