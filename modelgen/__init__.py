@@ -23,6 +23,7 @@ _LAZY = {
     "simulate": "modelgen.simulation.simulate",
     "simulate_batch": "modelgen.simulation.simulate",
     "summary": "modelgen.simulation.simulate",
+    "sweep": "modelgen.simulation.sweep",
     "SlantedBump": "modelgen.simulation.roads",
     "Step": "modelgen.simulation.roads",
     "SampledRoad": "modelgen.simulation.roads",
@@ -34,7 +35,7 @@ _LAZY = {
 
 __all__ = [
     "Model", "Catalogue", "ParameterSpec", "ParameterSet",
-    "load", "simulate", "simulate_batch", "summary",
+    "load", "simulate", "simulate_batch", "summary", "sweep",
     "SlantedBump", "Step", "SampledRoad", "SampledInput", "FunctionInput",
     "vehicle7dof", "quarter_car",
     "ModelgenError", "ParameterError", "ShapeError", "BuildError", "SimulationError",
@@ -46,6 +47,8 @@ def __getattr__(name):
         module = _LAZY[name]
     except KeyError:
         raise AttributeError(f"module 'modelgen' has no attribute {name!r}") from None
+    if name == "sweep":
+        importlib.import_module("modelgen.thesis.sweep_metrics")     # the thesis's five metrics, the defaults
     value = getattr(importlib.import_module(module), name)
     globals()[name] = value      # later lookups do not come back here
     return value
