@@ -38,6 +38,8 @@ __all__ = [
     "load_extension",
     "find_compiler",
     "Extension",
+    "build",
+    "model_sources",
 ]
 
 #: Compiler flags: optimised, but IEEE arithmetic kept (no -ffast-math), so that
@@ -442,9 +444,64 @@ def _import_verified(module_name: str, path: Path, digest: str):
 _LOADED: dict = {}
 
 
-def load_extension(name: str, source_dir: Path | str | None = None, cache_dir: Path | str | None = None,
+# Renderings of Model objects in this process, by identity (the object is kept so its id is not reused).
+_RENDERED: dict = {}
+
+
+def model_sources(model, templates: Path | str = TEMPLATES) -> dict:
+    """The generated files of the :class:`~modelgen.symbolic.model.Model` ``model`` as bytes, rendered in memory.
+
+    Rendered once per model object in a process; nothing is written. The
+    compiled library's cache key is a hash of these bytes (which hold every
+    expression, parameter default, output and the templates' text) with the
+    compiler and its flags, so two models with one name never share a build.
+
+    Raises
+    ------
+    ValueError
+        If the model cannot be emitted as C (see :func:`~modelgen.codegen.render.describe`).
+    """
+    key = (id(model), str(templates))
+    hit = _RENDERED.get(key)
+    if hit is None:
+        files = {f: text.encode("utf-8") for f, text in render(model, templates).items()}
+        hit = _RENDERED[key] = (model, files)
+    return dict(hit[1])
+
+
+def build(model, out: Path | str | None = None, *, check_only: bool = False,
+          templates: Path | str = TEMPLATES) -> dict | str:
+    """Write the generated C of ``model`` (a registered name or a Model) into ``out/<name>/``, or check it.
+
+    ``out`` defaults to the checkout's ``generated/`` (see :func:`generate`).
+    Returns ``{path: changed}``; with ``check_only`` nothing is written and
+    the report of :func:`check` is returned (empty when ``out`` is current).
+
+    Raises
+    ------
+    BuildError
+        If ``model`` is neither a registered name nor a Model, or a file
+        cannot be written or read.
+    ValueError
+        If the model cannot be emitted as C.
+    """
+    if not isinstance(model, str) and not (hasattr(model, "rhs") and hasattr(model, "catalogue")):
+        raise BuildError(f"`model` must be a registered model name or a modelgen.Model "
+                         f"(got {type(model).__name__})")
+    if isinstance(model, str):
+        model_factory(model)
+    if check_only:
+        return check([model], GENERATED if out is None else out, templates)
+    return generate([model], out, templates)
+
+
+def load_extension(name, source_dir: Path | str | None = None, cache_dir: Path | str | None = None,
                    cflags=CFLAGS, verbose=True) -> Extension:
-    """Import the compiled model ``name``, generating and compiling it first when needed.
+    """Import the compiled model ``name`` (a registered name or a Model), generating and compiling it first when needed.
+
+    A :class:`~modelgen.symbolic.model.Model` is rendered in memory
+    (:func:`model_sources`) and compiled into the cache; nothing is written
+    to ``generated/``.
 
     ``source_dir`` defaults to the checked-in ``generated/``. A registered
     model whose generated files are missing is rendered (into
@@ -460,7 +517,11 @@ def load_extension(name: str, source_dir: Path | str | None = None, cache_dir: P
         See :func:`compile_model`; also when the cached library changes
         between its verification and its loading.
     """
-    sources = _current_sources(name, source_dir, cache_dir, verbose)
+    if isinstance(name, str):
+        sources = _current_sources(name, source_dir, cache_dir, verbose)
+    else:
+        sources = model_sources(name)
+        name = name.name
     loaded = _LOADED.get((name, _digest(name, sources, find_compiler(), cflags)))
     if loaded is not None:
         return loaded

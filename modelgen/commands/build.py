@@ -7,6 +7,7 @@ from pathlib import Path
 
 from ..codegen import build as _build
 from ..errors import BuildError
+from ..symbolic.factories import model_from_spec
 
 __all__ = ["NAME", "HELP", "add_arguments", "run"]
 
@@ -18,8 +19,10 @@ def add_arguments(parser):
     parser.add_argument("--check", action="store_true",
                         help="regenerate into a temporary folder and fail with a diff if generated/ is out of date "
                              "(writes nothing, compiles nothing)")
-    parser.add_argument("--model", action="append", choices=sorted(_build.MODELS), metavar="NAME",
-                        help=f"only this model (repeatable; default all: {', '.join(_build.MODELS)})")
+    parser.add_argument("--model", action="append", metavar="MODEL",
+                        help=f"only this model (repeatable): a registered name ({', '.join(_build.MODELS)}; "
+                             f"default all), or your own, FILE.py:FACTORY or package.module:FACTORY, where "
+                             f"FACTORY() returns a modelgen.Model")
     parser.add_argument("--output", "--out", dest="output", metavar="DIR", default=None,
                         help="where the generated sources go (default: generated/ in a source checkout; "
                              "required when modelgen is installed)")
@@ -31,7 +34,8 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
-    models = args.model or list(_build.MODELS)
+    models = [spec if spec in _build.MODELS else model_from_spec(spec) for spec in args.model or _build.MODELS]
+    labels = [getattr(m, "name", m) for m in models]
     output = Path(args.output) if args.output else _build.GENERATED
     if args.check:
         report = _build.check(models, output)
@@ -39,7 +43,7 @@ def run(args) -> int:
             sys.stdout.write(report)
             raise BuildError(f"{output} is out of date with the models and templates "
                              f"(problems and diff above); run `python -m modelgen build` to update it")
-        print(f"{output}: up to date ({', '.join(models)})")
+        print(f"{output}: up to date ({', '.join(labels)})")
         return 0
     # generate() gets None for the default, so that an installed package refuses to write into itself
     for path, changed in _build.generate(models, args.output, cache_dir=args.cache_dir).items():
@@ -47,7 +51,7 @@ def run(args) -> int:
             print(f"wrote {path}")
     if args.no_compile:
         return 0
-    for name in models:
+    for name in labels:
         folder, module, compiled = _build.compile_model(name, output, args.cache_dir, verbose=args.verbose)
         print(f"{name}: {'compiled' if compiled else 'up to date'} ({folder})")
     return 0

@@ -304,7 +304,12 @@ def _interruptible(call, flag):
 
 
 def load(model="vehicle7dof", *, verbose=True, **build_options) -> CompiledModel:
-    """The compiled model ``model`` (a registered name): built from ``generated/<name>`` on first use (saying so), cached after.
+    """The compiled model ``model``: a registered name (built from ``generated/<name>``) or any Model, built on first use.
+
+    A :class:`~modelgen.symbolic.model.Model` is rendered in memory and
+    compiled into the cache, keyed by the content of its generated C (its
+    expressions, parameters, outputs, the templates) and the compiler and
+    flags, never by its name alone.
 
     Raises
     ------
@@ -314,8 +319,11 @@ def load(model="vehicle7dof", *, verbose=True, **build_options) -> CompiledModel
     """
     from ..codegen.build import load_extension
 
-    name = getattr(model, "name", model)
-    return CompiledModel(load_extension(name, verbose=verbose, **build_options))
+    if isinstance(model, Backend):
+        model = getattr(model, "model", model.name)
+    if not isinstance(model, str) and not (hasattr(model, "rhs") and hasattr(model, "catalogue")):
+        raise ParameterError(f"`model` must be a model name or a Model (got {type(model).__name__})")
+    return CompiledModel(load_extension(model, verbose=verbose, **build_options))
 
 
 # The numpy reference backend -------------------------------------------------

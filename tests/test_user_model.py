@@ -1,0 +1,125 @@
+"""Any Model through the public path: load, simulate, build to a folder of the user's, cache keyed by content."""
+
+import numpy as np
+import pytest
+import sympy as sp
+
+import modelgen
+from modelgen import Catalogue, Model, ParameterSpec
+from modelgen.codegen.build import CFLAGS, build, check, model_sources
+
+
+def decay(rate_expr_power=1, a=2.0, name="toy"):
+    """x' = -a x**power + w, y = 3 x: a one-state model whose name is shared by its variants."""
+    cat = Catalogue(f"{name} parameters", [ParameterSpec("a", a, "1/s", "positive", "decay rate")])
+    x, w = sp.symbols("x w", real=True)
+    return Model(name, (x,), (), (w,), [-cat.symbol("a") * x ** rate_expr_power + w], cat,
+                 outputs={"y": 3 * x})
+
+
+@pytest.fixture()
+def cache_dir(tmp_path, monkeypatch):
+    monkeypatch.setenv("MODELGEN_CACHE", str(tmp_path / "cache"))
+    return tmp_path / "cache"
+
+
+def test_two_models_with_one_name_load_side_by_side(cache_dir):
+    linear, cubic = decay(1), decay(3)
+    m1, m2 = modelgen.load(linear, verbose=False), modelgen.load(cubic, verbose=False)
+    assert m1.name == m2.name == "toy"
+    assert m1.rhs(0.0, [2.0]) == pytest.approx([-4.0])
+    assert m2.rhs(0.0, [2.0]) == pytest.approx([-16.0])
+    r1 = modelgen.simulate(linear, None, 0.5, dt=1e-3, x0=[1.0])
+    r2 = modelgen.simulate(cubic, None, 0.5, dt=1e-3, x0=[1.0])
+    assert r1.states["x"][-1] == pytest.approx(np.exp(-1.0), rel=1e-9)
+    assert r2.states["x"][-1] == pytest.approx(1 / np.sqrt(1 + 4 * 0.5), rel=1e-9)   # x' = -2 x^3
+    # a different default is a different build too
+    m3 = modelgen.load(decay(1, a=5.0), verbose=False)
+    assert m3.rhs(0.0, [1.0]) == pytest.approx([-5.0])
+    assert len([p for p in cache_dir.iterdir() if p.name.startswith("toy-")]) == 3
+
+
+def test_load_of_a_model_writes_nothing_to_generated(cache_dir):
+    from modelgen.codegen.paths import GENERATED
+    modelgen.load(decay(1, name="toy_nowrite"), verbose=False)
+    assert not (GENERATED / "toy_nowrite").exists()
+
+
+def test_build_to_a_folder_of_ones_own_and_check(tmp_path):
+    model = decay(1, name="toy_out")
+    written = build(model, out=tmp_path / "gen")
+    assert all(written.values()) and len(written) == 4
+    assert build(model, out=tmp_path / "gen", check_only=True) == ""
+    header = tmp_path / "gen" / "toy_out" / "toy_out.h"
+    header.write_text(header.read_text() + "/* edited */\n")
+    report = check([model], tmp_path / "gen")
+    assert "edited" in report
+    assert set(model_sources(model)) == {"toy_out.h", "toy_out_model.c", "toy_out_simulate.c", "toy_out.json"}
+
+
+def test_load_refuses_what_is_not_a_model():
+    with pytest.raises(modelgen.ParameterError, match="`model` must be"):
+        modelgen.load(3.0)
+    with pytest.raises(modelgen.BuildError, match="`model` must be"):
+        build(object())
+
+
+FACTORY_FILE = '''
+import sympy as sp
+from modelgen import Catalogue, Model, ParameterSpec
+
+
+def make():
+    cat = Catalogue("seat", [ParameterSpec("k", 4.0, "N/m", "positive", "stiffness")])
+    x, v, w = sp.symbols("x v w", real=True)
+    return Model("seat", (x, v), (), (w,), [v, -cat.symbol("k") * x + w], cat, outputs={"acc": -cat.symbol("k") * x})
+
+
+def broken():
+    raise RuntimeError("no seat today")
+
+
+def not_a_model():
+    return 42
+'''
+
+
+def _cli(cwd, *args):
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]), MODELGEN_CACHE=str(cwd / "cache"))
+    return subprocess.run([sys.executable, "-m", "modelgen", *args], capture_output=True, text=True, cwd=cwd,
+                          env=env)
+
+
+def test_cli_builds_and_checks_a_model_from_a_file_in_a_fresh_folder(tmp_path):
+    (tmp_path / "seat.py").write_text(FACTORY_FILE)
+    built = _cli(tmp_path, "build", "--model", "seat.py:make", "--out", "out")
+    assert built.returncode == 0, built.stderr
+    assert sorted(p.name for p in (tmp_path / "out" / "seat").iterdir()) == [
+        "seat.h", "seat.json", "seat_model.c", "seat_simulate.c"]
+    assert "seat: compiled" in built.stdout
+    checked = _cli(tmp_path, "build", "--model", "seat.py:make", "--out", "out", "--check")
+    assert checked.returncode == 0, checked.stderr
+    assert "up to date (seat)" in checked.stdout
+    (tmp_path / "out" / "seat" / "seat.json").write_text("{}\n")
+    stale = _cli(tmp_path, "build", "--model", "seat.py:make", "--out", "out", "--check")
+    assert stale.returncode != 0 and "out of date" in stale.stderr
+
+
+@pytest.mark.parametrize("spec, message", [
+    ("missing.py:make", "no such file 'missing.py'"),
+    ("seat.py:broken", "broken() raised RuntimeError: no seat today"),
+    ("seat.py:not_a_model", "not_a_model() returned a int, not a modelgen.Model"),
+    ("seat.py:absent", "has no callable 'absent'"),
+    ("no_such_package.mod:make", "cannot import module 'no_such_package.mod'"),
+    ("nonsense", "not a registered model"),
+])
+def test_cli_names_a_bad_model_and_writes_nothing(tmp_path, spec, message):
+    (tmp_path / "seat.py").write_text(FACTORY_FILE)
+    result = _cli(tmp_path, "build", "--model", spec, "--out", "out")
+    assert result.returncode != 0
+    assert message in result.stderr
+    assert not (tmp_path / "out").exists() and not (tmp_path / "cache").exists()
