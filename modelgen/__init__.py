@@ -20,6 +20,7 @@ _LAZY = {
     "ParameterSpec": "modelgen.parameters",
     "ParameterSet": "modelgen.parameters",
     "load": "modelgen.simulation.backends",
+    "build": "modelgen.codegen.build",
     "simulate": "modelgen.simulation.simulate",
     "simulate_batch": "modelgen.simulation.simulate",
     "summary": "modelgen.simulation.simulate",
@@ -34,7 +35,7 @@ _LAZY = {
 
 __all__ = [
     "Model", "Catalogue", "ParameterSpec", "ParameterSet",
-    "load", "simulate", "simulate_batch", "summary",
+    "load", "build", "simulate", "simulate_batch", "summary",
     "SlantedBump", "Step", "SampledRoad", "SampledInput", "FunctionInput",
     "vehicle7dof", "quarter_car",
     "ModelgenError", "ParameterError", "ShapeError", "BuildError", "SimulationError",
