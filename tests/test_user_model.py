@@ -123,3 +123,41 @@ def test_cli_names_a_bad_model_and_writes_nothing(tmp_path, spec, message):
     assert result.returncode != 0
     assert message in result.stderr
     assert not (tmp_path / "out").exists() and not (tmp_path / "cache").exists()
+
+
+def switching():
+    """Every discontinuous function the printer must emit, in the right-hand side and the outputs."""
+    cat = Catalogue("switching", [ParameterSpec("k", 4.0, "N/m", "positive", "stiffness"),
+                                  ParameterSpec("g", 0.1, "m", "positive", "gap")])
+    x, v, w = sp.symbols("x v w", real=True)
+    k, g = cat.symbol("k"), cat.symbol("g")
+    f = (-k * x - sp.Piecewise((10 * k * (x - g), x > g), (0, True)) - sp.Heaviside(-v) * v
+         - sp.Abs(v) * v / 10 + sp.Min(x, g) - sp.Max(x, -g) + sp.sign(v) / 100 + w)
+    return Model("switching", (x, v), (), (w,), [v, f], cat, outputs={"a": f, "s": sp.sign(x) * sp.Abs(v)})
+
+
+@pytest.mark.parametrize("factory", [switching, modelgen.quarter_car])
+def test_generated_c_compiles_warning_free_with_wall_wextra(tmp_path, factory):
+    import subprocess
+    from modelgen.codegen.build import find_compiler
+    model = factory()
+    build(model, out=tmp_path)
+    folder = tmp_path / model.name
+    for source in sorted(folder.glob("*.c")):
+        proc = subprocess.run(find_compiler() + ["-std=c99", "-Wall", "-Wextra", "-Werror", f"-I{folder}", "-c",
+                                                 str(source), "-o", str(tmp_path / "out.o")],
+                              capture_output=True, text=True)
+        assert proc.returncode == 0 and not proc.stderr, proc.stderr
+
+
+def test_discontinuous_physics_in_c_matches_numpy_either_side_of_every_switch(cache_dir):
+    model = switching()
+    c = modelgen.load(model, verbose=False)
+    from modelgen.simulation.backends import numpy_model
+    ref = numpy_model(model)
+    for point in ([0.2, -0.3], [-0.2, 0.3], [0.05, 0.0], [0.1, 1e-9], [-0.15, -1e-9]):
+        assert c.rhs(0.0, point) == pytest.approx(ref.rhs(0.0, point), rel=1e-14, abs=1e-15)
+        assert c.jacobian(0.0, point) == pytest.approx(ref.jacobian(0.0, point), rel=1e-14, abs=1e-15)
+        assert c.outputs(0.0, point) == pytest.approx(ref.outputs(0.0, point), rel=1e-14, abs=1e-15)
+    # the Jacobian drops the DiracDelta of the switches: at x > g, d/dx of -k x, the stop, Min(x, g) = g, -Max(x, -g) = -x
+    assert c.jacobian(0.0, [0.2, -0.3])[1, 0] == pytest.approx(-4.0 - 40.0 + 0.0 - 1.0, rel=1e-14)
