@@ -161,3 +161,40 @@ def test_discontinuous_physics_in_c_matches_numpy_either_side_of_every_switch(ca
         assert c.outputs(0.0, point) == pytest.approx(ref.outputs(0.0, point), rel=1e-14, abs=1e-15)
     # the Jacobian drops the DiracDelta of the switches: at x > g, d/dx of -k x, the stop, Min(x, g) = g, -Max(x, -g) = -x
     assert c.jacobian(0.0, [0.2, -0.3])[1, 0] == pytest.approx(-4.0 - 40.0 + 0.0 - 1.0, rel=1e-14)
+
+
+def _one_state(name="x", rhs=None, outputs=None, model="bad"):
+    cat = Catalogue("bad", [ParameterSpec("k", 4.0, "N/m", "positive", "k")])
+    x = sp.Symbol(name, real=True)
+    return Model(model, (x,), (), (), [(-cat.symbol("k") * x) if rhs is None else rhs(x)], cat, outputs=outputs)
+
+
+_S = sp.Symbol("s")
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda: _one_state("int"), "state name 'int' of model 'bad' is a C keyword"),
+    (lambda: _one_state("t"), "state name 't' of model 'bad' is the generated name of time"),
+    (lambda: _one_state("a*/b"), r"state name 'a\*/b' of model 'bad' is not a C identifier"),
+    (lambda: _one_state(model="2fast"), "model name '2fast' is not a C identifier"),
+    (lambda: _one_state(rhs=lambda x: sp.Integral(x * _S, (_S, 0, 1))),
+     r"rhs\[0\] \(dx/dt\) of model 'bad' contains Integral\(s\*x, \(s, 0, 1\)\), which has no C form"),
+    (lambda: _one_state(outputs={"y": sp.Function("f")(sp.Symbol("x", real=True))}),
+     "output 'y' of model 'bad' contains f\\(x\\), which has no C form"),
+])
+def test_a_model_that_cannot_be_emitted_is_named_and_nothing_is_written(tmp_path, cache_dir, make, message):
+    model = make()
+    with pytest.raises(ValueError, match=message):
+        build(model, out=tmp_path / "out")
+    with pytest.raises(ValueError, match=message):
+        modelgen.load(model, verbose=False)
+    assert not (tmp_path / "out").exists() and not cache_dir.exists()
+
+
+def test_a_model_is_refused_at_construction_for_unknown_symbols_and_a_wrong_count():
+    x, y = sp.symbols("x y", real=True)
+    cat = Catalogue("bad", [ParameterSpec("k", 4.0, "N/m", "positive", "k")])
+    with pytest.raises(ValueError, match=r"rhs of model 'bad' uses unknown symbols: \['y'\]"):
+        Model("bad", (x,), (), (), [y], cat)
+    with pytest.raises(ValueError, match="`rhs` has 2 entries for 1 states"):
+        Model("bad", (x,), (), (), [x, x], cat)

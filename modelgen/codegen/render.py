@@ -10,6 +10,7 @@ from pathlib import Path
 
 import jinja2
 import sympy as sp
+from sympy.core.function import AppliedUndef
 from sympy.printing.c import C99CodePrinter
 from sympy.printing.precedence import PRECEDENCE
 
@@ -42,6 +43,45 @@ _FILES = (
 )
 
 _C_IDENTIFIER = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+# C99's keywords (and the common macros of math.h) that no name of a model may take.
+_C_RESERVED = frozenset("""auto break case char const continue default do double else enum extern float for goto if
+inline int long register restrict return short signed sizeof static struct switch typedef union unsigned void
+volatile while _Bool _Complex _Imaginary NAN INFINITY""".split())
+
+# Constructs that have no C: the printer would refuse them deep inside the rendering.
+_UNPRINTABLE = (sp.Integral, sp.Derivative, sp.Sum, sp.Product, sp.Limit, AppliedUndef)
+
+
+def _check_emittable(model: Model) -> None:
+    """Refuse, naming the culprit, what cannot become C: bad names, no states, unprintable expressions."""
+    if not model.states:
+        raise ValueError(f"model {model.name!r} has no states: there is nothing to integrate")
+    kinds = (("state", model.state_names), ("input", model.input_names), ("disturbance input", model.road_input_names),
+             ("parameter", [str(s) for s in model.parameters]))
+    for n in model.outputs:               # outputs are labels (``phi'``), written only in comments and the JSON
+        if not isinstance(n, str) or not n.isprintable() or "*/" in n or '"' in n or "\\" in n:
+            raise ValueError(f"output name {n!r} of model {model.name!r} cannot be written in a C comment and "
+                             f"the JSON (printable text without */, quotes or backslashes)")
+    for kind, names in kinds:
+        for n in names:
+            if not _C_IDENTIFIER.match(n):
+                raise ValueError(f"{kind} name {n!r} of model {model.name!r} is not a C identifier "
+                                 f"(letters, digits and _, not starting with a digit)")
+            if n in _C_RESERVED:
+                raise ValueError(f"{kind} name {n!r} of model {model.name!r} is a C keyword; rename it")
+            if n == str(TIME):
+                raise ValueError(f"{kind} name {n!r} of model {model.name!r} is the generated name of time; "
+                                 f"rename it (time is modelgen.symbolic.model.TIME)")
+    exprs = [(f"rhs[{i}] (d{n}/dt)", e) for i, (n, e) in enumerate(zip(model.state_names, model.rhs))]
+    exprs += [(f"output {k!r}", sp.sympify(e)) for k, e in model.outputs.items()]
+    for where, expr in exprs:
+        bad = expr.atoms(*_UNPRINTABLE)
+        if bad:
+            culprit = sorted(map(str, bad))[0]
+            raise ValueError(f"{where} of model {model.name!r} contains {culprit}, which has no C form (an "
+                             f"unevaluated integral, derivative, sum or limit, or a function with no definition); "
+                             f"write it out in closed form")
 
 
 class CPrinter(C99CodePrinter):
@@ -228,12 +268,16 @@ def describe(model: Model) -> CModel:
     Raises
     ------
     ValueError
-        If the model name is not a C identifier, or an expression uses a
+        If the model name or a state, input or parameter name is not
+        a C identifier, is a C keyword or is ``t`` (the generated name of
+        time), the model has no states, an expression has no C form (an
+        unevaluated ``Integral``, an undefined ``Function``), or uses a
         symbol that is not a state, input, road input, parameter or time
-        (checked before any C is written; the message lists the symbols).
+        (all checked before any C is written; the message names the culprit).
     """
-    if not _C_IDENTIFIER.match(model.name):
-        raise ValueError(f"model name {model.name!r} is not a C identifier")
+    if not isinstance(model.name, str) or not _C_IDENTIFIER.match(model.name) or model.name in _C_RESERVED:
+        raise ValueError(f"model name {model.name!r} is not a C identifier (or is a C keyword)")
+    _check_emittable(model)
     slots = _symbol_slots(model)
     outputs = model.outputs
     rhs = cse_block(list(model.rhs), slots)
