@@ -198,3 +198,22 @@ def test_a_model_is_refused_at_construction_for_unknown_symbols_and_a_wrong_coun
         Model("bad", (x,), (), (), [y], cat)
     with pytest.raises(ValueError, match="`rhs` has 2 entries for 1 states"):
         Model("bad", (x,), (), (), [x, x], cat)
+
+
+def test_the_readme_own_model_section_runs_in_a_fresh_folder_and_is_short(tmp_path):
+    import os
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[1]
+    section = (root / "README.md").read_text().split("## Your own model", 1)[1].split("\n## ", 1)[0]
+    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    assert len(code.splitlines()) <= 40
+    (tmp_path / "own.py").write_text(code)
+    env = dict(os.environ, PYTHONPATH=str(root), MODELGEN_CACHE=str(tmp_path / "cache"), MPLBACKEND="Agg")
+    proc = subprocess.run([sys.executable, "own.py"], cwd=tmp_path, capture_output=True, text=True, env=env)
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "seat.png").stat().st_size > 0
+    assert sorted(f.name for f in (tmp_path / "my_generated" / "seat").iterdir()) == [
+        "seat.h", "seat.json", "seat_model.c", "seat_simulate.c"]
