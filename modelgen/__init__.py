@@ -21,6 +21,7 @@ _LAZY = {
     "ParameterSet": "modelgen.parameters",
     "load": "modelgen.simulation.backends",
     "build": "modelgen.codegen.build",
+    "crosscheck": "modelgen.linear.crosscheck",
     "simulate": "modelgen.simulation.simulate",
     "simulate_batch": "modelgen.simulation.simulate",
     "summary": "modelgen.simulation.simulate",
@@ -35,7 +36,7 @@ _LAZY = {
 
 __all__ = [
     "Model", "Catalogue", "ParameterSpec", "ParameterSet",
-    "load", "build", "simulate", "simulate_batch", "summary",
+    "load", "build", "crosscheck", "simulate", "simulate_batch", "summary",
     "SlantedBump", "Step", "SampledRoad", "SampledInput", "FunctionInput",
     "vehicle7dof", "quarter_car",
     "ModelgenError", "ParameterError", "ShapeError", "BuildError", "SimulationError",

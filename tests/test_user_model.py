@@ -217,3 +217,27 @@ def test_the_readme_own_model_section_runs_in_a_fresh_folder_and_is_short(tmp_pa
     assert (tmp_path / "seat.png").stat().st_size > 0
     assert sorted(f.name for f in (tmp_path / "my_generated" / "seat").iterdir()) == [
         "seat.h", "seat.json", "seat_model.c", "seat_simulate.c"]
+
+
+def test_crosscheck_of_a_user_linearisation_against_a_hand_derivation_in_json_and_toml(tmp_path):
+    import json
+    crosscheck = modelgen.crosscheck
+    lin = modelgen.quarter_car().linearise()
+    A = [[str(e) for e in row] for row in lin.A.expr.tolist()]
+    assert crosscheck(lin, {"A": A}).agrees
+    A[1][0] = "-k_s/m_u"                                   # a slip of the pen: the wrong mass
+    (tmp_path / "hand.json").write_text(json.dumps({"A": A}))
+    result = crosscheck(lin, tmp_path / "hand.json")
+    assert result.compared == {"A": 25}
+    [d] = result.differences
+    assert (d.matrix, d.row, d.col, d.row_label, d.col_label) == ("A", 2, 1, "z_sd", "z_s")
+    assert "A[2,1] (z_sd, z_s): printed -k_s/m_u" in result.report()
+    B2 = "B2 = [[0], [0], [0], [0], [1]]\n"
+    (tmp_path / "hand.toml").write_text(B2)
+    assert crosscheck(lin, tmp_path / "hand.toml").agrees
+    with pytest.raises(modelgen.ParameterError, match=r"matrices \['Q'\] that the linearisation has not"):
+        crosscheck(lin, {"Q": [[1]]})
+    with pytest.raises(modelgen.ShapeError, match="printed B2 is 1x1"):
+        crosscheck(lin, {"B2": [[1]]})
+    with pytest.raises(modelgen.ParameterError, match=r"not parameters: \['m_x'\]"):
+        crosscheck(lin, {"B2": [[0], [0], [0], [0], ["m_x"]]})
