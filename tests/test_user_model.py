@@ -241,3 +241,18 @@ def test_crosscheck_of_a_user_linearisation_against_a_hand_derivation_in_json_an
         crosscheck(lin, {"B2": [[1]]})
     with pytest.raises(modelgen.ParameterError, match=r"not parameters: \['m_x'\]"):
         crosscheck(lin, {"B2": [[0], [0], [0], [0], ["m_x"]]})
+
+
+def test_cli_crosscheck_of_a_model_from_a_file_against_printed_matrices(tmp_path):
+    import json
+    (tmp_path / "seat.py").write_text(FACTORY_FILE)
+    (tmp_path / "good.json").write_text(json.dumps({"A": [[0, 1], ["-k", 0]], "B2": [[0], [1]]}))
+    (tmp_path / "bad.toml").write_text('A = [[0, 1], ["-2*k", 0]]\n')
+    good = _cli(tmp_path, "crosscheck", "--model", "seat.py:make", "--printed", "good.json")
+    assert good.returncode == 0, good.stderr
+    assert "A: 4 entries compared, 0 differ" in good.stdout and "B2: 2 entries compared, 0 differ" in good.stdout
+    bad = _cli(tmp_path, "crosscheck", "--model", "seat.py:make", "--printed", "bad.toml")
+    assert bad.returncode == 1
+    assert "A[2,1] (v, x): printed -2*k, derived -k" in bad.stdout
+    alone = _cli(tmp_path, "crosscheck", "--model", "seat.py:make")
+    assert alone.returncode != 0 and "--model and --printed go together" in alone.stderr

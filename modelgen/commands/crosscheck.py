@@ -2,8 +2,12 @@
 
 from __future__ import annotations
 
+import sys
 import textwrap
 
+from ..errors import ParameterError
+from ..linear.crosscheck import crosscheck as check_matrices
+from ..symbolic.factories import model_from_spec
 from ..thesis.crosscheck import MATRICES, crosscheck
 from ._common import emit_json
 
@@ -17,15 +21,35 @@ def add_arguments(parser):
     parser.add_argument("--format", choices=("text", "json"), default="text",
                         help="text table (default) or a JSON list of records")
     parser.add_argument("--seed", type=int, default=0, help="seed of the random parameter sets (default 0)")
+    parser.add_argument("--model", metavar="MODEL", default=None,
+                        help="check your own model instead of the thesis's: FILE.py:FACTORY or package.module:FACTORY "
+                             "(or a registered name); needs --printed")
+    parser.add_argument("--printed", metavar="FILE", default=None,
+                        help="with --model: a JSON or TOML file of the matrices to compare ({name: rows}), entries "
+                             "numbers or sympy strings in the model's parameter names")
 
 
 def run(args) -> int:
+    if args.model is not None or args.printed is not None:
+        return _run_own(args)
     result = crosscheck(seed=args.seed)
     if args.format == "json":
         emit_json(result.records())
         return 0
     print(render_text(result))
     return 0
+
+
+def _run_own(args) -> int:
+    if args.model is None or args.printed is None:
+        raise ParameterError("--model and --printed go together: the model to linearise and the file of matrices "
+                             "to compare it with")
+    result = check_matrices(model_from_spec(args.model).linearise(), args.printed, seed=args.seed)
+    if args.format == "json":
+        emit_json([d.record() for d in result.differences])
+    else:
+        sys.stdout.write(result.report())
+    return 0 if result.agrees else 1
 
 
 def render_text(result) -> str:
