@@ -256,3 +256,14 @@ def test_cli_crosscheck_of_a_model_from_a_file_against_printed_matrices(tmp_path
     assert "A[2,1] (v, x): printed -2*k, derived -k" in bad.stdout
     alone = _cli(tmp_path, "crosscheck", "--model", "seat.py:make")
     assert alone.returncode != 0 and "--model and --printed go together" in alone.stderr
+
+
+def test_cli_matrices_of_a_model_from_a_file(tmp_path):
+    import json
+    (tmp_path / "seat.py").write_text(FACTORY_FILE)
+    result = _cli(tmp_path, "matrices", "--model", "seat.py:make", "--format", "json")
+    assert result.returncode == 0, result.stderr
+    data = json.loads(result.stdout)
+    assert data["A"] == [[0.0, 1.0], [-4.0, 0.0]] and data["B2"] == [[0.0], [1.0]] and data["states"] == ["x", "v"]
+    text = _cli(tmp_path, "matrices", "--model", "seat.py:make")
+    assert text.returncode == 0 and "A (2x2)" in text.stdout and "B1 (2x0)" in text.stdout

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import ParameterError
+from ..symbolic.factories import model_from_spec
 from ..symbolic.vehicle7dof import MEASUREMENTS, vehicle7dof
 from ._common import add_format_argument, add_params_argument, emit_json, load_params
 
@@ -16,6 +18,9 @@ HELP = "print the linearised matrices (A_tilde, B1_tilde, B2_tilde, D, A, B1, B2
 def add_arguments(parser):
     add_params_argument(parser)
     add_format_argument(parser)
+    parser.add_argument("--model", metavar="MODEL", default=None,
+                        help="your own model instead of the thesis's: FILE.py:FACTORY or package.module:FACTORY; "
+                             "prints its A, B1, B2 at its equilibrium and default parameters (--params not used)")
 
 
 def numeric_matrices(params) -> dict:
@@ -31,7 +36,29 @@ def numeric_matrices(params) -> dict:
     return out
 
 
+def _run_own(args) -> int:
+    if getattr(args, "params", None):
+        raise ParameterError("--params applies to the thesis's vehicle; a model of your own uses its catalogue's "
+                             "defaults here")
+    model = model_from_spec(args.model)
+    lin = model.linearise()
+    mats = {m.name: m for m in (lin.A, lin.B1, lin.B2)}
+    if args.format == "json":
+        emit_json({**{n: m.numeric().tolist() for n, m in mats.items()}, "states": list(model.state_names),
+                   "inputs": list(model.input_names), "road_inputs": list(model.road_input_names)})
+        return 0
+    for name, matrix in mats.items():
+        if matrix.shape[1] == 0:
+            print(f"{name} ({matrix.shape[0]}x0): the model has no such inputs")
+        else:
+            print(format_matrix(name, matrix.numeric(), matrix.rows, matrix.cols))
+        print()
+    return 0
+
+
 def run(args) -> int:
+    if getattr(args, "model", None) is not None:
+        return _run_own(args)
     params = load_params(args)
     if args.format == "json":
         emit_json(numeric_matrices(params))
