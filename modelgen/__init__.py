@@ -20,6 +20,8 @@ _LAZY = {
     "ParameterSpec": "modelgen.parameters",
     "ParameterSet": "modelgen.parameters",
     "load": "modelgen.simulation.backends",
+    "build": "modelgen.codegen.build",
+    "crosscheck": "modelgen.linear.crosscheck",
     "simulate": "modelgen.simulation.simulate",
     "simulate_batch": "modelgen.simulation.simulate",
     "summary": "modelgen.simulation.simulate",
@@ -35,7 +37,7 @@ _LAZY = {
 
 __all__ = [
     "Model", "Catalogue", "ParameterSpec", "ParameterSet",
-    "load", "simulate", "simulate_batch", "summary", "sweep",
+    "load", "build", "crosscheck", "simulate", "simulate_batch", "summary", "sweep",
     "SlantedBump", "Step", "SampledRoad", "SampledInput", "FunctionInput",
     "vehicle7dof", "quarter_car",
     "ModelgenError", "ParameterError", "ShapeError", "BuildError", "SimulationError",

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from ..codegen import build as _build
 from ..errors import BuildError
+from ..symbolic.factories import model_from_spec
 from ._common import add_format_argument, emit_json
 
 __all__ = ["NAME", "HELP", "add_arguments", "run"]
@@ -20,8 +21,10 @@ def add_arguments(parser):
     parser.add_argument("--check", action="store_true",
                         help="regenerate into a temporary folder and fail with a diff if generated/ is out of date "
                              "(writes nothing, compiles nothing)")
-    parser.add_argument("--model", action="append", choices=sorted(_build.MODELS), metavar="NAME",
-                        help=f"only this model (repeatable; default all: {', '.join(_build.MODELS)})")
+    parser.add_argument("--model", action="append", metavar="MODEL",
+                        help=f"only this model (repeatable): a registered name ({', '.join(_build.MODELS)}; "
+                             f"default all), or your own, FILE.py:FACTORY or package.module:FACTORY, where "
+                             f"FACTORY() returns a modelgen.Model")
     parser.add_argument("--output", "--out", dest="output", metavar="DIR", default=None,
                         help="where the generated sources go (default: generated/ in a source checkout; "
                              "required when modelgen is installed)")
@@ -34,10 +37,11 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
-    models = args.model or list(_build.MODELS)
+    models = [spec if spec in _build.MODELS else model_from_spec(spec) for spec in args.model or _build.MODELS]
+    labels = [getattr(m, "name", m) for m in models]
     output = Path(args.output) if args.output else _build.GENERATED
     # --format json: what was written, checked and compiled, and how long each step took, printed at the end
-    record = {"models": models, "output": str(output.resolve()), "check": None, "written": [], "unchanged": [],
+    record = {"models": labels, "output": str(output.resolve()), "check": None, "written": [], "unchanged": [],
               "compiled": {}, "seconds": {}}
     say = print if args.format == "text" else (lambda *a, **k: None)
     start = time.perf_counter()
@@ -53,7 +57,7 @@ def run(args) -> int:
             raise BuildError(f"{output} is out of date with the models and templates "
                              f"({'problems and diff above' if args.format == 'text' else 'the problems and diff are in the JSON'}); "
                              f"run `python -m modelgen build` to update it")
-        say(f"{output}: up to date ({', '.join(models)})")
+        say(f"{output}: up to date ({', '.join(labels)})")
         return 0
     # generate() gets None for the default, so that an installed package refuses to write into itself
     for path, changed in _build.generate(models, args.output, cache_dir=args.cache_dir).items():
@@ -61,7 +65,7 @@ def run(args) -> int:
         if changed:
             say(f"wrote {path}")
     record["seconds"]["generate"] = time.perf_counter() - start
-    for name in [] if args.no_compile else models:
+    for name in [] if args.no_compile else labels:
         start = time.perf_counter()
         folder, module, compiled = _build.compile_model(name, output, args.cache_dir, verbose=args.verbose)
         record["compiled"][name] = {"cache": str(folder), "module": module, "compiled": compiled,

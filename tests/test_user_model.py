@@ -1,0 +1,269 @@
+"""Any Model through the public path: load, simulate, build to a folder of the user's, cache keyed by content."""
+
+import numpy as np
+import pytest
+import sympy as sp
+
+import modelgen
+from modelgen import Catalogue, Model, ParameterSpec
+from modelgen.codegen.build import CFLAGS, build, check, model_sources
+
+
+def decay(rate_expr_power=1, a=2.0, name="toy"):
+    """x' = -a x**power + w, y = 3 x: a one-state model whose name is shared by its variants."""
+    cat = Catalogue(f"{name} parameters", [ParameterSpec("a", a, "1/s", "positive", "decay rate")])
+    x, w = sp.symbols("x w", real=True)
+    return Model(name, (x,), (), (w,), [-cat.symbol("a") * x ** rate_expr_power + w], cat,
+                 outputs={"y": 3 * x})
+
+
+@pytest.fixture()
+def cache_dir(tmp_path, monkeypatch):
+    monkeypatch.setenv("MODELGEN_CACHE", str(tmp_path / "cache"))
+    return tmp_path / "cache"
+
+
+def test_two_models_with_one_name_load_side_by_side(cache_dir):
+    linear, cubic = decay(1), decay(3)
+    m1, m2 = modelgen.load(linear, verbose=False), modelgen.load(cubic, verbose=False)
+    assert m1.name == m2.name == "toy"
+    assert m1.rhs(0.0, [2.0]) == pytest.approx([-4.0])
+    assert m2.rhs(0.0, [2.0]) == pytest.approx([-16.0])
+    r1 = modelgen.simulate(linear, None, 0.5, dt=1e-3, x0=[1.0])
+    r2 = modelgen.simulate(cubic, None, 0.5, dt=1e-3, x0=[1.0])
+    assert r1.states["x"][-1] == pytest.approx(np.exp(-1.0), rel=1e-9)
+    assert r2.states["x"][-1] == pytest.approx(1 / np.sqrt(1 + 4 * 0.5), rel=1e-9)   # x' = -2 x^3
+    # a different default is a different build too
+    m3 = modelgen.load(decay(1, a=5.0), verbose=False)
+    assert m3.rhs(0.0, [1.0]) == pytest.approx([-5.0])
+    assert len([p for p in cache_dir.iterdir() if p.name.startswith("toy-")]) == 3
+
+
+def test_load_of_a_model_writes_nothing_to_generated(cache_dir):
+    from modelgen.codegen.paths import GENERATED
+    modelgen.load(decay(1, name="toy_nowrite"), verbose=False)
+    assert not (GENERATED / "toy_nowrite").exists()
+
+
+def test_build_to_a_folder_of_ones_own_and_check(tmp_path):
+    model = decay(1, name="toy_out")
+    written = build(model, out=tmp_path / "gen")
+    assert all(written.values()) and len(written) == 4
+    assert build(model, out=tmp_path / "gen", check_only=True) == ""
+    header = tmp_path / "gen" / "toy_out" / "toy_out.h"
+    header.write_text(header.read_text() + "/* edited */\n")
+    report = check([model], tmp_path / "gen")
+    assert "edited" in report
+    assert set(model_sources(model)) == {"toy_out.h", "toy_out_model.c", "toy_out_simulate.c", "toy_out.json"}
+
+
+def test_load_refuses_what_is_not_a_model():
+    with pytest.raises(modelgen.ParameterError, match="`model` must be"):
+        modelgen.load(3.0)
+    with pytest.raises(modelgen.BuildError, match="`model` must be"):
+        build(object())
+
+
+FACTORY_FILE = '''
+import sympy as sp
+from modelgen import Catalogue, Model, ParameterSpec
+
+
+def make():
+    cat = Catalogue("seat", [ParameterSpec("k", 4.0, "N/m", "positive", "stiffness")])
+    x, v, w = sp.symbols("x v w", real=True)
+    return Model("seat", (x, v), (), (w,), [v, -cat.symbol("k") * x + w], cat, outputs={"acc": -cat.symbol("k") * x})
+
+
+def broken():
+    raise RuntimeError("no seat today")
+
+
+def not_a_model():
+    return 42
+'''
+
+
+def _cli(cwd, *args):
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]), MODELGEN_CACHE=str(cwd / "cache"))
+    return subprocess.run([sys.executable, "-m", "modelgen", *args], capture_output=True, text=True, cwd=cwd,
+                          env=env)
+
+
+def test_cli_builds_and_checks_a_model_from_a_file_in_a_fresh_folder(tmp_path):
+    (tmp_path / "seat.py").write_text(FACTORY_FILE)
+    built = _cli(tmp_path, "build", "--model", "seat.py:make", "--out", "out")
+    assert built.returncode == 0, built.stderr
+    assert sorted(p.name for p in (tmp_path / "out" / "seat").iterdir()) == [
+        "seat.h", "seat.json", "seat_model.c", "seat_simulate.c"]
+    assert "seat: compiled" in built.stdout
+    checked = _cli(tmp_path, "build", "--model", "seat.py:make", "--out", "out", "--check")
+    assert checked.returncode == 0, checked.stderr
+    assert "up to date (seat)" in checked.stdout
+    (tmp_path / "out" / "seat" / "seat.json").write_text("{}\n")
+    stale = _cli(tmp_path, "build", "--model", "seat.py:make", "--out", "out", "--check")
+    assert stale.returncode != 0 and "out of date" in stale.stderr
+
+
+@pytest.mark.parametrize("spec, message", [
+    ("missing.py:make", "no such file 'missing.py'"),
+    ("seat.py:broken", "broken() raised RuntimeError: no seat today"),
+    ("seat.py:not_a_model", "not_a_model() returned a int, not a modelgen.Model"),
+    ("seat.py:absent", "has no callable 'absent'"),
+    ("no_such_package.mod:make", "cannot import module 'no_such_package.mod'"),
+    ("nonsense", "not a registered model"),
+])
+def test_cli_names_a_bad_model_and_writes_nothing(tmp_path, spec, message):
+    (tmp_path / "seat.py").write_text(FACTORY_FILE)
+    result = _cli(tmp_path, "build", "--model", spec, "--out", "out")
+    assert result.returncode != 0
+    assert message in result.stderr
+    assert not (tmp_path / "out").exists() and not (tmp_path / "cache").exists()
+
+
+def switching():
+    """Every discontinuous function the printer must emit, in the right-hand side and the outputs."""
+    cat = Catalogue("switching", [ParameterSpec("k", 4.0, "N/m", "positive", "stiffness"),
+                                  ParameterSpec("g", 0.1, "m", "positive", "gap")])
+    x, v, w = sp.symbols("x v w", real=True)
+    k, g = cat.symbol("k"), cat.symbol("g")
+    f = (-k * x - sp.Piecewise((10 * k * (x - g), x > g), (0, True)) - sp.Heaviside(-v) * v
+         - sp.Abs(v) * v / 10 + sp.Min(x, g) - sp.Max(x, -g) + sp.sign(v) / 100 + w)
+    return Model("switching", (x, v), (), (w,), [v, f], cat, outputs={"a": f, "s": sp.sign(x) * sp.Abs(v)})
+
+
+@pytest.mark.parametrize("factory", [switching, modelgen.quarter_car])
+def test_generated_c_compiles_warning_free_with_wall_wextra(tmp_path, factory):
+    import subprocess
+    from modelgen.codegen.build import find_compiler
+    model = factory()
+    build(model, out=tmp_path)
+    folder = tmp_path / model.name
+    for source in sorted(folder.glob("*.c")):
+        proc = subprocess.run(find_compiler() + ["-std=c99", "-Wall", "-Wextra", "-Werror", f"-I{folder}", "-c",
+                                                 str(source), "-o", str(tmp_path / "out.o")],
+                              capture_output=True, text=True)
+        assert proc.returncode == 0 and not proc.stderr, proc.stderr
+
+
+def test_discontinuous_physics_in_c_matches_numpy_either_side_of_every_switch(cache_dir):
+    model = switching()
+    c = modelgen.load(model, verbose=False)
+    from modelgen.simulation.backends import numpy_model
+    ref = numpy_model(model)
+    for point in ([0.2, -0.3], [-0.2, 0.3], [0.05, 0.0], [0.1, 1e-9], [-0.15, -1e-9]):
+        assert c.rhs(0.0, point) == pytest.approx(ref.rhs(0.0, point), rel=1e-14, abs=1e-15)
+        assert c.jacobian(0.0, point) == pytest.approx(ref.jacobian(0.0, point), rel=1e-14, abs=1e-15)
+        assert c.outputs(0.0, point) == pytest.approx(ref.outputs(0.0, point), rel=1e-14, abs=1e-15)
+    # the Jacobian drops the DiracDelta of the switches: at x > g, d/dx of -k x, the stop, Min(x, g) = g, -Max(x, -g) = -x
+    assert c.jacobian(0.0, [0.2, -0.3])[1, 0] == pytest.approx(-4.0 - 40.0 + 0.0 - 1.0, rel=1e-14)
+
+
+def _one_state(name="x", rhs=None, outputs=None, model="bad"):
+    cat = Catalogue("bad", [ParameterSpec("k", 4.0, "N/m", "positive", "k")])
+    x = sp.Symbol(name, real=True)
+    return Model(model, (x,), (), (), [(-cat.symbol("k") * x) if rhs is None else rhs(x)], cat, outputs=outputs)
+
+
+_S = sp.Symbol("s")
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda: _one_state("int"), "state name 'int' of model 'bad' is a C keyword"),
+    (lambda: _one_state("t"), "state name 't' of model 'bad' is the generated name of time"),
+    (lambda: _one_state("a*/b"), r"state name 'a\*/b' of model 'bad' is not a C identifier"),
+    (lambda: _one_state(model="2fast"), "model name '2fast' is not a C identifier"),
+    (lambda: _one_state(rhs=lambda x: sp.Integral(x * _S, (_S, 0, 1))),
+     r"rhs\[0\] \(dx/dt\) of model 'bad' contains Integral\(s\*x, \(s, 0, 1\)\), which has no C form"),
+    (lambda: _one_state(outputs={"y": sp.Function("f")(sp.Symbol("x", real=True))}),
+     "output 'y' of model 'bad' contains f\\(x\\), which has no C form"),
+])
+def test_a_model_that_cannot_be_emitted_is_named_and_nothing_is_written(tmp_path, cache_dir, make, message):
+    model = make()
+    with pytest.raises(ValueError, match=message):
+        build(model, out=tmp_path / "out")
+    with pytest.raises(ValueError, match=message):
+        modelgen.load(model, verbose=False)
+    assert not (tmp_path / "out").exists() and not cache_dir.exists()
+
+
+def test_a_model_is_refused_at_construction_for_unknown_symbols_and_a_wrong_count():
+    x, y = sp.symbols("x y", real=True)
+    cat = Catalogue("bad", [ParameterSpec("k", 4.0, "N/m", "positive", "k")])
+    with pytest.raises(ValueError, match=r"rhs of model 'bad' uses unknown symbols: \['y'\]"):
+        Model("bad", (x,), (), (), [y], cat)
+    with pytest.raises(ValueError, match="`rhs` has 2 entries for 1 states"):
+        Model("bad", (x,), (), (), [x, x], cat)
+
+
+def test_the_readme_own_model_section_runs_in_a_fresh_folder_and_is_short(tmp_path):
+    import os
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[1]
+    section = (root / "README.md").read_text().split("## Your own model", 1)[1].split("\n## ", 1)[0]
+    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    assert len(code.splitlines()) <= 40
+    (tmp_path / "own.py").write_text(code)
+    env = dict(os.environ, PYTHONPATH=str(root), MODELGEN_CACHE=str(tmp_path / "cache"), MPLBACKEND="Agg")
+    proc = subprocess.run([sys.executable, "own.py"], cwd=tmp_path, capture_output=True, text=True, env=env)
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "seat.png").stat().st_size > 0
+    assert sorted(f.name for f in (tmp_path / "my_generated" / "seat").iterdir()) == [
+        "seat.h", "seat.json", "seat_model.c", "seat_simulate.c"]
+
+
+def test_crosscheck_of_a_user_linearisation_against_a_hand_derivation_in_json_and_toml(tmp_path):
+    import json
+    crosscheck = modelgen.crosscheck
+    lin = modelgen.quarter_car().linearise()
+    A = [[str(e) for e in row] for row in lin.A.expr.tolist()]
+    assert crosscheck(lin, {"A": A}).agrees
+    A[1][0] = "-k_s/m_u"                                   # a slip of the pen: the wrong mass
+    (tmp_path / "hand.json").write_text(json.dumps({"A": A}))
+    result = crosscheck(lin, tmp_path / "hand.json")
+    assert result.compared == {"A": 25}
+    [d] = result.differences
+    assert (d.matrix, d.row, d.col, d.row_label, d.col_label) == ("A", 2, 1, "z_sd", "z_s")
+    assert "A[2,1] (z_sd, z_s): printed -k_s/m_u" in result.report()
+    B2 = "B2 = [[0], [0], [0], [0], [1]]\n"
+    (tmp_path / "hand.toml").write_text(B2)
+    assert crosscheck(lin, tmp_path / "hand.toml").agrees
+    with pytest.raises(modelgen.ParameterError, match=r"matrices \['Q'\] that the linearisation has not"):
+        crosscheck(lin, {"Q": [[1]]})
+    with pytest.raises(modelgen.ShapeError, match="printed B2 is 1x1"):
+        crosscheck(lin, {"B2": [[1]]})
+    with pytest.raises(modelgen.ParameterError, match=r"not parameters: \['m_x'\]"):
+        crosscheck(lin, {"B2": [[0], [0], [0], [0], ["m_x"]]})
+
+
+def test_cli_crosscheck_of_a_model_from_a_file_against_printed_matrices(tmp_path):
+    import json
+    (tmp_path / "seat.py").write_text(FACTORY_FILE)
+    (tmp_path / "good.json").write_text(json.dumps({"A": [[0, 1], ["-k", 0]], "B2": [[0], [1]]}))
+    (tmp_path / "bad.toml").write_text('A = [[0, 1], ["-2*k", 0]]\n')
+    good = _cli(tmp_path, "crosscheck", "--model", "seat.py:make", "--printed", "good.json")
+    assert good.returncode == 0, good.stderr
+    assert "A: 4 entries compared, 0 differ" in good.stdout and "B2: 2 entries compared, 0 differ" in good.stdout
+    bad = _cli(tmp_path, "crosscheck", "--model", "seat.py:make", "--printed", "bad.toml")
+    assert bad.returncode == 1
+    assert "A[2,1] (v, x): printed -2*k, derived -k" in bad.stdout
+    alone = _cli(tmp_path, "crosscheck", "--model", "seat.py:make")
+    assert alone.returncode != 0 and "--model and --printed go together" in alone.stderr
+
+
+def test_cli_matrices_of_a_model_from_a_file(tmp_path):
+    import json
+    (tmp_path / "seat.py").write_text(FACTORY_FILE)
+    result = _cli(tmp_path, "matrices", "--model", "seat.py:make", "--format", "json")
+    assert result.returncode == 0, result.stderr
+    data = json.loads(result.stdout)
+    assert data["A"] == [[0.0, 1.0], [-4.0, 0.0]] and data["B2"] == [[0.0], [1.0]] and data["states"] == ["x", "v"]
+    text = _cli(tmp_path, "matrices", "--model", "seat.py:make")
+    assert text.returncode == 0 and "A (2x2)" in text.stdout and "B1 (2x0)" in text.stdout
