@@ -224,15 +224,19 @@ def test_one_error_prefix_for_usage_and_modelgen_errors(capsys):
 
 
 def test_gains_shows_its_choices_everywhere():
-    parser = cli.build_parser()
-    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     having = []
-    for name, p in sub.choices.items():
-        for action in p._actions:
-            if "--gains" in action.option_strings:
-                having.append(name)
+
+    def walk(parser, name):
+        for action in parser._actions:
+            if isinstance(action, argparse._SubParsersAction):          # `sweep tau|omega|params` nest one level
+                for sub_name, sub in action.choices.items():
+                    walk(sub, f"{name} {sub_name}".strip())
+            elif "--gains" in action.option_strings:
+                having.append(name.split()[0])
                 assert set(action.choices) == set(GAIN_SOURCES), name
-                assert re.search(r"--gains \{(computed,thesis|thesis,computed)\}", p.format_help()), name
+                assert re.search(r"--gains \{(computed,thesis|thesis,computed)\}", parser.format_help()), name
+
+    walk(cli.build_parser(), "")
     assert {"reproduce", "sweep", "tables"} <= set(having)
 
 
