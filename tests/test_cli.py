@@ -173,8 +173,7 @@ def _measured(line):
     return len(re.sub(r"(^|(?<=[\s(]))/[^\s()]*/[^\s()]*", "<path>", line))
 
 
-@pytest.mark.parametrize("name", _params((SLOW, pytest.mark.slow), ({"sweep"}, pytest.mark.xfail(
-    strict=True, reason="commands/sweep.py (the Dask helper's) prints a 130-column line"))))
+@pytest.mark.parametrize("name", _params((SLOW, pytest.mark.slow)))
 def test_the_text_of_every_command_fits_100_columns(name, tmp_path, capsys, monkeypatch):
     status, out, err = _main(name, tmp_path, capsys, monkeypatch)
     assert status == 0, err
@@ -262,7 +261,6 @@ def test_progress_bars_only_on_a_terminal(monkeypatch):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="commands/sweep.py (the Dask helper's) asks for its bar whatever stderr is")
 def test_sweep_draws_no_progress_bar_into_a_log(tmp_path, capsys, monkeypatch):
     status, out, err = _main("sweep", tmp_path, capsys, monkeypatch)
     assert status == 0, err

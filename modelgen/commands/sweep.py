@@ -10,7 +10,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..thesis.sweeps import DEFAULT_POINTS, QUANTITIES, SWEEPS, run_sweep
-from ._common import emit_json
+from ._common import emit_json, wrap
 
 __all__ = ["NAME", "HELP", "add_arguments", "run", "parse_grid", "parse_vary"]
 
@@ -163,16 +163,17 @@ def run(args) -> int:
 
 
 def _run_actuator(args) -> int:
-    result = run_sweep(args.kind, points=args.points, gains=args.gains, progress=not args.no_progress)
+    result = run_sweep(args.kind, points=args.points, gains=args.gains,
+                       progress=not args.no_progress and sys.stderr.isatty())
     if args.format == "json":
         emit_json(result.as_dict())
         return 0
     spec = SWEEPS[args.kind]
-    print(f"Sweep: {spec['description']}")
-    print(f"vehicle 4 ({result.gains} gains) on the slanted bump; compiled RK4, dt = {1e3 * result.dt:g} ms, "
-          f"{result.info['runs']} runs in {result.info['seconds']:.2f} s")
-    print("percent of the ideal actuator's improvement = 100 (passive - actuated) / (passive - ideal), "
-          "passive = vehicle 1, ideal = vehicle 4")
+    print(wrap(f"Sweep: {spec['description']}"))
+    print(wrap(f"vehicle 4 ({result.gains} gains) on the slanted bump; compiled RK4, dt = {1e3 * result.dt:g} ms, "
+               f"{result.info['runs']} runs in {result.info['seconds']:.2f} s"))
+    print(wrap("percent of the ideal actuator's improvement = 100 (passive - actuated) / (passive - ideal), "
+               "passive = vehicle 1, ideal = vehicle 4"))
     head = "tau_h (s)" if args.kind == "tau" else "omega_n (Hz)"
     names = [q.replace("peak ", "") if q.startswith("peak") else q for q in QUANTITIES]
     print(f"{head:>12s}" + "".join(f"{n:>9s}" for n in names))
