@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -552,10 +552,18 @@ class NumpyModel(Backend):
 
 
 def numpy_model(model) -> NumpyModel:
-    """The numpy reference backend of ``model`` (a :class:`~modelgen.symbolic.model.Model` or a registered name)."""
+    """The numpy reference backend of ``model`` (a :class:`~modelgen.symbolic.model.Model` or a registered name).
+
+    One backend per model object, so that its lambdified functions are made once.
+    """
     if isinstance(model, str):
         from ..symbolic.registry import model_factory
         model = model_factory(model)()
+    return _numpy_model(model)
+
+
+@lru_cache(maxsize=64)
+def _numpy_model(model) -> NumpyModel:
     return NumpyModel(model)
 
 

@@ -174,7 +174,9 @@ class FixedStep(Method):
             x0[road] = problem.heights(0.0)[:len(road)]
         u0 = problem.control(x0, problem.y0[n_x:])[0]
         w0 = problem.inputs(0.0)
-        Jx = b.jacobian(0.0, x0, u0, w0, problem.p) if b.backend == "c" else _fd_jacobian(b, x0, u0, w0, problem.p)
+        # the analytic Jacobian on both backends (Dirac deltas of a switching law dropped alike): a difference
+        # quotient across a switching surface would see a jump as a fast mode
+        Jx = b.jacobian(0.0, x0, u0, w0, problem.p)
         Ju = b.input_jacobian(0.0, x0, u0, w0, problem.p)
         Jx = np.nan_to_num(Jx, nan=0.0, posinf=0.0, neginf=0.0)
         plant = LinearSystem(Jx, Ju, np.zeros((0, n_x)), np.zeros((0, b.n_u)), b.state_names, b.input_names, (),
@@ -192,17 +194,6 @@ class FixedStep(Method):
     def run(self, problem, stop=None):
         self.check_step(problem)
         return problem.model.run_loop(problem, stop)
-
-
-def _fd_jacobian(b, x, u, w, p):
-    """``df/dx`` by central differences of the backend's right-hand side (the numpy backend's, cheaply)."""
-    J = np.empty((b.n_x, b.n_x))
-    for k in range(b.n_x):
-        h = 1e-6 * max(1.0, abs(x[k]))
-        e = np.zeros(b.n_x)
-        e[k] = h
-        J[:, k] = (b.rhs(0.0, x + e, u, w, p) - b.rhs(0.0, x - e, u, w, p)) / (2 * h)
-    return J
 
 
 class AdaptiveKuttaMerson(FixedStep):
