@@ -50,9 +50,12 @@ def _terminate(signum, frame):
 def main(argv=None) -> int:
     """Run the command line; returns the exit status (2 for bad input, no traceback; 130 on Ctrl-C, 143 on SIGTERM)."""
     parser = build_parser()
-    args, extra = parser.parse_known_args(argv)
-    if extra:                       # said by the command's parser, so that its name is in the message
-        getattr(args, "_parser", parser).error(f"unrecognized arguments: {' '.join(extra)}")
+    try:
+        args, extra = parser.parse_known_args(argv)
+        if extra:                   # said by the command's parser, so that its name is in the message
+            getattr(args, "_parser", parser).error(f"unrecognized arguments: {' '.join(extra)}")
+    except SystemExit as exc:       # a usage error (said on one line) or --help: the status argparse gives
+        return exc.code if isinstance(exc.code, int) else 2
     if args.command is None:
         parser.print_help(sys.stderr)
         return 2

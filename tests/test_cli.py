@@ -142,9 +142,7 @@ def test_format_table_refuses_ragged_rows():
 
 def test_one_error_prefix_for_usage_and_modelgen_errors(capsys):
     for name in COMMANDS:
-        with pytest.raises(SystemExit) as exc:
-            cli.main([name, "--no-such-option"])
-        assert exc.value.code == 2
+        assert cli.main([name, "--no-such-option"]) == 2
         err = capsys.readouterr().err
         assert err.startswith(f"python -m modelgen {name}: error: ") and len(err.splitlines()) == 1, err
     assert cli.main(["tables", "--vehicles", "99"]) == 2

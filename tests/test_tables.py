@@ -90,7 +90,7 @@ def test_tables_text(capsys):
 @pytest.mark.parametrize("argv, words", [
     (["tables", "--vehicles", "9"], "unknown vehicle 9"),
     (["tables", "--vehicles", "1,two"], "unknown vehicle 'two'"),
-    (["tables", "--gains", "printed"], "unknown gain source 'printed'"),
+    (["tables", "--gains", "printed"], "invalid choice: 'printed' (choose from 'computed', 'thesis')"),
 ])
 def test_tables_refuses_bad_input(argv, words, capsys):
     assert main(argv) == 2
