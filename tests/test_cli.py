@@ -120,9 +120,7 @@ def test_interrupt_and_closed_pipe_end_without_traceback(monkeypatch, capsys):
 
 @pytest.mark.parametrize("seed", ["-1", str(2 ** 63), "x"])
 def test_crosscheck_seed_out_of_range_is_a_usage_error(seed, capsys):
-    with pytest.raises(SystemExit) as info:
-        main(["crosscheck", "--seed", seed])
-    assert info.value.code == 2
+    assert main(["crosscheck", "--seed", seed]) == 2              # argparse's status, returned, not raised
     assert "argument --seed: must be an integer from 0 to 2**63 - 1" in capsys.readouterr().err
 
 

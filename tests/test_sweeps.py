@@ -227,10 +227,10 @@ def test_command_json_and_text():
     data = json.loads(r.stdout)
     assert [rec["omega_n_hz"] for rec in data["records"]] == pytest.approx([0.5, np.sqrt(10.0), 20.0])
     assert set(sw.QUANTITIES) <= set(data["records"][0])
-    assert "run" in r.stderr                                         # the progress bar
+    assert "\r" not in r.stderr                                     # no progress bar when stderr is not a terminal
     r = _cli("tau", "--points", "2", "--no-progress")
     assert r.returncode == 0 and r.stderr == ""
-    assert "tau_h (s)" in r.stdout and len(r.stdout.strip().splitlines()) == 6
+    assert "tau_h (s)" in r.stdout and len(r.stdout.strip().splitlines()) == 7   # the definition wraps at 100 columns
 
 
 @pytest.mark.parametrize("args", [("speed",), ("tau", "--points", "1"), ("tau", "--points", "x")])
