@@ -162,8 +162,9 @@ def test_failing_runs_are_rows_with_their_error_and_the_other_runs_are_kept():
     odd = ~refused & ~blown & (frame["k_f"] < 11000)
     assert (frame.loc[refused, "status"] == "ParameterError").all()
     assert frame.loc[refused, "message"].str.contains("parameter 'c_f' must be non-negative").all()
-    assert (frame.loc[blown, "status"] == "SimulationError").all()
-    assert frame.loc[blown, "message"].str.contains("blew up").all()
+    # a tyre of 1e12 N/m puts RK4 outside its stability region at this step: refused before it runs, its own row
+    assert (frame.loc[blown, "status"] == "ParameterError").all()
+    assert frame.loc[blown, "message"].str.contains("outside the stability region").all()
     assert (frame.loc[odd, "status"] == "ZeroDivisionError").all()
     good = ~(refused | blown | odd)
     assert good.sum() == 1 and (frame.loc[good, "status"] == "ok").all()
@@ -407,7 +408,7 @@ def test_a_cluster_gives_the_embedded_table_and_each_worker_builds_its_own(clust
     pd.testing.assert_frame_equal(remote[["status", "message"]], embedded[["status", "message"]])
     np.testing.assert_allclose(remote[list(QUANTITIES)].to_numpy(), embedded[list(QUANTITIES)].to_numpy(),
                                rtol=1e-12, atol=0)
-    assert set(remote["status"]) == {"ok", "ParameterError", "SimulationError"}
+    assert set(remote["status"]) == {"ok", "ParameterError"}        # refused parameters and refused steps
     for worker in ("0", "1"):                      # sources verified and compiled in each worker's own cache
         cache = root / worker
         assert list(cache.glob("sources/vehicle7dof-*/vehicle7dof/vehicle7dof_model.c"))
