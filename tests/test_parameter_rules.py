@@ -126,3 +126,12 @@ def test_outputs_must_be_names_on_every_method():
 def test_implicit_atol_that_is_not_positive_numbers_is_refused(cm, atol):
     with pytest.raises(ParameterError, match="`atol` must be a positive number or a 1-D array of them"):
         simulate(cm, BUMP, 0.01, dt=0.002, method="radau", atol=atol)
+
+
+@needs_compiler
+@pytest.mark.parametrize("method", ["radau", "bdf"])
+def test_implicit_run_that_overflows_is_a_simulation_error(cm, method):
+    """A start so large that the Newton system overflows: scipy's ValueError becomes a SimulationError with the time."""
+    from modelgen.errors import SimulationError
+    with pytest.raises(SimulationError, match="failed at t = .* blew up"):
+        simulate(cm, BUMP, 0.02, dt=0.004, method=method, x0=np.full(18, 1e308), max_steps=200)

@@ -143,7 +143,12 @@ class Implicit(Method):
             solver = solver_cls(fun, t0, y, t1, rtol=o["rtol"], atol=atol, jac=jacobian)
             while solver.status == "running":
                 t_old = solver.t
-                message = solver.step()
+                try:
+                    message = solver.step()
+                except (ValueError, np.linalg.LinAlgError) as exc:
+                    # scipy's linear algebra refuses a Newton system that overflowed: the state blew up
+                    raise SimulationError(f"{b.name}: {self.solver} failed at t = {solver.t:.6g} s: {exc}; the "
+                                          f"state (largest |y| = {np.max(np.abs(solver.y)):.3g}) blew up") from None
                 if solver.status == "failed" or not np.all(np.isfinite(solver.y)):
                     raise SimulationError(f"{b.name}: {self.solver} failed at t = {solver.t:.6g} s: "
                                           f"{message or 'the state is not finite'}")
