@@ -43,6 +43,8 @@ WORKER = Path(__file__).with_name("_fuzz_worker.py")
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, phases=(Phase.explicit, Phase.reuse, Phase.generate),
                 suppress_health_check=list(HealthCheck))
 #: The outcomes that fail a test (see tests/_fuzz_worker.py): everything but a clean refusal or a correct result.
+#: ``"unstable"`` (a fixed step outside the method's stability region, accepted) is counted and reported, not
+#: failed: refusing such a step, naming the largest stable one, is item 2 of issue 10, not yet on this branch.
 BAD = ("crash", "hang", "untyped", "wrong")
 
 
@@ -53,6 +55,7 @@ class Worker:
         self.kind, self.timeout, self.proc = kind, timeout, None
         self.counts = Counter()
         self.failures = []
+        self.unstable = []
         self.refusals = Counter()
 
     def _start(self):
@@ -98,6 +101,7 @@ class Worker:
             except subprocess.TimeoutExpired:
                 self.proc.kill()
         summary = {"test": name, "tries": sum(self.counts.values()), **self.counts, "failures": self.failures[:20],
+                   "unstable": self.unstable[:5],
                    "refusals": dict(self.refusals.most_common(40))}
         print("\nfuzz counts: " + json.dumps(summary))
         path = os.environ.get("MODELGEN_FUZZ_REPORT")
@@ -123,6 +127,8 @@ def cli_worker():
 def _verdict(worker, outcome, detail, case):
     """Fail on a bad outcome; with ``MODELGEN_FUZZ_KEEP_GOING`` set (a counting run by hand), note it and go on."""
     message = f"{outcome}: {detail}\n  case: {_short(case)}"
+    if outcome == "unstable":
+        worker.unstable.append(message)
     if outcome in BAD and os.environ.get("MODELGEN_FUZZ_KEEP_GOING"):
         worker.failures.append(message)
         return
@@ -230,6 +236,10 @@ def api_case(draw):
     for name, strategy in _good_options[method].items():
         if draw(st.integers(0, 3)) == 0:
             kw[name] = draw(strategy)
+    if method in ("radau", "bdf"):
+        # The default limit, MAX_STEPS = 1e7 solver steps of a Python-driven solver, lets a discontinuous
+        # right-hand side (the on/off damper) or a huge t_end run for hours; the counting run found four.
+        kw["max_steps"] = 2000
     road = draw(_roads.filter(lambda r: r is None or not isinstance(r, (int, str))))
     if fn == "batch":
         road = draw(st.one_of(st.just(road), st.lists(st.just(road), min_size=1, max_size=3)))
