@@ -23,7 +23,7 @@ wrong
 unstable
     A fixed-step run accepted although a mode of the linearised model has
     ``|R(lambda dt)| > 1`` for the method's stability function ``R`` and
-    grows by more than 1e3 over the run (counted, see tests/test_fuzz.py).
+    grows by more than a factor 10 over the run (counted, see tests/test_fuzz.py).
 """
 
 from __future__ import annotations
@@ -183,11 +183,12 @@ def run_api(case):
     if case["fn"] == "simulate" and case["model"][0] == "c":
         res = results[0]
         try:
+            step = min(res.info["dt"], res.info["t_end"])        # a dt beyond t_end is one step of t_end
             g = _growth(case["method"], kw.get("controller"), model.parameter_vector(kw.get("params")),
-                        res.info["dt"], res.stats.steps, model)
+                        step, res.stats.steps, model)
         except Exception:
             return "untyped", "while checking stability: " + traceback.format_exc()[-3000:]
-        if g > 1e3:
+        if g > 10.0:
             return "unstable", f"a mode grows by {g:.3g} over the run and the run was accepted"
     return "ok", ""
 

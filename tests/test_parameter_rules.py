@@ -135,3 +135,14 @@ def test_implicit_run_that_overflows_is_a_simulation_error(cm, method):
     from modelgen.errors import SimulationError
     with pytest.raises(SimulationError, match="failed at t = .* blew up"):
         simulate(cm, BUMP, 0.02, dt=0.004, method=method, x0=np.full(18, 1e308), max_steps=200)
+
+
+@needs_compiler
+def test_adaptive_output_interval_beyond_t_end_and_the_h_min_message(cm):
+    """dt = 2**70 is one output interval of t_end (h_min was 1e-9 dt, larger than the run: a TypeError in the message)."""
+    from modelgen.errors import SimulationError
+    huge = simulate(cm, BUMP, 0.05, dt=2 ** 70, method="kutta-merson-adaptive", outputs=())
+    one = simulate(cm, BUMP, 0.05, dt=0.05, method="kutta-merson-adaptive", outputs=())
+    np.testing.assert_array_equal(huge["z"], one["z"])
+    with pytest.raises(SimulationError, match="the adaptive step fell below h_min = 0.001 s at t = 0 s"):
+        simulate(cm, BUMP, 0.05, dt=0.01, method="kutta-merson-adaptive", h_min=1e-3, rtol=1e-12, atol=1e-15)

@@ -122,7 +122,7 @@ class Backend:
                                   f"{value!r} (limit +-{o['blowup']:g}); an unstable controller, or a step too "
                                   f"large for the fastest dynamics?")
         if code == 3:
-            raise SimulationError(f"{self.name}: the adaptive step fell below h_min = {o['h_min']:g} s at "
+            raise SimulationError(f"{self.name}: the adaptive step fell below h_min = {h_min(problem):g} s at "
                                   f"t = {t:.6g} s (state {what!r} = {value!r})")
         if code == 4:
             raise SimulationError(f"{self.name}: more than max_steps = {o['max_steps']} steps before t = {t:.6g} s")
@@ -130,6 +130,12 @@ class Backend:
             raise SimulationError(f"{self.name}: the simulator could not allocate its work arrays")
         raise SimulationError(f"{self.name}: the C simulator refused its input (status {code}); "
                               f"this is a bug of the wrapper, which should have refused it first")
+
+
+def h_min(problem) -> float:
+    """The adaptive method's smallest step: the ``h_min`` option, else 1e-9 of the first output interval
+    (``dt``, or ``t_end`` when ``dt`` is longer)."""
+    return problem.options.get("h_min") or min(problem.dt, problem.t_end) * 1e-9
 
 
 # The compiled backend ----------------------------------------------------------
@@ -260,7 +266,7 @@ class CompiledModel(Backend):
         opt.method, opt.t_end, opt.dt, opt.n_steps = problem.method.code, problem.t_end, problem.dt, problem.n_steps
         opt.record_every = o["record_every"]
         opt.rtol, opt.atol = o.get("rtol", 1e-6), o.get("atol", 1e-9)
-        opt.h_min = o.get("h_min") or problem.dt * 1e-9
+        opt.h_min = h_min(problem)
         opt.max_steps, opt.blowup = o["max_steps"], o["blowup"]
         n, n_rec, n_out = problem.y0.size, problem.n_records, problem.out_index.size
         t = np.empty(n_rec)
@@ -402,7 +408,7 @@ class NumpyModel(Backend):
         mask[road_idx] = False
         rows_t, rows_y, rows_u, rows_out = [], [], [], []
         counts = {"steps": 0, "rejected": 0, "nfev": 0}
-        blowup, h_min = o["blowup"], o.get("h_min") or problem.dt * 1e-9
+        blowup, h_smallest = o["blowup"], h_min(problem)
 
         def record(t, y):
             x, r = state(t, y)
@@ -474,7 +480,7 @@ class NumpyModel(Backend):
                     else:
                         counts["rejected"] += 1
                         h = hs * (max(0.2, 0.9 * norm ** -0.2) if norm == norm else 0.2)
-                        if h < h_min:
+                        if h < h_smallest:
                             bad_i = np.flatnonzero(~(np.abs(err) <= scale) & mask)
                             i = int(bad_i[0]) if bad_i.size else -1
                             self.failure(problem, 3, t, i, float(ynew[i]) if i >= 0 else math.nan)
