@@ -70,14 +70,14 @@ def test_the_set_outside_tolerance_is_regenerated_from_the_study(monkeypatch):
     real = ledgers.table_records
 
     def widened(*args, **kwargs):
-        return [dataclasses.replace(r, tolerance=10 * r.tolerance) if r.key == ("4.4", 4, "J1") else r
+        return [dataclasses.replace(r, tolerance=10 * r.tolerance) if r.key == ("3.2", 2, "J1") else r
                 for r in real(*args, **kwargs)]
 
     monkeypatch.setattr(ledgers, "table_records", widened)
     fresh = ledgers.regenerate("outside_tolerance_3_4")
-    assert ("4.4", 4, "J1") not in {(e["table"], e["vehicle"], e["quantity"]) for e in fresh["entries"]}
+    assert ("3.2", 2, "J1") not in {(e["table"], e["vehicle"], e["quantity"]) for e in fresh["entries"]}
     assert ledgers.differences("outside_tolerance_3_4", fresh) == [
-        "outside_tolerance_3_4: entry ('4.4', 4, 'J1') is in the file but no longer measured (remove it)"]
+        "outside_tolerance_3_4: entry ('3.2', 2, 'J1') is in the file but no longer measured (remove it)"]
 
 
 def test_an_entry_without_its_reason_is_named(tmp_path, monkeypatch):

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from modelgen.errors import ParameterError
-from modelgen.thesis.metrics import (cost_integrals, improvement, peak_force, response_peak, settling_time,
-                              table_entries, total_cost)
+from modelgen.thesis.metrics import (PRINT_INTERVAL, cost_integrals, improvement, peak_force, printed_times,
+                                     response_peak, settling_time, table_entries, total_cost)
 from modelgen.parameters import APPENDIX_A
 from modelgen.results import SimulationResult
 from modelgen.simulation.roads import Step
@@ -64,7 +64,7 @@ def test_peak_force_definitions():
 
 
 def test_table_entries_and_total():
-    t = np.linspace(0, 1, 11)
+    t = np.linspace(0, 1, 501)          # every 2 ms: the printed times (every 20 ms) are among the samples
     e = table_entries(_result(t, F_a=10.0, **{"z'": 0.1}), P)
     assert set(e) == {"peak_force", "J1", "J2", "J3", "J4"}
     assert total_cost(e) == pytest.approx(e["J1"] + e["J2"] + e["J3"] + e["J4"])
@@ -94,3 +94,26 @@ class _Flat:
 
     def heights(self, t):
         return np.zeros((4,) + np.shape(t))
+
+
+def test_peak_read_from_the_printout_misses_a_spike_between_printed_lines():
+    t = np.arange(0, 1001) * 0.001                     # 1 ms records
+    force = np.where(np.abs(t - 0.505) < 0.004, 900.0, 100.0 * np.sin(np.pi * t))   # a spike from 0.502 to 0.508 s
+    res = _result(t, F_b=force)
+    assert peak_force(res) == 900.0                                       # dense: every record
+    assert peak_force(res, print_interval=0.02) == pytest.approx(100.0)   # 0.50 s is the nearest printed line
+    assert table_entries(res, P)["peak_force"] == peak_force(res, print_interval=PRINT_INTERVAL)
+    assert table_entries(res, P, print_interval=None)["peak_force"] == 900.0
+
+
+def test_printed_times_with_an_offset_and_on_a_grid_that_lacks_them():
+    t = np.arange(0, 101) * 0.002
+    assert np.array_equal(t[printed_times(t, 0.02)], np.arange(0, 11) * 0.02)
+    assert np.allclose(t[printed_times(t, 0.02, start=0.004)], 0.004 + np.arange(0, 10) * 0.02)
+    with pytest.raises(ParameterError, match="not recorded at every multiple"):
+        printed_times(np.linspace(0, 1, 11), 0.02)
+    for bad in (0.0, -0.02, float("nan"), True, "0.02"):
+        with pytest.raises(ParameterError, match="print_interval"):
+            printed_times(t, bad)
+    with pytest.raises(ParameterError, match="start"):
+        printed_times(t, 0.02, start=-0.002)

@@ -45,7 +45,7 @@ def test_global_fit_returns_to_the_step_defaults():
 def test_fit_identifies_a_known_bump_from_its_own_entries():
     """A quick search (a small grid that does not contain the answer) recovers a road from its own entries."""
     truth = SlantedBump(height=0.04, length=9.0, lr_delay=0.35)
-    targets = table_entries(vehicle(1).simulate(truth, 4.0))
+    targets = table_entries(vehicle(1).simulate(truth, 4.0), print_interval=None)     # the fit reads peaks densely
     fit = fit_road("bump", targets=targets, grid={"length": np.array([8.8, 9.3]), "lr_delay": np.array([0.3, 0.4])})
     assert fit.cost < 1e-6
     assert fit.values["height"] == pytest.approx(0.04, rel=1e-3)
@@ -84,3 +84,11 @@ def test_step_the_integration_step_cannot_resolve(method):
         run(0.02)
     assert run(0.0).t[-1] == pytest.approx(0.01)
     assert run(0.05).t[-1] == pytest.approx(0.01)
+
+
+@pytest.mark.parametrize("kind", ["bump", "step"])
+def test_vehicle_1s_peaks_fall_on_printed_lines_on_the_fitted_roads(kind):
+    """The fit reads vehicle 1's peak at every step, the tables from the 20 ms printout: on the fitted roads
+    the two are the same sample, so the roads fitted to the dense peak are the tables' roads."""
+    res = road_case(kind).simulate(vehicle(1))
+    assert table_entries(res)["peak_force"] == table_entries(res, print_interval=None)["peak_force"]

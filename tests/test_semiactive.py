@@ -7,7 +7,7 @@ import pytest
 
 from _codegen_support import HAVE_COMPILER
 from modelgen.errors import ParameterError
-from modelgen.thesis.metrics import QUANTITIES, table_entries
+from modelgen.thesis.metrics import PRINT_INTERVAL, QUANTITIES, table_entries
 from modelgen.parameters import APPENDIX_A
 from modelgen.thesis.roadfit import road_case
 from modelgen.symbolic.semiactive import ACTIVE_DAMPER_LAWS, C_LOW
@@ -22,9 +22,9 @@ pytestmark = [pytest.mark.compiler,
 PA = APPENDIX_A.defaults()
 
 
-def _entries(v, kind, dt=SEMIACTIVE_DT, **options):
+def _entries(v, kind, dt=SEMIACTIVE_DT, print_interval=PRINT_INTERVAL, **options):
     case = road_case(kind)
-    return table_entries(v.simulate(case.road, case.t_end, dt=dt, **options), PA)
+    return table_entries(v.simulate(case.road, case.t_end, dt=dt, **options), PA, print_interval=print_interval)
 
 
 def test_semiactive_vehicles_are_refused_by_vehicle_and_unknown_ones_by_semiactive_vehicle():
@@ -98,11 +98,16 @@ def test_c_low_sensitivity_ledger_grows_with_c_low():
 
 
 def test_c_low_zero_matches_vehicle_5_and_the_old_assumption_does_not():
-    """Vehicle 5's ten entries are within 1.6% at c_low = 0; at 35 N s/m the step's J2 and J3 leave the tolerance."""
+    """Vehicle 5's ten entries are within 1.6% at c_low = 0; at 35 N s/m the step's J2 and J3 leave the tolerance.
+
+    The peaks as simulated (every step): read from the 20 ms printout (``PRINT_INTERVAL``, issue 15's
+    question 2) the bump's falls between two printed lines and is 2.2% low, a sampling of the trajectory
+    that c_low does not enter.
+    """
     v = semiactive_vehicle(5)
     for kind, table in (("bump", "6.1"), ("step", "6.2")):
         printed = thesis.TABLES[table]["values"][5]
-        ours = _entries(v, kind)
+        ours = _entries(v, kind, print_interval=None)
         for q in QUANTITIES:
             assert abs(ours[q] / printed[q] - 1) < 0.02, (kind, q)
     case = road_case("step")
@@ -118,14 +123,32 @@ def test_table_entries_do_not_change_when_the_step_is_halved(number):
     """Stated tolerance: every entry of Tables 6.1-6.6 within 0.5% between dt = 0.5 ms and 0.25 ms (measured: 0.2%).
 
     The switching laws are evaluated at every RK4 stage; the trajectory chatters along the
-    switching surface, so the error does not fall as h^4, but it is small at this step.
+    switching surface, so the error does not fall as h^4, but it is small at this step. The peaks
+    are compared as simulated (every step): what the integrator converges; the printout's sampling
+    of them is the next test's.
     """
     v = semiactive_vehicle(number)
     for kind in ("bump", "step"):
-        a = _entries(v, kind, SEMIACTIVE_DT)
-        b = _entries(v, kind, SEMIACTIVE_DT / 2)
+        a = _entries(v, kind, SEMIACTIVE_DT, print_interval=None)
+        b = _entries(v, kind, SEMIACTIVE_DT / 2, print_interval=None)
         for q in QUANTITIES:
             assert abs(a[q] / b[q] - 1) < 0.005, (kind, q, a[q], b[q])
+
+
+def test_vehicle_7s_printed_step_peak_sits_on_the_onset_of_its_spike():
+    """The 20 ms printout reads vehicle 7's step force at 0.18 s, on the steep rise of the rear damper's rebound
+    force, which peaks before 0.20 s and collapses when the damper switches off, before the next printed line.
+
+    So halving the step moves the printed peak by more than the 0.5% above (the rise shifts in time), yet
+    it is within the table's tolerance at both steps, and far below the dense peak.
+    """
+    v = semiactive_vehicle(7)
+    printed = thesis.TABLES["6.4"]["values"][7]["peak_force"]
+    a, b = (_entries(v, "step", dt)["peak_force"] for dt in (SEMIACTIVE_DT, SEMIACTIVE_DT / 2))
+    assert abs(a / b - 1) > 0.005
+    for peak in (a, b):
+        assert abs(peak - printed) <= tolerance(printed, 1)
+    assert _entries(v, "step", print_interval=None)["peak_force"] > 1.4 * printed
 
 
 def test_the_text_s_2_ms_step_is_not_enough_for_the_switching_or_the_observer():

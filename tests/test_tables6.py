@@ -39,9 +39,15 @@ def test_entries_outside_tolerance_are_exactly_the_listed_ones(records):
 
 
 def test_only_vehicle_7_on_the_step_misses_a_value(records):
-    """Every value entry but three of vehicle 7's step is within tolerance; the other misses are percentages."""
+    """Every value entry but two of vehicle 7's step is within tolerance; the other misses are percentages.
+
+    Vehicle 7's step peak is within it only as the thesis read its peaks, from a printout every 20 ms
+    (``modelgen.thesis.metrics.PRINT_INTERVAL``); the dense peak over every step misses it too.
+    """
     values = {r.key for r in records if r.kind == "value" and not r.within}
-    assert values == {("6.4", 7, "peak_force"), ("6.4", 7, "J2"), ("6.4", 7, "J3")}
+    assert values == {("6.4", 7, "J2"), ("6.4", 7, "J3")}
+    dense = {r.key: r for r in table_records((1, 5, 6, 7), "thesis", print_interval=None)}
+    assert not dense["6.4", 7, "peak_force"].within
 
 
 def test_vehicle_2_columns_repeat_tables_3_1_and_3_2(records):
@@ -94,9 +100,21 @@ def test_tables_command_refuses_vehicle_9(capsys):
 
 
 def test_vehicle_8_bump_peaks_match_section_6_2():
-    """Section 6.2: peak bounce reduced 17.3%, roll 36.2%, pitch 32.7% on the bump (predictions, not fits)."""
+    """Section 6.2: peak bounce reduced 17.3%, roll 36.2%, pitch 32.7% on the bump (predictions, not fits).
+
+    Bounce and roll are within a point with either observer measurement; pitch is within 4 points only
+    with the observer fed y = C D x_tilde. The physical deflections, which the study adopts because they
+    reproduce Tables 4.3-4.4 and 6.5-6.6 better (issue 15, question 1), take it farther from the text;
+    the report's "Three open questions" shows both.
+    """
     from modelgen.thesis.study import response_reductions
-    recs = {(r["measure"], r["motion"]): r for r in response_reductions("thesis", None, (8,)) if r["road"] == "bump"}
-    for motion, points in (("bounce", 1.0), ("roll", 1.0), ("pitch", 4.0)):
-        r = recs["peak", motion]
-        assert abs(r["ours"] - r["thesis"]) < points, (motion, r["ours"], r["thesis"])
+    recs = {m: {(r["measure"], r["motion"]): r for r in response_reductions("thesis", None, (8,), measurement=m)
+                if r["road"] == "bump"} for m in ("thesis", "physical")}
+    for m, by in recs.items():
+        for motion in ("bounce", "roll"):
+            r = by["peak", motion]
+            assert abs(r["ours"] - r["thesis"]) < 1.0, (m, motion, r["ours"], r["thesis"])
+    pitch = {m: by["peak", "pitch"] for m, by in recs.items()}
+    assert abs(pitch["thesis"]["ours"] - pitch["thesis"]["thesis"]) < 4.0
+    assert abs(pitch["physical"]["ours"] - pitch["physical"]["thesis"]) > abs(pitch["thesis"]["ours"]
+                                                                              - pitch["thesis"]["thesis"])

@@ -35,14 +35,17 @@ def test_bad_vehicle_lists_are_refused(text):
 
 
 def test_controller_forms():
-    v2, v3, v4 = vehicle(2), vehicle(3), vehicle(4)
+    v2, v3 = vehicle(2), vehicle(3)
     d = v2.design
     assert np.array_equal(v2.controller.M, d.D) and np.array_equal(v2.controller.Dc, d.K_r)
     assert np.array_equal(v3.controller.M, d.D[:14]) and np.array_equal(v3.controller.Dc, d.K_r_14)
-    c = v4.controller
-    assert np.allclose(c.M, d.C @ d.D[:14])
-    assert np.allclose(c.Ac, d.A[:14, :14] - d.K_e @ d.C - d.B1[:14] @ d.K_r_14)
-    assert np.array_equal(c.Bc, d.K_e) and np.array_equal(c.Cc, d.K_r_14) and not c.Dc.any()
+    assert np.allclose(vehicle(4, measurement="thesis").controller.M, d.C @ d.D[:14])      # eq 4.34 on D x_tilde
+    physical = vehicle(4, measurement="physical").controller.M                              # body corner - wheel
+    assert np.allclose(physical[:, :14], d.C) and not physical[:, 14:].any()
+    for measurement in ("thesis", "physical"):
+        c = vehicle(4, measurement=measurement).controller
+        assert np.allclose(c.Ac, d.A[:14, :14] - d.K_e @ d.C - d.B1[:14] @ d.K_r_14)
+        assert np.array_equal(c.Bc, d.K_e) and np.array_equal(c.Cc, d.K_r_14) and not c.Dc.any()
     assert vehicle(1).controller.n_inputs == 4 and vehicle(1).controller.n_measurements == 0
 
 

@@ -16,6 +16,8 @@ __all__ = [
     "QUANTITIES",
     "PEAK_FORCE_DEFINITIONS",
     "PEAK_FORCE_DEFINITION",
+    "PRINT_INTERVAL",
+    "printed_times",
     "J4_DEFINITIONS",
     "J4_DEFINITION",
     "cost_integrands",
@@ -45,6 +47,40 @@ PEAK_FORCE_DEFINITIONS = {
 #: "corner" both roads fit all five entries to 0.2%; with "total" the best fits leave the step's peak
 #: 50% and the bump's 9% off (see :data:`modelgen.thesis.roadfit.FITTED`).
 PEAK_FORCE_DEFINITION = "corner"
+
+
+#: How the tables' peaks are read, s: from the output printed every ``PRINT_INTERVAL`` s from t = 0, as a
+#: program of 1988 integrating at 2 ms would print it, rather than from every step (``None``). Chosen by
+#: the evidence of :func:`modelgen.thesis.questions.peak_question` (issue 15, question 2): of the print
+#: intervals that are multiples of the 2 ms step and their offsets, this one from t = 0 puts every printed
+#: peak of the sixteen vehicle columns within tolerance with the smallest deviation, where the dense peak
+#: misses vehicle 7's step (a short rebound spike that falls between two printed lines).
+PRINT_INTERVAL = 0.02
+
+
+def printed_times(t, interval: float, start: float = 0.0) -> np.ndarray:
+    """Indices of the samples of ``t`` at the printed times ``start, start + interval, ...`` up to ``t[-1]``.
+
+    Raises
+    ------
+    ParameterError
+        If ``interval`` is not positive, ``start`` is negative, or ``t`` does not hold every printed
+        time (a result recorded more coarsely than ``interval``, or on another grid).
+    """
+    t = np.asarray(t, dtype=float)
+    if isinstance(interval, bool) or not isinstance(interval, (int, float, np.floating)) or not interval > 0 \
+            or not np.isfinite(interval):
+        raise ParameterError(f"`print_interval` must be a positive number of seconds (got {interval!r})")
+    if not (isinstance(start, (int, float, np.floating)) and np.isfinite(start) and start >= 0):
+        raise ParameterError(f"`start` must be a non-negative number of seconds (got {start!r})")
+    k = np.round((t - start) / interval)
+    hit = np.flatnonzero((np.abs(t - start - k * interval) <= 1e-9 * max(1.0, interval)) & (k >= 0))
+    wanted = int(np.floor((t[-1] - start) / interval * (1 + 1e-12))) + 1 if t.size and t[-1] >= start else 0
+    if np.unique(k[hit]).size != wanted:
+        raise ParameterError(f"the result is not recorded at every multiple of `print_interval` = {interval!r} s "
+                             f"(found {np.unique(k[hit]).size} of {wanted}): record it at a step that divides it")
+    _, first = np.unique(k[hit], return_index=True)
+    return hit[first]
 
 
 @lru_cache(maxsize=None)
@@ -103,13 +139,17 @@ def cost_integrals(result, params=None, j4: str = J4_DEFINITION) -> dict:
     return {g: float(_trapezoid(v, t)) for g, v in cost_integrands(result, params, j4).items()}
 
 
-def peak_force(result, definition: str = PEAK_FORCE_DEFINITION) -> float:
+def peak_force(result, definition: str = PEAK_FORCE_DEFINITION, print_interval: float | None = None) -> float:
     """"Peak Force Transmitted" in N, by one of :data:`PEAK_FORCE_DEFINITIONS`.
 
     The suspension force of a corner is Appendix C's ``F_a = F_1 + k_f (z_1 -
     z_a) + c_f (z1d - za_d)``: what the suspension transmits to the body.
+    Over every recorded sample (``print_interval=None``), or over those at
+    the printed times of :func:`printed_times`.
     """
     forces = np.array([result[f"F_{c.label}"] for c in CORNERS])
+    if print_interval is not None:
+        forces = forces[:, printed_times(result.t, print_interval)]
     if definition == "corner":
         return float(np.max(np.abs(forces)))
     if definition == "total":
@@ -117,9 +157,14 @@ def peak_force(result, definition: str = PEAK_FORCE_DEFINITION) -> float:
     raise ParameterError(f"unknown peak force definition {definition!r}: use one of {', '.join(PEAK_FORCE_DEFINITIONS)}")
 
 
-def table_entries(result, params=None, peak: str = PEAK_FORCE_DEFINITION, j4: str = J4_DEFINITION) -> dict:
-    """The five rows of a table for one simulation: ``peak_force``, ``J1`` .. ``J4``."""
-    out = {"peak_force": peak_force(result, peak)}
+def table_entries(result, params=None, peak: str = PEAK_FORCE_DEFINITION, j4: str = J4_DEFINITION,
+                  print_interval: float | None = PRINT_INTERVAL) -> dict:
+    """The five rows of a table for one simulation: ``peak_force``, ``J1`` .. ``J4``.
+
+    The peak is read at :data:`PRINT_INTERVAL` (``print_interval=None``: the dense peak over every
+    step); the integrals are over every step.
+    """
+    out = {"peak_force": peak_force(result, peak, print_interval)}
     out.update(cost_integrals(result, params, j4))
     return out
 

@@ -59,6 +59,9 @@ ROADS = {"bump": "3.1", "step": "3.2"}
 #: Fitting with the other definitions of :mod:`modelgen.thesis.metrics` decides them: with J4 from the
 #: eq 3.25 terms in regulator variables the step cannot be fitted (J4 +7%, J3 -4% at best), and
 #: with the peak of the summed force neither road can (peak +50% for the step, +9% for the bump).
+#: The fit reads vehicle 1's peak at every step; on the fitted roads it falls on a line of the 20 ms
+#: printout the tables read their peaks from (:data:`modelgen.thesis.metrics.PRINT_INTERVAL`; tested), so
+#: the tables' vehicle 1 has the fitted peak.
 FITTED = {
     "bump": {"height": 0.04996, "length": 9.4378, "lr_delay": 0.37400, "t_end": 4.312},
     "step": {"height": 0.05021, "rise": 0.0, "t_end": 4.534},

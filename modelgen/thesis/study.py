@@ -8,12 +8,13 @@ from functools import lru_cache
 
 import numpy as np
 
-from .metrics import QUANTITIES, RESPONSES, improvement, response_peak, settling_time, table_entries, total_cost
+from .metrics import (PRINT_INTERVAL, QUANTITIES, RESPONSES, improvement, response_peak, settling_time, table_entries,
+                      total_cost)
 from ..parameters import APPENDIX_A, ParameterSet
 from ..simulation.simulate import simulate
 from .roadfit import road_case
-from .vehicles import (LINEAR_VEHICLES, SEMIACTIVE_DT, SEMIACTIVE_VEHICLES, check_gain_source, parse_vehicles,
-                       semiactive_vehicle, vehicle)
+from .vehicles import (LINEAR_VEHICLES, SEMIACTIVE_DT, SEMIACTIVE_VEHICLES, check_gain_source, check_measurement,
+                       parse_vehicles, semiactive_vehicle, vehicle)
 
 __all__ = [
     "STUDY_TABLES",
@@ -24,6 +25,7 @@ __all__ = [
     "Record",
     "run_study",
     "table_records",
+    "records_from_entries",
     "chapter7",
     "response_reductions",
     "SETTLING_BAND",
@@ -101,72 +103,82 @@ _check_gains = check_gain_source
 
 
 @lru_cache(maxsize=32)
-def _simulate(number, gains, params, kind):
+def _simulate(number, gains, params, kind, measurement):
     case = road_case(kind)
-    return case.simulate(vehicle(number, gains, params)), case
+    return case.simulate(vehicle(number, gains, params, measurement)), case
 
 
-def run_study(vehicles=(1, 2, 3, 4), gains: str = "computed", params: ParameterSet | None = None) -> dict:
+def run_study(vehicles=(1, 2, 3, 4), gains: str = "computed", params: ParameterSet | None = None, *,
+              measurement: str | None = None, print_interval: float | None = PRINT_INTERVAL) -> dict:
     """Table entries of the linear vehicles (1-4) on both roads: ``{road: {vehicle: {quantity: value}}}``.
 
-    Vehicles 5-8 in ``vehicles`` are left to :func:`run_chapter6`.
+    Vehicles 5-8 in ``vehicles`` are left to :func:`run_chapter6`. ``measurement`` is what vehicle 4's
+    observer is fed (:data:`~modelgen.thesis.vehicles.OBSERVER_MEASUREMENTS`), ``print_interval`` how
+    the peak force is read (:func:`~modelgen.thesis.metrics.table_entries`).
     """
     _check_gains(gains)
+    measurement = check_measurement(measurement)
     numbers = [n for n in parse_vehicles(vehicles) if n in LINEAR_VEHICLES]
     params = params or APPENDIX_A.defaults()
     out = {}
     for kind in ("bump", "step"):
         out[kind] = {}
         for n in sorted(set(numbers) | {1}):
-            res, _ = _simulate(n, gains, params, kind)
-            out[kind][n] = table_entries(res, params)
+            res, _ = _simulate(n, gains, params, kind, measurement if n == 4 else None)
+            out[kind][n] = table_entries(res, params, print_interval=print_interval)
     return out
 
 
 @lru_cache(maxsize=64)
-def _simulate_c(number, gains, params, kind):
+def _simulate_c(number, gains, params, kind, measurement):
     case = road_case(kind)
     if number == 1:
         return simulate("vehicle7dof", case.road, case.t_end, dt=SEMIACTIVE_DT, backend="c", method="rk4",
                         params=params)
-    return semiactive_vehicle(number, gains, params).simulate(case.road, case.t_end, dt=SEMIACTIVE_DT)
+    return semiactive_vehicle(number, gains, params, measurement).simulate(case.road, case.t_end, dt=SEMIACTIVE_DT)
 
 
-def simulate_vehicle(number: int, road: str, gains: str = "thesis", params: ParameterSet | None = None):
+def simulate_vehicle(number: int, road: str, gains: str = "thesis", params: ParameterSet | None = None, *,
+                     measurement: str | None = None):
     """Vehicle ``number`` (1-8) on the study's ``road`` ("bump" or "step"), simulated as its tables are.
 
     Vehicles 1-4 by the linear path (:func:`run_study`), 5-8 by the compiled nonlinear path
-    (:func:`run_chapter6`). Results are cached.
+    (:func:`run_chapter6`); ``measurement`` as for :func:`run_study` (vehicles 4 and 8). Results are cached.
     """
     _check_gains(gains)
+    measurement = check_measurement(measurement)
     params = params or APPENDIX_A.defaults()
+    observed = measurement if number in (4, 8) else None
     if number in SEMIACTIVE_VEHICLES:
-        return _simulate_c(number, gains, params, road)
-    return _simulate(number, gains, params, road)[0]
+        return _simulate_c(number, gains, params, road, observed)
+    return _simulate(number, gains, params, road, observed)[0]
 
 
-def run_chapter6(vehicles=SEMIACTIVE_VEHICLES, gains: str = "thesis", params: ParameterSet | None = None) -> dict:
+def run_chapter6(vehicles=SEMIACTIVE_VEHICLES, gains: str = "thesis", params: ParameterSet | None = None, *,
+                 measurement: str | None = None, print_interval: float | None = PRINT_INTERVAL) -> dict:
     """Table entries of vehicles 5-8 and of vehicle 1, all on the compiled path: ``{road: {vehicle: entries}}``.
 
     Every vehicle of a chapter-6 table, vehicle 1 included, is simulated the same way: the nonlinear
     7-DOF model in the generated C, RK4 at :data:`~modelgen.thesis.vehicles.SEMIACTIVE_DT`, on the roads
     fitted to vehicle 1 (its entries differ from the linear simulation of Tables 3.1-3.2 by 0.2% at
-    most), so that each improvement compares like with like.
+    most), so that each improvement compares like with like. ``measurement`` and ``print_interval``
+    as for :func:`run_study`.
     """
     _check_gains(gains)
+    measurement = check_measurement(measurement)
     numbers = [n for n in parse_vehicles(vehicles) if n in SEMIACTIVE_VEHICLES]
     params = params or APPENDIX_A.defaults()
-    return {kind: {n: table_entries(_simulate_c(n, gains, params, kind), params) for n in [1] + numbers}
+    return {kind: {n: table_entries(_simulate_c(n, gains, params, kind, measurement if n == 8 else None), params,
+                                    print_interval=print_interval)
+                   for n in [1] + numbers}
             for kind in ("bump", "step")}
 
 
-def _chapter6_records(numbers, gains, params):
+def _chapter6_records(numbers, linear, entries):
     from . import transcription
     wanted = [n for n in numbers if n in SEMIACTIVE_VEHICLES]
     if not wanted:
         return []
-    entries = run_chapter6(wanted, gains, params)
-    linear = run_study((1, 2), gains, params) if 2 in numbers else None
     records = []
     for table, (road, shown, compared) in CHAPTER6_TABLES.items():
         if not set(shown) & set(wanted):
@@ -191,17 +203,34 @@ def _chapter6_records(numbers, gains, params):
     return records
 
 
-def table_records(vehicles=(1, 2, 3, 4), gains: str = "computed", params: ParameterSet | None = None) -> list:
+def table_records(vehicles=(1, 2, 3, 4), gains: str = "computed", params: ParameterSet | None = None, *,
+                  measurement: str | None = None, print_interval: float | None = PRINT_INTERVAL) -> list:
     """Every entry of Tables 3.1-4.4 and 6.1-6.6 for the chosen vehicles, with the printed value beside ours.
 
     A table of chapters 3-4 is included when its active vehicle is among ``vehicles`` (vehicle 1's
     column is in every table; with ``vehicles = (1,)`` only the passive columns are given); a table
     of chapter 6 when one of its vehicles is (:data:`CHAPTER6_TABLES`; vehicle 2's improvement
-    column only when vehicle 2 is asked for too).
+    column only when vehicle 2 is asked for too). ``measurement`` and ``print_interval`` as for
+    :func:`run_study`.
+    """
+    numbers = parse_vehicles(vehicles)
+    linear = run_study(numbers, gains, params, measurement=measurement, print_interval=print_interval)
+    semi = [n for n in numbers if n in SEMIACTIVE_VEHICLES]
+    chapter6 = run_chapter6(semi, gains, params, measurement=measurement, print_interval=print_interval) \
+        if semi else None
+    return records_from_entries(numbers, linear, chapter6)
+
+
+def records_from_entries(vehicles, linear: dict, chapter6: dict | None = None) -> list:
+    """The records of :func:`table_records` for entries measured by the caller (a reading of the study).
+
+    ``linear`` is shaped as :func:`run_study`'s result (vehicle 1 and the linear vehicles of
+    ``vehicles``), ``chapter6`` as :func:`run_chapter6`'s (needed when ``vehicles`` names one of 5-8);
+    vehicle 2's improvement columns of Tables 6.1-6.6 come from ``linear``.
     """
     from . import transcription
     numbers = parse_vehicles(vehicles)
-    entries = run_study(numbers, gains, params)
+    entries = linear
     only_passive = numbers == (1,)
     records = []
     for table, (road, active) in STUDY_TABLES.items():
@@ -220,10 +249,11 @@ def table_records(vehicles=(1, 2, 3, 4), gains: str = "computed", params: Parame
                 t = printed["improvement"].get(active, {}).get(q)
                 records.append(Record(table, active, q, "improvement", t, ours,
                                       None if t is None else tolerance(t, _decimals(road, q, "improvement"))))
-    return records + _chapter6_records(numbers, gains, params)
+    return records + _chapter6_records(numbers, linear, chapter6)
 
 
-def chapter7(gains: str = "computed", params: ParameterSet | None = None, vehicles=(2, 3, 4)) -> dict:
+def chapter7(gains: str = "computed", params: ParameterSet | None = None, vehicles=(2, 3, 4), *,
+             measurement: str | None = None) -> dict:
     """Percent improvement of the sum of the four cost integrals on the bump (chapter 7).
 
     Returns ``{vehicle: {"thesis": stated, "ours": value, "basis": compared vehicle, ...}}``.
@@ -234,7 +264,7 @@ def chapter7(gains: str = "computed", params: ParameterSet | None = None, vehicl
     (``basis`` 6) and carries ``over_vehicle_1`` and the printed tables' ``tables_over_vehicle_1``
     beside it; vehicle 6's, for which the text states nothing, has ``thesis`` None and the printed
     tables' value in ``tables``. Vehicles 5-8 are simulated by :func:`run_chapter6` and compared
-    with vehicle 1 simulated the same way.
+    with vehicle 1 simulated the same way. ``measurement`` as for :func:`run_study`.
     """
     from . import transcription
     numbers = tuple(v for v in parse_vehicles(vehicles) if v != 1)
@@ -242,14 +272,14 @@ def chapter7(gains: str = "computed", params: ParameterSet | None = None, vehicl
     out = {}
     lin = [v for v in numbers if v in LINEAR_VEHICLES]
     if lin:
-        entries = run_study((1,) + tuple(lin), gains, params)["bump"]
+        entries = run_study((1,) + tuple(lin), gains, params, measurement=measurement)["bump"]
         base = total_cost(entries[1])
         for v in lin:
             out[v] = {"thesis": stated.get(v), "ours": improvement(base, total_cost(entries[v])), "basis": 1}
     semi = [v for v in numbers if v in SEMIACTIVE_VEHICLES]
     if semi:
         need = sorted(set(semi) | ({6} if 7 in semi else set()))
-        entries = run_chapter6(need, gains, params)["bump"]
+        entries = run_chapter6(need, gains, params, measurement=measurement)["bump"]
         cost = {v: total_cost(e) for v, e in entries.items()}
         printed = {v: sum(transcription.TABLES[t]["values"][v][q] for q in ("J1", "J2", "J3", "J4"))
                    for t, vs in (("6.1", (1, 5)), ("6.3", (6, 7)), ("6.5", (8,))) for v in vs}
@@ -272,7 +302,8 @@ def chapter7(gains: str = "computed", params: ParameterSet | None = None, vehicl
 STEP_BOUNCE_WORDING = {2: "overshoot", 3: "peak", 4: "peak", 8: "overshoot"}
 
 
-def response_reductions(gains: str = "computed", params: ParameterSet | None = None, vehicles=(2, 3, 4)) -> list:
+def response_reductions(gains: str = "computed", params: ParameterSet | None = None, vehicles=(2, 3, 4), *,
+                        measurement: str | None = None) -> list:
     """Peak and settling-time reductions of bounce, pitch and roll over vehicle 1, beside the text's.
 
     Peaks are of the absolute body motion; the step's bounce peak is read
@@ -283,7 +314,8 @@ def response_reductions(gains: str = "computed", params: ParameterSet | None = N
     every vehicle (:func:`~modelgen.thesis.metrics.settling_time`), within the
     simulation of the tables. When vehicle 1 has not settled by its end the
     reduction is a lower bound, ``100 (1 - t_v / window)``, flagged
-    ``more_than`` as the text flags its own ("more than 77.8% faster").
+    ``more_than`` as the text flags its own ("more than 77.8% faster"). ``measurement`` as for
+    :func:`run_study`.
 
     Returns records ``{vehicle, road, measure, motion, thesis, thesis_more_than, ours, more_than}``.
     """
@@ -292,12 +324,12 @@ def response_reductions(gains: str = "computed", params: ParameterSet | None = N
     stated = transcription.STATED["response_reductions_percent"]
     out = []
     for kind in ("bump", "step"):
-        res1, case = _simulate(1, gains, params, kind)
+        res1, case = _simulate(1, gains, params, kind, None)
         window = float(res1.t[-1] - np.min(case.road.arrival))
         for v in parse_vehicles(vehicles):
             if v == 1:
                 continue
-            res = simulate_vehicle(v, kind, gains, params)
+            res = simulate_vehicle(v, kind, gains, params, measurement=measurement)
             st = stated.get(v, {}).get(kind, {})
             flagged = tuple(tuple(x) for x in stated.get(v, {}).get("more_than", ()))
             for motion in RESPONSES:

@@ -10,15 +10,16 @@ import numpy as np
 
 from ..linear.control import Design, design
 from ..linear.controllers import LinearController
-from ..linear.system import LinearSystem, closed_loop, linear_plant
+from ..linear.system import LinearSystem, closed_loop, linear_plant, output_jacobians
 from ..errors import ParameterError
 from ..parameters import APPENDIX_A, ParameterSet
 from ..simulation.simulate import simulate
-from ..symbolic.vehicle7dof import REGULATOR_STATES, VEHICLE_STATES, Vehicle7DOF, vehicle7dof
+from ..symbolic.vehicle7dof import MEASUREMENTS, REGULATOR_STATES, VEHICLE_STATES, Vehicle7DOF, vehicle7dof
 
 __all__ = ["VEHICLES", "SEMIACTIVE_DESCRIPTIONS", "ALL_VEHICLES", "C_LOW_STUDY", "LINEAR_VEHICLES", "SEMIACTIVE_VEHICLES", "GAIN_SOURCES", "DT", "SEMIACTIVE_DT",
-           "ACTIVE_DAMPER_FEEDBACK", "Vehicle", "SemiActiveVehicle", "vehicle", "semiactive_vehicle",
-           "thesis_gains", "parse_vehicles", "check_gain_source"]
+           "ACTIVE_DAMPER_FEEDBACK", "OBSERVER_MEASUREMENTS", "OBSERVER_MEASUREMENT", "Vehicle", "SemiActiveVehicle",
+           "vehicle", "semiactive_vehicle", "thesis_gains", "parse_vehicles", "check_gain_source",
+           "check_measurement", "observer_measurement"]
 
 #: The vehicles of chapters 3 and 4, by number.
 VEHICLES = {
@@ -43,7 +44,9 @@ SEMIACTIVE_VEHICLES = (5, 6, 7, 8)
 
 #: Integration step of the chapter-6 vehicles, s: fixed-step RK4 with the switching laws evaluated
 #: at every stage. A quarter of the text's 2 ms: halving it changes no entry of Tables 6.1-6.6 by
-#: more than 0.2% (measured; ``tests/test_semiactive.py`` holds it to 0.5%). At 2 ms the step's
+#: more than 0.2% with the peaks as simulated (measured; ``tests/test_semiactive.py`` holds it to 0.5%);
+#: vehicle 7's step peak read from the printout (:data:`~modelgen.thesis.metrics.PRINT_INTERVAL`) sits on
+#: a steep rise and moves by more, within the tables' tolerance (tested). At 2 ms the step's
 #: J3 and J4 of vehicle 7 move by 1.6% and 2.1% against 0.125 ms, and vehicle 8's observer (eigenvalues
 #: near -700 1/s) makes RK4 diverge. The adaptive Kutta-Merson cannot be used instead: at the
 #: switching surface the law chatters (the trajectory slides along ``rate * corner_rate = 0``), the
@@ -60,6 +63,20 @@ ACTIVE_DAMPER_FEEDBACK = 4
 #: Where the gains can come from.
 GAIN_SOURCES = ("computed", "thesis")
 
+#: What the observer of vehicles 4 and 8 is fed: ``y = M x_tilde`` on the tracking state (issue 15, question 1).
+#: Either way ``K_e`` is designed with the ``C`` of eq 4.34 and the observer is ``A - K_e C - B K_r``: the two
+#: differ only in the road-height columns of ``M``, so the closed-loop poles are the same and what changes is
+#: how the road heights reach the observer (eq 4.37's ``K_e C D2`` term).
+OBSERVER_MEASUREMENTS = {
+    "thesis": "y = C D x_tilde: eq 4.34's deflections built from the regulator variables (eqs 3.13-3.19), which "
+              "carry road-height terms, eq 3.14's sign among them",
+    "physical": "what a deflection sensor reads: body corner minus wheel and its rate (the model's defl_a..d and "
+                "defl_rate_a..d outputs, linearised), no road height in it",
+}
+#: The measurement the study's observer vehicles use, chosen by the evidence of
+#: :func:`modelgen.thesis.questions.measurement_question` (Tables 4.3, 4.4, 6.5 and 6.6).
+OBSERVER_MEASUREMENT = "physical"
+
 #: The study's integration step, s: "The actual step size needed in the simulation is .002 seconds"
 #: (section 4.2). Taken from the text, not fitted: the smooth responses do not depend on it to the printed digits.
 DT = 0.002
@@ -70,7 +87,8 @@ class Vehicle:
     """One vehicle of the study: the 7-DOF model and a :class:`LinearController` on its tracking state.
 
     The controller measures ``y = M x_tilde`` on the tracking state of eq 3.9
-    (road heights included), which is the form the compiled simulator runs.
+    (road heights included), which is the form the compiled simulator runs;
+    for vehicle 4, ``M`` is :func:`observer_measurement`'s.
 
     Attributes
     ----------
@@ -83,6 +101,9 @@ class Vehicle:
         The computed matrices for the parameters (A, B1, C, Q ...).
     K_r, K_e : ndarray or None
         The gains used (``u = -K_r x``, 4 x 18 or 4 x 14; ``K_e`` 14 x 8).
+    measurement : str or None
+        What the observer is fed (a key of :data:`OBSERVER_MEASUREMENTS`); ``None`` for the vehicles
+        without an observer.
     """
 
     number: int
@@ -93,6 +114,7 @@ class Vehicle:
     design: Design
     K_r: np.ndarray | None
     K_e: np.ndarray | None
+    measurement: str | None = None
 
     @property
     def params(self) -> ParameterSet:
@@ -125,8 +147,10 @@ class Vehicle:
         tracking system while the observer row uses the regulator ``A``, and
         its observer input ``K_e C D2 w`` applies to the road *rates* the
         matrix that maps road *heights* into the measurements. Here the
-        observer is driven by ``Bc M x_tilde``, which holds the road heights
-        (``K_e C D2 r``), what ``y = C D x_tilde`` gives.
+        observer is driven by ``Bc M x_tilde``: with the measurement
+        ``"thesis"`` that holds the road heights (``K_e C D2 r``), what ``y = C D
+        x_tilde`` gives; with ``"physical"`` (the study's, :data:`OBSERVER_MEASUREMENT`)
+        it holds none, as a deflection sensor's reading does not.
         """
         return closed_loop(self.plant, self.controller, outputs=outputs)
 
@@ -154,6 +178,39 @@ def check_gain_source(gains: str) -> str:
     if gains not in GAIN_SOURCES:
         raise ParameterError(f"unknown gain source {gains!r}: use one of {', '.join(GAIN_SOURCES)}")
     return gains
+
+
+def check_measurement(measurement) -> str:
+    """``measurement`` (``None``: :data:`OBSERVER_MEASUREMENT`) if it is a key of :data:`OBSERVER_MEASUREMENTS`, else a ParameterError."""
+    if measurement is None:
+        return OBSERVER_MEASUREMENT
+    if not isinstance(measurement, str) or measurement not in OBSERVER_MEASUREMENTS:
+        raise ParameterError(f"unknown `measurement` {measurement!r}: use one of {', '.join(OBSERVER_MEASUREMENTS)}")
+    return measurement
+
+
+def observer_measurement(design: Design, measurement: str, model: Vehicle7DOF | None = None) -> np.ndarray:
+    """``M`` (8 x 18) of ``y = M x_tilde``: what the observer of eq 4.19 is fed, by :data:`OBSERVER_MEASUREMENTS`.
+
+    ``"thesis"`` is ``C D[:14]`` (eq 4.34 applied to the regulator variables of eq 3.20);
+    ``"physical"`` is the linearisation of the model's outputs ``defl_a, defl_rate_a, ...`` in the
+    order of eq 4.34, which depend on the tracking state alone (checked). On the vehicle states the
+    two are equal; they differ in the road-height columns only.
+
+    Raises
+    ------
+    ParameterError
+        For an unknown ``measurement``.
+    """
+    measurement = check_measurement(measurement)
+    if measurement == "thesis":
+        return design.C @ design.D[VEHICLE_STATES]
+    model = model or vehicle7dof()
+    names, Hx, Hu, Hw = output_jacobians(model, design.params)
+    rows = [names.index(m) for m in MEASUREMENTS]
+    if np.any(Hu[rows]) or np.any(Hw[rows]):
+        raise AssertionError("the deflection outputs depend on the forces or the road rates")
+    return Hx[rows]
 
 
 def _appendix_a_params(params) -> ParameterSet:
@@ -190,13 +247,17 @@ def parse_vehicles(text) -> tuple:
     return tuple(out)
 
 
-def vehicle(number: int, gains: str = "computed", params: ParameterSet | None = None) -> Vehicle:
+def vehicle(number: int, gains: str = "computed", params: ParameterSet | None = None,
+            measurement: str | None = None) -> Vehicle:
     """Vehicle ``number`` (1-4) with gains from ``gains`` ('computed' or 'thesis').
+
+    ``measurement`` says what vehicle 4's observer is fed (:data:`OBSERVER_MEASUREMENTS`;
+    :data:`OBSERVER_MEASUREMENT` by default); vehicles 1-3 have no observer and ignore it.
 
     Raises
     ------
     ParameterError
-        For an unknown vehicle or gain source, a semi-active vehicle (5-8: use
+        For an unknown vehicle, gain source or measurement, a semi-active vehicle (5-8: use
         :func:`semiactive_vehicle`), or ``params`` of another catalogue.
     """
     if (not isinstance(number, bool) and isinstance(number, (int, np.integer))
@@ -206,12 +267,13 @@ def vehicle(number: int, gains: str = "computed", params: ParameterSet | None = 
     if isinstance(number, bool) or not isinstance(number, (int, np.integer)) or int(number) not in VEHICLES:
         raise ParameterError(f"unknown vehicle {number!r}: vehicles are {', '.join(map(str, VEHICLES))}")
     check_gain_source(gains)
+    measurement = check_measurement(measurement)
     params = _appendix_a_params(params)
-    return _vehicle(int(number), gains, params)
+    return _vehicle(int(number), gains, params, measurement if int(number) == 4 else None)
 
 
 @lru_cache(maxsize=64)
-def _vehicle(number, gains, params):
+def _vehicle(number, gains, params, measurement):
     d = design(params)
     model = vehicle7dof()
     if gains == "computed":
@@ -231,9 +293,10 @@ def _vehicle(number, gains, params):
         K_r, K_e = K14, None
     else:
         names = tuple(f"{s}_hat" for s in map(str, REGULATOR_STATES[VEHICLE_STATES]))
-        ctrl = LinearController.observer(d.A[VEHICLE_STATES, VEHICLE_STATES], d.B1[VEHICLE_STATES], d.C, K_e, K14, d.C @ D[VEHICLE_STATES], names)
+        ctrl = LinearController.observer(d.A[VEHICLE_STATES, VEHICLE_STATES], d.B1[VEHICLE_STATES], d.C, K_e, K14,
+                                         observer_measurement(d, measurement, model), names)
         K_r = K14
-    return Vehicle(number, VEHICLES[number], gains, model, ctrl, d, K_r, K_e)
+    return Vehicle(number, VEHICLES[number], gains, model, ctrl, d, K_r, K_e, measurement)
 
 
 @dataclass(frozen=True, eq=False)
@@ -254,6 +317,8 @@ class SemiActiveVehicle:
     controller : LinearController or None
         The control law whose force vehicle 8's dampers follow.
     gains : str or None
+    measurement : str or None
+        What vehicle 8's observer is fed (:data:`OBSERVER_MEASUREMENTS`); ``None`` for vehicles 5-7.
     """
 
     number: int
@@ -263,6 +328,7 @@ class SemiActiveVehicle:
     study_params: ParameterSet
     controller: LinearController | None
     gains: str | None
+    measurement: str | None = None
 
     def simulate(self, road, t_end, *, dt=SEMIACTIVE_DT, backend="c", method="rk4", **options):
         """Simulate on ``road`` (see :func:`modelgen.simulation.simulate`); compiled C, RK4 by default."""
@@ -270,8 +336,12 @@ class SemiActiveVehicle:
                         controller=self.controller, params=self.params, **options)
 
 
-def semiactive_vehicle(number: int, gains: str = "thesis", params: ParameterSet | None = None) -> SemiActiveVehicle:
+def semiactive_vehicle(number: int, gains: str = "thesis", params: ParameterSet | None = None,
+                       measurement: str | None = None) -> SemiActiveVehicle:
     """Vehicle ``number`` (5-8) of chapter 6.
+
+    ``measurement`` is what vehicle 8's observer is fed (as for vehicle 4, :func:`vehicle`); the on/off
+    and passive vehicles 5-7 ignore it.
 
     5 and 7 carry the on/off damper of :mod:`modelgen.symbolic.semiactive` with the baseline and the doubled
     damping, 6 the passive damper doubled (Appendix A's ``c_f``, ``c_r`` times two, section 6.1).
@@ -298,18 +368,19 @@ def semiactive_vehicle(number: int, gains: str = "thesis", params: ParameterSet 
     Raises
     ------
     ParameterError
-        For a vehicle that is not 5-8, an unknown gain source or ``params`` not of Appendix A.
+        For a vehicle that is not 5-8, an unknown gain source or measurement, or ``params`` not of Appendix A.
     """
     if isinstance(number, bool) or not isinstance(number, (int, np.integer)) or int(number) not in SEMIACTIVE_VEHICLES:
         raise ParameterError(f"unknown semi-active vehicle {number!r}: they are "
                              f"{', '.join(map(str, SEMIACTIVE_VEHICLES))}")
     check_gain_source(gains)
+    measurement = check_measurement(measurement)
     params = _appendix_a_params(params)
-    return _semiactive(int(number), gains, params)
+    return _semiactive(int(number), gains, params, measurement if int(number) == 8 else None)
 
 
 @lru_cache(maxsize=64)
-def _semiactive(number, gains, params):
+def _semiactive(number, gains, params, measurement):
     from ..symbolic.semiactive import active_damper_vehicle, onoff_vehicle
     base = {name: params[name] for name in APPENDIX_A}
     if number in (6, 7):
@@ -321,6 +392,6 @@ def _semiactive(number, gains, params):
         model, model_params = "vehicle7dof_onoff", onoff_vehicle().catalogue.defaults().replace(c_low=C_LOW_STUDY, **base)
     else:
         model, model_params = "vehicle7dof_active_damper", active_damper_vehicle().catalogue.defaults().replace(**base)
-        controller = vehicle(ACTIVE_DAMPER_FEEDBACK, gains, params).controller
+        controller = vehicle(ACTIVE_DAMPER_FEEDBACK, gains, params, measurement).controller
     return SemiActiveVehicle(number, SEMIACTIVE_DESCRIPTIONS[number], model, model_params, params, controller,
-                             gains if controller is not None else None)
+                             gains if controller is not None else None, measurement)
