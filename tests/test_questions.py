@@ -10,11 +10,11 @@ from modelgen.errors import ParameterError
 from modelgen.simulation.backends import load
 from modelgen.simulation.simulate import simulate
 from modelgen.symbolic.vehicle7dof import MEASUREMENTS
-from modelgen.thesis import questions, transcription
+from modelgen.thesis import questions
 from modelgen.thesis.metrics import PRINT_INTERVAL, table_entries
 from modelgen.thesis.readings import compare
 from modelgen.thesis.roadfit import road_case
-from modelgen.thesis.study import records_from_entries, run_study, table_records, tolerance
+from modelgen.thesis.study import records_from_entries, run_study, table_records
 from modelgen.thesis.switching import onoff_simulation
 from modelgen.thesis.vehicles import (DT, OBSERVER_MEASUREMENT, observer_measurement, semiactive_vehicle, thesis_gains,
                                       vehicle)
@@ -122,15 +122,14 @@ def test_the_held_loop_deciding_at_every_stage_is_the_compiled_simulation():
 
 @needs_compiler
 def test_deciding_the_switch_once_per_step_does_not_reproduce_vehicle_7s_step_J2_and_J3():
-    printed = transcription.TABLES["6.4"]["values"][7]
-    v = semiactive_vehicle(7, GAINS)
-    held = table_entries(onoff_simulation(7, "step", decide="step"), v.study_params)
-    case = road_case("step")
-    staged = table_entries(simulate(v.model, case.road, case.t_end, dt=DT, backend="c", method="rk4",
-                                    params=v.params), v.study_params)
-    for q in ("J2", "J3"):
-        assert abs(held[q] - printed[q]) > tolerance(printed[q], 4), q            # still outside
-        assert abs(held[q] - printed[q]) < abs(staged[q] - printed[q]), q         # though it moves toward it
+    q = questions.switching_question(GAINS)
+    assert not q["adopt"]
+    for key, record in q["targets"].items():
+        assert record.within is False, key                                      # still outside
+        change = {c.key: c for c in q["switching"].changes}[key]
+        assert change.better, key                                               # though it moves toward it
+    assert q["observer_stable_step"] < DT          # and the 2 ms step cannot be vehicle 8's (RK4 unstable)
+    assert {c.vehicle for c in q["2 ms, once per step"].changes} <= {5, 7}
 
 
 def test_onoff_simulation_refuses_what_it_cannot_run():
@@ -163,3 +162,20 @@ def test_vehicle_2s_step_J1_is_not_in_its_road_height_columns():
     diff = q["differences"]
     assert all(np.sign(diff[k]["ours"]) == np.sign(diff[k]["printed"]) for k in ("peak_force", "J2", "J3", "J4"))
     assert np.sign(diff["J1"]["ours"]) != np.sign(diff["J1"]["printed"])
+
+
+@needs_compiler
+def test_the_report_section_states_what_the_evidence_decided():
+    from modelgen.report.open_questions import questions_section
+    q1, q2 = questions.measurement_question(GAINS), questions.peak_question(GAINS)
+    sw, q3 = questions.switching_question(GAINS), questions.vehicle2_question(GAINS)
+    section = questions_section(q1, q2, sw, q3, GAINS)
+    text = " ".join(getattr(b, "text", "") for b in section.blocks)
+    tables = [b for b in section.blocks if b.kind == "table"]
+    assert section.title == "Three open questions" and len(tables) >= 10
+    listed = [row[0] for t in tables for row in t.rows if isinstance(row[0], str)]
+    for reading in (q1["reading"], q2["reading"], sw["2 ms, once per step"]):
+        for c in reading.changes:                              # every changed entry is in a table
+            assert any(label.startswith(f"Table {c.table}, vehicle {c.vehicle},") for label in listed)
+    assert text.count("Adopted as the study's default.") == int(q1["default"] == "physical") + int(q2["adopt"])
+    assert ("Not resolved" in text) and ("does not reproduce them" in text) != sw["adopt"]

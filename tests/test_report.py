@@ -40,7 +40,7 @@ def test_reproduce_ends_with_the_report_path(built):
 def test_report_has_every_part(built):
     out, _ = built
     page = (out / "index.html").read_text()
-    for title in ("Cross-check", "Gains", "Road profiles", "Tables", "Chapter 7", "Frequency responses",
+    for title in ("Cross-check", "Gains", "Road profiles", "Tables", "Chapter 7", "Three open questions", "Frequency responses",
                   "Time responses", "Actuator dynamics", "servo-valve", "random roads", "Time per stage"):
         assert title in page, title
     for table in ("3.1", "3.2", "4.1", "4.2", "4.3", "4.4", "6.1", "6.2", "6.3", "6.4", "6.5", "6.6"):

@@ -18,13 +18,14 @@ from ..thesis.hydraulic import compare_with_linearisation
 from ..simulation.backends import load
 from ..symbolic.hydraulics import (HYDRAULICS, V_0, linear_coefficients, load_pressure_linearisation,
                                    thesis_coefficients)
-from ..thesis import ledgers, study, sweeps
+from ..thesis import ledgers, questions, study, sweeps
 from ..thesis.crosscheck import crosscheck
 from ..thesis.gaincompare import compare_gains
 from ..thesis.roadfit import FITTED, road_case
 from ..thesis.vehicles import ALL_VEHICLES, SEMIACTIVE_DT, vehicle
 from . import figures
 from . import findings as fd
+from .open_questions import questions_section
 from .page import SectionBuilder, format_cell
 
 __all__ = [
@@ -45,6 +46,8 @@ __all__ = [
     "hydraulics_section",
     "stage_random",
     "random_section",
+    "stage_questions",
+    "questions_section",
     "KEY_POINTS",
     "HYDRAULIC_RTOL",
 ]
@@ -410,6 +413,14 @@ def random_section(rms, static: dict):
     return doc.done()
 
 
+def stage_questions(ctx):
+    """Issue 15's three open questions: the observer's measurement, how the peaks were read, vehicle 2's step J1."""
+    return [questions_section(questions.measurement_question(ctx.gains, ctx.params),
+                              questions.peak_question(ctx.gains, ctx.params),
+                              questions.switching_question(ctx.gains, ctx.params),
+                              questions.vehicle2_question(ctx.gains, ctx.params), ctx.gains)]
+
+
 #: The stages of the study, in order: (name, function).
 STAGES = [
     ("build", stage_build),
@@ -417,6 +428,7 @@ STAGES = [
     ("gains", stage_gains),
     ("roads", stage_roads),
     ("tables", stage_tables),
+    ("three open questions", stage_questions),
     ("frequency responses", stage_frequency),
     ("time responses", stage_time),
     ("actuator dynamics", stage_actuators),
