@@ -335,14 +335,18 @@ def test_batch_equals_single_runs(v7):
     rng = np.random.default_rng(5)
     P = cm.defaults * rng.uniform(0.9, 1.1, size=(6, cm.n_p))
     roads = [BUMP, STEP] * 3
+    scalar = simulate_batch(cm, roads, 0.5, dt=0.002, params=P, outputs=("F_a",), vectorise=False)
     batch = simulate_batch(cm, roads, 0.5, dt=0.002, params=P, outputs=("F_a",))
-    for p, road, res in zip(P, roads, batch):
+    for p, road, res, res_scalar in zip(P, roads, batch, scalar):
         single = simulate(cm, road, 0.5, dt=0.002, params=p, outputs=("F_a",))
-        np.testing.assert_array_equal(_matrix(res), _matrix(single))
+        np.testing.assert_array_equal(_matrix(res_scalar), _matrix(single))      # the scalar loop, bit for bit
+        # the batch kernel: the same operations but its own sine and cosine (tests/test_lanes.py)
+        scale = np.max(np.abs(_matrix(single)), axis=0)
+        assert np.all(np.abs(_matrix(res) - _matrix(single)) <= 1e-12 * scale)
     gains = [LinearController.state_feedback(np.full((4, 18), g)) for g in (0.0, 100.0, 200.0)]
     reduced = simulate_batch(cm, BUMP, 0.5, dt=0.002, controllers=gains, reduce=summary(["z", "F_a"]))
-    assert [r["peak"]["z"] for r in reduced] == [
-        np.abs(simulate(cm, BUMP, 0.5, dt=0.002, controller=c)["z"]).max() for c in gains]
+    assert [r["peak"]["z"] for r in reduced] == pytest.approx([
+        np.abs(simulate(cm, BUMP, 0.5, dt=0.002, controller=c)["z"]).max() for c in gains], rel=1e-12)
     assert reduced[0]["integral_sq"]["F_a"] > 0
 
 

@@ -48,13 +48,14 @@ def test_load_of_a_model_writes_nothing_to_generated(cache_dir):
 def test_build_to_a_folder_of_ones_own_and_check(tmp_path):
     model = decay(1, name="toy_out")
     written = build(model, out=tmp_path / "gen")
-    assert all(written.values()) and len(written) == 4
+    assert all(written.values()) and len(written) == 5
     assert build(model, out=tmp_path / "gen", check_only=True) == ""
     header = tmp_path / "gen" / "toy_out" / "toy_out.h"
     header.write_text(header.read_text() + "/* edited */\n")
     report = check([model], tmp_path / "gen")
     assert "edited" in report
-    assert set(model_sources(model)) == {"toy_out.h", "toy_out_model.c", "toy_out_simulate.c", "toy_out.json"}
+    assert set(model_sources(model)) == {"toy_out.h", "toy_out_model.c", "toy_out_simulate.c", "toy_out_lanes.c",
+                                          "toy_out.json"}
 
 
 def test_load_refuses_what_is_not_a_model():
@@ -99,7 +100,7 @@ def test_cli_builds_and_checks_a_model_from_a_file_in_a_fresh_folder(tmp_path):
     built = _cli(tmp_path, "build", "--model", "seat.py:make", "--out", "out")
     assert built.returncode == 0, built.stderr
     assert sorted(p.name for p in (tmp_path / "out" / "seat").iterdir()) == [
-        "seat.h", "seat.json", "seat_model.c", "seat_simulate.c"]
+        "seat.h", "seat.json", "seat_lanes.c", "seat_model.c", "seat_simulate.c"]
     assert "seat: compiled" in built.stdout
     checked = _cli(tmp_path, "build", "--model", "seat.py:make", "--out", "out", "--check")
     assert checked.returncode == 0, checked.stderr
@@ -218,7 +219,7 @@ def test_the_readme_own_model_section_runs_in_a_fresh_folder_and_is_short(tmp_pa
     check_prints(code, proc.stdout)                     # it prints what its comments show
     assert (tmp_path / "seat.png").stat().st_size > 0
     assert sorted(f.name for f in (tmp_path / "my_generated" / "seat").iterdir()) == [
-        "seat.h", "seat.json", "seat_model.c", "seat_simulate.c"]
+        "seat.h", "seat.json", "seat_lanes.c", "seat_model.c", "seat_simulate.c"]
 
 
 def test_crosscheck_of_a_user_linearisation_against_a_hand_derivation_in_json_and_toml(tmp_path):

@@ -22,6 +22,7 @@
 #define VEHICLE7DOF_ACTIVE_DAMPER_N_W 4
 #define VEHICLE7DOF_ACTIVE_DAMPER_N_P 27
 #define VEHICLE7DOF_ACTIVE_DAMPER_N_OUT 51
+#define VEHICLE7DOF_ACTIVE_DAMPER_LANES 8
 
 /* Road kinds of the road evaluator (modelgen.codegen.constants.ROAD_KINDS). */
 #define VEHICLE7DOF_ACTIVE_DAMPER_ROAD_BUMP 0
@@ -43,6 +44,7 @@
 #define VEHICLE7DOF_ACTIVE_DAMPER_NO_MEMORY 5
 #define VEHICLE7DOF_ACTIVE_DAMPER_INTERRUPTED 6
 #define VEHICLE7DOF_ACTIVE_DAMPER_BAD_SIZE 7
+#define VEHICLE7DOF_ACTIVE_DAMPER_VECTOR_RANGE 8
 
 /* The closed-loop system the simulator integrates: the model, its road and a
  * linear controller (modelgen.controllers.LinearController):
@@ -150,6 +152,45 @@ void vehicle7dof_active_damper_system_rhs(const vehicle7dof_active_damper_system
 /* A whole simulation: y0[N_X + nc] in; results into rec; returns status->code. */
 int vehicle7dof_active_damper_simulate(const vehicle7dof_active_damper_system *sys, const vehicle7dof_active_damper_options *opt,
                     const double *y0, vehicle7dof_active_damper_record *rec, vehicle7dof_active_damper_status *status);
+/* The batch kernel: LANES closed-loop systems of one model with the same controller sizes and road
+ * kind, every array lane-innermost: entry k of lane l at [k * LANES + l]. */
+typedef struct {
+    int64_t lanes;            /* LANES */
+    int isa;                  /* -1: the best the processor has; 0, 1, 2: the baseline, AVX2, AVX-512F */
+    const double *p;          /* p[N_P][LANES] */
+    int road_kind;            /* one of the ROAD_* kinds, the same in every lane */
+    int64_t n_road;           /* entries of each lane's road */
+    const double *road;       /* road[n_road][LANES], each lane's as for vehicle7dof_active_damper_system */
+    int64_t ny;               /* controller measurements */
+    int64_t nc;               /* controller states */
+    const double *M;          /* M[ny][N_X][LANES] */
+    const double *Dc;         /* Dc[N_U][ny][LANES] */
+    const double *Ac;         /* Ac[nc][nc][LANES] */
+    const double *Bc;         /* Bc[nc][ny][LANES] */
+    const double *Cc;         /* Cc[N_U][nc][LANES] */
+    int64_t n_p;              /* N_P */
+    int64_t M_rows, M_cols;   /* ny, N_X */
+    int64_t Dc_rows, Dc_cols; /* N_U, ny */
+    int64_t Ac_rows, Ac_cols; /* nc, nc */
+    int64_t Bc_rows, Bc_cols; /* nc, ny */
+    int64_t Cc_rows, Cc_cols; /* N_U, nc */
+} vehicle7dof_active_damper_lanes;
+
+/* 1 if every dimension of sys agrees with the compiled sizes and with itself, else 0. */
+int vehicle7dof_active_damper_lanes_sizes_ok(const vehicle7dof_active_damper_lanes *sys);
+
+/* LANES fixed-step simulations in lock-step (RK4 or KUTTA_MERSON): y0[LANES][N_X + nc]; rec's t[n_rec]
+ * is shared and its y, u and out hold LANES blocks, rec->y[LANES][n_rec][n_y] and so on; status[LANES].
+ * Returns OK, or the code (also in every status) of a call refused before anything ran (BAD_INPUT also
+ * for an isa the processor lacks). */
+int vehicle7dof_active_damper_simulate_lanes(const vehicle7dof_active_damper_lanes *sys, const vehicle7dof_active_damper_options *opt,
+                          const double *y0, vehicle7dof_active_damper_record *rec, vehicle7dof_active_damper_status *status);
+
+/* The instruction set isa = -1 runs: 2 (AVX-512F), 1 (AVX2) or 0 (the baseline). */
+int vehicle7dof_active_damper_lanes_isa(void);
+
+/* The batch kernel's sine and cosine of x[n]; bad[i] = 1 where |x[i]| is beyond their range. */
+void vehicle7dof_active_damper_lanes_sincos(const double *x, double *s, double *c, int32_t *bad, int64_t n);
 /* cdef end */
 
 #endif

@@ -42,9 +42,13 @@ __all__ = [
 ]
 
 #: Compiler flags: optimised, but IEEE arithmetic kept (no -ffast-math), so that
-#: the NaN checks of the simulator work and results match the numpy backend.
-CFLAGS = ("-O3", "-fPIC", "-std=c99", "-fno-math-errno", "-Wall", "-Wno-unused-variable",
-          "-Wno-unused-but-set-variable")
+#: the NaN checks of the simulator work and results match the numpy backend; no fused multiply-adds
+#: (-ffp-contract=off), so that the batch kernel's vector code computes what the scalar loop does;
+#: -fno-trapping-math lets the compiler evaluate both arms of a switching law's conditional and select,
+#: which is what vectorises the kernel's lane loops (no value changes: it only stops treating
+#: floating-point exceptions as observable, and nothing reads their flags).
+CFLAGS = ("-O3", "-fPIC", "-std=c99", "-fno-math-errno", "-fno-trapping-math", "-ffp-contract=off", "-Wall",
+          "-Werror=implicit-function-declaration", "-Wno-unused-variable", "-Wno-unused-but-set-variable")
 
 _EXT = sysconfig.get_config_var("EXT_SUFFIX") or ".so"
 # The first bytes of a shared library, by platform; a "compiler" that writes anything else is not one.
@@ -254,7 +258,7 @@ class Extension:
 
 
 def _wanted(name: str) -> list[str]:
-    return [f"{name}.h", f"{name}_model.c", f"{name}_simulate.c", f"{name}.json"]
+    return [f"{name}.h", f"{name}_model.c", f"{name}_simulate.c", f"{name}_lanes.c", f"{name}.json"]
 
 
 def _read_sources(name: str, source_dir: Path) -> dict | None:
@@ -304,7 +308,7 @@ def _compile(name, sources, root: Path, key: str, module_name: str, cc, cflags, 
         include = sysconfig.get_paths()["include"]
         cmd = cc + list(cflags) + ["-shared", f"-I{include}", f"-I{work}", str(module_c),
                                    str(work / f"{name}_model.c"), str(work / f"{name}_simulate.c"),
-                                   "-o", str(library), "-lm"]
+                                   str(work / f"{name}_lanes.c"), "-o", str(library), "-lm"]
         if sys.platform == "darwin":
             cmd[1:1] = ["-undefined", "dynamic_lookup"]
         if show_command:

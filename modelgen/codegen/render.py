@@ -15,7 +15,7 @@ from sympy.printing.c import C99CodePrinter
 from sympy.printing.precedence import PRECEDENCE
 
 from ..symbolic.model import TIME, Model
-from .constants import MAX_CONTROLLER, METHOD_CODES, ROAD_KINDS, STATUS, STOP_POLL_STEPS
+from .constants import LANES, MAX_CONTROLLER, METHOD_CODES, ROAD_KINDS, STATUS, STOP_POLL_STEPS
 from .paths import TEMPLATES
 
 __all__ = [
@@ -31,6 +31,7 @@ __all__ = [
     "template_environment",
     "count_flops",
     "function_body",
+    "lane_form",
     "road_state_indices",
     "state_jacobian",
 ]
@@ -40,6 +41,7 @@ _FILES = (
     ("model.h.j2", "{name}.h"),
     ("model.c.j2", "{name}_model.c"),
     ("simulate.c.j2", "{name}_simulate.c"),
+    ("lanes.c.j2", "{name}_lanes.c"),
     ("meta.json.j2", "{name}.json"),
 )
 
@@ -344,7 +346,35 @@ def constants_context() -> dict:
         raise ValueError(f"the 'ok' status must be 0 (the C zero-fills its status), found {STATUS.get('ok')!r}")
     return {"method_codes": _enum(METHOD_CODES, "METHOD_CODES"), "road_kinds": _enum(ROAD_KINDS, "ROAD_KINDS"),
             "status": _enum(STATUS, "STATUS"), "max_controller": int(MAX_CONTROLLER),
-            "stop_poll_steps": int(STOP_POLL_STEPS)}
+            "stop_poll_steps": int(STOP_POLL_STEPS), "lanes": int(LANES)}
+
+
+_ARRAY_SLOT = re.compile(r"(?<![\w\]])(x|u|w|p)\[(\d+)\]")
+_ASSIGNMENT = re.compile(r"^(dx|out)\[(\d+)\] = ")
+_TRIG_CALL = re.compile(r"(?<![\w.])(sin|cos)\(")
+
+
+def lane_form(lines) -> list[str]:
+    """Generated C statements rewritten for the batch kernel's lane loop (``templates/lanes.c.j2``).
+
+    Every array element read (``x[3]``, ``p[12]``) is loaded once into a local (``const double x_3 =
+    x[3 * NL + l];``, entry 3 of lane ``l``) ahead of the statements, so that the conditional
+    expressions of a switching law hold no memory access and the compiler can turn them into vector
+    selects; every assignment ``dx[3] = ...`` stores to ``dx[3 * NL + l]``; and ``sin(``/``cos(`` become the
+    kernel's vectorisable ``K(mg_sin)(&bad, ``/``K(mg_cos)(&bad, `` (``K`` names the instruction set's copy), which flag an argument beyond their
+    range. The rest of each statement is unchanged, so every lane computes what the scalar code does.
+    """
+    used, body = {}, []
+    for line in lines:
+        target = ""
+        m = _ASSIGNMENT.match(line)
+        if m:                                   # an output slot: stored, never read
+            target, line = f"{m.group(1)}[{m.group(2)} * NL + l] = ", line[m.end():]
+        line = _ARRAY_SLOT.sub(lambda mt: used.setdefault(mt.group(0), f"{mt.group(1)}_{mt.group(2)}"), line)
+        body.append(target + _TRIG_CALL.sub(lambda mt: f"K(mg_{mt.group(1)})(&bad, ", line))
+    loads = [f"const double {local} = {slot[:slot.index('[')]}[{slot[slot.index('[') + 1:-1]} * NL + l];"
+             for slot, local in sorted(used.items(), key=lambda kv: (kv[0][0], int(kv[0][kv[0].index('[') + 1:-1])))]
+    return loads + body
 
 
 def template_environment(templates: Path | str = TEMPLATES) -> jinja2.Environment:
@@ -360,6 +390,7 @@ def template_environment(templates: Path | str = TEMPLATES) -> jinja2.Environmen
     env.filters["tojson"] = lambda v: json.dumps(v)
     env.filters["cdouble"] = lambda v: repr(float(v))
     env.filters["cmacro"] = _c_macro
+    env.filters["lanes"] = lane_form
     return env
 
 

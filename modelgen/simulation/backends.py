@@ -106,14 +106,15 @@ class Backend:
     def input_jacobian(self, t, x, u=None, w=None, params=None) -> np.ndarray:
         """``df/du`` (n_x, n_u) by forward differences of :meth:`rhs` (the generated code gives ``df/dx`` only)."""
         t, x, u, w, p = self._point(t, x, u, w, params)
-        f0 = self.rhs(t, x, u, w, p)
+        f = getattr(self, "_rhs_checked", self.rhs)                 # the arguments are checked once, here
+        f0 = f(t, x, u, w, p)
         J = np.empty((self.n_x, self.n_u))
         with np.errstate(invalid="ignore", over="ignore"):      # an overflowing f gives non-finite columns
             for k in range(self.n_u):
                 h = 1e-7 * max(1.0, abs(u[k]))
                 du = u.copy()
                 du[k] += h
-                J[:, k] = (self.rhs(t, x, du, w, p) - f0) / h
+                J[:, k] = (f(t, x, du, w, p) - f0) / h
         return J
 
     # Results -------------------------------------------------------------------
@@ -202,7 +203,8 @@ class CompiledModel(Backend):
         self._ffi = extension.ffi
         self._lib = extension.lib
         self._f = {k: getattr(self._lib, f"{self.name}_{k}")
-                   for k in ("rhs", "jacobian", "outputs", "simulate", "system_rhs", "road", "system_sizes_ok")}
+                   for k in ("rhs", "jacobian", "outputs", "simulate", "system_rhs", "road", "system_sizes_ok",
+                                                       "simulate_lanes", "lanes_sizes_ok", "lanes_sincos", "lanes_isa")}
 
     @cached_property
     def catalogue(self):
@@ -218,7 +220,9 @@ class CompiledModel(Backend):
 
     def rhs(self, t, x, u=None, w=None, params=None) -> np.ndarray:
         """``f(t, x, u, w, p)`` from the generated C."""
-        t, x, u, w, p = self._point(t, x, u, w, params)
+        return self._rhs_checked(*self._point(t, x, u, w, params))
+
+    def _rhs_checked(self, t, x, u, w, p) -> np.ndarray:
         dx = np.empty(max(self.n_x, 1))
         self._f["rhs"](t, self._ptr(x), self._ptr(u), self._ptr(w), self._ptr(p), self._out(dx))
         return dx[:self.n_x]

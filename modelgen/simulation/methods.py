@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from ..codegen.constants import METHOD_CODES
 from ..errors import ParameterError
-from ..linear.system import LinearSystem, closed_loop
 from ..validation import finite_float, positive_int
 from .problem import MAX_STEPS
 
@@ -111,10 +112,33 @@ _TABLEAUX = {
 }
 
 
+@lru_cache(maxsize=None)
+def _stability_polynomial(method: str):
+    """The coefficients ``c`` of ``R(z) = sum_k c[k] z^k`` for an explicit tableau, else ``None``.
+
+    With ``A`` strictly lower triangular, ``(I - zA)^-1 = sum_{k<s} (zA)^k`` exactly, so
+    ``R(z) = 1 + z b^T (I - zA)^-1 1 = 1 + sum_{k<s} (b^T A^k 1) z^(k+1)``.
+    """
+    A, b = _TABLEAUX[method]
+    if np.any(np.triu(A) != 0):
+        return None
+    coeffs, v = [1.0], np.ones(len(b))
+    for _ in range(len(b)):
+        coeffs.append(float(b @ v))
+        v = A @ v
+    return np.array(coeffs)
+
+
 def stability_function(method: str, z) -> np.ndarray:
     """``R(z)`` of ``method``: one step of ``y' = lambda y`` multiplies ``y`` by ``R(lambda h)``."""
     A, b = _TABLEAUX[method]
     z = np.atleast_1d(np.asarray(z, dtype=complex))
+    poly = _stability_polynomial(method)
+    if poly is not None:                  # explicit: a polynomial, evaluated for every z at once (Horner)
+        out = np.zeros(z.shape, dtype=complex)
+        for c in poly[::-1]:
+            out = out * z + c
+        return out
     s = len(b)
     out = np.empty(z.shape, dtype=complex)
     for i, zi in enumerate(z.ravel()):
@@ -184,9 +208,9 @@ class FixedStep(Method):
         Ju = b.input_jacobian(0.0, x0, u0, w0, problem.p)
         Jx = np.nan_to_num(Jx, nan=0.0, posinf=0.0, neginf=0.0)
         Ju = np.nan_to_num(Ju, nan=0.0, posinf=0.0, neginf=0.0)     # a start so large that f overflows
-        plant = LinearSystem(Jx, Ju, np.zeros((0, n_x)), np.zeros((0, b.n_u)), b.state_names, b.input_names, (),
-                             control_inputs=b.input_names)
-        A = np.array(closed_loop(plant, problem.controller, outputs=()).A)
+        # the closed loop of closed_loop() (eq 3.52), from the matrices the loop runs: [[A - B Dc M, -B Cc], [Bc M, Ac]]
+        M, Dc, Cc = problem.M, problem.Dc, problem.Cc
+        A = np.block([[Jx - Ju @ (Dc @ M), -Ju @ Cc], [problem.Bc @ M, problem.Ac]])
         keep = [i for i in range(A.shape[0]) if i not in road]
         lam = np.linalg.eigvals(A[np.ix_(keep, keep)]) if keep else np.zeros(0)
         h = largest_stable_step(self.name, lam, problem.dt)

@@ -13,6 +13,7 @@ from ..linear.system import LinearSystem
 from ..parameters import ParameterSet
 from .backends import as_backend
 from .implicit import Implicit
+from .lanes import LANES, lane_key, run_lanes
 from .linear import Linear, LinearModel
 from .methods import AdaptiveKuttaMerson, FixedStep
 from .problem import Problem, prepare
@@ -148,8 +149,22 @@ def _is_road(value):
     return value is None or hasattr(value, "c_parameters") or hasattr(value, "inputs")
 
 
+def _tasks(problems, vectorise) -> list:
+    """The runs of a batch in the groups that run together: up to LANES of one lane key, else one by one."""
+    groups, tasks = {}, []
+    for i, q in enumerate(problems):
+        key = lane_key(q) if vectorise else None
+        if key is None:
+            tasks.append([i])
+        else:
+            groups.setdefault(key, []).append(i)
+    for idx in groups.values():
+        tasks += [idx[j:j + LANES] for j in range(0, len(idx), LANES)]
+    return sorted(tasks)
+
+
 def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=None, reduce=None, workers=None,
-                   method="rk4", backend=None, sensitivities=None, **options) -> list:
+                   method="rk4", backend=None, sensitivities=None, vectorise=True, **options) -> list:
     """Many simulations in one call, spread over the cores: one per parameter set, controller or road.
 
     Parameters
@@ -169,6 +184,12 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
         the GIL, so the threads run on all cores.
     sensitivities : sequence of str, optional
         As for :func:`simulate`: every run carries the sensitivities to these parameters.
+    vectorise : bool
+        Run the fixed-step runs of the compiled backend through the batch kernel, up to
+        :data:`~modelgen.simulation.lanes.LANES` at a time in lock-step (runs that share
+        the time grid, recording, road kind and controller sizes; :mod:`modelgen.simulation.lanes`).
+        Its results agree with the scalar loop's to rounding. ``False`` runs every simulation
+        with the scalar loop.
 
     Returns
     -------
@@ -221,17 +242,31 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
         return simulate_sensitivities(m, model, rs[i], t_end, sensitivities, dt=dt, controller=cs[i], params=ps[i],
                                       outputs=outputs, backend=backend, options=options, stop=stop)
 
-    def one(i):
-        try:
-            res = run(i)
-        except SimulationError as exc:
-            raise SimulationError(f"run {i} of the batch: {exc}") from None
-        return reduce(res) if reduce is not None else res
+    def task(idx):
+        if len(idx) > 1 or (sensitivities is None and vectorise and lane_key(problems[idx[0]]) is not None):
+            values = run_lanes([problems[i] for i in idx], stop)
+        else:
+            try:
+                values = [run(idx[0])]
+            except (SimulationError, KeyboardInterrupt) as exc:
+                values = [exc]
+        out = []
+        for i, value in zip(idx, values):
+            if isinstance(value, KeyboardInterrupt):
+                raise value
+            if isinstance(value, SimulationError):
+                raise SimulationError(f"run {i} of the batch: {value}") from None
+            if isinstance(value, BaseException):
+                raise value
+            out.append((i, reduce(value) if reduce is not None else value))
+        return out
 
-    if b.backend != "c" or n == 1:
-        return [one(i) for i in range(n)]
+    tasks = _tasks(problems, vectorise and sensitivities is None and b.backend == "c")
+    if b.backend != "c":
+        return [v for idx in tasks for _, v in task(idx)]
+    # compiled runs go to worker threads even when there is one task: this thread waits in slices, so Ctrl-C reaches it
     pool = ThreadPoolExecutor(max_workers=workers or os.cpu_count() or 1)
-    futures = [pool.submit(one, i) for i in range(n)]
+    futures = [pool.submit(task, idx) for idx in tasks]
     failed = False
     try:
         pending = set(futures)
@@ -249,7 +284,11 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
         first = next(f for f in futures if not f.cancelled() and f.done() and f.exception() is not None
                      and not isinstance(f.exception(), KeyboardInterrupt))
         raise first.exception()
-    return [f.result() for f in futures]
+    results = [None] * n
+    for f in futures:
+        for i, value in f.result():
+            results[i] = value
+    return results
 
 
 def summary(names):

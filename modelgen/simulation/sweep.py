@@ -31,7 +31,8 @@ from .backends import as_backend
 from .designs import run_table
 from .linear import LinearModel
 from .problem import prepare
-from .simulate import METHODS, simulate
+from .lanes import LANES, lane_key, run_lanes
+from .simulate import METHODS, _problem, simulate
 
 __all__ = ["Reduction", "METRICS", "DEFAULT_METRICS", "register_metrics", "sweep", "STATUS_OK", "MAX_CHUNK",
            "CHUNKS_PER_THREAD"]
@@ -180,28 +181,84 @@ class _Job:
     def backend(self):
         return self._live if getattr(self, "_live", None) is not None else self.ref.resolve()
 
-    def run(self, model, i):
-        """Run ``i``: ``(metric values, status, message)``; a failure of any kind is reported, not raised."""
+    def params(self, i):
         p = self.p0.copy()
         p[self.positions] = self.columns[i % self.n_sets]
+        return p
+
+    def run(self, model, i):
+        """Run ``i``: ``(metric values, status, message)``; a failure of any kind is reported, not raised."""
+        p = self.params(i)
         try:
             result = simulate(model, self.roads[i // self.n_sets], self.t_end, dt=self.dt, method=self.method,
                               controller=self.controller, params=p, outputs=self.outputs,
                               sensitivities=self.sensitivities, **self.options)
+        except Exception as exc:            # a run's failure is its row: blow-up, refused input
+            return None, type(exc).__name__, str(exc)
+        return self.row(result, p)
+
+    def row(self, result, p):
+        """The metrics of one finished run: ``(values, status, message)``, a metric's error its row."""
+        try:
             values = dict(zip(self.names, p.tolist()))
             out = []
             for red, keep in self.groups:
                 got = red(result, values)
                 out += [got[n] for n in keep]
             return out, STATUS_OK, ""
-        except Exception as exc:            # a run's failure is its row: blow-up, refused input, a metric's error
+        except Exception as exc:
             return None, type(exc).__name__, str(exc)
+
+    def lane_tasks(self, model, idx):
+        """The chunk's runs as tasks: groups of up to LANES that the batch kernel runs together, the rest alone.
+
+        Returns ``(tasks, problems, rows)``: a task is a list of positions in ``idx``; ``rows`` holds the
+        rows of runs refused while they were prepared.
+        """
+        problems, rows, groups, tasks = {}, {}, {}, []
+        for k, i in enumerate(idx):
+            if self.sensitivities is not None:
+                tasks.append([k])
+                continue
+            try:
+                problems[k] = _problem(model, self.roads[int(i) // self.n_sets], self.t_end, dt=self.dt,
+                                       method=self.method, controller=self.controller, params=self.params(int(i)),
+                                       x0=None, xc0=None, outputs=self.outputs, backend=None,
+                                       options=dict(self.options))
+            except Exception as exc:
+                rows[k] = (None, type(exc).__name__, str(exc))
+                continue
+            key = lane_key(problems[k])
+            if key is None:
+                tasks.append([k])
+            else:
+                groups.setdefault(key, []).append(k)
+        for ks in groups.values():
+            tasks += [ks[j:j + LANES] for j in range(0, len(ks), LANES)]
+        return tasks, problems, rows
 
 
 def _run_chunk(job, idx, pool=None) -> list:
     model = job.backend()
-    one = lambda i: job.run(model, int(i))
-    return list(pool.map(one, idx)) if pool is not None else [one(i) for i in idx]
+    tasks, problems, rows = job.lane_tasks(model, idx)
+
+    def task(ks):
+        if ks[0] not in problems:              # a run with sensitivities: simulate() as it is
+            return [(ks[0], job.run(model, int(idx[ks[0]])))]
+        if len(ks) == 1 and lane_key(problems[ks[0]]) is None:
+            q = problems[ks[0]]
+            try:
+                results = [q.method.run(q)]
+            except Exception as exc:
+                results = [exc]
+        else:
+            results = run_lanes([problems[k] for k in ks])
+        return [(k, (None, type(r).__name__, str(r)) if isinstance(r, BaseException)
+                 else job.row(r, job.params(int(idx[k])))) for k, r in zip(ks, results)]
+
+    for got in (pool.map(task, tasks) if pool is not None else map(task, tasks)):
+        rows.update(dict(got))
+    return [rows[k] for k in range(len(idx))]
 
 
 def _chunk_task(job, idx) -> list:

@@ -1,0 +1,156 @@
+"""The vectorised batch kernel against the scalar loop (issue 12, item 2): the same runs, side by side, ratios.
+
+Every path integrates the same N runs (the 3 s slanted bump at 1 ms, RK4, each run with its own
+k_f, k_r, c_f and c_r drawn within +-20 % of Appendix A) in this one process, the paths interleaved
+in every round so that they see the same load. Per core: CPU time of the process
+(``time.process_time``) on one thread. On two cores: wall-clock time of ``simulate_batch`` with 2
+workers against 1 (``time.perf_counter``).
+
+Paths:
+
+* ``scalar C``: ``FixedStep.run`` per run (the stability check, then ``<model>_simulate``).
+* ``lanes C``: ``run_lanes`` per group of 8 (the same stability checks, then ``<model>_simulate_lanes``),
+  on each instruction set the processor has (``avx512``, ``avx2``, ``baseline``).
+* ``check``: the stability checks alone (Python, the same in both), so that the C loops can be
+  compared without them.
+* ``batch``: the whole ``simulate_batch`` call (validation, checks, loop, results), ``vectorise``
+  False and True, on 1 worker; and on 2 workers against 1.
+
+Usage: ``python benchmarks/bench_batch.py [--runs 64] [--rounds 9] [--vehicles 1 5 4]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+
+import modelgen
+from modelgen.simulation.lanes import ISAS, best_isa, run_lanes
+from modelgen.simulation.roads import SlantedBump
+from modelgen.simulation.simulate import _problem, simulate_batch
+
+ROAD = SlantedBump(height=0.05, lr_delay=0.02)
+T_END, DT = 3.0, 1e-3
+
+
+def setup(vehicle: int, runs: int):
+    """(model, parameter vectors, controllers, label) of a vehicle of the study."""
+    rng = np.random.default_rng(vehicle)
+    controllers = None
+    if vehicle == 5:
+        m = modelgen.load("vehicle7dof_onoff", verbose=False)
+        base = m.parameter_vector()
+    else:
+        m = modelgen.load("vehicle7dof", verbose=False)
+        base = m.parameter_vector()
+        if vehicle == 4:
+            from modelgen.thesis.vehicles import vehicle as thesis_vehicle
+            v4 = thesis_vehicle(4)
+            base = m.parameter_vector(v4.params)
+            controllers = [v4.controller]
+    params = []
+    for _ in range(runs):
+        p = base.copy()
+        for name in ("k_f", "k_r", "c_f", "c_r"):
+            p[m.parameter_names.index(name)] *= rng.uniform(0.8, 1.2)
+        params.append(p)
+    return m, params, controllers
+
+
+def problems_of(m, params, controllers, dt):
+    c = (controllers or [None])[0]
+    return [_problem(m, ROAD, T_END, dt=dt, method="rk4", controller=c, params=p, x0=None, xc0=None,
+                     outputs=None, backend=None, options={"record_every": 1}) for p in params]
+
+
+def cpu(f):
+    start = time.process_time()
+    f()
+    return time.process_time() - start
+
+
+def wall(f):
+    start = time.perf_counter()
+    f()
+    return time.perf_counter() - start
+
+
+def spread(ts):
+    q = statistics.quantiles(ts, n=4) if len(ts) > 1 else [ts[0]] * 3
+    return statistics.median(ts), q[0], q[2]
+
+
+def bench(vehicle, runs, rounds):
+    m, params, controllers = setup(vehicle, runs)
+    dt = 5e-4 if vehicle == 4 else DT          # the observer's fastest pole needs the half step (as in the study)
+    probs = problems_of(m, params, controllers, dt)
+    levels = [isa for isa, code in sorted(ISAS.items(), key=lambda kv: -kv[1]) if code <= ISAS[best_isa(m)]]
+    groups = [probs[j:j + 8] for j in range(0, len(probs), 8)]
+    kw = dict(dt=dt, params=params, controllers=controllers, method="rk4")
+    paths = {
+        "scalar C": lambda: [q.method.run(q) for q in probs],
+        "check": lambda: [q.method.check_step(q) for q in probs],
+        **{f"lanes C {isa}": (lambda isa=isa: [run_lanes(g, isa=isa) for g in groups]) for isa in levels},
+        "batch scalar 1w": lambda: simulate_batch(m, ROAD, T_END, workers=1, vectorise=False, **kw),
+        "batch lanes 1w": lambda: simulate_batch(m, ROAD, T_END, workers=1, **kw),
+    }
+    walls = {
+        "batch scalar 1w wall": lambda: simulate_batch(m, ROAD, T_END, workers=1, vectorise=False, **kw),
+        "batch scalar 2w wall": lambda: simulate_batch(m, ROAD, T_END, workers=2, vectorise=False, **kw),
+        "batch lanes 1w wall": lambda: simulate_batch(m, ROAD, T_END, workers=1, **kw),
+        "batch lanes 2w wall": lambda: simulate_batch(m, ROAD, T_END, workers=2, **kw),
+    }
+    for f in list(paths.values()) + list(walls.values()):
+        f()                                   # warm: loaded, cached vectors
+    times = {k: [] for k in list(paths) + list(walls)}
+    for _ in range(rounds):
+        for k, f in paths.items():
+            times[k].append(cpu(f))
+        for k, f in walls.items():
+            times[k].append(wall(f))
+    # agreement of the two paths on this work
+    a = simulate_batch(m, ROAD, T_END, workers=1, vectorise=False, **kw)
+    b = simulate_batch(m, ROAD, T_END, workers=1, **kw)
+    worst = max(np.max(np.abs(x.states[n] - y.states[n])) / max(np.max(np.abs(x.states[n])), 1e-300)
+                for x, y in zip(a, b) for n in x.states)
+    med = {k: spread(v) for k, v in times.items()}
+    n_eval = runs * round(T_END / dt) * 4
+    print(f"\nvehicle {vehicle} ({m.name}), {runs} runs of {round(T_END / dt)} RK4 steps, {rounds} rounds; "
+          f"worst difference lanes vs scalar: {worst:.1e} of a state's peak; best isa {levels[0]}")
+    print(f"{'path':<24}{'median s':>10}{'IQR':>20}{'runs/s':>10}")
+    for k, (md, lo, hi) in med.items():
+        print(f"{k:<24}{md:>10.4f}{f'{lo:.4f}-{hi:.4f}':>20}{runs / md:>10.0f}")
+    chk = med["check"][0]
+    best = f"lanes C {levels[0]}"
+    print("ratios (per core, CPU time):")
+    print(f"  scalar C / lanes C {levels[0]}:             {med['scalar C'][0] / med[best][0]:.2f}")
+    print(f"  the C loops alone (minus the checks):   {(med['scalar C'][0] - chk) / (med[best][0] - chk):.2f}")
+    for isa in levels[1:]:
+        print(f"  lanes C {isa} / lanes C {levels[0]}:        {med[f'lanes C {isa}'][0] / med[best][0]:.2f}")
+    print(f"  simulate_batch vectorise False / True:  {med['batch scalar 1w'][0] / med['batch lanes 1w'][0]:.2f}")
+    print("ratios (wall clock, 1 worker / 2 workers):")
+    print(f"  scalar: {med['batch scalar 1w wall'][0] / med['batch scalar 2w wall'][0]:.2f}   "
+          f"lanes: {med['batch lanes 1w wall'][0] / med['batch lanes 2w wall'][0]:.2f}")
+    print(f"ns per evaluation (C loops minus checks): scalar {(med['scalar C'][0] - chk) / n_eval * 1e9:.0f}, "
+          f"lanes {(med[best][0] - chk) / n_eval * 1e9:.0f} per lane")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=64)
+    ap.add_argument("--rounds", type=int, default=9)
+    ap.add_argument("--vehicles", type=int, nargs="+", default=[1, 5, 4])
+    args = ap.parse_args(argv)
+    import os
+    print(f"load average {os.getloadavg()[0]:.2f}")
+    for v in args.vehicles:
+        bench(v, args.runs, args.rounds)
+    print(f"load average {os.getloadavg()[0]:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

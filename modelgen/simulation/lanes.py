@@ -1,0 +1,185 @@
+"""The batch kernel of the generated C: fixed-step runs of one model integrated in lock-step, LANES at a time.
+
+``<model>_simulate_lanes`` (``templates/lanes.c.j2``) integrates :data:`LANES` closed-loop systems with
+one operation per step for all of them, vectorised across the lanes (AVX-512, AVX2 or the baseline,
+whichever the machine has). Each lane computes what the scalar loop computes for that run, operation
+for operation, except for the sine and cosine (the kernel's own, within 2 ulp of the exact value):
+lane by lane the results agree with :meth:`CompiledModel.run_loop` to rounding. A lane whose sine or
+cosine argument leaves the kernel's range is run again by the scalar loop.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..codegen.constants import LANES, STATUS
+from ..errors import ParameterError, ShapeError
+from .methods import AdaptiveKuttaMerson, FixedStep
+
+__all__ = ["LANES", "ISAS", "best_isa", "lane_key", "run_lanes"]
+
+_OK, _RANGE = STATUS["ok"], STATUS["vector_range"]
+#: The instruction sets the kernel is compiled for, by the level the C numbers them with.
+ISAS = {"baseline": 0, "avx2": 1, "avx512": 2}
+
+
+def best_isa(backend) -> str:
+    """The instruction set the kernel of ``backend`` (a compiled model) runs on this processor."""
+    level = backend._f["lanes_isa"]()
+    return next(name for name, code in ISAS.items() if code == level)
+
+
+def lane_key(problem):
+    """What runs must share to go through the kernel together (``None``: this run cannot).
+
+    The kernel takes the fixed-step methods of the compiled backend with a road the C evaluates; the
+    runs of one call share the model, method, time grid, recording, blow-up limit, recorded outputs,
+    road kind and length, and controller sizes. Parameters, roads and controller matrices differ.
+    """
+    b = problem.model
+    if getattr(b, "backend", None) != "c" or "simulate_lanes" not in getattr(b, "_f", {}):
+        return None
+    if not isinstance(problem.method, FixedStep) or isinstance(problem.method, AdaptiveKuttaMerson):
+        return None
+    if problem.road_kind is None:
+        return None
+    o = problem.options
+    return (id(b), problem.method.code, problem.t_end, problem.dt, problem.n_steps, o["record_every"],
+            o["blowup"], tuple(problem.out_index.tolist()), problem.road_kind, problem.road_params.size,
+            problem.M.shape, problem.Ac.shape, problem.y0.size)
+
+
+def _lane_major(arrays) -> np.ndarray:
+    """``(..., LANES)`` C-contiguous: entry k of lane l at ``[k * LANES + l]``."""
+    return np.ascontiguousarray(np.stack([np.asarray(a, dtype=np.float64) for a in arrays], axis=-1))
+
+
+def _nonempty(a):
+    return a if a.size else np.zeros(1, dtype=a.dtype)
+
+
+def run_lanes(problems, stop=None, isa=None) -> list:
+    """Run up to :data:`LANES` problems of one :func:`lane_key` through the kernel.
+
+    Parameters
+    ----------
+    problems : list of Problem
+        1 to LANES problems with one ``lane_key``. The step's stability is checked for each, as the
+        scalar path does; a run it refuses gets its ParameterError, and the others run.
+    stop : ndarray of int32 (1,), optional
+        Set nonzero to stop the call (Ctrl-C of a batch).
+    isa : {None, "baseline", "avx2", "avx512"}
+        The kernel's instruction set: by default the best the processor has (:func:`best_isa`).
+
+    Returns
+    -------
+    list
+        Per problem, its :class:`SimulationResult`, or the exception its run raised (the
+        :class:`SimulationError` of a blow-up, as the scalar path raises it).
+    """
+    k = len(problems)
+    keys = {lane_key(q) for q in problems}
+    if not 1 <= k <= LANES or len(keys) != 1 or None in keys:
+        raise ShapeError(f"run_lanes takes 1 to {LANES} problems that share a lane_key (got {k}, "
+                         f"{len(keys)} distinct keys)")
+    b = problems[0].model
+    if isa is not None:
+        if isa not in ISAS:
+            raise ParameterError(f"`isa` must be one of {', '.join(map(repr, ISAS))} (got {isa!r})")
+        if ISAS[isa] > ISAS[best_isa(b)]:
+            raise ParameterError(f"`isa` = {isa!r}: this processor runs {best_isa(b)!r} at most")
+    checked = {}
+    for lane, q in enumerate(problems):
+        try:
+            q.method.check_step(q)
+        except Exception as exc:          # that run's error, as the scalar path raises it; the rest run
+            checked[lane] = exc
+    running = [q for lane, q in enumerate(problems) if lane not in checked]
+    if not running:
+        return [checked[lane] for lane in range(k)]
+    ran = iter(_kernel(running, stop, isa))
+    return [checked[lane] if lane in checked else next(ran) for lane in range(k)]
+
+
+def _kernel(problems, stop, isa) -> list:
+    """The kernel call for problems whose step is checked (results or exceptions, in order)."""
+    k = len(problems)
+    first = problems[0]
+    b = first.model
+    ffi, f = b._ffi, b._f
+    padded = list(problems) + [problems[-1]] * (LANES - k)   # spare lanes repeat the last run
+    keep = []
+
+    def ptr(arr, kind="double"):
+        arr = _nonempty(arr)
+        keep.append(arr)
+        return ffi.from_buffer(f"{kind}[]", arr, require_writable=False)
+
+    sys_ = ffi.new(f"{b.name}_lanes *")
+    sys_.lanes = LANES
+    sys_.isa = -1 if isa is None else ISAS[isa]
+    sys_.p = ptr(_lane_major([q.p for q in padded]))
+    sys_.n_p = first.p.size
+    sys_.road_kind = first.road_kind
+    sys_.n_road = first.road_params.size
+    sys_.road = ptr(_lane_major([q.road_params for q in padded]))
+    sys_.ny, sys_.nc = first.M.shape[0], first.Ac.shape[0]
+    for name in ("M", "Dc", "Ac", "Bc", "Cc"):
+        a = getattr(first, name)
+        setattr(sys_, name, ptr(_lane_major([getattr(q, name) for q in padded])))
+        setattr(sys_, f"{name}_rows", a.shape[0])
+        setattr(sys_, f"{name}_cols", a.shape[1])
+    if not f["lanes_sizes_ok"](sys_):
+        raise ShapeError(f"{b.name}: the controllers' matrices do not fit the model's batch kernel "
+                         f"(M {first.M.shape}, Ac {first.Ac.shape}, p {first.p.shape})")
+    o = first.options
+    opt = ffi.new(f"{b.name}_options *")
+    opt.method, opt.t_end, opt.dt, opt.n_steps = first.method.code, first.t_end, first.dt, first.n_steps
+    opt.record_every, opt.max_steps, opt.blowup = o["record_every"], o["max_steps"], o["blowup"]
+    opt.rtol, opt.atol, opt.h_min = 1e-6, 1e-9, 0.0
+    opt.n_y0 = first.y0.size
+    flag = np.zeros(1, dtype=np.int32) if stop is None else stop
+    keep.append(flag)
+    opt.stop = ffi.from_buffer("int32_t[]", flag, require_writable=False)
+    n, n_rec, n_out, n_u = first.y0.size, first.n_records, first.out_index.size, b.n_u
+    t = np.empty(n_rec)
+    y = np.empty((LANES, n_rec, n))
+    u = np.empty((LANES, n_rec, n_u))
+    out = np.empty((LANES, n_rec, n_out))
+    rec = ffi.new(f"{b.name}_record *")
+    rec.n_rec, rec.n_y, rec.n_u, rec.n_out = n_rec, n, n_u, n_out
+    bufs = [_nonempty(a) for a in (t, y, u, out)]
+    keep.append(bufs)
+    rec.t, rec.y, rec.u, rec.out = (ffi.from_buffer("double[]", a) for a in bufs)
+    rec.out_index = ptr(first.out_index.astype(np.int64), "int64_t")
+    st = ffi.new(f"{b.name}_status[]", LANES)
+    start = time.perf_counter()
+    code = f["simulate_lanes"](sys_, opt, ptr(np.stack([q.y0 for q in padded])), rec, st)
+    seconds = time.perf_counter() - start
+    if code != _OK:                       # refused before anything ran: the wrapper's bug or its sizes
+        try:
+            b.failure(first, code, 0.0, -1, 0.0)
+        except Exception as exc:          # the same error for every run of the call
+            return [exc] * k
+    results = []
+    for lane, q in enumerate(problems):
+        s = st[lane]
+        if s.code == _RANGE:              # an angle beyond the kernel's sine: the scalar loop runs it
+            try:
+                results.append(q.method.run(q, stop))
+            except Exception as exc:
+                results.append(exc)
+            continue
+        if s.code != _OK:
+            try:
+                b.failure(q, s.code, s.bad_time, s.bad_index, s.bad_value)
+            except BaseException as exc:
+                results.append(exc)
+            continue
+        r = s.n_recorded
+        results.append(b.result(q, t[:r], y[lane, :r], u[lane, :r], out[lane, :r] if n_out else np.empty((r, 0)),
+                                steps=s.steps, nfev=s.rhs_evals, seconds=seconds, lanes=k,
+                                lanes_isa=isa or best_isa(b)))
+    return results

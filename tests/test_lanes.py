@@ -1,0 +1,304 @@
+"""The batch kernel (templates/lanes.c.j2): lane by lane what the scalar loop computes; its sine and cosine; its refusals."""
+
+import dataclasses
+
+import mpmath
+import numpy as np
+import pytest
+import sympy as sp
+from _codegen_support import HAVE_COMPILER
+
+import modelgen
+from modelgen import Catalogue, Model, ParameterSpec
+from modelgen.errors import ParameterError, SimulationError
+from modelgen.simulation.lanes import ISAS, LANES, best_isa, lane_key, run_lanes
+from modelgen.simulation.roads import SampledRoad, SlantedBump, Step
+from modelgen.simulation.simulate import _problem, simulate_batch
+
+pytestmark = [pytest.mark.compiler,
+              pytest.mark.skipif(not HAVE_COMPILER, reason="no C compiler found (install gcc; CI has one)")]
+
+RTOL = 1e-12     # of each quantity's peak, lane by lane (the issue's "identical to 1e-12 relative")
+
+
+def _problems(model, roads, t_end, dt, params, method="rk4", controllers=None, x0=None, outputs=None, **options):
+    controllers = controllers if controllers is not None else [None] * len(params)
+    return [_problem(model, r, t_end, dt=dt, method=method, controller=c, params=p, x0=x0, xc0=None,
+                     outputs=outputs, backend=None, options=dict(options))
+            for p, r, c in zip(params, roads, controllers)]
+
+
+def _agree(scalar, lanes, rtol=RTOL):
+    """Every state and output of two runs within rtol of its peak; the same grid and counts."""
+    assert np.array_equal(scalar.t, lanes.t)
+    assert scalar.stats.steps == lanes.stats.steps and scalar.stats.nfev == lanes.stats.nfev
+    worst = 0.0
+    for table in ("states", "outputs"):
+        a, b = getattr(scalar, table), getattr(lanes, table)
+        assert set(a) == set(b)
+        for name in a:
+            x, y = np.asarray(a[name]), np.asarray(b[name])
+            assert x.shape == y.shape, name
+            scale = np.max(np.abs(x))
+            err = np.max(np.abs(x - y)) / scale if scale > 0 else np.max(np.abs(y))
+            assert err <= rtol, (table, name, err)
+            worst = max(worst, err)
+    return worst
+
+
+def _varied(model, n, seed, names=("k_f", "k_r", "c_f", "c_r"), spread=0.2):
+    rng = np.random.default_rng(seed)
+    p0 = model.parameter_vector()
+    out = []
+    for _ in range(n):
+        p = p0.copy()
+        for name in names:
+            p[model.parameter_names.index(name)] *= rng.uniform(1 - spread, 1 + spread)
+        out.append(p)
+    return out
+
+
+@pytest.fixture(scope="module")
+def passive():
+    return modelgen.load("vehicle7dof", verbose=False)
+
+
+@pytest.fixture(scope="module")
+def onoff():
+    return modelgen.load("vehicle7dof_onoff", verbose=False)
+
+
+# --- the kernel's sine and cosine --------------------------------------------------------------------
+
+def _ulps(values, exact):
+    exact_f = np.array([float(e) for e in exact])
+    err = np.array([float(abs(mpmath.mpf(v) - e)) for v, e in zip(values, exact)])
+    return np.max(err / np.spacing(np.abs(exact_f)))
+
+
+def _sincos(model, x):
+    x = np.ascontiguousarray(x, dtype=float)
+    s, c, bad = np.empty_like(x), np.empty_like(x), np.zeros(x.size, dtype=np.int32)
+    ffi = model._ffi
+    model._f["lanes_sincos"](ffi.from_buffer("double[]", x), ffi.from_buffer("double[]", s),
+                             ffi.from_buffer("double[]", c), ffi.from_buffer("int32_t[]", bad), x.size)
+    return s, c, bad
+
+
+def test_sine_and_cosine_are_within_two_ulp_of_mpmath(passive):
+    mpmath.mp.prec = 160
+    rng = np.random.default_rng(3)
+    k = rng.integers(-500_000, 500_000, 400)
+    near = np.array([float(mpmath.mpf(int(j)) * mpmath.pi / 2) for j in k])   # the worst cancellations
+    samples = [rng.uniform(-1e-3, 1e-3, 300), rng.uniform(-4, 4, 600), rng.uniform(-1e3, 1e3, 400),
+               rng.uniform(-8.2e5, 8.2e5, 400), near + rng.integers(-2, 3, near.size) * np.spacing(near)]
+    for x in samples:
+        s, c, bad = _sincos(passive, x)
+        assert not bad.any()
+        assert _ulps(s, [mpmath.sin(mpmath.mpf(v)) for v in x]) <= 2.0
+        assert _ulps(c, [mpmath.cos(mpmath.mpf(v)) for v in x]) <= 2.0
+
+
+def test_sine_and_cosine_flag_an_argument_beyond_their_range_and_pass_nan(passive):
+    s, c, bad = _sincos(passive, [0.0, -0.0, 823_549.0, 823_550.0, -1e7, np.inf, np.nan])
+    assert bad.tolist() == [0, 0, 0, 1, 1, 1, 0]
+    assert s[0] == 0.0 and c[0] == 1.0 and c[1] == 1.0
+    assert np.isnan(s[6]) and np.isnan(c[6])
+
+
+# --- lane by lane the scalar loop ---------------------------------------------------------------------
+
+@pytest.mark.parametrize("method", ["rk4", "kutta-merson"])
+def test_every_lane_of_a_passive_batch_is_its_scalar_run(passive, method):
+    """11 runs (one full kernel call, one padded), each with its own parameters and bump, every output recorded."""
+    rng = np.random.default_rng(1)
+    params = _varied(passive, 11, 2)
+    roads = [SlantedBump(height=rng.uniform(0.02, 0.08), lr_delay=rng.uniform(0.0, 0.05)) for _ in params]
+    outputs = list(passive.output_names)
+    scalar = simulate_batch(passive, roads, 2.0, dt=1e-3, params=params, method=method, outputs=outputs,
+                            vectorise=False)
+    lanes = simulate_batch(passive, roads, 2.0, dt=1e-3, params=params, method=method, outputs=outputs)
+    assert [r.info.get("lanes") for r in lanes] == [8] * 8 + [3] * 3
+    assert all("lanes" not in r.info for r in scalar)
+    for a, b in zip(scalar, lanes):
+        _agree(a, b)
+
+
+@pytest.mark.parametrize("road_kind", ["step", "sampled"])
+def test_on_off_dampers_switch_lane_by_lane_as_the_scalar_loop_does(onoff, road_kind):
+    rng = np.random.default_rng(4)
+    params = _varied(onoff, 9, 5, names=("c_f", "c_r", "c_low"), spread=0.5)
+    if road_kind == "step":
+        roads = [Step(height=rng.uniform(0.02, 0.1), rise=0.1) for _ in params]
+    else:
+        t = np.linspace(0.0, 1.5, 301)
+        roads = [SampledRoad(t, 0.01 * np.sin(2 * np.pi * rng.uniform(1, 8) * t[None, :] + rng.uniform(0, 6, (4, 1))))
+                 for _ in params]
+    scalar = simulate_batch(onoff, roads, 1.5, dt=1e-3, params=params, record_every=3, vectorise=False)
+    lanes = simulate_batch(onoff, roads, 1.5, dt=1e-3, params=params, record_every=3)
+    assert {r.info["lanes"] for r in lanes} == {8, 1}
+    for a, b in zip(scalar, lanes):
+        _agree(a, b)
+
+
+def test_observer_vehicles_with_a_controller_of_their_own_in_every_lane(passive):
+    from modelgen.thesis.vehicles import vehicle
+    v4 = vehicle(4)
+    c = v4.controller
+    controllers = [dataclasses.replace(c, Dc=c.Dc * f, Cc=c.Cc * f, Bc=c.Bc * g)
+                   for f, g in ((1.0, 1.0), (0.8, 1.1), (1.2, 0.9), (0.9, 1.0), (1.1, 1.05))]
+    road = SlantedBump(height=0.05, lr_delay=0.02)
+    kw = dict(dt=5e-4, params=v4.params, controllers=controllers, outputs=["F_a", "F_d", "defl_a"])
+    scalar = simulate_batch(passive, road, 1.0, vectorise=False, **kw)
+    lanes = simulate_batch(passive, road, 1.0, **kw)
+    assert lanes[0].info["lanes"] == 5
+    for a, b in zip(scalar, lanes):
+        _agree(a, b)
+    assert not np.allclose(lanes[0]["F_1"], lanes[1]["F_1"])       # the lanes did run different controllers
+
+
+def test_hydraulic_vehicle_from_its_operating_point():
+    from modelgen.symbolic.hydraulics import hydraulic_vehicle
+    from modelgen.thesis.hydraulic import MODEL_NAME
+    from modelgen.thesis.vehicles import vehicle
+    from modelgen.thesis.hydraulic import widen
+    model = hydraulic_vehicle()
+    cm = modelgen.load(MODEL_NAME, verbose=False)
+    c = widen(vehicle(2, "thesis").controller, len(model.states))
+    x0 = model.rest_state()
+    roads = [SlantedBump(height=h, lr_delay=0.02) for h in (0.03, 0.05, 0.07)]
+    problems = _problems(cm, roads, 0.5, 1e-3, [None] * 3, controllers=[c] * 3, x0=x0)
+    lanes = run_lanes(problems)
+    for q, b in zip(problems, lanes):
+        _agree(cm.run_loop(q), b)
+
+
+def test_the_instruction_sets_give_the_same_numbers(onoff):
+    params = _varied(onoff, 8, 7)
+    roads = [SlantedBump(height=0.05, lr_delay=0.02)] * 8
+    problems = _problems(onoff, roads, 0.6, 1e-3, params)
+    levels = [isa for isa, code in ISAS.items() if code <= ISAS[best_isa(onoff)]]
+    runs = {isa: run_lanes(problems, isa=isa) for isa in levels}
+    for isa in levels:
+        assert all(r.info["lanes_isa"] == isa for r in runs[isa])
+        for a, b in zip(runs["baseline"], runs[isa]):
+            for name in a.states:
+                assert np.array_equal(a.states[name], b.states[name]), (isa, name)
+    with pytest.raises(ParameterError, match="`isa` must be one of"):
+        run_lanes(problems, isa="sse9")
+
+
+# --- per-lane status ------------------------------------------------------------------------------------
+
+def test_a_lane_that_blows_up_stops_alone_with_the_scalar_loops_error(passive):
+    small = _problems(passive, [SlantedBump(height=0.01, lr_delay=0.02)], 1.0, 1e-3, [None])[0]
+    limit = 2.0 * max(np.max(np.abs(v)) for v in passive.run_loop(small).states.values())
+    heights = [0.01, 0.1, 0.01, 0.15, 0.01]        # ten times the bump: ten times every state, beyond the limit
+    roads = [SlantedBump(height=h, lr_delay=0.02) for h in heights]
+    problems = _problems(passive, roads, 1.0, 1e-3, [None] * 5, blowup=limit)
+    results = run_lanes(problems)
+    for q, h, r in zip(problems, heights, results):
+        if h > 0.05:
+            with pytest.raises(SimulationError) as scalar_error:
+                passive.run_loop(q)
+            assert isinstance(r, SimulationError) and str(r) == str(scalar_error.value)
+            assert "blew up" in str(r)
+        else:
+            _agree(passive.run_loop(q), r)
+    with pytest.raises(SimulationError, match=r"^run 1 of the batch: .*blew up"):
+        simulate_batch(passive, roads, 1.0, dt=1e-3, blowup=limit)
+
+
+def _forced(name="forced"):
+    """x'' = -k x - c x' + sin(omega t): a sine whose argument passes the kernel's range at omega t = 823,550."""
+    cat = Catalogue(name, [ParameterSpec("k", 4.0, "1/s2", "positive", "stiffness"),
+                           ParameterSpec("c", 0.5, "1/s", "positive", "damping"),
+                           ParameterSpec("omega", 1.0, "1/s", "positive", "forcing frequency")])
+    x, v, w = sp.symbols("x v w", real=True)
+    t = modelgen.symbolic.model.TIME
+    k, c, om = cat.symbol("k"), cat.symbol("c"), cat.symbol("omega")
+    return Model(name, (x, v), (), (w,), [v, -k * x - c * v + sp.sin(om * t) + w], cat, outputs={"f": sp.cos(om * t)})
+
+
+def test_a_lane_whose_sine_argument_leaves_the_range_is_run_by_the_scalar_loop(tmp_path, monkeypatch):
+    monkeypatch.setenv("MODELGEN_CACHE", str(tmp_path / "cache"))
+    m = modelgen.load(_forced(), verbose=False)
+    # omega t reaches 1e6 * 1.0 s: beyond the range after 0.82 s, for the two fast lanes only
+    params = [{"omega": om} for om in (1.0, 1e6, 3.0, 2e6, 5.0)]
+    from modelgen.simulation.roads import SampledInput
+    road = SampledInput([0.0, 1.0], np.zeros((1, 2)))
+    problems = _problems(m, [road] * 5, 1.0, 1e-3, params, outputs=["f"])
+    results = run_lanes(problems)
+    for q, r, p in zip(problems, results, params):
+        scalar = m.run_loop(q)
+        if p["omega"] > 1e5:                              # the scalar loop's own run, bit for bit
+            assert "lanes" not in r.info
+            assert np.array_equal(scalar.states["x"], r.states["x"])
+        else:
+            assert r.info["lanes"] == 5
+            _agree(scalar, r)
+
+
+def test_a_stop_request_interrupts_every_lane(passive):
+    problems = _problems(passive, [SlantedBump(height=0.05)] * 3, 1.0, 1e-3, [None] * 3)
+    results = run_lanes(problems, stop=np.ones(1, dtype=np.int32))
+    assert all(isinstance(r, KeyboardInterrupt) for r in results)
+
+
+# --- what the kernel takes and refuses ------------------------------------------------------------------
+
+def test_runs_go_through_the_kernel_only_together_with_their_like(passive):
+    road, step = SlantedBump(height=0.05), Step(height=0.05)
+    p = _problems(passive, [road, step, road], 0.5, 1e-3, [None] * 3)
+    assert lane_key(p[0]) == lane_key(p[2]) != lane_key(p[1])
+    adaptive = _problems(passive, [road], 0.5, 1e-2, [None], method="kutta-merson-adaptive")[0]
+    assert lane_key(adaptive) is None
+    with pytest.raises(Exception, match="share a lane_key"):
+        run_lanes(p)
+    with pytest.raises(Exception, match=f"1 to {LANES} problems"):
+        run_lanes(p[:1] * (LANES + 1))
+    batch = simulate_batch(passive, [road, road], 0.5, dt=1e-2, method="kutta-merson-adaptive")
+    assert all("lanes" not in r.info for r in batch)
+
+
+def test_the_c_refuses_sizes_it_was_not_built_for_and_writes_nothing(passive):
+    ffi, f = passive._ffi, passive._f
+    q = _problems(passive, [SlantedBump(height=0.05)], 0.1, 1e-3, [None])[0]
+    keep = []
+
+    def buf(a, kind="double"):
+        keep.append(a)
+        return ffi.from_buffer(f"{kind}[]", a)
+
+    def call(lanes=LANES, n_y=None, n_p=None, isa=-1):
+        s = ffi.new("vehicle7dof_lanes *")
+        s.lanes, s.isa = lanes, isa
+        s.p, s.n_p = buf(np.repeat(q.p, LANES)), q.p.size if n_p is None else n_p
+        s.road_kind, s.n_road, s.road = q.road_kind, q.road_params.size, buf(np.repeat(q.road_params, LANES))
+        s.ny = s.nc = 0
+        z = np.zeros(1)
+        for k, (r, c) in {"M": (0, passive.n_x), "Dc": (passive.n_u, 0), "Ac": (0, 0), "Bc": (0, 0),
+                          "Cc": (passive.n_u, 0)}.items():
+            setattr(s, k, buf(z))
+            setattr(s, f"{k}_rows", r)
+            setattr(s, f"{k}_cols", c)
+        o = ffi.new("vehicle7dof_options *")
+        o.method, o.t_end, o.dt, o.n_steps, o.record_every = 0, 0.1, 1e-3, 100, 1
+        o.blowup, o.max_steps, o.n_y0 = 1e6, 1000, q.y0.size
+        rec = ffi.new("vehicle7dof_record *")
+        t = np.full(101, 7.0)
+        y = np.full(LANES * 101 * q.y0.size, 7.0)
+        u = np.full(LANES * 101 * passive.n_u, 7.0)
+        rec.n_rec, rec.n_y, rec.n_u, rec.n_out = 101, q.y0.size if n_y is None else n_y, passive.n_u, 0
+        rec.t, rec.y, rec.u, rec.out = buf(t), buf(y), buf(u), buf(np.zeros(1))
+        rec.out_index = buf(np.zeros(1, dtype=np.int64), "int64_t")
+        st = ffi.new("vehicle7dof_status[]", LANES)
+        code = f["simulate_lanes"](s, o, buf(np.tile(q.y0, LANES)), rec, st)
+        return code, t, y, [st[i].code for i in range(LANES)]
+
+    code, t, y, codes = call()
+    assert code == 0 and codes == [0] * LANES and t[-1] == pytest.approx(0.1)
+    for bad, expected in ((dict(lanes=LANES - 1), 7), (dict(n_y=3), 7), (dict(n_p=2), 7), (dict(isa=5), 1)):
+        code, t, y, codes = call(**bad)
+        assert code == expected and codes == [expected] * LANES, bad
+        assert np.all(t == 7.0) and np.all(y == 7.0), bad                   # nothing written
