@@ -302,3 +302,16 @@ def test_the_c_refuses_sizes_it_was_not_built_for_and_writes_nothing(passive):
         code, t, y, codes = call(**bad)
         assert code == expected and codes == [expected] * LANES, bad
         assert np.all(t == 7.0) and np.all(y == 7.0), bad                   # nothing written
+
+
+def test_a_run_whose_step_is_unstable_is_refused_alone_with_the_scalar_message(passive):
+    """One run with a tyre so stiff that 2 ms is outside RK4's region: its ParameterError, the others run."""
+    params = [passive.parameter_vector() for _ in range(4)]
+    params[2][passive.parameter_names.index("k_t")] *= 2000.0
+    problems = _problems(passive, [SlantedBump(height=0.05)] * 4, 0.5, 2e-3, params)
+    results = run_lanes(problems)
+    with pytest.raises(ParameterError, match="outside the stability region") as scalar_error:
+        problems[2].method.check_step(problems[2])
+    assert isinstance(results[2], ParameterError) and str(results[2]) == str(scalar_error.value)
+    for i in (0, 1, 3):
+        _agree(passive.run_loop(problems[i]), results[i])

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -454,3 +456,38 @@ def test_a_step_outside_the_stability_region_is_refused_naming_the_largest_stabl
 def test_a_bump_shorter_than_the_step_is_refused():
     with pytest.raises(ParameterError, match="the integrator would step over it"):
         simulate("vehicle7dof", SlantedBump(height=0.05, length=1e-6), 1.0, dt=0.001, backend="numpy")
+
+
+def test_stability_polynomials_are_the_tableaux_stability_functions():
+    """R(z) of the explicit methods, from b^T A^k 1, against 1 + z b^T (I - zA)^-1 1 solved, and RK4's closed form."""
+    from modelgen.simulation.methods import _TABLEAUX, _stability_polynomial, stability_function
+    z = np.array([-2.5, -1 + 2j, 0.3j, -0.01, -2.78 + 0.1j])
+    for method, (A, b) in _TABLEAUX.items():
+        solved = [1 + zi * b @ np.linalg.solve(np.eye(len(b)) - zi * A, np.ones(len(b))) for zi in z]
+        assert np.allclose(stability_function(method, z), solved, rtol=1e-14, atol=1e-15)
+    assert np.allclose(_stability_polynomial("rk4"), [1, 1, 1 / 2, 1 / 6, 1 / 24], rtol=1e-15)
+    assert np.allclose(_stability_polynomial("kutta-merson"), [1, 1, 1 / 2, 1 / 6, 1 / 24, 1 / 144], rtol=1e-15)
+
+
+@needs_compiler
+def test_the_step_check_uses_closed_loops_matrix(v7):
+    """check_step builds eq 3.52's closed loop from the run's own matrices: the same as closed_loop() for vehicle 4."""
+    from modelgen.linear.system import LinearSystem, closed_loop
+    from modelgen.simulation.simulate import _problem
+    from modelgen.thesis.vehicles import vehicle
+    cm, _ = v7
+    v4 = vehicle(4)
+    q = _problem(cm, BUMP, 0.5, dt=5e-4, method="rk4", controller=v4.controller, params=v4.params, x0=None,
+                 xc0=None, outputs=None, backend=None, options={})
+    x0, xc0 = q.y0[:cm.n_x], q.y0[cm.n_x:]
+    u0 = q.control(x0, xc0)[0]
+    Jx = cm.jacobian(0.0, x0, u0, q.inputs(0.0), q.p)
+    Ju = cm.input_jacobian(0.0, x0, u0, q.inputs(0.0), q.p)
+    plant = LinearSystem(Jx, Ju, np.zeros((0, cm.n_x)), np.zeros((0, cm.n_u)), cm.state_names, cm.input_names, (),
+                         control_inputs=cm.input_names)
+    ref = closed_loop(plant, v4.controller, outputs=()).A
+    ours = np.block([[Jx - Ju @ (q.Dc @ q.M), -Ju @ q.Cc], [q.Bc @ q.M, q.Ac]])
+    assert ours.shape == (32, 32)
+    assert np.allclose(ours, ref, rtol=1e-13, atol=1e-13 * np.abs(ref).max())
+    with pytest.raises(ParameterError, match="outside the stability region"):
+        METHODS["rk4"].check_step(dataclasses.replace(q, dt=0.05))

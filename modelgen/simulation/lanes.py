@@ -90,12 +90,8 @@ def run_lanes(problems, stop=None, isa=None) -> list:
             raise ParameterError(f"`isa` must be one of {', '.join(map(repr, ISAS))} (got {isa!r})")
         if ISAS[isa] > ISAS[best_isa(b)]:
             raise ParameterError(f"`isa` = {isa!r}: this processor runs {best_isa(b)!r} at most")
-    checked = {}
-    for lane, q in enumerate(problems):
-        try:
-            q.method.check_step(q)
-        except Exception as exc:          # that run's error, as the scalar path raises it; the rest run
-            checked[lane] = exc
+    # the step's stability, as the scalar path checks it: a refused run gets its error, the rest run
+    checked = {lane: exc for lane, exc in enumerate(problems[0].method.check_steps(problems)) if exc is not None}
     running = [q for lane, q in enumerate(problems) if lane not in checked]
     if not running:
         return [checked[lane] for lane in range(k)]

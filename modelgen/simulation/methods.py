@@ -186,14 +186,8 @@ class FixedStep(Method):
         self.code = METHOD_CODES[name]
         self.stages = stages
 
-    def check_step(self, problem) -> None:
-        """Refuse a step outside the stability region of the closed loop linearised at ``x0``.
-
-        Raises
-        ------
-        ParameterError
-            Naming the fastest mode, ``|lambda| dt`` and the largest stable step.
-        """
+    def _loop_matrix(self, problem) -> np.ndarray:
+        """The closed loop linearised at the run's start, road heights left out: the matrix whose modes the step must resolve."""
         b = problem.model
         n_x = b.n_x
         x0 = np.array(problem.y0[:n_x])
@@ -212,13 +206,48 @@ class FixedStep(Method):
         M, Dc, Cc = problem.M, problem.Dc, problem.Cc
         A = np.block([[Jx - Ju @ (Dc @ M), -Ju @ Cc], [problem.Bc @ M, problem.Ac]])
         keep = [i for i in range(A.shape[0]) if i not in road]
-        lam = np.linalg.eigvals(A[np.ix_(keep, keep)]) if keep else np.zeros(0)
+        return A[np.ix_(keep, keep)]
+
+    def check_step(self, problem) -> None:
+        """Refuse a step outside the stability region of the closed loop linearised at ``x0``.
+
+        Raises
+        ------
+        ParameterError
+            Naming the fastest mode, ``|lambda| dt`` and the largest stable step.
+        """
+        A = self._loop_matrix(problem)
+        lam = np.linalg.eigvals(A) if A.size else np.zeros(0)
         h = largest_stable_step(self.name, lam, problem.dt)
         if h < problem.dt:
             fast = lam[np.argmax(np.abs(lam) * (lam.real < 0))]
             raise ParameterError(f"`dt` = {problem.dt:g} s is outside the stability region of {self.name!r} for "
                                  f"the closed loop's mode at {fast:.4g} 1/s (|lambda| dt = {abs(fast) * problem.dt:.3g}): "
                                  f"the run would diverge; the largest stable step is {h:.3g} s")
+
+    def check_steps(self, problems) -> list:
+        """:meth:`check_step` of many runs at once (their eigenvalues in one call): each run's error or ``None``."""
+        out, mats, shapes = [None] * len(problems), {}, {}
+        for i, q in enumerate(problems):
+            try:
+                mats[i] = self._loop_matrix(q)
+            except Exception as exc:              # that run's error alone
+                out[i] = exc
+                continue
+            shapes.setdefault(mats[i].shape, []).append(i)
+        for shape, idx in shapes.items():
+            if not shape[0]:
+                continue
+            lam = np.linalg.eigvals(np.stack([mats[i] for i in idx]))
+            h = np.array([problems[i].dt for i in idx])[:, None]
+            growth = np.abs(stability_function(self.name, lam * h).reshape(lam.shape))
+            unstable = np.any((growth > 1 + 1e-12) & (lam.real < 0), axis=1)
+            for i in np.asarray(idx)[unstable]:    # the one-run check names the mode and the largest stable step
+                try:
+                    self.check_step(problems[i])
+                except ParameterError as exc:
+                    out[i] = exc
+        return out
 
     def run(self, problem, stop=None):
         self.check_step(problem)
