@@ -92,6 +92,12 @@ class Backend:
                 vec[self.parameter_names.index(k)] = finite_float(f"params[{k!r}]", v)
             return vec
         vec = finite_array("params", params, (self.n_p,))
+        if catalogue is not None and set(catalogue) == set(self.parameter_names):
+            # the catalogue's defaults met their rules when declared: only the values that differ are checked
+            d = np.array([float(catalogue[n].value) for n in self.parameter_names])
+            changed = (vec != d) | (np.signbit(vec) != np.signbit(d))
+            return self._checked_vector(ParameterSet(catalogue, {n: v for n, v, c in zip(self.parameter_names, vec, changed)
+                                                                 if c}))
         if catalogue is not None:
             return self._checked_vector(catalogue.defaults().replace(**dict(zip(self.parameter_names, vec))))
         return vec

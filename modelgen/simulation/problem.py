@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -99,6 +100,15 @@ class Problem:
         """The same problem with some validated options changed (the batch path uses it)."""
         from dataclasses import replace
         return replace(self, options={**self.options, **changes})
+
+
+@lru_cache(maxsize=64)
+def _output_positions(names: tuple) -> dict:
+    """``{output name: its index}`` (the first, as ``tuple.index`` gives)."""
+    where = {}
+    for i, n in enumerate(names):
+        where.setdefault(n, i)
+    return where
 
 
 def _frozen(arr) -> np.ndarray:
@@ -258,8 +268,8 @@ def prepare(model, method, road, t_end, *, dt=None, controller=None, params=None
         if unknown:
             raise ParameterError(f"unknown outputs {unknown} of model {model.name!r} "
                                  f"(known: {', '.join(model.output_names)})")
-    index = np.array([model.output_names.index(n) if n in model.output_names else -1 for n in names],
-                     dtype=np.int64)
+    where = _output_positions(model.output_names)
+    index = np.array([where.get(n, -1) for n in names], dtype=np.int64)
     index.setflags(write=False)
     y0 = np.concatenate([x0, xc0])
     if "blowup" in opts and opts["blowup"] is None:
