@@ -16,6 +16,7 @@ import sys
 import sysconfig
 import tempfile
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -292,6 +293,13 @@ def _digest(name, sources, cc, cflags) -> str:
     return h.hexdigest()[:16]
 
 
+def _run_compiler(cmd, cc):
+    try:
+        return subprocess.run(cmd, capture_output=True, text=True, errors="replace")
+    except OSError as exc:
+        raise BuildError(f"cannot run the C compiler {cc[0]}: {exc}") from None
+
+
 def _compile(name, sources, root: Path, key: str, module_name: str, cc, cflags, show_command) -> dict:
     """Compile in a private ``.build-*`` folder, record every file's hash, and rename it to ``root/key``."""
     work = Path(tempfile.mkdtemp(dir=root, prefix=f".build-{key}-"))
@@ -306,20 +314,25 @@ def _compile(name, sources, root: Path, key: str, module_name: str, cc, cflags, 
         recompiler.make_c_source(ffi, module_name, f'#include "{name}.h"\n', str(module_c), verbose=False)
         library = work / f"{module_name}{_EXT}"
         include = sysconfig.get_paths()["include"]
-        cmd = cc + list(cflags) + ["-shared", f"-I{include}", f"-I{work}", str(module_c),
-                                   str(work / f"{name}_model.c"), str(work / f"{name}_simulate.c"),
-                                   str(work / f"{name}_lanes.c"), "-o", str(library), "-lm"]
+        units = [module_c] + [work / f"{name}_{part}.c" for part in ("model", "simulate", "lanes")]
+        steps = [cc + list(cflags) + ["-c", f"-I{include}", f"-I{work}", str(u), "-o", str(u.with_suffix(".o"))]
+                 for u in units]
+        link = cc + list(cflags) + ["-shared"] + [str(u.with_suffix(".o")) for u in units] + ["-o", str(library), "-lm"]
         if sys.platform == "darwin":
-            cmd[1:1] = ["-undefined", "dynamic_lookup"]
+            link[1:1] = ["-undefined", "dynamic_lookup"]
         if show_command:
-            print("modelgen: " + " ".join(cmd), file=sys.stderr)
-        try:
-            proc = subprocess.run(cmd, capture_output=True, text=True, errors="replace")
-        except OSError as exc:
-            raise BuildError(f"cannot run the C compiler {cc[0]}: {exc}") from None
-        if proc.returncode != 0:
-            raise BuildError(f"compiling {name} failed (exit status {proc.returncode}):\n"
-                             f"$ {' '.join(cmd)}\n{proc.stdout}{proc.stderr}")
+            for cmd in steps + [link]:
+                print("modelgen: " + " ".join(cmd), file=sys.stderr)
+        # the translation units side by side on the cores (the batch kernel's is as large as the model's), then the link
+        with ThreadPoolExecutor(max_workers=min(len(steps), os.cpu_count() or 1)) as pool:
+            compiled = list(pool.map(lambda cmd: _run_compiler(cmd, cc), steps))
+        for cmd, proc in zip(steps + [link], compiled + [None]):
+            proc = proc if proc is not None else _run_compiler(link, cc)
+            if proc.returncode != 0:
+                raise BuildError(f"compiling {name} failed (exit status {proc.returncode}):\n"
+                                 f"$ {' '.join(cmd)}\n{proc.stdout}{proc.stderr}")
+        for u in units:                          # the library is what the cache keeps
+            u.with_suffix(".o").unlink(missing_ok=True)
         head = library.read_bytes()[:4] if library.is_file() else b""
         magic = _LIBRARY_MAGIC.get(sys.platform)
         if not head or (magic and not head.startswith(magic)):
