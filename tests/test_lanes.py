@@ -29,18 +29,23 @@ def _problems(model, roads, t_end, dt, params, method="rk4", controllers=None, x
 
 
 def _agree(scalar, lanes, rtol=RTOL):
-    """Every state and output of two runs within rtol of its peak; the same grid and counts."""
+    """Every state and output of two runs within rtol of its peak; the same grid and counts.
+
+    A quantity that is round-off only (roll on a symmetric road, ~1e-19) is measured against 1e-9 of the
+    largest peak of its table instead of its own.
+    """
     assert np.array_equal(scalar.t, lanes.t)
     assert scalar.stats.steps == lanes.stats.steps and scalar.stats.nfev == lanes.stats.nfev
     worst = 0.0
     for table in ("states", "outputs"):
         a, b = getattr(scalar, table), getattr(lanes, table)
         assert set(a) == set(b)
+        floor = 1e-9 * max((np.max(np.abs(np.asarray(v)), initial=0.0) for v in a.values()), default=0.0)
         for name in a:
             x, y = np.asarray(a[name]), np.asarray(b[name])
             assert x.shape == y.shape, name
-            scale = np.max(np.abs(x))
-            err = np.max(np.abs(x - y)) / scale if scale > 0 else np.max(np.abs(y))
+            scale = max(np.max(np.abs(x), initial=0.0), floor)
+            err = np.max(np.abs(x - y), initial=0.0) / scale if scale > 0 else np.max(np.abs(y), initial=0.0)
             assert err <= rtol, (table, name, err)
             worst = max(worst, err)
     return worst
@@ -136,7 +141,7 @@ def test_on_off_dampers_switch_lane_by_lane_as_the_scalar_loop_does(onoff, road_
                  for _ in params]
     scalar = simulate_batch(onoff, roads, 1.5, dt=1e-3, params=params, record_every=3, vectorise=False)
     lanes = simulate_batch(onoff, roads, 1.5, dt=1e-3, params=params, record_every=3)
-    assert {r.info["lanes"] for r in lanes} == {8, 1}
+    assert [r.info.get("lanes") for r in lanes] == [8] * 8 + [None]    # the ninth alone: the scalar loop
     for a, b in zip(scalar, lanes):
         _agree(a, b)
 
@@ -270,9 +275,9 @@ def test_the_c_refuses_sizes_it_was_not_built_for_and_writes_nothing(passive):
         keep.append(a)
         return ffi.from_buffer(f"{kind}[]", a)
 
-    def call(lanes=LANES, n_y=None, n_p=None, isa=-1):
+    def call(lanes=LANES, n_y=None, n_p=None, isa=-1, n_live=LANES):
         s = ffi.new("vehicle7dof_lanes *")
-        s.lanes, s.isa = lanes, isa
+        s.lanes, s.isa, s.n_live = lanes, isa, n_live
         s.p, s.n_p = buf(np.repeat(q.p, LANES)), q.p.size if n_p is None else n_p
         s.road_kind, s.n_road, s.road = q.road_kind, q.road_params.size, buf(np.repeat(q.road_params, LANES))
         s.ny = s.nc = 0
@@ -287,8 +292,8 @@ def test_the_c_refuses_sizes_it_was_not_built_for_and_writes_nothing(passive):
         o.blowup, o.max_steps, o.n_y0 = 1e6, 1000, q.y0.size
         rec = ffi.new("vehicle7dof_record *")
         t = np.full(101, 7.0)
-        y = np.full(LANES * 101 * q.y0.size, 7.0)
-        u = np.full(LANES * 101 * passive.n_u, 7.0)
+        y = np.full((n_live + 1) * 101 * q.y0.size, 7.0)        # the runs' blocks and one more, never written
+        u = np.full((n_live + 1) * 101 * passive.n_u, 7.0)
         rec.n_rec, rec.n_y, rec.n_u, rec.n_out = 101, q.y0.size if n_y is None else n_y, passive.n_u, 0
         rec.t, rec.y, rec.u, rec.out = buf(t), buf(y), buf(u), buf(np.zeros(1))
         rec.out_index = buf(np.zeros(1, dtype=np.int64), "int64_t")
@@ -296,9 +301,13 @@ def test_the_c_refuses_sizes_it_was_not_built_for_and_writes_nothing(passive):
         code = f["simulate_lanes"](s, o, buf(np.tile(q.y0, LANES)), rec, st)
         return code, t, y, [st[i].code for i in range(LANES)]
 
-    code, t, y, codes = call()
-    assert code == 0 and codes == [0] * LANES and t[-1] == pytest.approx(0.1)
-    for bad, expected in ((dict(lanes=LANES - 1), 7), (dict(n_y=3), 7), (dict(n_p=2), 7), (dict(isa=5), 1)):
+    for n_live in (LANES, 2):
+        code, t, y, codes = call(n_live=n_live)
+        assert code == 0 and codes == [0] * LANES and t[-1] == pytest.approx(0.1)
+        block = 101 * q.y0.size
+        assert not np.any(y[:n_live * block] == 7.0) and np.all(y[n_live * block:] == 7.0)
+    for bad, expected in ((dict(lanes=LANES - 1), 7), (dict(n_y=3), 7), (dict(n_p=2), 7), (dict(isa=5), 1),
+                          (dict(n_live=0), 7), (dict(n_live=LANES + 1), 7)):
         code, t, y, codes = call(**bad)
         assert code == expected and codes == [expected] * LANES, bad
         assert np.all(t == 7.0) and np.all(y == 7.0), bad                   # nothing written
@@ -315,3 +324,70 @@ def test_a_run_whose_step_is_unstable_is_refused_alone_with_the_scalar_message(p
     assert isinstance(results[2], ParameterError) and str(results[2]) == str(scalar_error.value)
     for i in (0, 1, 3):
         _agree(passive.run_loop(problems[i]), results[i])
+
+
+def _no_trig(name="no_trig"):
+    """A quarter car with an on/off damper and a sqrt spring, no sine or cosine: the kernel's arithmetic alone."""
+    cat = Catalogue(name, [ParameterSpec("k", 20.0, "N/m", "positive", "spring"),
+                           ParameterSpec("c_hi", 3.0, "N s/m", "positive", "damping on"),
+                           ParameterSpec("c_lo", 0.5, "N s/m", "positive", "damping off"),
+                           ParameterSpec("kt", 200.0, "N/m", "positive", "tyre")])
+    x1, v1, x2, v2, zr, u, w = sp.symbols("x1 v1 x2 v2 zr u w", real=True)
+    k, c_hi, c_lo, kt = (cat.symbol(n) for n in ("k", "c_hi", "c_lo", "kt"))
+    rel = v1 - v2
+    damp = sp.Piecewise((c_hi * rel, v1 * rel > 0), (c_lo * rel, True))
+    f1 = -k * (x1 - x2) - damp + u
+    f2 = k * (x1 - x2) + damp - kt * (x2 - zr) - u + sp.sqrt(1 + 100 * x2 ** 2) - 1
+    return Model(name, (x1, v1, x2, v2, zr), (u,), (w,), [v1, f1, v2, f2, w], cat,
+                 outputs={"damp": damp, "defl": x1 - x2})
+
+
+@pytest.mark.parametrize("method", ["rk4", "kutta-merson"])
+def test_without_trigonometry_every_lane_is_the_scalar_loop_bit_for_bit(tmp_path, monkeypatch, method):
+    """The kernel's claim in full: the scalar loop's operations in its order, on every instruction set."""
+    from modelgen.linear.controllers import LinearController
+    monkeypatch.setenv("MODELGEN_CACHE", str(tmp_path / "cache"))
+    m = modelgen.load(_no_trig(), verbose=False)
+    rng = np.random.default_rng(11)
+    controllers = [LinearController(M=rng.normal(0, 1, (2, 5)), Dc=rng.normal(0, 0.5, (1, 2)),
+                                    Ac=-np.eye(2) * rng.uniform(5, 10) + rng.normal(0, 0.3, (2, 2)),
+                                    Bc=rng.normal(0, 1, (2, 2)), Cc=rng.normal(0, 0.5, (1, 2))) for _ in range(6)]
+    params = [{"k": rng.uniform(15, 25), "c_hi": rng.uniform(2, 4), "kt": rng.uniform(150, 250)} for _ in range(6)]
+    t = np.linspace(0.0, 2.0, 81)
+    roads = [SampledRoad(t, np.repeat(0.05 * rng.normal(0, 1, (1, t.size)), 4, axis=0)) for _ in range(6)]
+    for record_every in (1, 7):
+        problems = _problems(m, roads, 2.0, 2e-3, params, method=method, controllers=controllers,
+                             record_every=record_every)
+        levels = [isa for isa, code in ISAS.items() if code <= ISAS[best_isa(m)]]
+        for isa in levels:
+            for q, r in zip(problems, run_lanes(problems, isa=isa)):
+                ref = m.run_loop(q)
+                assert np.array_equal(ref.t, r.t)
+                for table in ("states", "outputs"):
+                    for name, v in getattr(ref, table).items():
+                        assert np.array_equal(v, getattr(r, table)[name]), (isa, record_every, table, name)
+
+
+def test_small_groups_run_alone(passive):
+    from modelgen.simulation.lanes import MIN_LANES, lane_groups
+    road, step = SlantedBump(height=0.05), Step(height=0.05)
+    problems = _problems(passive, [road] * 10 + [step] * 3, 0.2, 1e-3, [None] * 13)
+    assert MIN_LANES == 3
+    assert lane_groups(problems) == [list(range(8)), [8], [9], [10, 11, 12]]
+    results = simulate_batch(passive, [road] * 10 + [step] * 3, 0.2, dt=1e-3)
+    assert [r.info.get("lanes") for r in results] == [8] * 8 + [None] * 2 + [3] * 3
+
+
+def test_a_model_without_disturbance_inputs_runs_alone_and_in_the_kernel(tmp_path, monkeypatch):
+    """x'' = -k x from x = 1: cos(sqrt(k) t), with road=None (no inputs at all) on both loops."""
+    monkeypatch.setenv("MODELGEN_CACHE", str(tmp_path / "cache"))
+    cat = Catalogue("osc", [ParameterSpec("k", 4.0, "1/s2", "positive", "stiffness")])
+    x, v = sp.symbols("x v", real=True)
+    m = modelgen.load(Model("osc", (x, v), (), (), [v, -cat.symbol("k") * x], cat), verbose=False)
+    ks = [1.0, 4.0, 9.0, 16.0]
+    single = modelgen.simulate(m, None, 1.0, dt=1e-3, x0=[1.0, 0.0])
+    assert single["x"][-1] == pytest.approx(np.cos(2.0), rel=1e-11)
+    problems = _problems(m, [None] * 4, 1.0, 1e-3, [{"k": k} for k in ks], x0=[1.0, 0.0])
+    for k, r in zip(ks, run_lanes(problems)):
+        assert r.info["lanes"] == 4
+        assert np.max(np.abs(r["x"] - np.cos(np.sqrt(k) * r.t))) < 1e-9

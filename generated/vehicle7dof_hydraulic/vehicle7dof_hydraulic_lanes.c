@@ -81,7 +81,8 @@ static int64_t records_needed(const vehicle7dof_hydraulic_options *o)
 int vehicle7dof_hydraulic_lanes_sizes_ok(const vehicle7dof_hydraulic_lanes *s)
 {
     const int64_t ny = s->ny, nc = s->nc;
-    if (s->lanes != NL || ny < 0 || nc < 0 || ny > MAX_CONTROLLER || nc > MAX_CONTROLLER) return 0;
+    if (s->lanes != NL || s->n_live < 1 || s->n_live > NL) return 0;
+    if (ny < 0 || nc < 0 || ny > MAX_CONTROLLER || nc > MAX_CONTROLLER) return 0;
     return s->n_p == VEHICLE7DOF_HYDRAULIC_N_P
         && s->M_rows == ny && s->M_cols == NX
         && s->Dc_rows == NU && s->Dc_cols == ny
@@ -108,7 +109,8 @@ static int valid(const vehicle7dof_hydraulic_lanes *s, const vehicle7dof_hydraul
         if (s->n_road < 1) return VEHICLE7DOF_HYDRAULIC_BAD_SIZE;
         for (l = 0; l < NL; l++) {
             const double nd = s->road[l];
-            if (!(nd >= 2.0 && nd == (double)(int64_t)nd) || s->n_road != 1 + per * (int64_t)nd)
+            if (!(nd >= 2.0 && nd <= (double)s->n_road) || nd != (double)(int64_t)nd
+                || s->n_road != 1 + per * (int64_t)nd)
                 return VEHICLE7DOF_HYDRAULIC_BAD_SIZE;
         }
         if (s->road_kind == VEHICLE7DOF_HYDRAULIC_ROAD_INPUT)
@@ -875,10 +877,11 @@ MG_TARGET static void K(record)(const vehicle7dof_hydraulic_lanes *s, const work
     else K(control_lanes)(s, wk, x, y + NX * NL, u, NULL);
     if (rec->n_out > 0) K(outputs_lanes)(w->t, x, u, w->r, s->p, out, wk->bad);
     for (l = 0; l < NL; l++) {
-        double *ry = rec->y + ((int64_t)l * rec->n_rec + row) * n;
-        double *ru = rec->u + ((int64_t)l * rec->n_rec + row) * NU;
-        double *ro = rec->out + ((int64_t)l * rec->n_rec + row) * rec->n_out;
-        if (!live[l]) continue;
+        double *ry, *ru, *ro;
+        if (!live[l]) continue;         /* a stopped run or a filler lane: no block of the record */
+        ry = rec->y + ((int64_t)l * rec->n_rec + row) * n;
+        ru = rec->u + ((int64_t)l * rec->n_rec + row) * NU;
+        ro = rec->out + ((int64_t)l * rec->n_rec + row) * rec->n_out;
         for (i = 0; i < n; i++) ry[i] = y[i * NL + l];
         for (i = 0; i < NU; i++) ru[i] = u[i * NL + l];
         for (i = 0; i < rec->n_out; i++) ro[i] = out[rec->out_index[i] * NL + l];
@@ -1734,10 +1737,11 @@ MG_TARGET static void K(record)(const vehicle7dof_hydraulic_lanes *s, const work
     else K(control_lanes)(s, wk, x, y + NX * NL, u, NULL);
     if (rec->n_out > 0) K(outputs_lanes)(w->t, x, u, w->r, s->p, out, wk->bad);
     for (l = 0; l < NL; l++) {
-        double *ry = rec->y + ((int64_t)l * rec->n_rec + row) * n;
-        double *ru = rec->u + ((int64_t)l * rec->n_rec + row) * NU;
-        double *ro = rec->out + ((int64_t)l * rec->n_rec + row) * rec->n_out;
-        if (!live[l]) continue;
+        double *ry, *ru, *ro;
+        if (!live[l]) continue;         /* a stopped run or a filler lane: no block of the record */
+        ry = rec->y + ((int64_t)l * rec->n_rec + row) * n;
+        ru = rec->u + ((int64_t)l * rec->n_rec + row) * NU;
+        ro = rec->out + ((int64_t)l * rec->n_rec + row) * rec->n_out;
         for (i = 0; i < n; i++) ry[i] = y[i * NL + l];
         for (i = 0; i < NU; i++) ru[i] = u[i * NL + l];
         for (i = 0; i < rec->n_out; i++) ro[i] = out[rec->out_index[i] * NL + l];
@@ -2594,10 +2598,11 @@ MG_TARGET static void K(record)(const vehicle7dof_hydraulic_lanes *s, const work
     else K(control_lanes)(s, wk, x, y + NX * NL, u, NULL);
     if (rec->n_out > 0) K(outputs_lanes)(w->t, x, u, w->r, s->p, out, wk->bad);
     for (l = 0; l < NL; l++) {
-        double *ry = rec->y + ((int64_t)l * rec->n_rec + row) * n;
-        double *ru = rec->u + ((int64_t)l * rec->n_rec + row) * NU;
-        double *ro = rec->out + ((int64_t)l * rec->n_rec + row) * rec->n_out;
-        if (!live[l]) continue;
+        double *ry, *ru, *ro;
+        if (!live[l]) continue;         /* a stopped run or a filler lane: no block of the record */
+        ry = rec->y + ((int64_t)l * rec->n_rec + row) * n;
+        ru = rec->u + ((int64_t)l * rec->n_rec + row) * NU;
+        ro = rec->out + ((int64_t)l * rec->n_rec + row) * rec->n_out;
         for (i = 0; i < n; i++) ry[i] = y[i * NL + l];
         for (i = 0; i < NU; i++) ru[i] = u[i * NL + l];
         for (i = 0; i < rec->n_out; i++) ro[i] = out[rec->out_index[i] * NL + l];
@@ -2743,7 +2748,7 @@ int vehicle7dof_hydraulic_simulate_lanes(const vehicle7dof_hydraulic_lanes *s, c
     for (l = 0; l < NL; l++) {
         memset(&st[l], 0, sizeof st[l]);
         st[l].bad_index = -1;
-        live[l] = 1;
+        live[l] = l < s->n_live;        /* (n_live is checked below, before anything is read) */
     }
     code = valid(s, o, rec);
     if (code != VEHICLE7DOF_HYDRAULIC_OK) {

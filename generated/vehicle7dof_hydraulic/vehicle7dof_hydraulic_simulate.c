@@ -343,12 +343,12 @@ static int valid(const vehicle7dof_hydraulic_system *s, const vehicle7dof_hydrau
         if (s->n_road != 6) return VEHICLE7DOF_HYDRAULIC_BAD_SIZE;
     } else if (s->road_kind == VEHICLE7DOF_HYDRAULIC_ROAD_SAMPLED) {
         int64_t n;
-        if (s->n_road < 1) return VEHICLE7DOF_HYDRAULIC_BAD_SIZE;
+        if (s->n_road < 1 || !(s->road[0] >= 2.0 && s->road[0] <= (double)s->n_road)) return VEHICLE7DOF_HYDRAULIC_BAD_SIZE;
         n = (int64_t)s->road[0];
         if (n < 2 || s->n_road != 1 + 5 * n) return VEHICLE7DOF_HYDRAULIC_BAD_SIZE;
     } else if (s->road_kind == VEHICLE7DOF_HYDRAULIC_ROAD_INPUT) {
         int64_t n;
-        if (s->n_road < 1) return VEHICLE7DOF_HYDRAULIC_BAD_SIZE;
+        if (s->n_road < 1 || !(s->road[0] >= 2.0 && s->road[0] <= (double)s->n_road)) return VEHICLE7DOF_HYDRAULIC_BAD_SIZE;
         n = (int64_t)s->road[0];
         if (n < 2 || s->n_road != 1 + (1 + NW) * n) return VEHICLE7DOF_HYDRAULIC_BAD_SIZE;
         for (i = 0; i < NW; i++)

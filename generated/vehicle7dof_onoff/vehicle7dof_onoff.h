@@ -156,6 +156,8 @@ int vehicle7dof_onoff_simulate(const vehicle7dof_onoff_system *sys, const vehicl
  * kind, every array lane-innermost: entry k of lane l at [k * LANES + l]. */
 typedef struct {
     int64_t lanes;            /* LANES */
+    int64_t n_live;           /* runs in lanes 0 .. n_live - 1 (1 to LANES); the other lanes only fill the
+                               * vectors (their inputs finite, a copy of a run's), never recorded */
     int isa;                  /* -1: the best the processor has; 0, 1, 2: the baseline, AVX2, AVX-512F */
     const double *p;          /* p[N_P][LANES] */
     int road_kind;            /* one of the ROAD_* kinds, the same in every lane */
@@ -180,7 +182,7 @@ typedef struct {
 int vehicle7dof_onoff_lanes_sizes_ok(const vehicle7dof_onoff_lanes *sys);
 
 /* LANES fixed-step simulations in lock-step (RK4 or KUTTA_MERSON): y0[LANES][N_X + nc]; rec's t[n_rec]
- * is shared and its y, u and out hold LANES blocks, rec->y[LANES][n_rec][n_y] and so on; status[LANES].
+ * is shared and its y, u and out hold n_live blocks, rec->y[n_live][n_rec][n_y] and so on; status[LANES].
  * Returns OK, or the code (also in every status) of a call refused before anything ran (BAD_INPUT also
  * for an isa the processor lacks). */
 int vehicle7dof_onoff_simulate_lanes(const vehicle7dof_onoff_lanes *sys, const vehicle7dof_onoff_options *opt,

@@ -10,17 +10,25 @@ cosine argument leaves the kernel's range is run again by the scalar loop.
 
 from __future__ import annotations
 
+import threading
 import time
 
 import numpy as np
 
 from ..codegen.constants import LANES, STATUS
 from ..errors import ParameterError, ShapeError
+from .interrupt import interruptible
 from .methods import AdaptiveKuttaMerson, FixedStep
+from .problem import MAX_RECORD_BYTES
 
-__all__ = ["LANES", "ISAS", "best_isa", "lane_key", "run_lanes"]
+__all__ = ["LANES", "MIN_LANES", "ISAS", "best_isa", "lane_key", "lane_groups", "run_lanes"]
 
 _OK, _RANGE = STATUS["ok"], STATUS["vector_range"]
+#: The fewest runs a kernel call is made for: every call computes all LANES lanes, at about a third of the
+#: time of LANES scalar runs (benchmarks/README.md), so fewer runs than this are faster one by one.
+MIN_LANES = 3
+#: The most a kernel call records at once (its runs' records together), bytes.
+MAX_CALL_RECORD_BYTES = MAX_RECORD_BYTES
 #: The instruction sets the kernel is compiled for, by the level the C numbers them with.
 ISAS = {"baseline": 0, "avx2": 1, "avx512": 2}
 
@@ -49,6 +57,32 @@ def lane_key(problem):
     return (id(b), problem.method.code, problem.t_end, problem.dt, problem.n_steps, o["record_every"],
             o["blowup"], tuple(problem.out_index.tolist()), problem.road_kind, problem.road_params.size,
             problem.M.shape, problem.Ac.shape, problem.y0.size)
+
+
+def _record_bytes(problem) -> int:
+    return 8 * problem.n_records * (1 + problem.y0.size + problem.model.n_u + problem.out_index.size)
+
+
+def lane_groups(problems) -> list:
+    """The runs as kernel calls and single runs: lists of indices into ``problems``, in order of their first.
+
+    Runs of one :func:`lane_key` go together, up to :data:`LANES` a call and no more than
+    :data:`MAX_CALL_RECORD_BYTES` of record a call; a group of fewer than :data:`MIN_LANES` runs, or a
+    run the kernel cannot take, is split into single runs (the scalar loop's).
+    """
+    groups, tasks = {}, []
+    for i, q in enumerate(problems):
+        key = lane_key(q)
+        if key is None:
+            tasks.append([i])
+        else:
+            groups.setdefault(key, []).append(i)
+    for idx in groups.values():
+        size = max(1, min(LANES, MAX_CALL_RECORD_BYTES // max(1, _record_bytes(problems[idx[0]]))))
+        for j in range(0, len(idx), size):
+            part = idx[j:j + size]
+            tasks += [part] if len(part) >= MIN_LANES else [[i] for i in part]
+    return sorted(tasks)
 
 
 def _lane_major(arrays) -> np.ndarray:
@@ -114,7 +148,7 @@ def _kernel(problems, stop, isa) -> list:
         return ffi.from_buffer(f"{kind}[]", arr, require_writable=False)
 
     sys_ = ffi.new(f"{b.name}_lanes *")
-    sys_.lanes = LANES
+    sys_.lanes, sys_.n_live = LANES, k
     sys_.isa = -1 if isa is None else ISAS[isa]
     sys_.p = ptr(_lane_major([q.p for q in padded]))
     sys_.n_p = first.p.size
@@ -141,9 +175,9 @@ def _kernel(problems, stop, isa) -> list:
     opt.stop = ffi.from_buffer("int32_t[]", flag, require_writable=False)
     n, n_rec, n_out, n_u = first.y0.size, first.n_records, first.out_index.size, b.n_u
     t = np.empty(n_rec)
-    y = np.empty((LANES, n_rec, n))
-    u = np.empty((LANES, n_rec, n_u))
-    out = np.empty((LANES, n_rec, n_out))
+    y = np.empty((k, n_rec, n))               # the runs' blocks only: the filler lanes record nothing
+    u = np.empty((k, n_rec, n_u))
+    out = np.empty((k, n_rec, n_out))
     rec = ffi.new(f"{b.name}_record *")
     rec.n_rec, rec.n_y, rec.n_u, rec.n_out = n_rec, n, n_u, n_out
     bufs = [_nonempty(a) for a in (t, y, u, out)]
@@ -151,9 +185,14 @@ def _kernel(problems, stop, isa) -> list:
     rec.t, rec.y, rec.u, rec.out = (ffi.from_buffer("double[]", a) for a in bufs)
     rec.out_index = ptr(first.out_index.astype(np.int64), "int64_t")
     st = ffi.new(f"{b.name}_status[]", LANES)
+    y0 = ptr(np.stack([q.y0 for q in padded]))
+    call = lambda: f["simulate_lanes"](sys_, opt, y0, rec, st)
     start = time.perf_counter()
-    code = f["simulate_lanes"](sys_, opt, ptr(np.stack([q.y0 for q in padded])), rec, st)
-    seconds = time.perf_counter() - start
+    if stop is None and threading.current_thread() is threading.main_thread():
+        code = interruptible(call, flag)      # Ctrl-C sets the flag the C polls
+    else:
+        code = call()
+    seconds = (time.perf_counter() - start) / k   # each run's share of the call
     if code != _OK:                       # refused before anything ran: the wrapper's bug or its sizes
         try:
             b.failure(first, code, 0.0, -1, 0.0)

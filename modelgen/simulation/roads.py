@@ -265,6 +265,8 @@ class SampledInput:
     def inputs(self, t) -> np.ndarray:
         """``w(t)``: shape ``(n_disturbances,) + shape(t)``."""
         t = np.asarray(t, dtype=float)
+        if not self.n_inputs:                 # a model without disturbance inputs
+            return np.zeros((0,) + t.shape)
         return np.stack([np.interp(t, self.t, row) for row in self.values])
 
     def breakpoints(self, t_end: float) -> list:

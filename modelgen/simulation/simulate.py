@@ -13,7 +13,7 @@ from ..linear.system import LinearSystem
 from ..parameters import ParameterSet
 from .backends import as_backend
 from .implicit import Implicit
-from .lanes import LANES, lane_key, run_lanes
+from .lanes import MIN_LANES, lane_groups, run_lanes
 from .linear import Linear, LinearModel
 from .methods import AdaptiveKuttaMerson, FixedStep
 from .problem import Problem, prepare
@@ -149,20 +149,6 @@ def _is_road(value):
     return value is None or hasattr(value, "c_parameters") or hasattr(value, "inputs")
 
 
-def _tasks(problems, vectorise) -> list:
-    """The runs of a batch in the groups that run together: up to LANES of one lane key, else one by one."""
-    groups, tasks = {}, []
-    for i, q in enumerate(problems):
-        key = lane_key(q) if vectorise else None
-        if key is None:
-            tasks.append([i])
-        else:
-            groups.setdefault(key, []).append(i)
-    for idx in groups.values():
-        tasks += [idx[j:j + LANES] for j in range(0, len(idx), LANES)]
-    return sorted(tasks)
-
-
 def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=None, reduce=None, workers=None,
                    method="rk4", backend=None, sensitivities=None, vectorise=True, **options) -> list:
     """Many simulations in one call, spread over the cores: one per parameter set, controller or road.
@@ -185,11 +171,11 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
     sensitivities : sequence of str, optional
         As for :func:`simulate`: every run carries the sensitivities to these parameters.
     vectorise : bool
-        Run the fixed-step runs of the compiled backend through the batch kernel, up to
+        Run the fixed-step runs of the compiled backend through the batch kernel, 3 to
         :data:`~modelgen.simulation.lanes.LANES` at a time in lock-step (runs that share
-        the time grid, recording, road kind and controller sizes; :mod:`modelgen.simulation.lanes`).
-        Its results agree with the scalar loop's to rounding. ``False`` runs every simulation
-        with the scalar loop.
+        the time grid, recording, road kind and controller sizes;
+        :func:`~modelgen.simulation.lanes.lane_groups`). Its results agree with the scalar
+        loop's to rounding. ``False`` runs every simulation with the scalar loop.
 
     Returns
     -------
@@ -205,6 +191,8 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
     """
     m = _method(method)
     b = LinearModel(model) if isinstance(model, LinearSystem) else as_backend(model, backend, m.default_backend)
+    if not isinstance(vectorise, (bool, np.bool_)):
+        raise ParameterError(f"`vectorise` must be True or False (got {vectorise!r})")
     if workers is not None:
         workers = positive_int("workers", workers)
     is_params = lambda v: (v is None or isinstance(v, (ParameterSet, dict))
@@ -243,7 +231,7 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
                                       outputs=outputs, backend=backend, options=options, stop=stop)
 
     def task(idx):
-        if len(idx) > 1 or (sensitivities is None and vectorise and lane_key(problems[idx[0]]) is not None):
+        if len(idx) >= MIN_LANES:
             values = run_lanes([problems[i] for i in idx], stop)
         else:
             try:
@@ -261,7 +249,10 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
             out.append((i, reduce(value) if reduce is not None else value))
         return out
 
-    tasks = _tasks(problems, vectorise and sensitivities is None and b.backend == "c")
+    if vectorise and sensitivities is None and b.backend == "c":
+        tasks = lane_groups(problems)
+    else:
+        tasks = [[i] for i in range(n)]
     if b.backend != "c":
         return [v for idx in tasks for _, v in task(idx)]
     # compiled runs go to worker threads even when there is one task: this thread waits in slices, so Ctrl-C reaches it

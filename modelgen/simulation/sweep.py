@@ -31,7 +31,7 @@ from .backends import as_backend
 from .designs import run_table
 from .linear import LinearModel
 from .problem import prepare
-from .lanes import LANES, lane_key, run_lanes
+from .lanes import LANES, MIN_LANES, lane_groups, run_lanes
 from .simulate import METHODS, _problem, simulate
 
 __all__ = ["Reduction", "METRICS", "DEFAULT_METRICS", "register_metrics", "sweep", "STATUS_OK", "MAX_CHUNK",
@@ -210,16 +210,15 @@ class _Job:
             return None, type(exc).__name__, str(exc)
 
     def lane_tasks(self, model, idx):
-        """The chunk's runs as tasks: groups of up to LANES that the batch kernel runs together, the rest alone.
+        """The chunk's runs as tasks (:func:`~modelgen.simulation.lanes.lane_groups`): kernel calls and single runs.
 
         Returns ``(tasks, problems, rows)``: a task is a list of positions in ``idx``; ``rows`` holds the
         rows of runs refused while they were prepared.
         """
-        problems, rows, groups, tasks = {}, {}, {}, []
+        if self.sensitivities is not None:
+            return [[k] for k in range(len(idx))], {}, {}
+        problems, rows = {}, {}
         for k, i in enumerate(idx):
-            if self.sensitivities is not None:
-                tasks.append([k])
-                continue
             try:
                 problems[k] = _problem(model, self.roads[int(i) // self.n_sets], self.t_end, dt=self.dt,
                                        method=self.method, controller=self.controller, params=self.params(int(i)),
@@ -227,14 +226,8 @@ class _Job:
                                        options=dict(self.options))
             except Exception as exc:
                 rows[k] = (None, type(exc).__name__, str(exc))
-                continue
-            key = lane_key(problems[k])
-            if key is None:
-                tasks.append([k])
-            else:
-                groups.setdefault(key, []).append(k)
-        for ks in groups.values():
-            tasks += [ks[j:j + LANES] for j in range(0, len(ks), LANES)]
+        ks = sorted(problems)
+        tasks = [[ks[j] for j in group] for group in lane_groups([problems[k] for k in ks])]
         return tasks, problems, rows
 
 
@@ -245,14 +238,13 @@ def _run_chunk(job, idx, pool=None) -> list:
     def task(ks):
         if ks[0] not in problems:              # a run with sensitivities: simulate() as it is
             return [(ks[0], job.run(model, int(idx[ks[0]])))]
-        if len(ks) == 1 and lane_key(problems[ks[0]]) is None:
-            q = problems[ks[0]]
-            try:
-                results = [q.method.run(q)]
-            except Exception as exc:
-                results = [exc]
-        else:
-            results = run_lanes([problems[k] for k in ks])
+        try:
+            if len(ks) >= MIN_LANES:
+                results = run_lanes([problems[k] for k in ks])
+            else:
+                results = [problems[ks[0]].method.run(problems[ks[0]])]
+        except Exception as exc:               # the task's failure (a run's, or the call's): its runs' rows
+            results = [exc] * len(ks)
         return [(k, (None, type(r).__name__, str(r)) if isinstance(r, BaseException)
                  else job.row(r, job.params(int(idx[k])))) for k, r in zip(ks, results)]
 
@@ -350,7 +342,8 @@ def sweep(model, roads, t_end, *, dt=None, params, base=None, controller=None, m
         compiled loop releases the GIL).
     chunk : int, optional
         Runs per chunk (task); by default :data:`CHUNKS_PER_THREAD` chunks
-        per thread, at most :data:`MAX_CHUNK` runs each.
+        per thread, at most :data:`MAX_CHUNK` runs each and at least
+        ``LANES * workers`` (a batch-kernel call per thread).
     workers : int, optional
         Threads of the embedded path (default: the CPUs).
     out : path, optional
@@ -408,7 +401,8 @@ def sweep(model, roads, t_end, *, dt=None, params, base=None, controller=None, m
     n_sets, n = table.n, table.n * len(road_list)
     runnable = np.array([i for i in range(n) if i % n_sets not in refused], dtype=np.int64)
     if chunk is None:
-        chunk = max(1, min(MAX_CHUNK, math.ceil(runnable.size / (CHUNKS_PER_THREAD * threads))))
+        # at least a kernel call of LANES runs per thread in every chunk (the batch kernel), at most MAX_CHUNK runs
+        chunk = min(MAX_CHUNK, max(LANES * threads, math.ceil(runnable.size / (CHUNKS_PER_THREAD * threads))))
     chunk = positive_int("chunk", chunk)
     chunks = [runnable[k:k + chunk] for k in range(0, runnable.size, chunk)]
     positions = np.array([b.parameter_names.index(name) for name in table.names], dtype=np.int64)
