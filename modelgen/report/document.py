@@ -19,6 +19,7 @@ from pathlib import Path
 from ..errors import ParameterError
 from ..thesis.vehicles import check_gain_source
 from .folder import MARKER, check_output_folder, filesystem_error, replace, write_manifest
+from .drawing import FIGURE_WORKERS, Drawer
 from .page import Section, render_page
 from .sections import STAGES, Context
 
@@ -31,7 +32,10 @@ class ReportSummary:
 
     ``replaced`` is the number of files of the previous report at ``folder``
     that were checked against its manifest and replaced (0 for an empty
-    folder), None if ``folder`` did not exist.
+    folder), None if ``folder`` did not exist. The figures are drawn in
+    worker processes while the stages compute: a stage's time is its
+    computing, ``figures_wait`` the seconds waited after the last stage for
+    the figures still being drawn.
     """
 
     folder: Path
@@ -39,6 +43,8 @@ class ReportSummary:
     stages: tuple
     gains: str | None
     replaced: int | None
+    figures_wait: float = 0.0
+    figure_workers: int = 0
 
     @property
     def index(self) -> Path:
@@ -55,14 +61,19 @@ class ReportSummary:
         return {"index": str(self.index), "markdown": str(self.markdown), "folder": str(self.folder),
                 "manifest": str(self.folder / MARKER), "gains": self.gains,
                 "stages": [{"name": n, "seconds": s} for n, s in self.stages],
-                "seconds": sum(s for _, s in self.stages),
+                "figures": {"workers": self.figure_workers, "wait_seconds": self.figures_wait},
+                "seconds": sum(s for _, s in self.stages) + self.figures_wait,
                 "files": [{"path": p, **e} for p, e in sorted(self.files.items())],
                 "checks": {"out_was": "absent" if self.replaced is None else "empty" if not self.replaced
                            else "a report", "previous_files_verified": self.replaced or 0}}
 
 
-def build_report(out, *, gains: str | None = None, stages=None, progress: bool = True) -> ReportSummary:
+def build_report(out, *, gains: str | None = None, stages=None, progress: bool = True,
+                 figure_workers: int = FIGURE_WORKERS) -> ReportSummary:
     """Run the whole study and write the report into ``out``; returns what was written.
+
+    The figures are drawn by ``figure_workers`` worker processes (0: by this
+    process, each when its stage hands it over) while the stages go on.
 
     The report is built in a temporary folder beside ``out`` and moved into
     place only when every stage has succeeded, so a failed or interrupted run
@@ -87,8 +98,9 @@ def build_report(out, *, gains: str | None = None, stages=None, progress: bool =
         work.chmod(0o755)  # mkdtemp makes it private; a report is for reading
     except OSError as exc:
         raise ParameterError(f"--out {out}: cannot create a folder in {out.parent}: {exc.strerror or exc}") from None
+    drawer = Drawer(figure_workers)
     try:
-        ctx = Context(work / "figures", gains)
+        ctx = Context(work / "figures", gains, drawer)
         sections, timings = [], []
         try:
             ctx.figures_dir.mkdir()
@@ -99,7 +111,13 @@ def build_report(out, *, gains: str | None = None, stages=None, progress: bool =
                 start = time.perf_counter()
                 sections += func(ctx)
                 timings.append((name, time.perf_counter() - start))
-            _write(work, sections, timings)
+            wait = drawer.finish()
+            shown = timings
+            if drawer.drawn:
+                shown = timings + [(f"figures: the wait after the last stage ({drawer.drawn} drawn by "
+                                    + (f"{figure_workers} worker processes beside the stages)" if figure_workers
+                                       else "the stages)"), wait)]
+            _write(work, sections, shown)
             files = write_manifest(work)
             replaced = replace(work, out)
         except OSError as exc:
@@ -107,9 +125,11 @@ def build_report(out, *, gains: str | None = None, stages=None, progress: bool =
                 raise
             raise filesystem_error(out, exc) from None
     except BaseException:
+        drawer.close()                              # before the folder goes: no worker writes into it after
         shutil.rmtree(work, ignore_errors=True)    # gone already if it was moved into place or kept
         raise
-    return ReportSummary(out, files, tuple(timings), ctx.gains, replaced)
+    drawer.close()
+    return ReportSummary(out, files, tuple(timings), ctx.gains, replaced, wait, figure_workers if drawer.drawn else 0)
 
 
 def _within(exc: OSError, work: Path, out: Path) -> bool:

@@ -25,7 +25,9 @@ __all__ = [
     "time_history_figure",
     "sweep_figure",
     "thesis_figure",
+    "thesis_figure_data",
     "thesis_sweep_figure",
+    "thesis_sweep_data",
     "draw_sweep_figures",
     "ABOVE_IDEAL_POINTS",
     "above_ideal_note",
@@ -329,6 +331,8 @@ _FAMILY_LABEL = {"bounce": ("bounce", "front and rear"), "pitch": ("pitch", "fro
 def thesis_figure(number: str, path, *, frequencies=None, phases_deg=None, loop=None):
     """Draw the frequency-response figure ``number`` ('3.3' ... '4.12') of a linear vehicle 1-4.
 
+    The responses are computed by :func:`thesis_figure_data`, drawn by :func:`frequency_response_figure`.
+
     The loop of the vehicle is built with :mod:`modelgen.thesis.vehicles` unless
     ``loop`` (a :class:`~modelgen.linear.system.LinearSystem`) is given, e.g. a
     vehicle with actuator dynamics for Figures 5.2-5.9. Time-history and
@@ -340,6 +344,16 @@ def thesis_figure(number: str, path, *, frequencies=None, phases_deg=None, loop=
     ParameterError
         For a number the thesis does not list, or a figure that is not a
         frequency response (the message says which function draws it).
+    """
+    return frequency_response_figure(path=path, **thesis_figure_data(number, frequencies=frequencies,
+                                                                     phases_deg=phases_deg, loop=loop))
+
+
+def thesis_figure_data(number: str, *, frequencies=None, phases_deg=None, loop=None) -> dict:
+    """The responses and labels of frequency-response figure ``number``: the keywords of
+    :func:`frequency_response_figure` but ``path`` (so that the figure can be drawn elsewhere, in a worker).
+
+    The arguments and errors are those of :func:`thesis_figure`.
     """
     key = str(number).strip()
     if key not in THESIS_FIGURES:
@@ -362,9 +376,8 @@ def thesis_figure(number: str, path, *, frequencies=None, phases_deg=None, loop=
         act = f", {order} order actuator " + (f"τ_h = {value:g} s" if order == "first" else f"ω_n = {value:g} Hz")
     title = f"Figure {key}: {motion} response, varying phase between {wheels} tyres (vehicle {spec['vehicle']}{act})"
     lagging = "rear" if family != "roll" else "right"
-    return frequency_response_figure(res.frequencies, dict(zip(res.labels, res.magnitude)), path, title=title,
-                                     ylabel=f"|H'| {motion} per road height ({res.unit})",
-                                     legend_title=f"{lagging} tyres lag")
+    return {"frequencies": res.frequencies, "curves": dict(zip(res.labels, res.magnitude)), "title": title,
+            "ylabel": f"|H'| {motion} per road height ({res.unit})", "legend_title": f"{lagging} tyres lag"}
 
 
 def thesis_sweep_figure(number: str, path, result=None, **sweep_options):
@@ -384,6 +397,14 @@ def thesis_sweep_figure(number: str, path, result=None, **sweep_options):
     ParameterError
         For another figure number, or a result of the other sweep.
     """
+    return sweep_figure(path=path, **thesis_sweep_data(number, result, **sweep_options))
+
+
+def thesis_sweep_data(number: str, result=None, **sweep_options) -> dict:
+    """The curves and labels of sweep figure ``number``: the keywords of :func:`sweep_figure` but ``path``.
+
+    The arguments and errors are those of :func:`thesis_sweep_figure`.
+    """
     key = str(number).strip()
     if key not in sweeps.SWEEP_FIGURES:
         raise ParameterError(f"figure {number!r} is not a sweep figure: sweep figures are "
@@ -399,9 +420,9 @@ def thesis_sweep_figure(number: str, path, result=None, **sweep_options):
              f"vs {order} order actuator {'time constant' if kind == 'tau' else 'natural frequency'}, "
              f"vehicle 4 on the slanted bump")
     series = {q if q != "total" else "J1+J2+J3+J4": result.percent[q] for q in quantities}
-    return sweep_figure(result.values, series, path, xlabel=sweeps.SWEEPS[kind]["label"],
-                        ylabel="% of the ideal actuator's improvement", title=title, logx=True,
-                        note=above_ideal_note(series))
+    return {"x": result.values, "series": series, "xlabel": sweeps.SWEEPS[kind]["label"],
+            "ylabel": "% of the ideal actuator's improvement", "title": title, "logx": True,
+            "note": above_ideal_note(series)}
 
 
 #: A curve counts as above the ideal actuator's improvement beyond this many points (the total reaches

@@ -27,6 +27,7 @@ from ..thesis.transcription.printed import printed_decimals
 from ..thesis.vehicles import ALL_VEHICLES, SEMIACTIVE_DT, vehicle
 from . import figures
 from .design_section import stage_design
+from .drawing import Drawer
 from . import findings as fd
 from .open_questions import questions_section
 from .page import SectionBuilder
@@ -60,12 +61,18 @@ __all__ = [
 
 
 class Context:
-    """What the stages share: the figures' folder, the parameters, the gain source (chosen by the gains stage)."""
+    """What the stages share: the figures' folder, the parameters, the gain source (chosen by the gains stage),
+    and the :class:`~modelgen.report.drawing.Drawer` that draws the figures (at once unless one is given)."""
 
-    def __init__(self, figures_dir: Path, gains: str | None):
+    def __init__(self, figures_dir: Path, gains: str | None, drawer: Drawer | None = None):
         self.figures_dir = Path(figures_dir)
         self.params = APPENDIX_A.defaults()
         self.gains = gains
+        self.drawer = Drawer(0) if drawer is None else drawer
+
+    def draw(self, kind: str, number: str, **data) -> Path:
+        """Draw (or have drawn) thesis figure ``number`` of ``kind`` (see :func:`figures.draw`); returns its path."""
+        return self.drawer.draw(kind, self.figure_path(number), **data)
 
     def figure_path(self, number: str) -> Path:
         """The PNG of thesis figure ``number`` ('3.3' -> fig_3_3.png)."""
@@ -186,13 +193,12 @@ def stage_roads(ctx):
         case = road_case(kind)
         t = np.arange(-0.05, min(case.t_end, 1.0), 0.001)     # from before t = 0: the step at 0 is seen
         h = case.road.heights(t)
-        path = figures.time_history_figure(t, {f"tyre {w}": h[i] for i, w in enumerate(("lf", "lr", "rf", "rr"))},
-                                           ctx.figure_path(number),
-                                           title=f"Figure {number}: {kind} road under the four tyres (identified"
-                                                 + ("; left and right coincide)" if kind == "step" else
-                                                    f"; the right side meets it {FITTED['bump']['lr_delay']:g} s after "
-                                                    "the left)"),
-                                           ylabel="road height (m)")
+        path = ctx.draw("time_history", number, t=t,
+                        series={f"tyre {w}": h[i] for i, w in enumerate(("lf", "lr", "rf", "rr"))},
+                        title=f"Figure {number}: {kind} road under the four tyres (identified"
+                              + ("; left and right coincide)" if kind == "step" else
+                                 f"; the right side meets it {FITTED['bump']['lr_delay']:g} s after the left)"),
+                        ylabel="road height (m)")
         doc.figure(path, f"Figure {number}: the {kind} road profile identified from vehicle 1")
     return [doc.done()]
 
@@ -321,7 +327,7 @@ def stage_frequency(ctx):
         if spec["kind"] != "frequency_response" or "actuator" in spec:
             continue
         loop = vehicle(spec["vehicle"], ctx.gains, ctx.params).loop(outputs=FREQUENCY_OUTPUTS)   # the tables' gains
-        path = figures.thesis_figure(number, ctx.figure_path(number), loop=loop)
+        path = ctx.draw("frequency_response", number, **figures.thesis_figure_data(number, loop=loop))
         doc.figure(path, f"Figure {number}: {spec['family']} frequency response of vehicle {spec['vehicle']}")
     return [doc.done()]
 
@@ -343,9 +349,8 @@ def stage_time(ctx):
             res = study.simulate_vehicle(n, spec["road"], ctx.gains, ctx.params)
             t = res.t if t is None else t          # vehicles may record at different steps
             series[f"vehicle {n} ({VEHICLE_ROWS[n - 1].name})"] = np.interp(t, res.t, res[state])
-        path = figures.time_history_figure(t, series, ctx.figure_path(number),
-                                           title=f"Figure {number}: {spec['motion']} on the {spec['road']}",
-                                           ylabel=ylabel)
+        path = ctx.draw("time_history", number, t=t, series=series,
+                        title=f"Figure {number}: {spec['motion']} on the {spec['road']}", ylabel=ylabel)
         doc.figure(path, f"Figure {number}: {spec['motion']} response to the {spec['road']}, vehicles "
                          + ", ".join(map(str, spec["vehicles"])))
     return [doc.done()]
@@ -372,13 +377,14 @@ def stage_actuators(ctx):
                                          gains=ctx.gains)
     drawn = []
     for number in sorted(sweeps.FREQUENCY_FIGURES, key=lambda n: float(n.split(".")[1])):
-        path = figures.thesis_figure(number, ctx.figure_path(number), loop=sweeps.figure_loop(number, gains=ctx.gains))
+        path = ctx.draw("frequency_response", number,
+                        **figures.thesis_figure_data(number, loop=sweeps.figure_loop(number, gains=ctx.gains)))
         kind, value = sweeps.FREQUENCY_FIGURES[number]
         what = f"τ_h = {value:g} s" if kind == "tau" else f"ω_n = {value:g} Hz"
         drawn.append((path, f"Figure {number}: bounce frequency response of vehicle 4 with actuators, {what}"))
     for number in sorted(sweeps.SWEEP_FIGURES, key=lambda n: float(n.split(".")[1])):
         kind = sweeps.SWEEP_FIGURES[number][0]
-        path = figures.thesis_sweep_figure(number, ctx.figure_path(number), results[kind])
+        path = ctx.draw("sweep", number, **figures.thesis_sweep_data(number, results[kind]))
         what = "the roll, pitch and bounce peaks" if sweeps.SWEEP_FIGURES[number][1] == sweeps.PEAK_QUANTITIES \
             else "the cost integrals"
         drawn.append((path, f"Figure {number}: % of the ideal improvement in {what} against the actuator "
