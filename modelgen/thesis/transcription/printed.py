@@ -29,6 +29,14 @@ def _literals() -> dict:
             found = node.value
     if not isinstance(found, ast.Dict):
         raise RuntimeError("modelgen/thesis/transcription/tables.py: no TABLES dict literal to read")
+    lines = source.encode("utf-8").splitlines(keepends=True)   # ast's offsets count UTF-8 bytes
+
+    def segment(node):
+        # ast.get_source_segment, without splitting the whole source again for each of the entries
+        if node.end_lineno != node.lineno:
+            return ast.get_source_segment(source, node)
+        return lines[node.lineno - 1][node.col_offset:node.end_col_offset].decode("utf-8")
+
     out = {}
     for table_key, table in zip(found.keys, found.values):
         for kind_key, kind in zip(table.keys, table.values):
@@ -39,7 +47,7 @@ def _literals() -> dict:
                 if not (isinstance(row, ast.Call) and getattr(row.func, "id", None) == "_row"):
                     raise RuntimeError(f"TABLES[{ast.literal_eval(table_key)!r}][{kind_name!r}]: a row is not _row(...)")
                 for quantity, arg in zip(tables.QUANTITIES, row.args):
-                    text = ast.get_source_segment(source, arg)
+                    text = segment(arg)
                     out[(ast.literal_eval(table_key), kind_name, ast.literal_eval(vehicle_key), quantity)] = text
     return out
 
