@@ -167,6 +167,16 @@ _NAMES = ("A_tilde", "B1_tilde", "B2_tilde", "D", "C")
 _SYMBOLS = {name: CATALOGUE.symbol(name) for name in CATALOGUE}
 
 
+_PARSED: dict = {}    # cell text -> expression: 656 cells, 84 different texts (most are 0)
+
+
+def _cell(text: str) -> sp.Expr:
+    """The expression of one cell, parsed once per text (sympy expressions are immutable)."""
+    if text not in _PARSED:
+        _PARSED[text] = sp.sympify(text, locals=_SYMBOLS)
+    return _PARSED[text]
+
+
 def _block(text: str, ncols: int) -> list[list[sp.Expr]]:
     """Rows of ``e | e | ...`` (sympy syntax, catalogue symbols) as lists of expressions."""
     rows = []
@@ -174,7 +184,7 @@ def _block(text: str, ncols: int) -> list[list[sp.Expr]]:
         cells = [cell.strip() for cell in line.split("|")]
         if len(cells) != ncols:
             raise ValueError(f"expected {ncols} cells, got {len(cells)} in {line!r}")
-        rows.append([sp.sympify(cell, locals=_SYMBOLS) for cell in cells])
+        rows.append([_cell(cell) for cell in cells])
     return rows
 
 
