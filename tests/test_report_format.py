@@ -115,7 +115,7 @@ def test_titles_keep_numbers_with_their_words():
 def _captured(monkeypatch):
     figs = []
 
-    def keep(fig, path, plt, rect=None):
+    def keep(fig, path, plt, rect=None, **layout):
         figs.append(fig)
         return path
     monkeypatch.setattr(figures, "_save", keep)

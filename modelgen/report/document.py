@@ -19,9 +19,9 @@ from pathlib import Path
 from ..errors import ParameterError
 from ..thesis.vehicles import check_gain_source
 from .folder import MARKER, check_output_folder, filesystem_error, replace, write_manifest
-from .drawing import FIGURE_WORKERS, Drawer
+from .workers import WORKERS, Workers
 from .page import Section, render_page
-from .sections import STAGES, Context
+from .sections import APART, STAGES, Context
 
 __all__ = ["Section", "build_report", "ReportSummary", "STAGES", "MARKER"]
 
@@ -32,10 +32,12 @@ class ReportSummary:
 
     ``replaced`` is the number of files of the previous report at ``folder``
     that were checked against its manifest and replaced (0 for an empty
-    folder), None if ``folder`` did not exist. The figures are drawn in
-    worker processes while the stages compute: a stage's time is its
-    computing, ``figures_wait`` the seconds waited after the last stage for
-    the figures still being drawn.
+    folder), None if ``folder`` did not exist. The figures are drawn and
+    the stages of :data:`~modelgen.report.sections.APART` run in
+    ``workers`` worker processes beside the other stages: ``stages`` holds
+    each stage's own time (its computing, not the drawing of its figures),
+    ``figures_wait`` the seconds waited after the last stage for what the
+    workers had still to do, ``seconds`` the whole run's.
     """
 
     folder: Path
@@ -44,7 +46,8 @@ class ReportSummary:
     gains: str | None
     replaced: int | None
     figures_wait: float = 0.0
-    figure_workers: int = 0
+    workers: int = 0
+    seconds: float = 0.0
 
     @property
     def index(self) -> Path:
@@ -61,19 +64,20 @@ class ReportSummary:
         return {"index": str(self.index), "markdown": str(self.markdown), "folder": str(self.folder),
                 "manifest": str(self.folder / MARKER), "gains": self.gains,
                 "stages": [{"name": n, "seconds": s} for n, s in self.stages],
-                "figures": {"workers": self.figure_workers, "wait_seconds": self.figures_wait},
-                "seconds": sum(s for _, s in self.stages) + self.figures_wait,
+                "workers": {"processes": self.workers, "wait_seconds": self.figures_wait},
+                "seconds": self.seconds,
                 "files": [{"path": p, **e} for p, e in sorted(self.files.items())],
                 "checks": {"out_was": "absent" if self.replaced is None else "empty" if not self.replaced
                            else "a report", "previous_files_verified": self.replaced or 0}}
 
 
 def build_report(out, *, gains: str | None = None, stages=None, progress: bool = True,
-                 figure_workers: int = FIGURE_WORKERS) -> ReportSummary:
+                 workers: int = WORKERS) -> ReportSummary:
     """Run the whole study and write the report into ``out``; returns what was written.
 
-    The figures are drawn by ``figure_workers`` worker processes (0: by this
-    process, each when its stage hands it over) while the stages go on.
+    The figures are drawn, and the stages of
+    :data:`~modelgen.report.sections.APART` run, by ``workers`` worker
+    processes (0: by this process, in turn) while the other stages go on.
 
     The report is built in a temporary folder beside ``out`` and moved into
     place only when every stage has succeeded, so a failed or interrupted run
@@ -98,26 +102,36 @@ def build_report(out, *, gains: str | None = None, stages=None, progress: bool =
         work.chmod(0o755)  # mkdtemp makes it private; a report is for reading
     except OSError as exc:
         raise ParameterError(f"--out {out}: cannot create a folder in {out.parent}: {exc.strerror or exc}") from None
-    drawer = Drawer(figure_workers)
+    began = time.perf_counter()
+    pool = Workers(workers)
     try:
-        ctx = Context(work / "figures", gains, drawer)
+        ctx = Context(work / "figures", gains, pool)
         sections, timings = [], []
         try:
             ctx.figures_dir.mkdir()
+            pool.start()                 # before any stage starts a thread: the workers are forked
             bar = _progress(stages, progress)
+            done = []
             for name, func in bar:
                 if hasattr(bar, "set_description"):
                     bar.set_description(name)
+                if func in APART and pool.workers:
+                    done.append((name, pool.stage(func, ctx), True))
+                    continue
                 start = time.perf_counter()
-                sections += func(ctx)
-                timings.append((name, time.perf_counter() - start))
-            wait = drawer.finish()
-            shown = timings
-            if drawer.drawn:
-                shown = timings + [(f"figures: the wait after the last stage ({drawer.drawn} drawn by "
-                                    + (f"{figure_workers} worker processes beside the stages)" if figure_workers
-                                       else "the stages)"), wait)]
-            _write(work, sections, shown)
+                result = func(ctx)
+                done.append((name, (result, time.perf_counter() - start), False))
+            wait = pool.finish()
+            shown = []
+            for name, result, apart in done:
+                result, seconds = result.result() if apart else result
+                sections += result
+                timings.append((name, seconds))
+                shown.append((f"{name} (in a worker process)" if apart else name, seconds))
+            if pool.workers and (pool.drawn or any(apart for *_, apart in done)):
+                shown.append((f"the wait after the last stage for the {workers} worker processes "
+                              f"({pool.drawn} figures drawn there)", wait))
+            _write(work, sections, shown, time.perf_counter() - began)
             files = write_manifest(work)
             replaced = replace(work, out)
         except OSError as exc:
@@ -125,11 +139,12 @@ def build_report(out, *, gains: str | None = None, stages=None, progress: bool =
                 raise
             raise filesystem_error(out, exc) from None
     except BaseException:
-        drawer.close()                              # before the folder goes: no worker writes into it after
+        pool.close()                                # before the folder goes: no worker writes into it after
         shutil.rmtree(work, ignore_errors=True)    # gone already if it was moved into place or kept
         raise
-    drawer.close()
-    return ReportSummary(out, files, tuple(timings), ctx.gains, replaced, wait, figure_workers if drawer.drawn else 0)
+    pool.close()
+    return ReportSummary(out, files, tuple(timings), ctx.gains, replaced, wait, pool.workers,
+                         time.perf_counter() - began)
 
 
 def _within(exc: OSError, work: Path, out: Path) -> bool:
@@ -154,8 +169,9 @@ def _progress(stages, enabled):
     return tqdm(stages, unit="stage", file=stream, leave=True)
 
 
-def _write(folder: Path, sections, timings):
-    """Write ``index.html`` and ``report.md`` of ``sections`` with the time of each stage."""
+def _write(folder: Path, sections, timings, elapsed: float):
+    """Write ``index.html`` and ``report.md`` of ``sections`` with the time of each stage and of the whole run."""
     for template, name in (("report.html.j2", "index.html"), ("report.md.j2", "report.md")):
-        page = render_page(template, sections=sections, timings=timings, version=version("modelgen"))
+        page = render_page(template, sections=sections, timings=timings, version=version("modelgen"),
+                           elapsed=elapsed)
         (folder / name).write_text(page, encoding="utf-8")

@@ -97,9 +97,31 @@ def _axis(name, x):
     return arr
 
 
-def _save(fig, path, plt, rect=None):
-    """Lay out (leaving ``rect``'s margins free, for a note under the axes), write and close the figure."""
-    fig.tight_layout(rect=rect)
+#: Margins of every figure, inches: the padding tight_layout leaves (1.08 font sizes), the height of the
+#: x axis's tick labels and label, and that of a title line.
+_PAD_IN, _XAXIS_IN, _TITLE_LINE_IN = 0.15, 0.47, 0.185
+
+
+def _save(fig, path, plt, rect=None, right_in=_PAD_IN):
+    """Lay out (leaving ``rect``'s margins free, for a note under the axes), write and close the figure.
+
+    The margins are those ``tight_layout`` finds for these figures, computed
+    directly: fixed ones for the title's lines, the x axis and the note, and
+    the left one from the extent of the y axis's labels (the one part that
+    depends on the data). The figure is then drawn once, by ``savefig``
+    (``tight_layout`` drew it twice more).
+    """
+    ax = fig.axes[0]
+    width, height = fig.get_size_inches()
+    title = ax.get_title()
+    top = _PAD_IN + (_TITLE_LINE_IN * (title.count("\n") + 1) if title else 0.0)
+    bottom = _PAD_IN + _XAXIS_IN + (rect[1] * height if rect else 0.0)
+    fig.subplots_adjust(left=0.1, right=1 - right_in / width, top=1 - top / height, bottom=bottom / height)
+    renderer = fig.canvas.get_renderer()
+    box = ax.yaxis.get_tightbbox(renderer)
+    if box is not None:        # the y axis's labels reach this far left of the axes
+        reach_in = (ax.get_position().x0 * width * fig.dpi - box.x0) / fig.dpi
+        fig.subplots_adjust(left=(reach_in + _PAD_IN) / width)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
@@ -251,7 +273,7 @@ def sweep_figure(x, series, path, *, xlabel="actuator time constant τ_h (s)",
         text = _wrap(note, 120)
         fig.text(0.01, 0.01, text, fontsize=7, color="0.3", va="bottom", ha="left")
         rect = (0, 0.04 + 0.025 * text.count("\n"), 1, 1)
-    return _save(fig, path, plt, rect)
+    return _save(fig, path, plt, rect, right_in=0.7)    # the "ideal actuator" label right of the axes
 
 
 #: Figure kinds by name, for :func:`draw`.

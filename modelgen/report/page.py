@@ -184,8 +184,12 @@ def environment() -> jinja2.Environment:
     return env
 
 
-def render_page(template: str, *, sections, timings, version: str) -> str:
-    """Render ``template`` ("report.html.j2" or "report.md.j2") for the sections and the stage times ``(name, s)``."""
+def render_page(template: str, *, sections, timings, version: str, elapsed: float | None = None) -> str:
+    """Render ``template`` ("report.html.j2" or "report.md.j2") for the sections and the stage times ``(name, s)``.
+
+    ``elapsed`` is the whole run's time (s), when stages ran beside each other; the sum of ``timings`` otherwise.
+    """
     timings = list(timings)
+    total = sum(t for _, t in timings) if elapsed is None else float(elapsed)
     return environment().get_template(template).render(
-        sections=list(sections), timings=timings, total=sum(t for _, t in timings), version=version)
+        sections=list(sections), timings=timings, total=total, version=version, beside=elapsed is not None)

@@ -27,7 +27,7 @@ from ..thesis.transcription.printed import printed_decimals
 from ..thesis.vehicles import ALL_VEHICLES, SEMIACTIVE_DT, vehicle
 from . import figures
 from .design_section import stage_design
-from .drawing import Drawer
+from .workers import Workers
 from . import findings as fd
 from .open_questions import questions_section
 from .page import SectionBuilder
@@ -37,6 +37,7 @@ from .vehicles_table import VEHICLE_ROWS, stage_vehicles, table_caption
 __all__ = [
     "Context",
     "STAGES",
+    "APART",
     "stage_build",
     "stage_crosscheck",
     "stage_gains",
@@ -62,17 +63,17 @@ __all__ = [
 
 class Context:
     """What the stages share: the figures' folder, the parameters, the gain source (chosen by the gains stage),
-    and the :class:`~modelgen.report.drawing.Drawer` that draws the figures (at once unless one is given)."""
+    and the :class:`~modelgen.report.workers.Workers` that draw the figures (at once unless given)."""
 
-    def __init__(self, figures_dir: Path, gains: str | None, drawer: Drawer | None = None):
+    def __init__(self, figures_dir: Path, gains: str | None, workers: Workers | None = None):
         self.figures_dir = Path(figures_dir)
         self.params = APPENDIX_A.defaults()
         self.gains = gains
-        self.drawer = Drawer(0) if drawer is None else drawer
+        self.workers = Workers(0) if workers is None else workers
 
     def draw(self, kind: str, number: str, **data) -> Path:
         """Draw (or have drawn) thesis figure ``number`` of ``kind`` (see :func:`figures.draw`); returns its path."""
-        return self.drawer.draw(kind, self.figure_path(number), **data)
+        return self.workers.draw(kind, self.figure_path(number), **data)
 
     def figure_path(self, number: str) -> Path:
         """The PNG of thesis figure ``number`` ('3.3' -> fig_3_3.png)."""
@@ -535,3 +536,7 @@ STAGES = [
     ("random roads", stage_random),
     ("passive design", stage_design),
 ]
+
+#: The stages that read only the context's folder, parameters and gains and draw no figure: the report
+#: runs them in a worker process beside the others.
+APART = (stage_hydraulics, stage_design)

@@ -1,0 +1,121 @@
+"""The report's worker processes: they draw the figures and run the self-contained stages while the others compute."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import time
+from concurrent.futures import Future, ProcessPoolExecutor
+
+from ..errors import ParameterError
+from . import figures
+
+__all__ = ["WORKERS", "Workers"]
+
+#: Worker processes beside the main one (the machine the report is built on has two cores: the stages
+#: compute in the main process meanwhile, so drawing, the stages apart and the others overlap).
+WORKERS = 2
+
+
+def _start_worker():
+    """Load matplotlib (headless) once in each worker, before its first task."""
+    figures._pyplot()
+
+
+def _run_stage(func, context_type, figures_dir: str, gains):
+    """``func`` of a fresh context in a worker: its sections and its own seconds (its figures drawn there)."""
+    start = time.perf_counter()
+    sections = func(context_type(figures_dir, gains))
+    return sections, time.perf_counter() - start
+
+
+def _context():
+    """fork where the platform has it (the workers start with the package loaded), else spawn."""
+    methods = multiprocessing.get_all_start_methods()
+    return multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+
+
+class Workers:
+    """Draws figures with :func:`modelgen.report.figures.draw` and runs stages, at once or in worker processes.
+
+    :meth:`draw` returns the figure's path at once and :meth:`stage` a
+    future of a stage's ``(sections, seconds)``; :meth:`finish` waits for
+    every figure handed over and raises the first error a worker met (bad
+    figure data is refused there with the message of
+    :func:`~modelgen.report.figures.draw`). :meth:`close` stops the workers,
+    dropping what is not done yet (after a failed stage).
+
+    Parameters
+    ----------
+    workers : int
+        Worker processes; 0 draws each figure and runs each stage in the calling process when handed over.
+
+    Notes
+    -----
+    The workers are started by :meth:`start` (the first task starts them
+    otherwise) by ``fork`` where the platform has it, so that they begin
+    with every module of the package loaded: call it before any thread is
+    started (before the first stage).
+    """
+
+    def __init__(self, workers: int = WORKERS):
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
+            raise ParameterError(f"`workers` must be a whole number >= 0 (got {workers!r})")
+        self.workers = workers
+        self.drawn = 0
+        self._pool = None
+        self._pending = []
+
+    def start(self):
+        """Start the worker processes now (all of them: the pool forks them on its first task)."""
+        if self.workers and self._pool is None:
+            self._pool = ProcessPoolExecutor(self.workers, mp_context=_context(), initializer=_start_worker)
+            self._pool.submit(int).result()
+        return self
+
+    def draw(self, kind: str, path, **data):
+        """Draw (or hand over to a worker) the figure ``kind`` of ``data`` to ``path``; returns ``path``."""
+        if kind not in figures.FIGURE_KINDS:
+            raise ParameterError(f"unknown figure kind {kind!r}: kinds are {', '.join(figures.FIGURE_KINDS)}")
+        self.drawn += 1
+        if not self.workers:
+            return figures.draw(kind, path, **data)
+        self.start()
+        self._pending.append(self._pool.submit(figures.draw, kind, os.fspath(path), **data))
+        return path
+
+    def stage(self, func, ctx) -> Future:
+        """A future of ``(func(context), seconds)``, ``context`` a fresh one of ``ctx``'s folder and gains.
+
+        ``func`` must be a module-level function that reads only the
+        context's folder, parameters and gains and changes none of it.
+        """
+        if not self.workers:
+            future = Future()
+            start = time.perf_counter()
+            future.set_result((func(ctx), time.perf_counter() - start))
+            return future
+        self.start()
+        future = self._pool.submit(_run_stage, func, type(ctx), os.fspath(ctx.figures_dir), ctx.gains)
+        self._pending.append(future)
+        return future
+
+    def finish(self) -> float:
+        """Wait for every task handed over; returns the seconds waited. Raises a worker's first error."""
+        start = time.perf_counter()
+        pending, self._pending = self._pending, []
+        try:
+            for future in pending:
+                future.result()
+        except BaseException:
+            for future in pending:
+                future.cancel()
+            raise
+        return time.perf_counter() - start
+
+    def close(self):
+        """Stop the workers (what is not done yet is dropped)."""
+        pool, self._pool = self._pool, None
+        self._pending = []
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
