@@ -169,14 +169,19 @@ def print_interval_scan(gains: str = "thesis", params=None, longest: float = 0.0
     check_gain_source(gains)
     params = params or APPENDIX_A.defaults()
     signals = _peak_signals(gains, params)
+    grids, grid_of = {}, {}     # the signals' time grids, each once: most vehicles share a road's grid
+    for key, (t, _, _) in signals.items():
+        grid_of[key] = t.tobytes()
+        grids.setdefault(grid_of[key], t)
     rows = []
     for k in range(1, int(round(longest / DT)) + 1):
         interval = k * DT
         for j in range(k):
             offset = j * DT
+            shown = {g: printed_times(t, interval, offset) for g, t in grids.items()}
             rel, miss = [], {"bump": 0, "step": 0}
-            for (road, _), (t, f, printed) in signals.items():
-                peak = float(np.max(f[printed_times(t, interval, offset)]))
+            for (road, v), (t, f, printed) in signals.items():
+                peak = float(np.max(f[shown[grid_of[(road, v)]]]))
                 rel.append(peak / printed - 1)
                 miss[road] += abs(peak - printed) > _peak_tolerance(road, printed)
             rel = np.array(rel)
