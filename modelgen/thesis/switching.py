@@ -55,6 +55,20 @@ def _held_backend():
     return NumpyModel(model), sp.lambdify([list(model.states), list(model.parameters)], power, modules="numpy")
 
 
+def _recorded_outputs(be: NumpyModel, t, x, switched, on, p, road_inputs) -> dict:
+    """The outputs at every recorded step, in one evaluation of the lambdified outputs over the whole record.
+
+    ``x`` holds a state a row, ``switched`` the dampers' ``on`` parameters (at ``on`` in ``p``) of each
+    row's decision, ``road_inputs`` a column a row; the inputs are zero. Each output is the elementwise
+    numpy expression :meth:`NumpyModel.outputs` evaluates a point at a time, here on arrays.
+    """
+    n = t.size
+    params = np.repeat(p[:, None], n, axis=1)
+    params[on] = switched.T
+    values = be._functions[2](t, x.T, np.zeros((be.n_u, n)), road_inputs, params)
+    return {name: np.broadcast_to(np.asarray(v, dtype=float), (n,)).copy() for name, v in zip(be.output_names, values)}
+
+
 def onoff_simulation(number: int, road: str, *, decide: str = "step", dt: float = DT, t_end: float | None = None,
                      gains: str = "thesis", params=None) -> SimulationResult:
     """Vehicle 5 or 7 on the study's ``road`` by classical RK4 in numpy, the on/off law decided per ``decide``.
@@ -122,8 +136,7 @@ def onoff_simulation(number: int, road: str, *, decide: str = "step", dt: float 
     x = np.zeros(be.n_x)
     x[roads] = case.road.heights(0.0)[:len(roads)]
     switch(x)
-    t_rec, x_rec = [0.0], [x.copy()]
-    out_rec = [np.fromiter(be.outputs(0.0, x, u, case.road.inputs(0.0)[:len(roads)], p).values(), float)]
+    t_rec, x_rec, on_rec = [0.0], [x.copy()], [p[on].copy()]
     for k in range(n):
         t0, h = starts[k], ends[k] - starts[k]
         k1 = g(t0, x, 0, k)
@@ -135,9 +148,10 @@ def onoff_simulation(number: int, road: str, *, decide: str = "step", dt: float 
         switch(x)
         t_rec.append(ends[k])
         x_rec.append(x.copy())
-        out_rec.append(np.fromiter(be.outputs(ends[k], x, u, inputs[:, 2, k], p).values(), float))
-    t_rec, x_rec, out_rec = np.array(t_rec), np.array(x_rec), np.array(out_rec)
-    outs = {name: out_rec[:, i] for i, name in enumerate(be.output_names)}
+        on_rec.append(p[on].copy())
+    t_rec, x_rec = np.array(t_rec), np.array(x_rec)
+    outs = _recorded_outputs(be, t_rec, x_rec, np.array(on_rec), on, p,
+                             np.column_stack([case.road.inputs(0.0)[:len(roads)], inputs[:, 2, :]]))
     for name in be.input_names:
         outs[name] = np.zeros_like(t_rec)
     return SimulationResult(t=t_rec, states={name: x_rec[:, i] for i, name in enumerate(be.state_names)},
