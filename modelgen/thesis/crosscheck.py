@@ -174,8 +174,9 @@ def _evaluate(matrix, params):
     return np.array(f(params.vector(APPENDIX_A.symbols)), dtype=float)
 
 
-def _num(expr, params):
-    return float(sp.sympify(expr).xreplace(params.symbol_values()))
+def _num(expr, symbol_values: dict):
+    """``expr`` at the parameter values ``{symbol: value}``."""
+    return float(sp.sympify(expr).xreplace(symbol_values))
 
 
 def _compare(name, derived, printed, samples, ctx):
@@ -195,6 +196,7 @@ def _compare(name, derived, printed, samples, ctx):
              + _ambiguous_rows(P, extra))))
     elif P.rows != sub.rows:
         raise ValueError(f"printed {name} has {P.rows} rows; derived has {sub.rows}")
+    at = [s.symbol_values() for s in samples]      # once, not for each of the entries
     n = 0
     for pi, di in enumerate(row_map):
         if di is None:
@@ -203,7 +205,7 @@ def _compare(name, derived, printed, samples, ctx):
             n += 1
             d_expr, p_expr = sub[di, pj], P[pi, pj]
             equal = sp.simplify(d_expr - p_expr) == 0
-            values = [(_num(d_expr, s), _num(p_expr, s)) for s in samples]
+            values = [(_num(d_expr, v), _num(p_expr, v)) for v in at]
             num_equal = [np.isclose(a, b, rtol=1e-12, atol=1e-15) for a, b in values]
             if equal:
                 if not all(num_equal):
