@@ -8,7 +8,6 @@ from math import factorial
 
 import numpy as np
 import scipy.linalg as sla
-import scipy.signal as sig
 
 from ..errors import ParameterError
 from ..parameters import SPEED
@@ -143,7 +142,9 @@ def pade_delay(tau: float, order: int = DEFAULT_PADE_ORDER):
     ck = c * tau_r ** np.arange(N + 1)
     den = ck[::-1]                                  # highest power first
     num = (ck * (-1.0) ** np.arange(N + 1))[::-1]
-    A, B, C, D = sig.tf2ss(num, den)
+    from scipy.signal import tf2ss     # here: importing scipy.signal takes a second and a half
+
+    A, B, C, D = tf2ss(num, den)
     # Balanced realisation (square-root method): for an all-pass system both Gramians
     # become the identity, which keeps high orders well conditioned.
     Wc = sla.solve_continuous_lyapunov(A, -B @ B.T)
@@ -500,6 +501,8 @@ def random_road_profile(road_class, length: float, dx: float, coherence: float =
     sd_stat = math.sqrt(qd / (2 * kappa))
     drive = sd_stat * math.sqrt(1 - a * a) * e[1]
     drive[0] = sd_stat * e[1, 0]
-    diff = sig.lfilter([1.0], [1.0, -a], drive)          # d_k = a d_{k-1} + drive_k, exactly
+    from scipy.signal import lfilter   # here: importing scipy.signal takes a second and a half
+
+    diff = lfilter([1.0], [1.0, -a], drive)              # d_k = a d_{k-1} + drive_k, exactly
     heights = np.vstack([mean + diff / 2, mean - diff / 2])
     return start + dx * np.arange(n), heights
