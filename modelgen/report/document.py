@@ -109,7 +109,6 @@ def build_report(out, *, gains: str | None = None, stages=None, progress: bool =
         sections, timings = [], []
         try:
             ctx.figures_dir.mkdir()
-            pool.start()                 # before any stage starts a thread: the workers are forked
             bar = _progress(stages, progress)
             done = []
             for name, func in bar:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import threading
 import time
 from concurrent.futures import Future, ProcessPoolExecutor
 
@@ -30,9 +31,11 @@ def _run_stage(func, context_type, figures_dir: str, gains):
 
 
 def _context():
-    """fork where the platform has it (the workers start with the package loaded), else spawn."""
+    """fork where the platform has it and no other thread runs (the workers start with everything this
+    process has loaded and computed), else spawn."""
     methods = multiprocessing.get_all_start_methods()
-    return multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+    safe = "fork" in methods and threading.active_count() == 1
+    return multiprocessing.get_context("fork" if safe else "spawn")
 
 
 class Workers:
@@ -52,10 +55,11 @@ class Workers:
 
     Notes
     -----
-    The workers are started by :meth:`start` (the first task starts them
-    otherwise) by ``fork`` where the platform has it, so that they begin
-    with every module of the package loaded: call it before any thread is
-    started (before the first stage).
+    The workers are started with the first task (or by :meth:`start`), by
+    ``fork`` where the platform has it and no other thread runs: they begin
+    with what this process has loaded and computed by then (the models'
+    derivations, the designed gains, the simulations the stages memoise), so
+    a stage run apart does not do that again. Otherwise they are spawned.
     """
 
     def __init__(self, workers: int = WORKERS):
