@@ -61,10 +61,10 @@ def inverse_optimality(K, d: Design | None = None) -> dict:
         if name == "actuator":
             continue
         for j, r in enumerate(residuals):
-            g = np.array([float(sp.diff(r, s).subs(subs)) for s in REGULATOR_STATES[:n]])
+            g = np.array([float(sp.diff(r, s).xreplace(subs)) for s in REGULATOR_STATES[:n]])
             pieces.append(np.outer(g, g))
             names.append(f"{name}[{j}]")
-            nominal.append(float(weight.subs(subs)))
+            nominal.append(float(weight.xreplace(subs)))
     iu = np.triu_indices(n)
     sk = np.abs(R @ K).max()
     sq = np.abs(K.T @ R @ K).max()
