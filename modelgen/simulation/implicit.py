@@ -174,12 +174,16 @@ class Implicit(Method):
         n_out = problem.out_index.size
         U = np.empty((t.size, b.n_u))
         out = np.empty((t.size, n_out))
+        # the road along the whole record at once (the same elementwise arithmetic as a point at a time)
+        if road_idx:
+            Y[:, road_idx] = problem.heights(t)[:len(road_idx)].T
+        W = problem.inputs(t).T if problem.road is not None else np.zeros((t.size, b.n_w))
         for k, tk in enumerate(t):
-            x, xc, u = state_at(tk, Y[k])
-            Y[k, :n_x] = x
+            x, xc = Y[k, :n_x], Y[k, n_x:]
+            u = problem.control(x, xc)[0]
             U[k] = u
             if n_out:
-                values = b.outputs(tk, x, u, problem.inputs(tk), problem.p)
+                values = b.outputs(tk, x, u, W[k], problem.p)
                 out[k] = [values[name] for name in problem.out_names]
         return b.result(problem, t, Y, U, out, steps=steps, nfev=nfev["g"], njev=njev, seconds=seconds,
                         nlu=nlu, jacobian_rhs_evals=nfev["jac_rhs"], segments=len(breaks) - 1)
