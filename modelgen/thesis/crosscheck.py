@@ -204,7 +204,8 @@ def _compare(name, derived, printed, samples, ctx):
         for pj, dj in enumerate(cols):
             n += 1
             d_expr, p_expr = sub[di, pj], P[pi, pj]
-            equal = sp.simplify(d_expr - p_expr) == 0
+            difference = d_expr - p_expr
+            equal = difference == 0 or sp.simplify(difference) == 0     # most entries are equal as written
             values = [(_num(d_expr, v), _num(p_expr, v)) for v in at]
             num_equal = [np.isclose(a, b, rtol=1e-12, atol=1e-15) for a, b in values]
             if equal:
