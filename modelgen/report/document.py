@@ -21,7 +21,7 @@ from ..thesis.vehicles import check_gain_source
 from .folder import MARKER, check_output_folder, filesystem_error, replace, write_manifest
 from .workers import WORKERS, Workers
 from .page import Section, render_page
-from .sections import APART, STAGES, Context
+from .sections import APART, GAIN_SOURCE_STAGE, STAGES, Context
 
 __all__ = ["Section", "build_report", "ReportSummary", "STAGES", "MARKER"]
 
@@ -77,7 +77,10 @@ def build_report(out, *, gains: str | None = None, stages=None, progress: bool =
 
     The figures are drawn, and the stages of
     :data:`~modelgen.report.sections.APART` run, by ``workers`` worker
-    processes (0: by this process, in turn) while the other stages go on.
+    processes (0: by this process, in turn) while the other stages go on;
+    those stages are handed over as soon as the gain source is chosen, so
+    they start before the figures. The sections are in the order of
+    ``stages`` whatever ran where.
 
     The report is built in a temporary folder beside ``out`` and moved into
     place only when every stage has succeeded, so a failed or interrupted run
@@ -110,16 +113,26 @@ def build_report(out, *, gains: str | None = None, stages=None, progress: bool =
         try:
             ctx.figures_dir.mkdir()
             bar = _progress(stages, progress)
-            done = []
-            for name, func in bar:
+            done, handed = [], {}
+
+            def hand_over(first):
+                # the stages of APART from ``first`` on, to the workers: they read only the gain source
+                for k, (_, f) in enumerate(stages[first:], first):
+                    if f in APART and k not in handed:
+                        handed[k] = pool.stage(f, ctx)
+
+            for index, (name, func) in enumerate(bar):
                 if hasattr(bar, "set_description"):
                     bar.set_description(name)
-                if func in APART and pool.workers:
-                    done.append((name, pool.stage(func, ctx), True))
+                if pool.workers and func in APART:
+                    hand_over(index)
+                    done.append((name, handed[index], True))
                     continue
                 start = time.perf_counter()
                 result = func(ctx)
                 done.append((name, (result, time.perf_counter() - start), False))
+                if pool.workers and func is GAIN_SOURCE_STAGE:
+                    hand_over(index + 1)       # the gain source is known: they start now, ahead of the figures
             wait = pool.finish()
             shown = []
             for name, result, apart in done:

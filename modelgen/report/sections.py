@@ -38,6 +38,7 @@ __all__ = [
     "Context",
     "STAGES",
     "APART",
+    "GAIN_SOURCE_STAGE",
     "stage_build",
     "stage_crosscheck",
     "stage_gains",
@@ -538,5 +539,7 @@ STAGES = [
 ]
 
 #: The stages that read only the context's folder, parameters and gains and draw no figure: the report
-#: runs them in a worker process beside the others.
+#: runs them in a worker process beside the others, handed over once :data:`GAIN_SOURCE_STAGE` has run.
 APART = (stage_hydraulics, stage_design)
+#: The stage that chooses the gain source (``Context.gains``) when none is given.
+GAIN_SOURCE_STAGE = stage_gains
