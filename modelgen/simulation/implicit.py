@@ -174,16 +174,25 @@ class Implicit(Method):
         n_out = problem.out_index.size
         U = np.empty((t.size, b.n_u))
         out = np.empty((t.size, n_out))
-        # the road along the whole record at once (the same elementwise arithmetic as a point at a time)
-        if road_idx:
-            Y[:, road_idx] = problem.heights(t)[:len(road_idx)].T
-        W = problem.inputs(t).T if problem.road is not None else np.zeros((t.size, b.n_w))
+        along = problem.road is not None and problem.road_kind is not None
+        if along:
+            # a road of the built-in kinds along the whole record at once (the same elementwise
+            # arithmetic as a point at a time); any other disturbance is evaluated point by point
+            if road_idx:
+                Y[:, road_idx] = problem.heights(t)[:len(road_idx)].T
+            W = problem.inputs(t).T
         for k, tk in enumerate(t):
-            x, xc = Y[k, :n_x], Y[k, n_x:]
-            u = problem.control(x, xc)[0]
+            if along:
+                x, xc = Y[k, :n_x], Y[k, n_x:]
+                u = problem.control(x, xc)[0]
+                w = W[k]
+            else:
+                x, xc, u = state_at(tk, Y[k])
+                Y[k, :n_x] = x
+                w = problem.inputs(tk)
             U[k] = u
             if n_out:
-                values = b.outputs(tk, x, u, W[k], problem.p)
+                values = b.outputs(tk, x, u, w, problem.p)
                 out[k] = [values[name] for name in problem.out_names]
         return b.result(problem, t, Y, U, out, steps=steps, nfev=nfev["g"], njev=njev, seconds=seconds,
                         nlu=nlu, jacobian_rhs_evals=nfev["jac_rhs"], segments=len(breaks) - 1)
