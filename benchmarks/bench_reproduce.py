@@ -7,9 +7,11 @@ time is measured around the process, the stage times are the report's own
 ``--baseline SRC`` (a source tree of another commit, e.g. extracted with
 ``git archive <commit> | tar -x -C SRC``) that tree's command runs too,
 alternating with this one so that both see the same load on the machine;
-the table then has both columns and their ratio. The machine's load average
-is printed before and after: other processes on a shared machine slow every
-figure, so read the medians and their spread (interquartile range).
+the table then has both columns and their ratio. The CPU time is that of the
+process and its worker processes (user + system). The machine's load average
+is printed before, during and after: other processes on a shared machine slow
+every figure (and take the second core the workers need), so read the
+medians and their spread (interquartile range).
 
 Usage: ``python benchmarks/bench_reproduce.py [--repeats N] [--baseline SRC]``.
 """
@@ -19,6 +21,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import shutil
 import statistics
 import subprocess
@@ -34,10 +37,13 @@ def run_once(source: Path, scratch: Path, k: int) -> dict:
     """One reproduce with ``source`` first on the path: ``{"wall": s, "stages": {name: s}, "seconds": s}``."""
     out = scratch / f"report-{source.name}-{k}"
     env = dict(os.environ, PYTHONPATH=str(source))
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     proc = subprocess.run([sys.executable, "-m", "modelgen", "reproduce", "--out", str(out), "--format", "json",
                            "--no-progress"], capture_output=True, text=True, env=env, cwd=scratch)
     wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)      # the process and the workers it reaped
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     if proc.returncode != 0:
         raise SystemExit(f"reproduce from {source} failed:\n{proc.stderr[-3000:]}")
     data = json.loads(proc.stdout)
@@ -46,7 +52,7 @@ def run_once(source: Path, scratch: Path, k: int) -> dict:
     wait = data.get("workers", {}).get("wait_seconds")
     if wait is not None:
         stages["(wait for the workers)"] = wait
-    return {"wall": wall, "stages": stages}
+    return {"wall": wall, "cpu": cpu, "stages": stages}
 
 
 def quartiles(times):
@@ -92,6 +98,7 @@ def main(argv=None) -> int:
     print(header)
     rows = [(n, {label: [r["stages"].get(n) for r in runs[label]] for label in sources}) for n in names]
     rows.append(("whole run (wall, process)", {label: [r["wall"] for r in runs[label]] for label in sources}))
+    rows.append(("CPU (user+sys, with its workers)", {label: [r["cpu"] for r in runs[label]] for label in sources}))
     for name, per in rows:
         cells, medians = [], []
         for label in sources:
