@@ -178,7 +178,10 @@ def _progress(stages, enabled):
         return stages
     from tqdm import tqdm
 
-    return tqdm(stages, unit="stage", file=stream, leave=True)
+    class _Bar(tqdm):
+        monitor_interval = 0     # no monitor thread: with no other thread the report's workers are forked
+
+    return _Bar(stages, unit="stage", file=stream, leave=True)
 
 
 def _write(folder: Path, sections, timings, elapsed: float):
