@@ -19,8 +19,9 @@ from pathlib import Path
 from ..errors import ParameterError
 from ..thesis.vehicles import check_gain_source
 from .folder import MARKER, check_output_folder, filesystem_error, replace, write_manifest
+from .workers import WORKERS, Workers
 from .page import Section, render_page
-from .sections import STAGES, Context
+from .sections import APART, GAIN_SOURCE_STAGE, STAGES, Context
 
 __all__ = ["Section", "build_report", "ReportSummary", "STAGES", "MARKER"]
 
@@ -31,7 +32,12 @@ class ReportSummary:
 
     ``replaced`` is the number of files of the previous report at ``folder``
     that were checked against its manifest and replaced (0 for an empty
-    folder), None if ``folder`` did not exist.
+    folder), None if ``folder`` did not exist. The figures are drawn and
+    the stages of :data:`~modelgen.report.sections.APART` run in
+    ``workers`` worker processes beside the other stages: ``stages`` holds
+    each stage's own time (its computing, not the drawing of its figures),
+    ``figures_wait`` the seconds waited after the last stage for what the
+    workers had still to do, ``seconds`` the whole run's.
     """
 
     folder: Path
@@ -39,6 +45,9 @@ class ReportSummary:
     stages: tuple
     gains: str | None
     replaced: int | None
+    figures_wait: float = 0.0
+    workers: int = 0
+    seconds: float = 0.0
 
     @property
     def index(self) -> Path:
@@ -55,14 +64,23 @@ class ReportSummary:
         return {"index": str(self.index), "markdown": str(self.markdown), "folder": str(self.folder),
                 "manifest": str(self.folder / MARKER), "gains": self.gains,
                 "stages": [{"name": n, "seconds": s} for n, s in self.stages],
-                "seconds": sum(s for _, s in self.stages),
+                "workers": {"processes": self.workers, "wait_seconds": self.figures_wait},
+                "seconds": self.seconds,
                 "files": [{"path": p, **e} for p, e in sorted(self.files.items())],
                 "checks": {"out_was": "absent" if self.replaced is None else "empty" if not self.replaced
                            else "a report", "previous_files_verified": self.replaced or 0}}
 
 
-def build_report(out, *, gains: str | None = None, stages=None, progress: bool = True) -> ReportSummary:
+def build_report(out, *, gains: str | None = None, stages=None, progress: bool = True,
+                 workers: int = WORKERS) -> ReportSummary:
     """Run the whole study and write the report into ``out``; returns what was written.
+
+    The figures are drawn, and the stages of
+    :data:`~modelgen.report.sections.APART` run, by ``workers`` worker
+    processes (0: by this process, in turn) while the other stages go on;
+    those stages are handed over as soon as the gain source is chosen, so
+    they start before the figures. The sections are in the order of
+    ``stages`` whatever ran where.
 
     The report is built in a temporary folder beside ``out`` and moved into
     place only when every stage has succeeded, so a failed or interrupted run
@@ -87,19 +105,45 @@ def build_report(out, *, gains: str | None = None, stages=None, progress: bool =
         work.chmod(0o755)  # mkdtemp makes it private; a report is for reading
     except OSError as exc:
         raise ParameterError(f"--out {out}: cannot create a folder in {out.parent}: {exc.strerror or exc}") from None
+    began = time.perf_counter()
+    pool = Workers(workers)
     try:
-        ctx = Context(work / "figures", gains)
+        ctx = Context(work / "figures", gains, pool)
         sections, timings = [], []
         try:
             ctx.figures_dir.mkdir()
             bar = _progress(stages, progress)
-            for name, func in bar:
+            done, handed = [], {}
+
+            def hand_over(first):
+                # the stages of APART from ``first`` on, to the workers: they read only the gain source
+                for k, (_, f) in enumerate(stages[first:], first):
+                    if f in APART and k not in handed:
+                        handed[k] = pool.stage(f, ctx)
+
+            for index, (name, func) in enumerate(bar):
                 if hasattr(bar, "set_description"):
                     bar.set_description(name)
+                if pool.workers and func in APART:
+                    hand_over(index)
+                    done.append((name, handed[index], True))
+                    continue
                 start = time.perf_counter()
-                sections += func(ctx)
-                timings.append((name, time.perf_counter() - start))
-            _write(work, sections, timings)
+                result = func(ctx)
+                done.append((name, (result, time.perf_counter() - start), False))
+                if pool.workers and func is GAIN_SOURCE_STAGE:
+                    hand_over(index + 1)       # the gain source is known: they start now, ahead of the figures
+            wait = pool.finish()
+            shown = []
+            for name, result, apart in done:
+                result, seconds = result.result() if apart else result
+                sections += result
+                timings.append((name, seconds))
+                shown.append((f"{name} (in a worker process)" if apart else name, seconds))
+            if pool.workers and (pool.drawn or any(apart for *_, apart in done)):
+                shown.append((f"the wait after the last stage for the {workers} worker processes "
+                              f"({pool.drawn} figures drawn there)", wait))
+            _write(work, sections, shown, time.perf_counter() - began)
             files = write_manifest(work)
             replaced = replace(work, out)
         except OSError as exc:
@@ -107,9 +151,12 @@ def build_report(out, *, gains: str | None = None, stages=None, progress: bool =
                 raise
             raise filesystem_error(out, exc) from None
     except BaseException:
+        pool.close()                                # before the folder goes: no worker writes into it after
         shutil.rmtree(work, ignore_errors=True)    # gone already if it was moved into place or kept
         raise
-    return ReportSummary(out, files, tuple(timings), ctx.gains, replaced)
+    pool.close()
+    return ReportSummary(out, files, tuple(timings), ctx.gains, replaced, wait, pool.workers,
+                         time.perf_counter() - began)
 
 
 def _within(exc: OSError, work: Path, out: Path) -> bool:
@@ -131,11 +178,15 @@ def _progress(stages, enabled):
         return stages
     from tqdm import tqdm
 
-    return tqdm(stages, unit="stage", file=stream, leave=True)
+    class _Bar(tqdm):
+        monitor_interval = 0     # no monitor thread: with no other thread the report's workers are forked
+
+    return _Bar(stages, unit="stage", file=stream, leave=True)
 
 
-def _write(folder: Path, sections, timings):
-    """Write ``index.html`` and ``report.md`` of ``sections`` with the time of each stage."""
+def _write(folder: Path, sections, timings, elapsed: float):
+    """Write ``index.html`` and ``report.md`` of ``sections`` with the time of each stage and of the whole run."""
     for template, name in (("report.html.j2", "index.html"), ("report.md.j2", "report.md")):
-        page = render_page(template, sections=sections, timings=timings, version=version("modelgen"))
+        page = render_page(template, sections=sections, timings=timings, version=version("modelgen"),
+                           elapsed=elapsed)
         (folder / name).write_text(page, encoding="utf-8")

@@ -25,7 +25,9 @@ __all__ = [
     "time_history_figure",
     "sweep_figure",
     "thesis_figure",
+    "thesis_figure_data",
     "thesis_sweep_figure",
+    "thesis_sweep_data",
     "draw_sweep_figures",
     "ABOVE_IDEAL_POINTS",
     "above_ideal_note",
@@ -95,9 +97,31 @@ def _axis(name, x):
     return arr
 
 
-def _save(fig, path, plt, rect=None):
-    """Lay out (leaving ``rect``'s margins free, for a note under the axes), write and close the figure."""
-    fig.tight_layout(rect=rect)
+#: Margins of every figure, inches: the padding tight_layout leaves (1.08 font sizes), the height of the
+#: x axis's tick labels and label, and that of a title line.
+_PAD_IN, _XAXIS_IN, _TITLE_LINE_IN = 0.15, 0.47, 0.185
+
+
+def _save(fig, path, plt, rect=None, right_in=_PAD_IN):
+    """Lay out (leaving ``rect``'s margins free, for a note under the axes), write and close the figure.
+
+    The margins are those ``tight_layout`` finds for these figures, computed
+    directly: fixed ones for the title's lines, the x axis and the note, and
+    the left one from the extent of the y axis's labels (the one part that
+    depends on the data). The figure is then drawn once, by ``savefig``
+    (``tight_layout`` drew it twice more).
+    """
+    ax = fig.axes[0]
+    width, height = fig.get_size_inches()
+    title = ax.get_title()
+    top = _PAD_IN + (_TITLE_LINE_IN * (title.count("\n") + 1) if title else 0.0)
+    bottom = _PAD_IN + _XAXIS_IN + (rect[1] * height if rect else 0.0)
+    fig.subplots_adjust(left=0.1, right=1 - right_in / width, top=1 - top / height, bottom=bottom / height)
+    renderer = fig.canvas.get_renderer()
+    box = ax.yaxis.get_tightbbox(renderer)
+    if box is not None:        # the y axis's labels reach this far left of the axes
+        reach_in = (ax.get_position().x0 * width * fig.dpi - box.x0) / fig.dpi
+        fig.subplots_adjust(left=(reach_in + _PAD_IN) / width)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
@@ -249,7 +273,7 @@ def sweep_figure(x, series, path, *, xlabel="actuator time constant τ_h (s)",
         text = _wrap(note, 120)
         fig.text(0.01, 0.01, text, fontsize=7, color="0.3", va="bottom", ha="left")
         rect = (0, 0.04 + 0.025 * text.count("\n"), 1, 1)
-    return _save(fig, path, plt, rect)
+    return _save(fig, path, plt, rect, right_in=0.7)    # the "ideal actuator" label right of the axes
 
 
 #: Figure kinds by name, for :func:`draw`.
@@ -329,6 +353,8 @@ _FAMILY_LABEL = {"bounce": ("bounce", "front and rear"), "pitch": ("pitch", "fro
 def thesis_figure(number: str, path, *, frequencies=None, phases_deg=None, loop=None):
     """Draw the frequency-response figure ``number`` ('3.3' ... '4.12') of a linear vehicle 1-4.
 
+    The responses are computed by :func:`thesis_figure_data`, drawn by :func:`frequency_response_figure`.
+
     The loop of the vehicle is built with :mod:`modelgen.thesis.vehicles` unless
     ``loop`` (a :class:`~modelgen.linear.system.LinearSystem`) is given, e.g. a
     vehicle with actuator dynamics for Figures 5.2-5.9. Time-history and
@@ -340,6 +366,16 @@ def thesis_figure(number: str, path, *, frequencies=None, phases_deg=None, loop=
     ParameterError
         For a number the thesis does not list, or a figure that is not a
         frequency response (the message says which function draws it).
+    """
+    return frequency_response_figure(path=path, **thesis_figure_data(number, frequencies=frequencies,
+                                                                     phases_deg=phases_deg, loop=loop))
+
+
+def thesis_figure_data(number: str, *, frequencies=None, phases_deg=None, loop=None) -> dict:
+    """The responses and labels of frequency-response figure ``number``: the keywords of
+    :func:`frequency_response_figure` but ``path`` (so that the figure can be drawn elsewhere, in a worker).
+
+    The arguments and errors are those of :func:`thesis_figure`.
     """
     key = str(number).strip()
     if key not in THESIS_FIGURES:
@@ -362,9 +398,8 @@ def thesis_figure(number: str, path, *, frequencies=None, phases_deg=None, loop=
         act = f", {order} order actuator " + (f"τ_h = {value:g} s" if order == "first" else f"ω_n = {value:g} Hz")
     title = f"Figure {key}: {motion} response, varying phase between {wheels} tyres (vehicle {spec['vehicle']}{act})"
     lagging = "rear" if family != "roll" else "right"
-    return frequency_response_figure(res.frequencies, dict(zip(res.labels, res.magnitude)), path, title=title,
-                                     ylabel=f"|H'| {motion} per road height ({res.unit})",
-                                     legend_title=f"{lagging} tyres lag")
+    return {"frequencies": res.frequencies, "curves": dict(zip(res.labels, res.magnitude)), "title": title,
+            "ylabel": f"|H'| {motion} per road height ({res.unit})", "legend_title": f"{lagging} tyres lag"}
 
 
 def thesis_sweep_figure(number: str, path, result=None, **sweep_options):
@@ -384,6 +419,14 @@ def thesis_sweep_figure(number: str, path, result=None, **sweep_options):
     ParameterError
         For another figure number, or a result of the other sweep.
     """
+    return sweep_figure(path=path, **thesis_sweep_data(number, result, **sweep_options))
+
+
+def thesis_sweep_data(number: str, result=None, **sweep_options) -> dict:
+    """The curves and labels of sweep figure ``number``: the keywords of :func:`sweep_figure` but ``path``.
+
+    The arguments and errors are those of :func:`thesis_sweep_figure`.
+    """
     key = str(number).strip()
     if key not in sweeps.SWEEP_FIGURES:
         raise ParameterError(f"figure {number!r} is not a sweep figure: sweep figures are "
@@ -399,9 +442,9 @@ def thesis_sweep_figure(number: str, path, result=None, **sweep_options):
              f"vs {order} order actuator {'time constant' if kind == 'tau' else 'natural frequency'}, "
              f"vehicle 4 on the slanted bump")
     series = {q if q != "total" else "J1+J2+J3+J4": result.percent[q] for q in quantities}
-    return sweep_figure(result.values, series, path, xlabel=sweeps.SWEEPS[kind]["label"],
-                        ylabel="% of the ideal actuator's improvement", title=title, logx=True,
-                        note=above_ideal_note(series))
+    return {"x": result.values, "series": series, "xlabel": sweeps.SWEEPS[kind]["label"],
+            "ylabel": "% of the ideal actuator's improvement", "title": title, "logx": True,
+            "note": above_ideal_note(series)}
 
 
 #: A curve counts as above the ideal actuator's improvement beyond this many points (the total reaches
