@@ -28,7 +28,9 @@ import time
 import numpy as np
 
 import modelgen
-from modelgen.simulation.lanes import ISAS, best_isa, run_lanes
+from concurrent.futures import ThreadPoolExecutor
+
+from modelgen.simulation.lanes import ISAS, _kernel, best_isa, run_lanes
 from modelgen.simulation.roads import SlantedBump
 from modelgen.simulation.simulate import _problem, simulate_batch
 
@@ -97,7 +99,19 @@ def bench(vehicle, runs, rounds):
         "batch scalar 1w": lambda: simulate_batch(m, ROAD, T_END, workers=1, vectorise=False, **kw),
         "batch lanes 1w": lambda: simulate_batch(m, ROAD, T_END, workers=1, **kw),
     }
+    def kernel_calls(workers):        # the C calls alone (checked beforehand), on 1 or 2 threads
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            list(pool.map(lambda g: _kernel(g, None, None), groups))
+
+    def scalar_calls(workers):
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            list(pool.map(lambda q: m.run_loop(q, np.zeros(1, dtype=np.int32)), probs))
+
     walls = {
+        "kernel 1 thread wall": lambda: kernel_calls(1),
+        "kernel 2 threads wall": lambda: kernel_calls(2),
+        "scalar loop 1 thread wall": lambda: scalar_calls(1),
+        "scalar loop 2 threads wall": lambda: scalar_calls(2),
         "batch scalar 1w wall": lambda: simulate_batch(m, ROAD, T_END, workers=1, vectorise=False, **kw),
         "batch scalar 2w wall": lambda: simulate_batch(m, ROAD, T_END, workers=2, vectorise=False, **kw),
         "batch lanes 1w wall": lambda: simulate_batch(m, ROAD, T_END, workers=1, **kw),
@@ -132,8 +146,12 @@ def bench(vehicle, runs, rounds):
         print(f"  lanes C {isa} / lanes C {levels[0]}:        {med[f'lanes C {isa}'][0] / med[best][0]:.2f}")
     print(f"  simulate_batch vectorise False / True:  {med['batch scalar 1w'][0] / med['batch lanes 1w'][0]:.2f}")
     print("ratios (wall clock, 1 worker / 2 workers):")
-    print(f"  scalar: {med['batch scalar 1w wall'][0] / med['batch scalar 2w wall'][0]:.2f}   "
-          f"lanes: {med['batch lanes 1w wall'][0] / med['batch lanes 2w wall'][0]:.2f}")
+    print(f"  simulate_batch scalar: {med['batch scalar 1w wall'][0] / med['batch scalar 2w wall'][0]:.2f}   "
+          f"simulate_batch lanes: {med['batch lanes 1w wall'][0] / med['batch lanes 2w wall'][0]:.2f}")
+    print(f"  the C calls alone: scalar loop {med['scalar loop 1 thread wall'][0] / med['scalar loop 2 threads wall'][0]:.2f}"
+          f"   kernel {med['kernel 1 thread wall'][0] / med['kernel 2 threads wall'][0]:.2f}")
+    print(f"  kernel on 2 threads against the scalar loop on 1, runs/s: "
+          f"{med['scalar loop 1 thread wall'][0] / med['kernel 2 threads wall'][0]:.2f}")
     print(f"ns per evaluation (C loops minus checks): scalar {(med['scalar C'][0] - chk) / n_eval * 1e9:.0f}, "
           f"lanes {(med[best][0] - chk) / n_eval * 1e9:.0f} per lane")
 
