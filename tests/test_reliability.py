@@ -115,12 +115,17 @@ def test_ctrl_c_stops_a_long_compiled_run(batch):
             print("interrupted", flush=True)
             sys.exit(3)
     """)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    assert proc.stdout.readline().strip() == "ready"
-    time.sleep(0.5)
-    sent = time.perf_counter()
-    proc.send_signal(signal.SIGINT)
-    out, err = proc.communicate(timeout=120)
-    waited = time.perf_counter() - sent
+    try:
+        assert proc.stdout.readline().strip() == "ready"
+        time.sleep(0.5)
+        sent = time.perf_counter()
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=120)
+        waited = time.perf_counter() - sent
+    finally:                                  # a run that ignored the signal must not outlive the test
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
     assert proc.returncode == 3 and "interrupted" in out, err
     # The whole run would take hours; it ended with the interrupt (a bound for a loaded machine, not a benchmark).
     assert waited < 30
