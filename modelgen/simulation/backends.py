@@ -55,7 +55,8 @@ class Backend:
     def parameter_vector(self, params=None) -> np.ndarray:
         """The parameter vector in this model's order from ``None`` (defaults), a ParameterSet, a dict of changes, or an array.
 
-        A vector met before is reused (checking every rule took a millisecond per point along a trajectory).
+        A vector met before is reused (checking every rule took a millisecond per point along a trajectory;
+        the 4,096 last ones are kept: a batch or a sweep chunk checks each run's vector again for its step).
         """
         key = values_key(params)
         hit = self._vectors.get(key) if key is not None else None
@@ -63,7 +64,7 @@ class Backend:
             return hit[1].copy()
         vec = self._checked_vector(params)
         if key is not None:
-            self._vectors = {} if len(self._vectors) >= 256 else self._vectors
+            self._vectors = {} if len(self._vectors) >= 4096 else self._vectors
             self._vectors[key] = (self.catalogue, vec.copy())
         return vec
 
