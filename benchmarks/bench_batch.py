@@ -8,9 +8,11 @@ workers against 1 (``time.perf_counter``).
 
 Paths:
 
-* ``scalar C``: ``FixedStep.run`` per run (the stability check, then ``<model>_simulate``).
+* ``scalar C``: ``FixedStep.run`` per run (the stability check, then ``<model>_simulate``), given a stop
+  flag as the batch gives it, so that the C runs in this thread.
 * ``lanes C``: ``run_lanes`` per group of 8 (the same stability checks, then ``<model>_simulate_lanes``),
   on each instruction set the processor has (``avx512``, ``avx2``, ``baseline``).
+* ``..., no outputs``: the same with only the states and inputs recorded (``outputs=()``).
 * ``check``: the stability checks alone (Python, the same in both), so that the C loops can be
   compared without them.
 * ``batch``: the whole ``simulate_batch`` call (validation, checks, loop, results), ``vectorise``
@@ -62,10 +64,10 @@ def setup(vehicle: int, runs: int):
     return m, params, controllers
 
 
-def problems_of(m, params, controllers, dt):
+def problems_of(m, params, controllers, dt, outputs=None):
     c = (controllers or [None])[0]
     return [_problem(m, ROAD, T_END, dt=dt, method="rk4", controller=c, params=p, x0=None, xc0=None,
-                     outputs=None, backend=None, options={"record_every": 1}) for p in params]
+                     outputs=outputs, backend=None, options={"record_every": 1}) for p in params]
 
 
 def cpu(f):
@@ -89,13 +91,18 @@ def bench(vehicle, runs, rounds):
     m, params, controllers = setup(vehicle, runs)
     dt = 5e-4 if vehicle == 4 else DT          # the observer's fastest pole needs the half step (as in the study)
     probs = problems_of(m, params, controllers, dt)
+    bare = problems_of(m, params, controllers, dt, outputs=())          # states and inputs recorded, no outputs
     levels = [isa for isa, code in sorted(ISAS.items(), key=lambda kv: -kv[1]) if code <= ISAS[best_isa(m)]]
     groups = [probs[j:j + 8] for j in range(0, len(probs), 8)]
+    bare_groups = [bare[j:j + 8] for j in range(0, len(bare), 8)]
     kw = dict(dt=dt, params=params, controllers=controllers, method="rk4")
+    flag = np.zeros(1, dtype=np.int32)     # given to both paths: the C runs in this thread (no Ctrl-C watcher thread)
     paths = {
-        "scalar C": lambda: [q.method.run(q) for q in probs],
+        "scalar C": lambda: [q.method.run(q, flag) for q in probs],
         "check": lambda: [q.method.check_step(q) for q in probs],
-        **{f"lanes C {isa}": (lambda isa=isa: [run_lanes(g, isa=isa) for g in groups]) for isa in levels},
+        **{f"lanes C {isa}": (lambda isa=isa: [run_lanes(g, flag, isa=isa) for g in groups]) for isa in levels},
+        "scalar C, no outputs": lambda: [q.method.run(q, flag) for q in bare],
+        f"lanes C {levels[0]}, no outputs": lambda: [run_lanes(g, flag) for g in bare_groups],
         "batch scalar 1w": lambda: simulate_batch(m, ROAD, T_END, workers=1, vectorise=False, **kw),
         "batch lanes 1w": lambda: simulate_batch(m, ROAD, T_END, workers=1, **kw),
     }
@@ -142,6 +149,10 @@ def bench(vehicle, runs, rounds):
     print("ratios (per core, CPU time):")
     print(f"  scalar C / lanes C {levels[0]}:             {med['scalar C'][0] / med[best][0]:.2f}")
     print(f"  the C loops alone (minus the checks):   {(med['scalar C'][0] - chk) / (med[best][0] - chk):.2f}")
+    nb = f"lanes C {levels[0]}, no outputs"
+    print(f"  no outputs recorded, with the checks:   {med['scalar C, no outputs'][0] / med[nb][0]:.2f}")
+    print(f"  no outputs recorded, minus the checks:  "
+          f"{(med['scalar C, no outputs'][0] - chk) / (med[nb][0] - chk):.2f}")
     for isa in levels[1:]:
         print(f"  lanes C {isa} / lanes C {levels[0]}:        {med[f'lanes C {isa}'][0] / med[best][0]:.2f}")
     print(f"  simulate_batch vectorise False / True:  {med['batch scalar 1w'][0] / med['batch lanes 1w'][0]:.2f}")
