@@ -152,3 +152,30 @@ def test_point_functions_and_system_rhs_check_sizes():
     problem = prepare(cm, METHODS["rk4"], BUMP, 0.01, dt=0.001, outputs=())
     with pytest.raises(ShapeError):
         cm.system_rhs(dataclasses.replace(problem, Ac=np.zeros((3, 3))))
+
+
+def test_an_interrupt_while_the_worker_starts_still_waits_for_it(monkeypatch):
+    """Ctrl-C landing inside Thread.start: the C call must have stopped before the exception propagates
+    (its caller frees the arrays it writes; returning early crashed the interpreter, SIGSEGV, in CI)."""
+    import threading
+    from modelgen.simulation.interrupt import interruptible
+    flag = np.zeros(1, dtype=np.int32)
+    finished = []
+
+    def call():                          # a C loop: runs until the flag is set, then returns
+        while not flag[0]:
+            time.sleep(0.001)
+        time.sleep(0.05)
+        finished.append(True)
+        return 6
+
+    real_start = threading.Thread.start
+
+    def start_then_interrupt(self):
+        real_start(self)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(threading.Thread, "start", start_then_interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        interruptible(call, flag)
+    assert flag[0] == 1 and finished == [True]
