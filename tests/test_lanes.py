@@ -176,6 +176,17 @@ def test_hydraulic_vehicle_from_its_operating_point():
     lanes = run_lanes(problems)
     for q, b in zip(problems, lanes):
         _agree(cm.run_loop(q), b)
+    # the same through simulate_batch, which takes the operating point for every run or one per run
+    batch = simulate_batch(cm, roads, 0.5, dt=1e-3, controllers=c, x0=x0)
+    per_run = simulate_batch(cm, roads, 0.5, dt=1e-3, controllers=c, x0=np.tile(x0, (3, 1)))
+    for q, b, r in zip(problems, batch, per_run):
+        assert b.info["lanes"] == 3
+        _agree(cm.run_loop(q), b)
+        assert all(np.array_equal(b.states[name], r.states[name]) for name in b.states)
+    with pytest.raises(ParameterError, match="`x0` must be one initial state"):
+        simulate_batch(cm, roads, 0.5, dt=1e-3, controllers=c, x0=np.zeros((3, 2, 2)))
+    with pytest.raises(Exception, match="batch of 3"):
+        simulate_batch(cm, roads, 0.5, dt=1e-3, controllers=c, x0=np.tile(x0, (2, 1)))
 
 
 def test_the_instruction_sets_give_the_same_numbers(onoff):

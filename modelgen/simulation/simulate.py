@@ -149,8 +149,23 @@ def _is_road(value):
     return value is None or hasattr(value, "c_parameters") or hasattr(value, "inputs")
 
 
+def _initial_states(name, value):
+    """``None``, one state (1-D) for every run, or a list of one per run (a 2-D array's rows)."""
+    if value is None:
+        return None
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        arr = None
+    if arr is None or arr.ndim not in (1, 2):
+        raise ParameterError(f"`{name}` must be one initial state for every run or one per run (an array of shape "
+                             f"(n,) or (N, n)); got {type(value).__name__}")
+    return arr if arr.ndim == 1 else list(arr)
+
+
 def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=None, reduce=None, workers=None,
-                   method="rk4", backend=None, sensitivities=None, vectorise=True, **options) -> list:
+                   method="rk4", backend=None, sensitivities=None, vectorise=True, x0=None, xc0=None,
+                   **options) -> list:
     """Many simulations in one call, spread over the cores: one per parameter set, controller or road.
 
     Parameters
@@ -170,6 +185,9 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
         the GIL, so the threads run on all cores.
     sensitivities : sequence of str, optional
         As for :func:`simulate`: every run carries the sensitivities to these parameters.
+    x0, xc0 : array_like, optional
+        As for :func:`simulate`: one initial state (shape ``(n,)``) for every run, or one per
+        run (shape ``(N, n)``).
     vectorise : bool
         Run the fixed-step runs of the compiled backend through the batch kernel, 3 to
         :data:`~modelgen.simulation.lanes.LANES` at a time in lock-step (runs that share
@@ -200,16 +218,20 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
     if isinstance(params, np.ndarray) and params.ndim == 2:
         params = list(params)
     is_ctrl = lambda v: v is None or isinstance(v, (LinearController, ControllerDesign))
-    for name, value, single in (("params", params, is_params), ("controllers", controllers, is_ctrl),
-                                ("roads", roads, _is_road)):
+    is_state = lambda v: v is None or (isinstance(v, np.ndarray) and v.ndim == 1)
+    x0, xc0 = _initial_states("x0", x0), _initial_states("xc0", xc0)
+    inputs = (("params", params, is_params), ("controllers", controllers, is_ctrl), ("roads", roads, _is_road),
+              ("x0", x0, is_state), ("xc0", xc0, is_state))
+    for name, value, single in inputs:
         if not single(value) and not isinstance(value, (list, tuple)):
             raise ParameterError(f"`{name}` must be one value or a list of them (got {type(value).__name__})")
-    sizes = [len(v) for v, single in ((params, is_params), (controllers, is_ctrl), (roads, _is_road))
-             if not single(v)]
+    sizes = [len(v) for _, v, single in inputs if not single(v)]
     n = max(sizes) if sizes else 1
     ps = _broadcast("params", params, n, is_params)
     cs = _broadcast("controllers", controllers, n, is_ctrl)
     rs = _broadcast("roads", roads, n, _is_road)
+    x0s = _broadcast("x0", x0, n, is_state)
+    xc0s = _broadcast("xc0", xc0, n, is_state)
     outputs = options.pop("outputs", None)
     if sensitivities is not None:                   # refused before any run, as every other input
         from .sensitivities import simulate_sensitivities
@@ -218,9 +240,9 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
         if not isinstance(m, FixedStep) or isinstance(m, AdaptiveKuttaMerson):
             raise ParameterError(f"`sensitivities` are integrated by the fixed-step methods ('rk4', "
                                  f"'kutta-merson'), not by {m.name!r}")
-    problems = [_problem(b, r, t_end, dt=dt, method=method, controller=c, params=p, x0=None, xc0=None,
+    problems = [_problem(b, r, t_end, dt=dt, method=method, controller=c, params=p, x0=x, xc0=xc,
                          outputs=outputs, backend=None, options=options)
-                for p, c, r in zip(ps, cs, rs)]
+                for p, c, r, x, xc in zip(ps, cs, rs, x0s, xc0s)]
 
     stop = np.zeros(1, dtype=np.int32)         # Ctrl-C sets it; every compiled run polls it
 
@@ -228,7 +250,8 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
         if sensitivities is None:
             return problems[i].method.run(problems[i], stop)
         return simulate_sensitivities(m, model, rs[i], t_end, sensitivities, dt=dt, controller=cs[i], params=ps[i],
-                                      outputs=outputs, backend=backend, options=options, stop=stop)
+                                      x0=x0s[i], xc0=xc0s[i], outputs=outputs, backend=backend, options=options,
+                                      stop=stop)
 
     def task(idx):
         if len(idx) >= MIN_LANES:
