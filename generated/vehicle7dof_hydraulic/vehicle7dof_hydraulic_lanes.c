@@ -140,12 +140,11 @@ static int stop_requested(const vehicle7dof_hydraulic_options *o)
 MG_TARGET static inline double K(mg_reduce)(double x, double *y0, double *y1)
 {
     const double invpio2 = 6.36619772367581382433e-01, shift = 6755399441055744.0;   /* 1.5 * 2^52 */
-    const double pio2_1 = 1.57079632673412561417e+00, pio2_1t = 6.07710050650619224932e-11;
+    const double pio2_1 = 1.57079632673412561417e+00;
     const double pio2_2 = 6.07710050630396597660e-11, pio2_2t = 2.02226624879595063154e-21;
     const double pio2_3 = 2.02226624871116645580e-21, pio2_3t = 8.47842766036889956997e-32;
     const double fn = (x * invpio2 + shift) - shift;   /* the nearest integer to x 2/pi */
     double r, w, t, q;
-    (void)pio2_1t;
     r = x - fn * pio2_1;
     t = r; w = fn * pio2_2; r = t - w; w = fn * pio2_2t - ((t - r) - w);
     t = r; w = fn * pio2_3; r = t - w; w = fn * pio2_3t - ((t - r) - w);
@@ -1000,12 +999,11 @@ MG_TARGET static void K(sincos)(const double *x, double *s, double *c, int32_t *
 MG_TARGET static inline double K(mg_reduce)(double x, double *y0, double *y1)
 {
     const double invpio2 = 6.36619772367581382433e-01, shift = 6755399441055744.0;   /* 1.5 * 2^52 */
-    const double pio2_1 = 1.57079632673412561417e+00, pio2_1t = 6.07710050650619224932e-11;
+    const double pio2_1 = 1.57079632673412561417e+00;
     const double pio2_2 = 6.07710050630396597660e-11, pio2_2t = 2.02226624879595063154e-21;
     const double pio2_3 = 2.02226624871116645580e-21, pio2_3t = 8.47842766036889956997e-32;
     const double fn = (x * invpio2 + shift) - shift;   /* the nearest integer to x 2/pi */
     double r, w, t, q;
-    (void)pio2_1t;
     r = x - fn * pio2_1;
     t = r; w = fn * pio2_2; r = t - w; w = fn * pio2_2t - ((t - r) - w);
     t = r; w = fn * pio2_3; r = t - w; w = fn * pio2_3t - ((t - r) - w);
@@ -1861,12 +1859,11 @@ MG_TARGET static void K(sincos)(const double *x, double *s, double *c, int32_t *
 MG_TARGET static inline double K(mg_reduce)(double x, double *y0, double *y1)
 {
     const double invpio2 = 6.36619772367581382433e-01, shift = 6755399441055744.0;   /* 1.5 * 2^52 */
-    const double pio2_1 = 1.57079632673412561417e+00, pio2_1t = 6.07710050650619224932e-11;
+    const double pio2_1 = 1.57079632673412561417e+00;
     const double pio2_2 = 6.07710050630396597660e-11, pio2_2t = 2.02226624879595063154e-21;
     const double pio2_3 = 2.02226624871116645580e-21, pio2_3t = 8.47842766036889956997e-32;
     const double fn = (x * invpio2 + shift) - shift;   /* the nearest integer to x 2/pi */
     double r, w, t, q;
-    (void)pio2_1t;
     r = x - fn * pio2_1;
     t = r; w = fn * pio2_2; r = t - w; w = fn * pio2_2t - ((t - r) - w);
     t = r; w = fn * pio2_3; r = t - w; w = fn * pio2_3t - ((t - r) - w);

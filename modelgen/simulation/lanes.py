@@ -17,6 +17,7 @@ import numpy as np
 
 from ..codegen.constants import LANES, STATUS
 from ..errors import ParameterError, ShapeError
+from .backends import _nonempty
 from .interrupt import interruptible
 from .methods import AdaptiveKuttaMerson, FixedStep
 from .problem import MAX_RECORD_BYTES
@@ -59,10 +60,6 @@ def lane_key(problem):
             problem.M.shape, problem.Ac.shape, problem.y0.size)
 
 
-def _record_bytes(problem) -> int:
-    return 8 * problem.n_records * (1 + problem.y0.size + problem.model.n_u + problem.out_index.size)
-
-
 def lane_groups(problems) -> list:
     """The runs as kernel calls and single runs: lists of indices into ``problems``, in order of their first.
 
@@ -78,7 +75,7 @@ def lane_groups(problems) -> list:
         else:
             groups.setdefault(key, []).append(i)
     for idx in groups.values():
-        size = max(1, min(LANES, MAX_CALL_RECORD_BYTES // max(1, _record_bytes(problems[idx[0]]))))
+        size = max(1, min(LANES, MAX_CALL_RECORD_BYTES // max(1, problems[idx[0]].record_bytes)))
         for j in range(0, len(idx), size):
             part = idx[j:j + size]
             tasks += [part] if len(part) >= MIN_LANES else [[i] for i in part]
@@ -88,10 +85,6 @@ def lane_groups(problems) -> list:
 def _lane_major(arrays) -> np.ndarray:
     """``(..., LANES)`` C-contiguous: entry k of lane l at ``[k * LANES + l]``."""
     return np.ascontiguousarray(np.stack([np.asarray(a, dtype=np.float64) for a in arrays], axis=-1))
-
-
-def _nonempty(a):
-    return a if a.size else np.zeros(1, dtype=a.dtype)
 
 
 def run_lanes(problems, stop=None, isa=None) -> list:

@@ -147,12 +147,19 @@ def stability_function(method: str, z) -> np.ndarray:
     return out
 
 
+def _grows(method: str, lam, h) -> np.ndarray:
+    """Where a decaying mode ``lam`` (any shape; ``h`` broadcast against it) is amplified by a step ``h``."""
+    lam = np.asarray(lam)
+    growth = np.abs(stability_function(method, (lam * h).ravel())).reshape(np.shape(lam * h))
+    return ~(growth <= 1 + 1e-12) & (lam.real < 0)     # NaN counts as growth
+
+
 def largest_stable_step(method: str, eigenvalues, dt: float) -> float:
     """The largest step ``<= dt`` whose ``|R(lambda h)| <= 1`` for every decaying ``lambda`` (bisection)."""
     lam = np.asarray([e for e in eigenvalues if e.real < 0])
     if lam.size == 0:
         return dt
-    stable = lambda h: bool(np.all(np.abs(stability_function(method, lam * h)) <= 1 + 1e-12))
+    stable = lambda h: not bool(np.any(_grows(method, lam, h)))
     if stable(dt):
         return dt
     lo, hi = 0.0, dt
@@ -240,8 +247,7 @@ class FixedStep(Method):
                 continue
             lam = np.linalg.eigvals(np.stack([mats[i] for i in idx]))
             h = np.array([problems[i].dt for i in idx])[:, None]
-            growth = np.abs(stability_function(self.name, lam * h).reshape(lam.shape))
-            unstable = np.any((growth > 1 + 1e-12) & (lam.real < 0), axis=1)
+            unstable = np.any(_grows(self.name, lam, h), axis=1)
             for i in np.asarray(idx)[unstable]:    # the one-run check names the mode and the largest stable step
                 try:
                     self.check_step(problems[i])

@@ -76,6 +76,11 @@ class Problem:
     def n_records(self) -> int:
         return 1 + -(-self.n_steps // self.options.get("record_every", 1))
 
+    @property
+    def record_bytes(self) -> int:
+        """What the run records: its rows of time, states, inputs and outputs, in bytes."""
+        return self.n_records * 8 * (1 + self.y0.size + self.model.n_u + self.out_index.size)
+
     def grid(self, k: int) -> float:
         """The end of interval ``k``: ``k dt``, and ``t_end`` for the last."""
         return self.t_end if k >= self.n_steps else k * self.dt
@@ -280,7 +285,7 @@ def prepare(model, method, road, t_end, *, dt=None, controller=None, params=None
                       out_names=names, out_index=index, options=opts)
     row = 8 * (1 + problem.y0.size + model.n_u + index.size)
     # a method without fixed steps that is given `dt` records at its multiples: the same estimate holds
-    if (method.fixed_steps or dt is not None) and problem.n_records * row > MAX_RECORD_BYTES:
+    if (method.fixed_steps or dt is not None) and problem.record_bytes > MAX_RECORD_BYTES:
         raise ParameterError(f"recording {problem.n_records} rows of {row} bytes is more than "
                              f"{MAX_RECORD_BYTES / 1024 ** 3:g} GiB; raise `record_every` or record fewer `outputs`")
     return problem
