@@ -330,15 +330,10 @@ int vehicle7dof_system_sizes_ok(const vehicle7dof_system *s)
         && s->Cc_rows == NU && s->Cc_cols == nc;
 }
 
-/* Sizes first (BAD_SIZE: nothing may be read or written), then values (BAD_INPUT). */
-static int valid(const vehicle7dof_system *s, const vehicle7dof_options *o, const vehicle7dof_record *rec)
+/* The road's kind and length: OK, BAD_SIZE or BAD_INPUT. */
+static int road_valid(const vehicle7dof_system *s)
 {
     int64_t i;
-    if (!vehicle7dof_system_sizes_ok(s) || o->n_y0 != NX + s->nc || rec->n_y != NX + s->nc || rec->n_u != NU)
-        return VEHICLE7DOF_BAD_SIZE;
-    if (!(o->dt > 0.0) || !(o->t_end > 0.0) || o->n_steps < 1 || o->record_every < 1)
-        return VEHICLE7DOF_BAD_INPUT;
-    if (o->method < VEHICLE7DOF_RK4 || o->method > VEHICLE7DOF_KUTTA_MERSON_ADAPTIVE) return VEHICLE7DOF_BAD_INPUT;
     if (s->road_kind == VEHICLE7DOF_ROAD_BUMP || s->road_kind == VEHICLE7DOF_ROAD_STEP) {
         if (s->n_road != 6) return VEHICLE7DOF_BAD_SIZE;
     } else if (s->road_kind == VEHICLE7DOF_ROAD_SAMPLED) {
@@ -356,6 +351,21 @@ static int valid(const vehicle7dof_system *s, const vehicle7dof_options *o, cons
     } else {
         return VEHICLE7DOF_BAD_INPUT;
     }
+    return VEHICLE7DOF_OK;
+}
+
+/* Sizes first (BAD_SIZE: nothing may be read or written), then values (BAD_INPUT). */
+static int valid(const vehicle7dof_system *s, const vehicle7dof_options *o, const vehicle7dof_record *rec)
+{
+    int64_t i;
+    int code;
+    if (!vehicle7dof_system_sizes_ok(s) || o->n_y0 != NX + s->nc || rec->n_y != NX + s->nc || rec->n_u != NU)
+        return VEHICLE7DOF_BAD_SIZE;
+    if (!(o->dt > 0.0) || !(o->t_end > 0.0) || o->n_steps < 1 || o->record_every < 1)
+        return VEHICLE7DOF_BAD_INPUT;
+    if (o->method < VEHICLE7DOF_RK4 || o->method > VEHICLE7DOF_KUTTA_MERSON_ADAPTIVE) return VEHICLE7DOF_BAD_INPUT;
+    code = road_valid(s);
+    if (code != VEHICLE7DOF_OK) return code;
     if (rec->n_rec < records_needed(o) || rec->n_out < 0 || rec->n_out > NOUT) return VEHICLE7DOF_BAD_SIZE;
     for (i = 0; i < rec->n_out; i++)
         if (rec->out_index[i] < 0 || rec->out_index[i] >= NOUT) return VEHICLE7DOF_BAD_SIZE;
@@ -489,4 +499,85 @@ int vehicle7dof_simulate(const vehicle7dof_system *s, const vehicle7dof_options 
     st->n_recorded = row;
     free(buf);
     return st->code;
+}
+
+/* The entries of a product that are not finite, as 0 (numpy's nan_to_num(nan=0, posinf=0, neginf=0)). */
+static double finite_or_zero(double v)
+{
+    return isfinite(v) ? v : 0.0;
+}
+
+int vehicle7dof_loop_matrix(const vehicle7dof_system *s, const double *y0, int64_t n_y0, double *A, int64_t n_A)
+{
+    const int64_t nc = s->nc, ny = s->ny, n = NX + nc;
+    int64_t n_road = 0, i, j, k, r, c, keep_n;
+    int64_t *keep;
+    double *buf, *jx, *ju, *dcm, *full, *f0, *f1, *du;
+    double x[NX1], u[NU1];
+    road_point w;
+    int code;
+
+    if (!vehicle7dof_system_sizes_ok(s) || n_y0 != n) return VEHICLE7DOF_BAD_SIZE;
+    code = road_valid(s);
+    if (code != VEHICLE7DOF_OK) return code;
+    for (j = 0; j < NW; j++) n_road += road_state[j] >= 0;
+    keep_n = n - n_road;
+    if (n_A != keep_n * keep_n) return VEHICLE7DOF_BAD_SIZE;
+    buf = malloc((size_t)(NX1 * NX1 + NX1 * NU1 + NU1 * NX1 + n * n + 2 * NX1 + NU1) * sizeof(double));
+    keep = malloc((size_t)(n > 0 ? n : 1) * sizeof(int64_t));
+    if (!buf || !keep) {
+        free(buf);
+        free(keep);
+        return VEHICLE7DOF_NO_MEMORY;
+    }
+    jx = buf; ju = jx + NX1 * NX1; dcm = ju + NX1 * NU1; full = dcm + NU1 * NX1;
+    f0 = full + n * n; f1 = f0 + NX1; du = f1 + NX1;
+
+    road_at(s, 0.0, &w);
+    model_state(&w, y0, x);
+    control(s, x, y0 + NX, u, NULL);
+    vehicle7dof_jacobian(0.0, x, u, w.r, s->p, jx);
+    vehicle7dof_rhs(0.0, x, u, w.r, s->p, f0);
+    for (k = 0; k < NU; k++) {          /* d f / d u_k by a forward difference, as input_jacobian takes it */
+        const double h = 1e-7 * (fabs(u[k]) > 1.0 ? fabs(u[k]) : 1.0);
+        memcpy(du, u, NU * sizeof(double));
+        du[k] += h;
+        vehicle7dof_rhs(0.0, x, du, w.r, s->p, f1);
+        for (i = 0; i < NX; i++) ju[i * NU + k] = (f1[i] - f0[i]) / h;
+    }
+    for (i = 0; i < NX * NX; i++) jx[i] = finite_or_zero(jx[i]);
+    for (i = 0; i < NX * NU; i++) ju[i] = finite_or_zero(ju[i]);
+    for (k = 0; k < NU; k++)            /* Dc M */
+        for (c = 0; c < NX; c++) {
+            double acc = 0.0;
+            for (j = 0; j < ny; j++) acc += s->Dc[k * ny + j] * s->M[j * NX + c];
+            dcm[k * NX + c] = acc;
+        }
+    for (i = 0; i < NX; i++) {
+        for (c = 0; c < NX; c++) {      /* Jx - Ju (Dc M) */
+            double acc = 0.0;
+            for (k = 0; k < NU; k++) acc += ju[i * NU + k] * dcm[k * NX + c];
+            full[i * n + c] = jx[i * NX + c] - acc;
+        }
+        for (c = 0; c < nc; c++) {      /* -Ju Cc */
+            double acc = 0.0;
+            for (k = 0; k < NU; k++) acc += ju[i * NU + k] * s->Cc[k * nc + c];
+            full[i * n + NX + c] = -acc;
+        }
+    }
+    for (r = 0; r < nc; r++) {
+        for (c = 0; c < NX; c++) {      /* Bc M */
+            double acc = 0.0;
+            for (j = 0; j < ny; j++) acc += s->Bc[r * ny + j] * s->M[j * NX + c];
+            full[(NX + r) * n + c] = acc;
+        }
+        for (c = 0; c < nc; c++) full[(NX + r) * n + NX + c] = s->Ac[r * nc + c];
+    }
+    for (i = 0, k = 0; i < n; i++)
+        if (!is_road_state(i)) keep[k++] = i;
+    for (r = 0; r < keep_n; r++)
+        for (c = 0; c < keep_n; c++) A[r * keep_n + c] = full[keep[r] * n + keep[c]];
+    free(keep);
+    free(buf);
+    return VEHICLE7DOF_OK;
 }

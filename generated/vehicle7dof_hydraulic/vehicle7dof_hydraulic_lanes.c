@@ -863,27 +863,41 @@ MG_TARGET static void K(km_step)(const vehicle7dof_hydraulic_lanes *s, const wor
     K(combine)(m, 4, h, y, k, ynew);
 }
 
-/* One row of the record of every live lane at (w->t, y); u: the control there when known, else NULL. */
+/* dst[0 .. count) = src[0 .. count): a loop gcc vectorises (a fixed-size memcpy here became rep movsq). */
+MG_TARGET static inline void K(copy)(double *restrict dst, const double *restrict src, int64_t count)
+{
+    int64_t i;
+    for (i = 0; i < count; i++) dst[i] = src[i];
+}
+
+/* One row of the record at (w->t, y); u: the control there when known, else NULL. The record is lane-innermost as
+ * the kernel's own arrays are (rec->y[n_rec][n_y][n_live]), so that a row is a copy, not a transpose into n_live
+ * places. A stopped lane's entries after its last counted row are zeros; nothing reads them. */
 MG_TARGET static void K(record)(const vehicle7dof_hydraulic_lanes *s, const work *wk, vehicle7dof_hydraulic_record *rec, int64_t row,
-                   int64_t n, const road_lanes *w, const double *y, const double *u_known, const int *live)
+                   int64_t n, const road_lanes *w, const double *y, const double *u_known)
 {
     double *x = wk->x, *u = wk->u, *out = wk->out;
+    const int64_t nl = s->n_live, n_out = rec->n_out;
+    double *restrict ry = rec->y + row * n * nl, *restrict ru = rec->u + row * NU * nl;
+    double *restrict ro = rec->out + row * n_out * nl;
     int64_t i;
     int l;
     rec->t[row] = w->t;
     K(model_state)(w, y, x);
-    if (u_known != NULL) memcpy(u, u_known, NU * NL * sizeof(double));
+    if (u_known != NULL) K(copy)(u, u_known, NU * NL);
     else K(control_lanes)(s, wk, x, y + NX * NL, u, NULL);
-    if (rec->n_out > 0) K(outputs_lanes)(w->t, x, u, w->r, s->p, out, wk->bad);
-    for (l = 0; l < NL; l++) {
-        double *ry, *ru, *ro;
-        if (!live[l]) continue;         /* a stopped run or a filler lane: no block of the record */
-        ry = rec->y + ((int64_t)l * rec->n_rec + row) * n;
-        ru = rec->u + ((int64_t)l * rec->n_rec + row) * NU;
-        ro = rec->out + ((int64_t)l * rec->n_rec + row) * rec->n_out;
-        for (i = 0; i < n; i++) ry[i] = y[i * NL + l];
-        for (i = 0; i < NU; i++) ru[i] = u[i * NL + l];
-        for (i = 0; i < rec->n_out; i++) ro[i] = out[rec->out_index[i] * NL + l];
+    if (n_out > 0) K(outputs_lanes)(w->t, x, u, w->r, s->p, out, wk->bad);
+    if (nl == NL) {
+        K(copy)(ry, y, n * NL);
+        K(copy)(ru, u, NU * NL);
+        for (i = 0; i < n_out; i++) K(copy)(ro + i * NL, out + rec->out_index[i] * NL, NL);
+    } else {
+        for (i = 0; i < n; i++)
+            for (l = 0; l < nl; l++) ry[i * nl + l] = y[i * NL + l];
+        for (i = 0; i < NU; i++)
+            for (l = 0; l < nl; l++) ru[i * nl + l] = u[i * NL + l];
+        for (i = 0; i < n_out; i++)
+            for (l = 0; l < nl; l++) ro[i * nl + l] = out[rec->out_index[i] * NL + l];
     }
 }
 
@@ -930,7 +944,7 @@ MG_TARGET static void K(run)(const vehicle7dof_hydraulic_lanes *s, const vehicle
 
     K(road_at)(s, 0.0, &cur, wk->bad);
     K(set_road)(&cur, wk->y);
-    K(record)(s, wk, rec, row++, n, &cur, wk->y, NULL, live);
+    K(record)(s, wk, rec, row++, n, &cur, wk->y, NULL);
     K(check_lanes)(wk, wk->y, n, 0.0, INFINITY, live, st);   /* an out-of-range argument at t = 0 */
     for (l = 0; l < NL; l++)
         if (live[l]) st[l].n_recorded = 1;
@@ -967,7 +981,7 @@ MG_TARGET static void K(run)(const vehicle7dof_hydraulic_lanes *s, const vehicle
         for (l = 0; l < NL; l++) any |= live[l];
         if (!any) break;
         if ((step + 1) % o->record_every == 0 || step + 1 == o->n_steps) {
-            K(record)(s, wk, rec, row, n, &cur, wk->y, have_k1 ? wk->u_cur : NULL, live);
+            K(record)(s, wk, rec, row, n, &cur, wk->y, have_k1 ? wk->u_cur : NULL);
             /* a record's out-of-range argument (an output's sine) stops the lane before the row counts */
             K(check_lanes)(wk, wk->y, n, t1, INFINITY, live, st);
             for (l = 0; l < NL; l++)
@@ -1722,27 +1736,41 @@ MG_TARGET static void K(km_step)(const vehicle7dof_hydraulic_lanes *s, const wor
     K(combine)(m, 4, h, y, k, ynew);
 }
 
-/* One row of the record of every live lane at (w->t, y); u: the control there when known, else NULL. */
+/* dst[0 .. count) = src[0 .. count): a loop gcc vectorises (a fixed-size memcpy here became rep movsq). */
+MG_TARGET static inline void K(copy)(double *restrict dst, const double *restrict src, int64_t count)
+{
+    int64_t i;
+    for (i = 0; i < count; i++) dst[i] = src[i];
+}
+
+/* One row of the record at (w->t, y); u: the control there when known, else NULL. The record is lane-innermost as
+ * the kernel's own arrays are (rec->y[n_rec][n_y][n_live]), so that a row is a copy, not a transpose into n_live
+ * places. A stopped lane's entries after its last counted row are zeros; nothing reads them. */
 MG_TARGET static void K(record)(const vehicle7dof_hydraulic_lanes *s, const work *wk, vehicle7dof_hydraulic_record *rec, int64_t row,
-                   int64_t n, const road_lanes *w, const double *y, const double *u_known, const int *live)
+                   int64_t n, const road_lanes *w, const double *y, const double *u_known)
 {
     double *x = wk->x, *u = wk->u, *out = wk->out;
+    const int64_t nl = s->n_live, n_out = rec->n_out;
+    double *restrict ry = rec->y + row * n * nl, *restrict ru = rec->u + row * NU * nl;
+    double *restrict ro = rec->out + row * n_out * nl;
     int64_t i;
     int l;
     rec->t[row] = w->t;
     K(model_state)(w, y, x);
-    if (u_known != NULL) memcpy(u, u_known, NU * NL * sizeof(double));
+    if (u_known != NULL) K(copy)(u, u_known, NU * NL);
     else K(control_lanes)(s, wk, x, y + NX * NL, u, NULL);
-    if (rec->n_out > 0) K(outputs_lanes)(w->t, x, u, w->r, s->p, out, wk->bad);
-    for (l = 0; l < NL; l++) {
-        double *ry, *ru, *ro;
-        if (!live[l]) continue;         /* a stopped run or a filler lane: no block of the record */
-        ry = rec->y + ((int64_t)l * rec->n_rec + row) * n;
-        ru = rec->u + ((int64_t)l * rec->n_rec + row) * NU;
-        ro = rec->out + ((int64_t)l * rec->n_rec + row) * rec->n_out;
-        for (i = 0; i < n; i++) ry[i] = y[i * NL + l];
-        for (i = 0; i < NU; i++) ru[i] = u[i * NL + l];
-        for (i = 0; i < rec->n_out; i++) ro[i] = out[rec->out_index[i] * NL + l];
+    if (n_out > 0) K(outputs_lanes)(w->t, x, u, w->r, s->p, out, wk->bad);
+    if (nl == NL) {
+        K(copy)(ry, y, n * NL);
+        K(copy)(ru, u, NU * NL);
+        for (i = 0; i < n_out; i++) K(copy)(ro + i * NL, out + rec->out_index[i] * NL, NL);
+    } else {
+        for (i = 0; i < n; i++)
+            for (l = 0; l < nl; l++) ry[i * nl + l] = y[i * NL + l];
+        for (i = 0; i < NU; i++)
+            for (l = 0; l < nl; l++) ru[i * nl + l] = u[i * NL + l];
+        for (i = 0; i < n_out; i++)
+            for (l = 0; l < nl; l++) ro[i * nl + l] = out[rec->out_index[i] * NL + l];
     }
 }
 
@@ -1789,7 +1817,7 @@ MG_TARGET static void K(run)(const vehicle7dof_hydraulic_lanes *s, const vehicle
 
     K(road_at)(s, 0.0, &cur, wk->bad);
     K(set_road)(&cur, wk->y);
-    K(record)(s, wk, rec, row++, n, &cur, wk->y, NULL, live);
+    K(record)(s, wk, rec, row++, n, &cur, wk->y, NULL);
     K(check_lanes)(wk, wk->y, n, 0.0, INFINITY, live, st);   /* an out-of-range argument at t = 0 */
     for (l = 0; l < NL; l++)
         if (live[l]) st[l].n_recorded = 1;
@@ -1826,7 +1854,7 @@ MG_TARGET static void K(run)(const vehicle7dof_hydraulic_lanes *s, const vehicle
         for (l = 0; l < NL; l++) any |= live[l];
         if (!any) break;
         if ((step + 1) % o->record_every == 0 || step + 1 == o->n_steps) {
-            K(record)(s, wk, rec, row, n, &cur, wk->y, have_k1 ? wk->u_cur : NULL, live);
+            K(record)(s, wk, rec, row, n, &cur, wk->y, have_k1 ? wk->u_cur : NULL);
             /* a record's out-of-range argument (an output's sine) stops the lane before the row counts */
             K(check_lanes)(wk, wk->y, n, t1, INFINITY, live, st);
             for (l = 0; l < NL; l++)
@@ -2582,27 +2610,41 @@ MG_TARGET static void K(km_step)(const vehicle7dof_hydraulic_lanes *s, const wor
     K(combine)(m, 4, h, y, k, ynew);
 }
 
-/* One row of the record of every live lane at (w->t, y); u: the control there when known, else NULL. */
+/* dst[0 .. count) = src[0 .. count): a loop gcc vectorises (a fixed-size memcpy here became rep movsq). */
+MG_TARGET static inline void K(copy)(double *restrict dst, const double *restrict src, int64_t count)
+{
+    int64_t i;
+    for (i = 0; i < count; i++) dst[i] = src[i];
+}
+
+/* One row of the record at (w->t, y); u: the control there when known, else NULL. The record is lane-innermost as
+ * the kernel's own arrays are (rec->y[n_rec][n_y][n_live]), so that a row is a copy, not a transpose into n_live
+ * places. A stopped lane's entries after its last counted row are zeros; nothing reads them. */
 MG_TARGET static void K(record)(const vehicle7dof_hydraulic_lanes *s, const work *wk, vehicle7dof_hydraulic_record *rec, int64_t row,
-                   int64_t n, const road_lanes *w, const double *y, const double *u_known, const int *live)
+                   int64_t n, const road_lanes *w, const double *y, const double *u_known)
 {
     double *x = wk->x, *u = wk->u, *out = wk->out;
+    const int64_t nl = s->n_live, n_out = rec->n_out;
+    double *restrict ry = rec->y + row * n * nl, *restrict ru = rec->u + row * NU * nl;
+    double *restrict ro = rec->out + row * n_out * nl;
     int64_t i;
     int l;
     rec->t[row] = w->t;
     K(model_state)(w, y, x);
-    if (u_known != NULL) memcpy(u, u_known, NU * NL * sizeof(double));
+    if (u_known != NULL) K(copy)(u, u_known, NU * NL);
     else K(control_lanes)(s, wk, x, y + NX * NL, u, NULL);
-    if (rec->n_out > 0) K(outputs_lanes)(w->t, x, u, w->r, s->p, out, wk->bad);
-    for (l = 0; l < NL; l++) {
-        double *ry, *ru, *ro;
-        if (!live[l]) continue;         /* a stopped run or a filler lane: no block of the record */
-        ry = rec->y + ((int64_t)l * rec->n_rec + row) * n;
-        ru = rec->u + ((int64_t)l * rec->n_rec + row) * NU;
-        ro = rec->out + ((int64_t)l * rec->n_rec + row) * rec->n_out;
-        for (i = 0; i < n; i++) ry[i] = y[i * NL + l];
-        for (i = 0; i < NU; i++) ru[i] = u[i * NL + l];
-        for (i = 0; i < rec->n_out; i++) ro[i] = out[rec->out_index[i] * NL + l];
+    if (n_out > 0) K(outputs_lanes)(w->t, x, u, w->r, s->p, out, wk->bad);
+    if (nl == NL) {
+        K(copy)(ry, y, n * NL);
+        K(copy)(ru, u, NU * NL);
+        for (i = 0; i < n_out; i++) K(copy)(ro + i * NL, out + rec->out_index[i] * NL, NL);
+    } else {
+        for (i = 0; i < n; i++)
+            for (l = 0; l < nl; l++) ry[i * nl + l] = y[i * NL + l];
+        for (i = 0; i < NU; i++)
+            for (l = 0; l < nl; l++) ru[i * nl + l] = u[i * NL + l];
+        for (i = 0; i < n_out; i++)
+            for (l = 0; l < nl; l++) ro[i * nl + l] = out[rec->out_index[i] * NL + l];
     }
 }
 
@@ -2649,7 +2691,7 @@ MG_TARGET static void K(run)(const vehicle7dof_hydraulic_lanes *s, const vehicle
 
     K(road_at)(s, 0.0, &cur, wk->bad);
     K(set_road)(&cur, wk->y);
-    K(record)(s, wk, rec, row++, n, &cur, wk->y, NULL, live);
+    K(record)(s, wk, rec, row++, n, &cur, wk->y, NULL);
     K(check_lanes)(wk, wk->y, n, 0.0, INFINITY, live, st);   /* an out-of-range argument at t = 0 */
     for (l = 0; l < NL; l++)
         if (live[l]) st[l].n_recorded = 1;
@@ -2686,7 +2728,7 @@ MG_TARGET static void K(run)(const vehicle7dof_hydraulic_lanes *s, const vehicle
         for (l = 0; l < NL; l++) any |= live[l];
         if (!any) break;
         if ((step + 1) % o->record_every == 0 || step + 1 == o->n_steps) {
-            K(record)(s, wk, rec, row, n, &cur, wk->y, have_k1 ? wk->u_cur : NULL, live);
+            K(record)(s, wk, rec, row, n, &cur, wk->y, have_k1 ? wk->u_cur : NULL);
             /* a record's out-of-range argument (an output's sine) stops the lane before the row counts */
             K(check_lanes)(wk, wk->y, n, t1, INFINITY, live, st);
             for (l = 0; l < NL; l++)
@@ -2775,4 +2817,47 @@ int vehicle7dof_hydraulic_simulate_lanes(const vehicle7dof_hydraulic_lanes *s, c
 #endif
     free(buf);
     return VEHICLE7DOF_HYDRAULIC_OK;
+}
+
+/* Lane l's entries of a lane-innermost array of count entries, into out[count]. */
+static double *lane_of(const double *a, int64_t count, int l, double *out)
+{
+    int64_t i;
+    for (i = 0; i < count; i++) out[i] = a[i * NL + l];
+    return out;
+}
+
+int vehicle7dof_hydraulic_loop_matrices_lanes(const vehicle7dof_hydraulic_lanes *s, const double *y0, int64_t n_y0, double *A,
+                                int64_t n_A)
+{
+    const int64_t ny = s->ny, nc = s->nc;
+    int64_t sizes[7], total = 0, i;
+    double *buf, *part[7];
+    vehicle7dof_hydraulic_system one;
+    int code = VEHICLE7DOF_HYDRAULIC_OK, l;
+
+    if (!vehicle7dof_hydraulic_lanes_sizes_ok(s) || s->n_road < 0 || n_y0 != NX + nc || n_A < 0) return VEHICLE7DOF_HYDRAULIC_BAD_SIZE;
+    sizes[0] = VEHICLE7DOF_HYDRAULIC_N_P; sizes[1] = s->n_road; sizes[2] = ny * NX; sizes[3] = NU * ny;
+    sizes[4] = nc * nc; sizes[5] = nc * ny; sizes[6] = NU * nc;
+    for (i = 0; i < 7; i++) total += sizes[i];
+    buf = malloc((size_t)(total > 0 ? total : 1) * sizeof(double));
+    if (!buf) return VEHICLE7DOF_HYDRAULIC_NO_MEMORY;
+    for (i = 0, part[0] = buf; i < 6; i++) part[i + 1] = part[i] + sizes[i];
+    memset(&one, 0, sizeof one);
+    one.road_kind = s->road_kind; one.n_road = s->n_road; one.ny = ny; one.nc = nc; one.n_p = s->n_p;
+    one.M_rows = s->M_rows; one.M_cols = s->M_cols; one.Dc_rows = s->Dc_rows; one.Dc_cols = s->Dc_cols;
+    one.Ac_rows = s->Ac_rows; one.Ac_cols = s->Ac_cols; one.Bc_rows = s->Bc_rows; one.Bc_cols = s->Bc_cols;
+    one.Cc_rows = s->Cc_rows; one.Cc_cols = s->Cc_cols;
+    for (l = 0; l < s->n_live && code == VEHICLE7DOF_HYDRAULIC_OK; l++) {   /* each live lane as a system of its own */
+        one.p = lane_of(s->p, sizes[0], l, part[0]);
+        one.road = lane_of(s->road, sizes[1], l, part[1]);
+        one.M = lane_of(s->M, sizes[2], l, part[2]);
+        one.Dc = lane_of(s->Dc, sizes[3], l, part[3]);
+        one.Ac = lane_of(s->Ac, sizes[4], l, part[4]);
+        one.Bc = lane_of(s->Bc, sizes[5], l, part[5]);
+        one.Cc = lane_of(s->Cc, sizes[6], l, part[6]);
+        code = vehicle7dof_hydraulic_loop_matrix(&one, y0 + l * n_y0, n_y0, A + l * n_A, n_A);
+    }
+    free(buf);
+    return code;
 }

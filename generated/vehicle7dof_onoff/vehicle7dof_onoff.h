@@ -149,6 +149,13 @@ int vehicle7dof_onoff_system_sizes_ok(const vehicle7dof_onoff_system *sys);
  * call only with a sys that vehicle7dof_onoff_system_sizes_ok accepts. */
 void vehicle7dof_onoff_system_rhs(const vehicle7dof_onoff_system *sys, double t, const double *y, double *dy);
 
+/* The closed loop linearised at the start of a run (t = 0, y0[N_X + nc] with the road heights put in): the matrix
+ * whose modes a fixed step must resolve (FixedStep.check_step). A[n_keep][n_keep] = [[Jx - Ju Dc M, -Ju Cc],
+ * [Bc M, Ac]] without the road-height rows and columns (n_keep = N_X + nc - the road states); Jx is the analytic
+ * Jacobian, Ju forward differences of the right-hand side (step 1e-7 max(1, |u_k|)), their entries that are not
+ * finite 0. Returns OK, BAD_SIZE (n_y0, n_A or sys disagree with the compiled sizes), BAD_INPUT or NO_MEMORY. */
+int vehicle7dof_onoff_loop_matrix(const vehicle7dof_onoff_system *sys, const double *y0, int64_t n_y0, double *A, int64_t n_A);
+
 /* A whole simulation: y0[N_X + nc] in; results into rec; returns status->code. */
 int vehicle7dof_onoff_simulate(const vehicle7dof_onoff_system *sys, const vehicle7dof_onoff_options *opt,
                     const double *y0, vehicle7dof_onoff_record *rec, vehicle7dof_onoff_status *status);
@@ -182,11 +189,17 @@ typedef struct {
 int vehicle7dof_onoff_lanes_sizes_ok(const vehicle7dof_onoff_lanes *sys);
 
 /* LANES fixed-step simulations in lock-step (RK4 or KUTTA_MERSON): y0[LANES][N_X + nc]; rec's t[n_rec]
- * is shared and its y, u and out hold n_live blocks, rec->y[n_live][n_rec][n_y] and so on; status[LANES].
+ * is shared and its y, u and out hold the n_live runs lane-innermost, rec->y[n_rec][n_y][n_live],
+ * rec->u[n_rec][N_U][n_live], rec->out[n_rec][n_out][n_live]; status[LANES].
  * Returns OK, or the code (also in every status) of a call refused before anything ran (BAD_INPUT also
  * for an isa the processor lacks). */
 int vehicle7dof_onoff_simulate_lanes(const vehicle7dof_onoff_lanes *sys, const vehicle7dof_onoff_options *opt,
                           const double *y0, vehicle7dof_onoff_record *rec, vehicle7dof_onoff_status *status);
+
+/* The loop_matrix of each live lane: y0[LANES][n_y0] as for simulate_lanes, A[n_live][n_A]. Returns OK or the
+ * first lane's code that is not (the lanes after it are not computed). */
+int vehicle7dof_onoff_loop_matrices_lanes(const vehicle7dof_onoff_lanes *sys, const double *y0, int64_t n_y0, double *A,
+                                int64_t n_A);
 
 /* The instruction set isa = -1 runs: 2 (AVX-512F), 1 (AVX2) or 0 (the baseline). */
 int vehicle7dof_onoff_lanes_isa(void);

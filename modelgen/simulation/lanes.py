@@ -19,7 +19,7 @@ from ..codegen.constants import LANES, STATUS
 from ..errors import ParameterError, ShapeError
 from .backends import _nonempty
 from .interrupt import interruptible
-from .methods import AdaptiveKuttaMerson, FixedStep
+from .methods import AdaptiveKuttaMerson, FixedStep, n_loop
 from .problem import MAX_RECORD_BYTES
 
 __all__ = ["LANES", "MIN_LANES", "ISAS", "best_isa", "lane_key", "lane_groups", "run_lanes"]
@@ -117,8 +117,14 @@ def run_lanes(problems, stop=None, isa=None) -> list:
             raise ParameterError(f"`isa` must be one of {', '.join(map(repr, ISAS))} (got {isa!r})")
         if ISAS[isa] > ISAS[best_isa(b)]:
             raise ParameterError(f"`isa` = {isa!r}: this processor runs {best_isa(b)!r} at most")
-    # the step's stability, as the scalar path checks it: a refused run gets its error, the rest run
-    checked = {lane: exc for lane, exc in enumerate(problems[0].method.check_steps(problems)) if exc is not None}
+    # the step's stability, as the scalar path checks it (the lanes' loop matrices from one C call): a refused
+    # run gets its error, the rest run
+    keep = []
+    sys_, y0 = _system(problems, isa, keep)
+    checked = {lane: exc for lane, exc in enumerate(problems[0].method.check_steps(problems, _loop_matrices(
+        problems, sys_, y0))) if exc is not None}
+    if not checked:
+        return _kernel(problems, stop, isa, (sys_, y0, keep))
     running = [q for lane, q in enumerate(problems) if lane not in checked]
     if not running:
         return [checked[lane] for lane in range(k)]
@@ -126,14 +132,25 @@ def run_lanes(problems, stop=None, isa=None) -> list:
     return [checked[lane] if lane in checked else next(ran) for lane in range(k)]
 
 
-def _kernel(problems, stop, isa) -> list:
-    """The kernel call for problems whose step is checked (results or exceptions, in order)."""
+def _loop_matrices(problems, sys_, y0) -> np.ndarray:
+    """The loop matrix of each run (``FixedStep._loop_matrix``), all from one C call: ``(runs, n, n)``."""
+    first = problems[0]
+    b = first.model
+    n = n_loop(first)
+    A = np.empty((len(problems), n, n))
+    code = b._f["loop_matrices_lanes"](sys_, y0, first.y0.size, b._ffi.from_buffer("double[]", _nonempty(A)), n * n)
+    if code != _OK:
+        b.failure(first, code, 0.0, -1, 0.0)
+    return A
+
+
+def _system(problems, isa, keep):
+    """The kernel's ``<model>_lanes`` struct of up to LANES problems of one key, and its ``y0`` (LANES, n)."""
     k = len(problems)
     first = problems[0]
     b = first.model
     ffi, f = b._ffi, b._f
     padded = list(problems) + [problems[-1]] * (LANES - k)   # spare lanes repeat the last run
-    keep = []
 
     def ptr(arr, kind="double"):
         arr = _nonempty(arr)
@@ -157,6 +174,29 @@ def _kernel(problems, stop, isa) -> list:
     if not f["lanes_sizes_ok"](sys_):
         raise ShapeError(f"{b.name}: the controllers' matrices do not fit the model's batch kernel "
                          f"(M {first.M.shape}, Ac {first.Ac.shape}, p {first.p.shape})")
+    return sys_, ptr(np.stack([q.y0 for q in padded]))
+
+
+def _kernel(problems, stop, isa, built=None) -> list:
+    """The kernel call for problems whose step is checked (results or exceptions, in order).
+
+    ``built``: ``(struct, y0, keep)`` of :func:`_system` for these problems, when the caller made it.
+    """
+    k = len(problems)
+    first = problems[0]
+    b = first.model
+    ffi, f = b._ffi, b._f
+    if built is None:
+        keep = []
+        sys_, y0 = _system(problems, isa, keep)
+    else:
+        sys_, y0, keep = built
+
+    def ptr(arr, kind="double"):
+        arr = _nonempty(arr)
+        keep.append(arr)
+        return ffi.from_buffer(f"{kind}[]", arr, require_writable=False)
+
     o = first.options
     opt = ffi.new(f"{b.name}_options *")
     opt.method, opt.t_end, opt.dt, opt.n_steps = first.method.code, first.t_end, first.dt, first.n_steps
@@ -168,9 +208,11 @@ def _kernel(problems, stop, isa) -> list:
     opt.stop = ffi.from_buffer("int32_t[]", flag, require_writable=False)
     n, n_rec, n_out, n_u = first.y0.size, first.n_records, first.out_index.size, b.n_u
     t = np.empty(n_rec)
-    y = np.empty((k, n_rec, n))               # the runs' blocks only: the filler lanes record nothing
-    u = np.empty((k, n_rec, n_u))
-    out = np.empty((k, n_rec, n_out))
+    # lane-innermost, as the kernel holds them (a row is a copy); the filler lanes record nothing. A run's
+    # result is a view of its lane: the runs of one call share these arrays.
+    y = np.empty((n_rec, n, k))
+    u = np.empty((n_rec, n_u, k))
+    out = np.empty((n_rec, n_out, k))
     rec = ffi.new(f"{b.name}_record *")
     rec.n_rec, rec.n_y, rec.n_u, rec.n_out = n_rec, n, n_u, n_out
     bufs = [_nonempty(a) for a in (t, y, u, out)]
@@ -178,7 +220,6 @@ def _kernel(problems, stop, isa) -> list:
     rec.t, rec.y, rec.u, rec.out = (ffi.from_buffer("double[]", a) for a in bufs)
     rec.out_index = ptr(first.out_index.astype(np.int64), "int64_t")
     st = ffi.new(f"{b.name}_status[]", LANES)
-    y0 = ptr(np.stack([q.y0 for q in padded]))
     call = lambda: f["simulate_lanes"](sys_, opt, y0, rec, st)
     start = time.perf_counter()
     if stop is None and threading.current_thread() is threading.main_thread():
@@ -207,7 +248,7 @@ def _kernel(problems, stop, isa) -> list:
                 results.append(exc)
             continue
         r = s.n_recorded
-        results.append(b.result(q, t[:r], y[lane, :r], u[lane, :r], out[lane, :r] if n_out else np.empty((r, 0)),
+        results.append(b.result(q, t[:r], y[:r, :, lane], u[:r, :, lane], out[:r, :, lane] if n_out else np.empty((r, 0)),
                                 steps=s.steps, nfev=s.rhs_evals, seconds=seconds, lanes=k,
                                 lanes_isa=isa or best_isa(b)))
     return results

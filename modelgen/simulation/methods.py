@@ -12,7 +12,7 @@ from ..validation import finite_float, positive_int
 from .problem import MAX_STEPS
 
 __all__ = ["Method", "FixedStep", "AdaptiveKuttaMerson", "stability_function", "largest_stable_step",
-           "positive_option", "integer_option"]
+           "n_loop", "loop_matrix_c", "loop_matrix_numpy", "positive_option", "integer_option"]
 
 
 def positive_option(name, value):
@@ -169,6 +169,51 @@ def largest_stable_step(method: str, eigenvalues, dt: float) -> float:
     return lo
 
 
+def n_loop(problem) -> int:
+    """The order of the closed loop of ``problem`` without its road heights (the size of its loop matrix)."""
+    return problem.y0.size - sum(1 for i in problem.model.road_states if i >= 0)
+
+
+def loop_matrix_c(problem) -> np.ndarray:
+    """:func:`loop_matrix_numpy` of a compiled model's run, in one call of its generated ``<model>_loop_matrix``."""
+    b = problem.model
+    keep = []
+    sys_ = b._system(problem, keep)
+    n = n_loop(problem)
+    A = np.empty((n, n))
+    code = b._f["loop_matrix"](sys_, b._ptr(problem.y0), problem.y0.size, b._out(A if A.size else np.empty(1)), A.size)
+    if code != 0:
+        b.failure(problem, code, 0.0, -1, 0.0)
+    return A
+
+
+def loop_matrix_numpy(problem) -> np.ndarray:
+    """The closed loop of ``problem`` linearised at its start, road heights left out, in numpy (any backend).
+
+    ``[[J_x - J_u Dc M, -J_u Cc], [Bc M, Ac]]`` (eq 3.52 with the controller the loop runs), ``J_x`` the
+    analytic Jacobian and ``J_u`` forward differences, their non-finite entries 0.
+    """
+    b = problem.model
+    n_x = b.n_x
+    x0 = np.array(problem.y0[:n_x])
+    road = [i for i in b.road_states if i >= 0]
+    if road and problem.road is not None:
+        x0[road] = problem.heights(0.0)[:len(road)]
+    u0 = problem.control(x0, problem.y0[n_x:])[0]
+    w0 = problem.inputs(0.0)
+    # the analytic Jacobian on both backends (Dirac deltas of a switching law dropped alike): a difference
+    # quotient across a switching surface would see a jump as a fast mode
+    Jx = b.jacobian(0.0, x0, u0, w0, problem.p)
+    Ju = b.input_jacobian(0.0, x0, u0, w0, problem.p)
+    Jx = np.nan_to_num(Jx, nan=0.0, posinf=0.0, neginf=0.0)
+    Ju = np.nan_to_num(Ju, nan=0.0, posinf=0.0, neginf=0.0)     # a start so large that f overflows
+    # the closed loop of closed_loop() (eq 3.52), from the matrices the loop runs: [[A - B Dc M, -B Cc], [Bc M, Ac]]
+    M, Dc, Cc = problem.M, problem.Dc, problem.Cc
+    A = np.block([[Jx - Ju @ (Dc @ M), -Ju @ Cc], [problem.Bc @ M, problem.Ac]])
+    keep = [i for i in range(A.shape[0]) if i not in road]
+    return A[np.ix_(keep, keep)]
+
+
 class FixedStep(Method):
     """A fixed-step explicit method of the generated loop: classical RK4, or Kutta-Merson (the thesis's, section 4.2).
 
@@ -194,26 +239,15 @@ class FixedStep(Method):
         self.stages = stages
 
     def _loop_matrix(self, problem) -> np.ndarray:
-        """The closed loop linearised at the run's start, road heights left out: the matrix whose modes the step must resolve."""
+        """The closed loop linearised at the run's start, road heights left out: the matrix whose modes the step must resolve.
+
+        The compiled backend computes it in its generated C (``<model>_loop_matrix``) for a run whose road the C
+        evaluates; otherwise :func:`loop_matrix_numpy` does, the same arithmetic in numpy.
+        """
         b = problem.model
-        n_x = b.n_x
-        x0 = np.array(problem.y0[:n_x])
-        road = [i for i in b.road_states if i >= 0]
-        if road and problem.road is not None:
-            x0[road] = problem.heights(0.0)[:len(road)]
-        u0 = problem.control(x0, problem.y0[n_x:])[0]
-        w0 = problem.inputs(0.0)
-        # the analytic Jacobian on both backends (Dirac deltas of a switching law dropped alike): a difference
-        # quotient across a switching surface would see a jump as a fast mode
-        Jx = b.jacobian(0.0, x0, u0, w0, problem.p)
-        Ju = b.input_jacobian(0.0, x0, u0, w0, problem.p)
-        Jx = np.nan_to_num(Jx, nan=0.0, posinf=0.0, neginf=0.0)
-        Ju = np.nan_to_num(Ju, nan=0.0, posinf=0.0, neginf=0.0)     # a start so large that f overflows
-        # the closed loop of closed_loop() (eq 3.52), from the matrices the loop runs: [[A - B Dc M, -B Cc], [Bc M, Ac]]
-        M, Dc, Cc = problem.M, problem.Dc, problem.Cc
-        A = np.block([[Jx - Ju @ (Dc @ M), -Ju @ Cc], [problem.Bc @ M, problem.Ac]])
-        keep = [i for i in range(A.shape[0]) if i not in road]
-        return A[np.ix_(keep, keep)]
+        if problem.road_kind is not None and "loop_matrix" in getattr(b, "_f", {}):
+            return loop_matrix_c(problem)
+        return loop_matrix_numpy(problem)
 
     def check_step(self, problem) -> None:
         """Refuse a step outside the stability region of the closed loop linearised at ``x0``.
@@ -232,12 +266,16 @@ class FixedStep(Method):
                                  f"the closed loop's mode at {fast:.4g} 1/s (|lambda| dt = {abs(fast) * problem.dt:.3g}): "
                                  f"the run would diverge; the largest stable step is {h:.3g} s")
 
-    def check_steps(self, problems) -> list:
-        """:meth:`check_step` of many runs at once (their eigenvalues in one call): each run's error or ``None``."""
+    def check_steps(self, problems, matrices=None) -> list:
+        """:meth:`check_step` of many runs at once (their eigenvalues in one call): each run's error or ``None``.
+
+        ``matrices``: the runs' loop matrices when the caller has them already (the batch kernel computes its
+        lanes' in one C call), else each is computed here.
+        """
         out, mats, shapes = [None] * len(problems), {}, {}
         for i, q in enumerate(problems):
             try:
-                mats[i] = self._loop_matrix(q)
+                mats[i] = self._loop_matrix(q) if matrices is None else matrices[i]
             except Exception as exc:              # that run's error alone
                 out[i] = exc
                 continue

@@ -101,6 +101,12 @@ class Problem:
         y = self.M @ x
         return -(self.Cc @ xc + self.Dc @ y), self.Ac @ xc + self.Bc @ y
 
+    def with_params(self, params) -> "Problem":
+        """The same problem with other parameters, validated as :func:`prepare` validates them (batches and sweeps
+        prepare a run once and only its parameters for the others: nothing else :func:`prepare` checks depends on them)."""
+        from dataclasses import replace
+        return replace(self, p=_frozen(self.model.parameter_vector(params)))
+
     def with_options(self, **changes) -> "Problem":
         """The same problem with some validated options changed (the batch path uses it)."""
         from dataclasses import replace

@@ -54,6 +54,35 @@ def _problem(model, road, t_end, *, dt, method, controller, params, x0, xc0, out
                    outputs=outputs, options=options)
 
 
+class _Prepared:
+    """:func:`_problem` for the runs of a batch or a sweep, each distinct road, controller and initial state prepared once.
+
+    Runs that share those (the same objects) and differ in their parameters alone take the first one's
+    :class:`Problem` with their own parameters, validated (:meth:`Problem.with_params`): everything else
+    :func:`prepare` checks is the same for them. A controller design is prepared for each run, its controller
+    depending on the run's parameters.
+    """
+
+    def __init__(self, model, t_end, *, dt, method, outputs, options):
+        self.model, self.t_end, self.dt, self.method = model, t_end, dt, method
+        self.outputs, self.options = outputs, options
+        self._made = {}                 # holds the objects of its keys, so that their ids stay theirs
+
+    def problem(self, params, controller, road, x0, xc0) -> Problem:
+        make = lambda: _problem(self.model, road, self.t_end, dt=self.dt, method=self.method, controller=controller,
+                                params=params, x0=x0, xc0=xc0, outputs=self.outputs, backend=None,
+                                options=dict(self.options))
+        if isinstance(controller, ControllerDesign):
+            return make()
+        key = (id(road), id(controller), id(x0), id(xc0))
+        hit = self._made.get(key)
+        if hit is not None:
+            return hit[0].with_params(params)
+        q = make()
+        self._made[key] = (q, road, controller, x0, xc0)
+        return q
+
+
 def simulate(model, road, t_end, *, dt=None, method="rk4", controller=None, params=None, x0=None, xc0=None,
              outputs=None, backend=None, sensitivities=None, **options) -> SimulationResult:
     """Simulate a model over a road (or any disturbance) for ``t_end`` seconds.
@@ -240,9 +269,8 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
         if not isinstance(m, FixedStep) or isinstance(m, AdaptiveKuttaMerson):
             raise ParameterError(f"`sensitivities` are integrated by the fixed-step methods ('rk4', "
                                  f"'kutta-merson'), not by {m.name!r}")
-    problems = [_problem(b, r, t_end, dt=dt, method=method, controller=c, params=p, x0=x, xc0=xc,
-                         outputs=outputs, backend=None, options=options)
-                for p, c, r, x, xc in zip(ps, cs, rs, x0s, xc0s)]
+    prepared = _Prepared(b, t_end, dt=dt, method=method, outputs=outputs, options=options)
+    problems = [prepared.problem(p, c, r, x, xc) for p, c, r, x, xc in zip(ps, cs, rs, x0s, xc0s)]
 
     stop = np.zeros(1, dtype=np.int32)         # Ctrl-C sets it; every compiled run polls it
 

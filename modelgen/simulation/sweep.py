@@ -32,7 +32,7 @@ from .designs import run_table
 from .linear import LinearModel
 from .problem import prepare
 from .lanes import LANES, MIN_LANES, lane_groups, run_lanes
-from .simulate import METHODS, _problem, simulate
+from .simulate import METHODS, _Prepared, simulate
 
 __all__ = ["Reduction", "METRICS", "DEFAULT_METRICS", "register_metrics", "sweep", "STATUS_OK", "MAX_CHUNK",
            "CHUNKS_PER_THREAD"]
@@ -218,12 +218,12 @@ class _Job:
         if self.sensitivities is not None:
             return [[k] for k in range(len(idx))], {}, {}
         problems, rows = {}, {}
+        prepared = _Prepared(model, self.t_end, dt=self.dt, method=self.method, outputs=self.outputs,
+                             options=self.options)
         for k, i in enumerate(idx):
             try:
-                problems[k] = _problem(model, self.roads[int(i) // self.n_sets], self.t_end, dt=self.dt,
-                                       method=self.method, controller=self.controller, params=self.params(int(i)),
-                                       x0=None, xc0=None, outputs=self.outputs, backend=None,
-                                       options=dict(self.options))
+                problems[k] = prepared.problem(self.params(int(i)), self.controller, self.roads[int(i) // self.n_sets],
+                                               None, None)
             except Exception as exc:
                 rows[k] = (None, type(exc).__name__, str(exc))
         ks = sorted(problems)
