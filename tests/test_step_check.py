@@ -10,8 +10,8 @@ from _codegen_support import HAVE_COMPILER
 import modelgen
 from modelgen import Catalogue, Model, ParameterSpec
 from modelgen.errors import ParameterError
-from modelgen.simulation.lanes import LANES, _loop_matrices, _system
-from modelgen.simulation.methods import loop_matrix_c, loop_matrix_numpy, n_loop
+from modelgen.simulation.lanes import LANES, _loop_eigenvalues, _system
+from modelgen.simulation.methods import loop_eigenvalues_c, loop_matrix_c, loop_matrix_numpy, n_loop
 from modelgen.simulation.roads import SampledInput, SampledRoad, SlantedBump, Step
 from modelgen.simulation.simulate import _Prepared, _problem, simulate_batch
 
@@ -87,7 +87,74 @@ def test_a_model_driven_by_its_inputs_directly(tmp_path, monkeypatch):
     _same(loop_matrix_c(q), loop_matrix_numpy(q))
 
 
-def test_the_lanes_matrices_are_each_runs(passive):
+def _same_spectrum(lam, ref, rtol=1e-10):
+    """Two multisets of eigenvalues paired one to one (the assignment of least cost), within rtol of the largest."""
+    from scipy.optimize import linear_sum_assignment
+    assert lam.shape == ref.shape
+    cost = np.abs(lam[:, None] - ref[None, :])
+    r, c = linear_sum_assignment(cost)
+    assert cost[r, c].max(initial=0.0) <= rtol * max(np.abs(ref).max(initial=0.0), 1.0)
+
+
+def _eig_c(model, A):
+    a = np.array(A, dtype=float, order="C")
+    n = a.shape[0]
+    wr, wi = np.empty(max(n, 1)), np.empty(max(n, 1))
+    ffi = model._ffi
+    code = getattr(model._lib, f"{model.name}_eigenvalues")(
+        ffi.from_buffer("double[]", a if a.size else np.zeros(1)), n, ffi.from_buffer("double[]", wr),
+        ffi.from_buffer("double[]", wi))
+    return code, (wr + 1j * wi)[:n]
+
+
+def test_the_c_eigenvalues_are_exact_for_a_slightly_changed_matrix(passive):
+    """Backward stable: each computed lambda makes A - lambda I singular to rounding (its smallest singular value
+    within 1e-12 n of ||A||), even where an eigenvalue is defective and so itself accurate only to sqrt(eps), as
+    in the sparse matrices; the trace is their sum; well-conditioned spectra (dense Gaussian, and the same scaled by
+    a diagonal similarity over 8 decades, which balancing undoes) are numpy's to 1e-10. Complex pairs come as
+    consecutive conjugates."""
+    rng = np.random.default_rng(0)
+    for trial in range(300):
+        n = int(rng.integers(1, 36))
+        A = rng.standard_normal((n, n))
+        kind = trial % 3
+        if kind == 1:
+            d = 10.0 ** rng.uniform(-4, 4, n)
+            A = d[:, None] * A / d[None, :]
+        elif kind == 2:
+            A[rng.random((n, n)) < 0.6] = 0.0          # sparse: zero and defective eigenvalues
+        code, lam = _eig_c(passive, A)
+        assert code == 0, trial
+        if kind != 1:
+            norm = np.linalg.norm(A, 2)
+            for z in lam:
+                smallest = np.linalg.svd(A - z * np.eye(n), compute_uv=False)[-1]
+                assert smallest <= 1e-12 * n * max(norm, 1e-300), (trial, z)
+        assert abs(lam.sum() - np.trace(A)) <= 1e-12 * n * max(np.abs(np.diag(A)).sum(), np.abs(lam).max(), 1.0)
+        pairs = lam[lam.imag != 0]
+        assert np.array_equal(pairs[0::2], np.conj(pairs[1::2]))
+        if kind != 2:
+            _same_spectrum(lam, np.linalg.eigvals(A))
+
+
+def test_the_c_eigenvalues_refuse_what_is_not_finite_and_take_the_trivial_cases(passive):
+    assert _eig_c(passive, np.array([[1.0, np.nan], [0.0, 2.0]]))[0] == 1
+    assert _eig_c(passive, np.array([[np.inf]]))[0] == 1
+    assert _eig_c(passive, np.zeros((0, 0)))[0] == 0
+    code, lam = _eig_c(passive, np.array([[-3.5]]))
+    assert code == 0 and lam.tolist() == [-3.5]
+    code, lam = _eig_c(passive, np.zeros((4, 4)))
+    assert code == 0 and np.all(lam == 0)
+    code, lam = _eig_c(passive, np.array([[0.0, 1.0], [-4.0, 0.0]]))        # +-2i
+    _same_spectrum(lam, np.array([2j, -2j]), rtol=1e-15)
+
+
+def test_the_c_loop_eigenvalues_are_the_numpy_ones(passive):
+    for name, q in _cases(passive):
+        _same_spectrum(loop_eigenvalues_c(q), np.linalg.eigvals(loop_matrix_numpy(q)))
+
+
+def test_the_lanes_eigenvalues_are_each_runs(passive):
     from modelgen.thesis.vehicles import vehicle
     v4 = vehicle(4)
     rng = np.random.default_rng(3)
@@ -96,11 +163,12 @@ def test_the_lanes_matrices_are_each_runs(passive):
                 for h, c in zip(rng.uniform(0.02, 0.08, 5), controllers)]
     keep = []
     sys_, y0 = _system(problems, None, keep)
-    A = _loop_matrices(problems, sys_, y0)
-    assert A.shape == (5, n_loop(problems[0]), n_loop(problems[0]))
-    for a, q in zip(A, problems):
-        _same(a, loop_matrix_numpy(q))
-    assert not np.allclose(A[0], A[1])           # each lane its own controller
+    lams = _loop_eigenvalues(problems, sys_, y0)
+    assert len(lams) == 5
+    for lam, q in zip(lams, problems):
+        assert lam.shape == (n_loop(q),)
+        _same_spectrum(lam, np.linalg.eigvals(loop_matrix_numpy(q)))
+    assert not np.allclose(np.sort_complex(lams[0]), np.sort_complex(lams[1]))   # each lane its own controller
 
 
 def test_the_c_refuses_matrix_sizes_it_was_not_given_and_writes_nothing(passive):
@@ -114,10 +182,14 @@ def test_the_c_refuses_matrix_sizes_it_was_not_given_and_writes_nothing(passive)
         y0 = np.zeros(q.y0.size + 1)
         code = f["loop_matrix"](sys_, ffi.from_buffer("double[]", y0), n_y0, ffi.from_buffer("double[]", A), n_A)
         assert code == 7 and np.all(A == 7.0), (n_y0, n_A)
-    lanes, y0 = _system([q] * 3, None, keep)
-    A = np.full(3 * n * n, 7.0)
-    code = f["loop_matrices_lanes"](lanes, y0, q.y0.size + 1, ffi.from_buffer("double[]", A), n * n)
-    assert code == 7 and np.all(A == 7.0)
+    for n_y0, size in ((q.y0.size + 1, n), (q.y0.size, n + 1)):
+        lanes, y0 = _system([q] * 3, None, keep)
+        re, im = np.full(3 * (n + 1), 7.0), np.full(3 * (n + 1), 7.0)
+        codes = np.zeros(LANES, dtype=np.int32)
+        code = f["loop_eigenvalues_lanes"](lanes, y0, n_y0, ffi.from_buffer("double[]", re),
+                                           ffi.from_buffer("double[]", im), size, ffi.from_buffer("int32_t[]", codes))
+        assert (code == 7 and np.all(re == 7.0) and np.all(im == 7.0)) or (code == 0 and np.all(codes[:3] == 7)
+                                                                            and np.all(re == 7.0)), (n_y0, size)
 
 
 def test_an_unstable_step_is_refused_with_the_c_matrix_as_with_numpys(passive):

@@ -156,6 +156,17 @@ void vehicle7dof_active_damper_system_rhs(const vehicle7dof_active_damper_system
  * finite 0. Returns OK, BAD_SIZE (n_y0, n_A or sys disagree with the compiled sizes), BAD_INPUT or NO_MEMORY. */
 int vehicle7dof_active_damper_loop_matrix(const vehicle7dof_active_damper_system *sys, const double *y0, int64_t n_y0, double *A, int64_t n_A);
 
+/* The eigenvalues of a real matrix a[n][n] (destroyed): wr[n] + i wi[n], a complex pair as consecutive entries;
+ * EISPACK's balanc, elmhes and hqr. Returns 0, or 1 when an entry is not finite or the QR iteration did not
+ * converge. */
+int vehicle7dof_active_damper_eigenvalues(double *a, int64_t n, double *wr, double *wi);
+
+/* The eigenvalues of that matrix (n = n_keep): re[n] + i im[n], a complex pair as consecutive entries (EISPACK's
+ * balanc, elmhes and hqr). Returns OK; BAD_INPUT when an entry is not finite or the QR iteration did not
+ * converge (compute them another way); BAD_SIZE, NO_MEMORY as loop_matrix. */
+int vehicle7dof_active_damper_loop_eigenvalues(const vehicle7dof_active_damper_system *sys, const double *y0, int64_t n_y0, double *re,
+                             double *im, int64_t n);
+
 /* A whole simulation: y0[N_X + nc] in; results into rec; returns status->code. */
 int vehicle7dof_active_damper_simulate(const vehicle7dof_active_damper_system *sys, const vehicle7dof_active_damper_options *opt,
                     const double *y0, vehicle7dof_active_damper_record *rec, vehicle7dof_active_damper_status *status);
@@ -196,10 +207,10 @@ int vehicle7dof_active_damper_lanes_sizes_ok(const vehicle7dof_active_damper_lan
 int vehicle7dof_active_damper_simulate_lanes(const vehicle7dof_active_damper_lanes *sys, const vehicle7dof_active_damper_options *opt,
                           const double *y0, vehicle7dof_active_damper_record *rec, vehicle7dof_active_damper_status *status);
 
-/* The loop_matrix of each live lane: y0[LANES][n_y0] as for simulate_lanes, A[n_live][n_A]. Returns OK or the
- * first lane's code that is not (the lanes after it are not computed). */
-int vehicle7dof_active_damper_loop_matrices_lanes(const vehicle7dof_active_damper_lanes *sys, const double *y0, int64_t n_y0, double *A,
-                                int64_t n_A);
+/* The loop_eigenvalues of each live lane: y0[LANES][n_y0] as for simulate_lanes, re[n_live][n], im[n_live][n],
+ * code[n_live] each lane's return code. Returns OK, or BAD_SIZE / NO_MEMORY before any lane is computed. */
+int vehicle7dof_active_damper_loop_eigenvalues_lanes(const vehicle7dof_active_damper_lanes *sys, const double *y0, int64_t n_y0, double *re,
+                                   double *im, int64_t n, int32_t *code);
 
 /* The instruction set isa = -1 runs: 2 (AVX-512F), 1 (AVX2) or 0 (the baseline). */
 int vehicle7dof_active_damper_lanes_isa(void);

@@ -2308,16 +2308,16 @@ static double *lane_of(const double *a, int64_t count, int l, double *out)
     return out;
 }
 
-int vehicle7dof_active_damper_loop_matrices_lanes(const vehicle7dof_active_damper_lanes *s, const double *y0, int64_t n_y0, double *A,
-                                int64_t n_A)
+int vehicle7dof_active_damper_loop_eigenvalues_lanes(const vehicle7dof_active_damper_lanes *s, const double *y0, int64_t n_y0, double *re,
+                                   double *im, int64_t n, int32_t *lane_code)
 {
     const int64_t ny = s->ny, nc = s->nc;
     int64_t sizes[7], total = 0, i;
     double *buf, *part[7];
     vehicle7dof_active_damper_system one;
-    int code = VEHICLE7DOF_ACTIVE_DAMPER_OK, l;
+    int l;
 
-    if (!vehicle7dof_active_damper_lanes_sizes_ok(s) || s->n_road < 0 || n_y0 != NX + nc || n_A < 0) return VEHICLE7DOF_ACTIVE_DAMPER_BAD_SIZE;
+    if (!vehicle7dof_active_damper_lanes_sizes_ok(s) || s->n_road < 0 || n_y0 != NX + nc || n < 0) return VEHICLE7DOF_ACTIVE_DAMPER_BAD_SIZE;
     sizes[0] = VEHICLE7DOF_ACTIVE_DAMPER_N_P; sizes[1] = s->n_road; sizes[2] = ny * NX; sizes[3] = NU * ny;
     sizes[4] = nc * nc; sizes[5] = nc * ny; sizes[6] = NU * nc;
     for (i = 0; i < 7; i++) total += sizes[i];
@@ -2329,7 +2329,7 @@ int vehicle7dof_active_damper_loop_matrices_lanes(const vehicle7dof_active_dampe
     one.M_rows = s->M_rows; one.M_cols = s->M_cols; one.Dc_rows = s->Dc_rows; one.Dc_cols = s->Dc_cols;
     one.Ac_rows = s->Ac_rows; one.Ac_cols = s->Ac_cols; one.Bc_rows = s->Bc_rows; one.Bc_cols = s->Bc_cols;
     one.Cc_rows = s->Cc_rows; one.Cc_cols = s->Cc_cols;
-    for (l = 0; l < s->n_live && code == VEHICLE7DOF_ACTIVE_DAMPER_OK; l++) {   /* each live lane as a system of its own */
+    for (l = 0; l < s->n_live; l++) {   /* each live lane as a system of its own */
         one.p = lane_of(s->p, sizes[0], l, part[0]);
         one.road = lane_of(s->road, sizes[1], l, part[1]);
         one.M = lane_of(s->M, sizes[2], l, part[2]);
@@ -2337,8 +2337,8 @@ int vehicle7dof_active_damper_loop_matrices_lanes(const vehicle7dof_active_dampe
         one.Ac = lane_of(s->Ac, sizes[4], l, part[4]);
         one.Bc = lane_of(s->Bc, sizes[5], l, part[5]);
         one.Cc = lane_of(s->Cc, sizes[6], l, part[6]);
-        code = vehicle7dof_active_damper_loop_matrix(&one, y0 + l * n_y0, n_y0, A + l * n_A, n_A);
+        lane_code[l] = vehicle7dof_active_damper_loop_eigenvalues(&one, y0 + l * n_y0, n_y0, re + l * n, im + l * n, n);
     }
     free(buf);
-    return code;
+    return VEHICLE7DOF_ACTIVE_DAMPER_OK;
 }

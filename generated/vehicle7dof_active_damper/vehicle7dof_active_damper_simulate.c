@@ -581,3 +581,206 @@ int vehicle7dof_active_damper_loop_matrix(const vehicle7dof_active_damper_system
     free(buf);
     return VEHICLE7DOF_ACTIVE_DAMPER_OK;
 }
+/* The eigenvalues of a real n x n matrix, the EISPACK way (balanc, elmhes, hqr; as in Numerical Recipes, 2nd ed.,
+ * 11.5-11.6): balancing by powers of 2, reduction to upper Hessenberg form by stabilised elementary similarity
+ * transformations, then the Francis double-shift QR iteration. Indices inside are 1-based, as in the original.
+ * a[n * n] (row-major) is destroyed; wr[n], wi[n] receive the real and imaginary parts (a complex pair as
+ * consecutive entries). Returns 0, or 1 when an entry of a is not finite or the iteration did not converge
+ * (30 max(n, 10) iterations in all, as LAPACK's dlahqr allows; an exceptional shift every 10 iterations on one
+ * eigenvalue, as there): the caller then computes them another way. */
+#define EA(i, j) a[((i) - 1) * n + ((j) - 1)]
+int vehicle7dof_active_damper_eigenvalues(double *a, int64_t n, double *wr0, double *wi0)
+{
+    double *wr = wr0 - 1, *wi = wi0 - 1;
+    int64_t i, j, m, l, k, nn, its, mmin, sweeps, budget = 30 * (n > 10 ? n : 10);
+    double s, r, g, f, c, x, y, z, w, v, u, t, p, q, anorm;
+    int last;
+
+    for (i = 0; i < n * n; i++)
+        if (!isfinite(a[i])) return 1;
+    /* balanc: rows and columns scaled by powers of 2 until their norms are within a factor 0.95 */
+    for (last = 0, sweeps = 0; !last && sweeps < 1000; sweeps++) {
+        last = 1;
+        for (i = 1; i <= n; i++) {
+            r = c = 0.0;
+            for (j = 1; j <= n; j++)
+                if (j != i) {
+                    c += fabs(EA(j, i));
+                    r += fabs(EA(i, j));
+                }
+            if (c != 0.0 && r != 0.0) {
+                g = r / 2.0;
+                f = 1.0;
+                s = c + r;
+                while (c < g) { f *= 2.0; c *= 4.0; }
+                g = r * 2.0;
+                while (c > g) { f /= 2.0; c /= 4.0; }
+                if ((c + r) / f < 0.95 * s) {
+                    last = 0;
+                    g = 1.0 / f;
+                    for (j = 1; j <= n; j++) EA(i, j) *= g;
+                    for (j = 1; j <= n; j++) EA(j, i) *= f;
+                }
+            }
+        }
+    }
+    /* elmhes: upper Hessenberg form, pivoting on the largest entry of each column below the subdiagonal */
+    for (m = 2; m < n; m++) {
+        x = 0.0;
+        i = m;
+        for (j = m; j <= n; j++)
+            if (fabs(EA(j, m - 1)) > fabs(x)) { x = EA(j, m - 1); i = j; }
+        if (i != m) {
+            for (j = m - 1; j <= n; j++) { y = EA(i, j); EA(i, j) = EA(m, j); EA(m, j) = y; }
+            for (j = 1; j <= n; j++) { y = EA(j, i); EA(j, i) = EA(j, m); EA(j, m) = y; }
+        }
+        if (x != 0.0)
+            for (i = m + 1; i <= n; i++) {
+                y = EA(i, m - 1);
+                if (y != 0.0) {
+                    y /= x;
+                    EA(i, m - 1) = y;
+                    for (j = m; j <= n; j++) EA(i, j) -= y * EA(m, j);
+                    for (j = 1; j <= n; j++) EA(j, m) += y * EA(j, i);
+                }
+            }
+    }
+    for (i = 3; i <= n; i++)                /* the multipliers elmhes left below the subdiagonal */
+        for (j = 1; j <= i - 2; j++) EA(i, j) = 0.0;
+    /* hqr */
+    anorm = 0.0;
+    for (i = 1; i <= n; i++)
+        for (j = i > 1 ? i - 1 : 1; j <= n; j++) anorm += fabs(EA(i, j));
+    nn = n;
+    t = 0.0;
+    while (nn >= 1) {
+        its = 0;
+        do {
+            for (l = nn; l >= 2; l--) {     /* a negligible subdiagonal entry splits the matrix */
+                s = fabs(EA(l - 1, l - 1)) + fabs(EA(l, l));
+                if (s == 0.0) s = anorm;
+                if (fabs(EA(l, l - 1)) + s == s) {
+                    EA(l, l - 1) = 0.0;
+                    break;
+                }
+            }
+            x = EA(nn, nn);
+            if (l == nn) {                  /* one root */
+                wr[nn] = x + t;
+                wi[nn--] = 0.0;
+            } else {
+                y = EA(nn - 1, nn - 1);
+                w = EA(nn, nn - 1) * EA(nn - 1, nn);
+                if (l == nn - 1) {          /* two roots */
+                    p = 0.5 * (y - x);
+                    q = p * p + w;
+                    z = sqrt(fabs(q));
+                    x += t;
+                    if (q >= 0.0) {
+                        z = p + (p >= 0.0 ? z : -z);
+                        wr[nn - 1] = wr[nn] = x + z;
+                        if (z != 0.0) wr[nn] = x - w / z;
+                        wi[nn - 1] = wi[nn] = 0.0;
+                    } else {
+                        wr[nn - 1] = wr[nn] = x + p;
+                        wi[nn - 1] = -(wi[nn] = z);
+                    }
+                    nn -= 2;
+                } else {
+                    if (budget-- == 0) return 1;
+                    if (its > 0 && its % 10 == 0) {   /* an exceptional shift */
+                        t += x;
+                        for (i = 1; i <= nn; i++) EA(i, i) -= x;
+                        s = fabs(EA(nn, nn - 1)) + fabs(EA(nn - 1, nn - 2));
+                        y = x = 0.75 * s;
+                        w = -0.4375 * s * s;
+                    }
+                    ++its;
+                    for (m = nn - 2; m >= l; m--) {   /* two small consecutive subdiagonal entries */
+                        z = EA(m, m);
+                        r = x - z;
+                        s = y - z;
+                        p = (r * s - w) / EA(m + 1, m) + EA(m, m + 1);
+                        q = EA(m + 1, m + 1) - z - r - s;
+                        r = EA(m + 2, m + 1);
+                        s = fabs(p) + fabs(q) + fabs(r);
+                        p /= s;
+                        q /= s;
+                        r /= s;
+                        if (m == l) break;
+                        u = fabs(EA(m, m - 1)) * (fabs(q) + fabs(r));
+                        v = fabs(p) * (fabs(EA(m - 1, m - 1)) + fabs(z) + fabs(EA(m + 1, m + 1)));
+                        if (u + v == v) break;
+                    }
+                    for (i = m + 2; i <= nn; i++) {
+                        EA(i, i - 2) = 0.0;
+                        if (i != m + 2) EA(i, i - 3) = 0.0;
+                    }
+                    for (k = m; k <= nn - 1; k++) {   /* the double QR step on rows l..nn, columns m..nn */
+                        if (k != m) {
+                            p = EA(k, k - 1);
+                            q = EA(k + 1, k - 1);
+                            r = 0.0;
+                            if (k != nn - 1) r = EA(k + 2, k - 1);
+                            if ((x = fabs(p) + fabs(q) + fabs(r)) != 0.0) {
+                                p /= x;
+                                q /= x;
+                                r /= x;
+                            }
+                        }
+                        s = sqrt(p * p + q * q + r * r);
+                        if (p < 0.0) s = -s;
+                        if (s != 0.0) {
+                            if (k == m) {
+                                if (l != m) EA(k, k - 1) = -EA(k, k - 1);
+                            } else {
+                                EA(k, k - 1) = -s * x;
+                            }
+                            p += s;
+                            x = p / s;
+                            y = q / s;
+                            z = r / s;
+                            q /= p;
+                            r /= p;
+                            for (j = k; j <= nn; j++) {
+                                p = EA(k, j) + q * EA(k + 1, j);
+                                if (k != nn - 1) {
+                                    p += r * EA(k + 2, j);
+                                    EA(k + 2, j) -= p * z;
+                                }
+                                EA(k + 1, j) -= p * y;
+                                EA(k, j) -= p * x;
+                            }
+                            mmin = nn < k + 3 ? nn : k + 3;
+                            for (i = l; i <= mmin; i++) {
+                                p = x * EA(i, k) + y * EA(i, k + 1);
+                                if (k != nn - 1) {
+                                    p += z * EA(i, k + 2);
+                                    EA(i, k + 2) -= p * r;
+                                }
+                                EA(i, k + 1) -= p * q;
+                                EA(i, k) -= p;
+                            }
+                        }
+                    }
+                }
+            }
+        } while (l < nn - 1);
+    }
+    return 0;
+}
+#undef EA
+
+int vehicle7dof_active_damper_loop_eigenvalues(const vehicle7dof_active_damper_system *s, const double *y0, int64_t n_y0, double *re, double *im,
+                             int64_t n)
+{
+    double *A;
+    int code;
+    if (n < 0 || n > NX + MAX_CONTROLLER) return VEHICLE7DOF_ACTIVE_DAMPER_BAD_SIZE;
+    A = malloc((size_t)(n > 0 ? n * n : 1) * sizeof(double));
+    if (!A) return VEHICLE7DOF_ACTIVE_DAMPER_NO_MEMORY;
+    code = vehicle7dof_active_damper_loop_matrix(s, y0, n_y0, A, n * n);
+    if (code == VEHICLE7DOF_ACTIVE_DAMPER_OK && vehicle7dof_active_damper_eigenvalues(A, n, re, im) != 0) code = VEHICLE7DOF_ACTIVE_DAMPER_BAD_INPUT;
+    free(A);
+    return code;
+}

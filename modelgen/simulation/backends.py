@@ -211,8 +211,8 @@ class CompiledModel(Backend):
         self._lib = extension.lib
         self._f = {k: getattr(self._lib, f"{self.name}_{k}")
                    for k in ("rhs", "jacobian", "outputs", "simulate", "system_rhs", "road", "system_sizes_ok",
-                             "loop_matrix", "simulate_lanes", "lanes_sizes_ok", "lanes_sincos", "lanes_isa",
-                             "loop_matrices_lanes")}
+                             "loop_matrix", "loop_eigenvalues", "simulate_lanes", "lanes_sizes_ok", "lanes_sincos",
+                             "lanes_isa", "loop_eigenvalues_lanes")}
 
     @cached_property
     def catalogue(self):

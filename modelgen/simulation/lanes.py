@@ -121,7 +121,7 @@ def run_lanes(problems, stop=None, isa=None) -> list:
     # run gets its error, the rest run
     keep = []
     sys_, y0 = _system(problems, isa, keep)
-    checked = {lane: exc for lane, exc in enumerate(problems[0].method.check_steps(problems, _loop_matrices(
+    checked = {lane: exc for lane, exc in enumerate(problems[0].method.check_steps(problems, _loop_eigenvalues(
         problems, sys_, y0))) if exc is not None}
     if not checked:
         return _kernel(problems, stop, isa, (sys_, y0, keep))
@@ -132,16 +132,26 @@ def run_lanes(problems, stop=None, isa=None) -> list:
     return [checked[lane] if lane in checked else next(ran) for lane in range(k)]
 
 
-def _loop_matrices(problems, sys_, y0) -> np.ndarray:
-    """The loop matrix of each run (``FixedStep._loop_matrix``), all from one C call: ``(runs, n, n)``."""
+def _loop_eigenvalues(problems, sys_, y0) -> list:
+    """The eigenvalues of each run's loop matrix (``FixedStep._eigenvalues``), all from one C call that holds no
+    GIL; an entry is ``None`` where the C's QR iteration gave up (numpy's are taken for that run)."""
     first = problems[0]
     b = first.model
-    n = n_loop(first)
-    A = np.empty((len(problems), n, n))
-    code = b._f["loop_matrices_lanes"](sys_, y0, first.y0.size, b._ffi.from_buffer("double[]", _nonempty(A)), n * n)
+    n, k = n_loop(first), len(problems)
+    re, im = np.empty((k, max(n, 1))), np.empty((k, max(n, 1)))
+    codes = np.zeros(LANES, dtype=np.int32)
+    ffi = b._ffi
+    code = b._f["loop_eigenvalues_lanes"](sys_, y0, first.y0.size, ffi.from_buffer("double[]", re),
+                                          ffi.from_buffer("double[]", im), n, ffi.from_buffer("int32_t[]", codes))
     if code != _OK:
         b.failure(first, code, 0.0, -1, 0.0)
-    return A
+    lam = (re + 1j * im)[:, :n]
+    out = []
+    for lane in range(k):
+        if codes[lane] not in (_OK, 1):
+            b.failure(problems[lane], int(codes[lane]), 0.0, -1, 0.0)
+        out.append(lam[lane] if codes[lane] == _OK else None)
+    return out
 
 
 def _system(problems, isa, keep):

@@ -12,7 +12,7 @@ from ..validation import finite_float, positive_int
 from .problem import MAX_STEPS
 
 __all__ = ["Method", "FixedStep", "AdaptiveKuttaMerson", "stability_function", "largest_stable_step",
-           "n_loop", "loop_matrix_c", "loop_matrix_numpy", "positive_option", "integer_option"]
+           "n_loop", "loop_matrix_c", "loop_eigenvalues_c", "loop_matrix_numpy", "positive_option", "integer_option"]
 
 
 def positive_option(name, value):
@@ -187,6 +187,22 @@ def loop_matrix_c(problem) -> np.ndarray:
     return A
 
 
+def loop_eigenvalues_c(problem):
+    """The eigenvalues of :func:`loop_matrix_c`, computed in the generated C (EISPACK's QR; no GIL held), or
+    ``None`` when its QR iteration gave up (the caller then takes numpy's)."""
+    b = problem.model
+    keep = []
+    sys_ = b._system(problem, keep)
+    n = n_loop(problem)
+    re, im = np.empty(max(n, 1)), np.empty(max(n, 1))
+    code = b._f["loop_eigenvalues"](sys_, b._ptr(problem.y0), problem.y0.size, b._out(re), b._out(im), n)
+    if code == 1:
+        return None
+    if code != 0:
+        b.failure(problem, code, 0.0, -1, 0.0)
+    return (re + 1j * im)[:n]
+
+
 def loop_matrix_numpy(problem) -> np.ndarray:
     """The closed loop of ``problem`` linearised at its start, road heights left out, in numpy (any backend).
 
@@ -249,6 +265,15 @@ class FixedStep(Method):
             return loop_matrix_c(problem)
         return loop_matrix_numpy(problem)
 
+    def _eigenvalues(self, problem) -> np.ndarray:
+        """The eigenvalues of :meth:`_loop_matrix`: from the generated C for a compiled run, else numpy's."""
+        if problem.road_kind is not None and "loop_eigenvalues" in getattr(problem.model, "_f", {}):
+            lam = loop_eigenvalues_c(problem)
+            if lam is not None:
+                return lam
+        A = self._loop_matrix(problem)
+        return np.linalg.eigvals(A) if A.size else np.zeros(0, dtype=complex)
+
     def check_step(self, problem) -> None:
         """Refuse a step outside the stability region of the closed loop linearised at ``x0``.
 
@@ -257,8 +282,7 @@ class FixedStep(Method):
         ParameterError
             Naming the fastest mode, ``|lambda| dt`` and the largest stable step.
         """
-        A = self._loop_matrix(problem)
-        lam = np.linalg.eigvals(A) if A.size else np.zeros(0)
+        lam = self._eigenvalues(problem)
         h = largest_stable_step(self.name, lam, problem.dt)
         if h < problem.dt:
             fast = lam[np.argmax(np.abs(lam) * (lam.real < 0))]
@@ -266,28 +290,22 @@ class FixedStep(Method):
                                  f"the closed loop's mode at {fast:.4g} 1/s (|lambda| dt = {abs(fast) * problem.dt:.3g}): "
                                  f"the run would diverge; the largest stable step is {h:.3g} s")
 
-    def check_steps(self, problems, matrices=None) -> list:
-        """:meth:`check_step` of many runs at once (their eigenvalues in one call): each run's error or ``None``.
+    def check_steps(self, problems, eigenvalues=None) -> list:
+        """:meth:`check_step` of many runs at once: each run's error or ``None``.
 
-        ``matrices``: the runs' loop matrices when the caller has them already (the batch kernel computes its
-        lanes' in one C call), else each is computed here.
+        ``eigenvalues``: the runs' loop eigenvalues when the caller has them already (the batch kernel computes
+        its lanes' in one C call; an entry ``None`` where that gave up), else each is computed here.
         """
-        out, mats, shapes = [None] * len(problems), {}, {}
+        out, lams = [None] * len(problems), {}
         for i, q in enumerate(problems):
             try:
-                mats[i] = self._loop_matrix(q) if matrices is None else matrices[i]
+                got = None if eigenvalues is None else eigenvalues[i]
+                lams[i] = self._eigenvalues(q) if got is None else got
             except Exception as exc:              # that run's error alone
                 out[i] = exc
-                continue
-            shapes.setdefault(mats[i].shape, []).append(i)
-        for shape, idx in shapes.items():
-            if not shape[0]:
-                continue
-            lam = np.linalg.eigvals(np.stack([mats[i] for i in idx]))
-            h = np.array([problems[i].dt for i in idx])[:, None]
-            unstable = np.any(_grows(self.name, lam, h), axis=1)
-            for i in np.asarray(idx)[unstable]:    # the one-run check names the mode and the largest stable step
-                try:
+        for i, lam in lams.items():
+            if lam.size and np.any(_grows(self.name, lam, problems[i].dt)):
+                try:                              # the one-run check names the mode and the largest stable step
                     self.check_step(problems[i])
                 except ParameterError as exc:
                     out[i] = exc
