@@ -154,6 +154,13 @@ def _loop_eigenvalues(problems, sys_, y0) -> list:
     return out
 
 
+def _pointer(ffi, keep, arr, kind="double"):
+    """A read-only C pointer to ``arr`` (at least one element), the array kept alive in ``keep``."""
+    arr = _nonempty(arr)
+    keep.append(arr)
+    return ffi.from_buffer(f"{kind}[]", arr, require_writable=False)
+
+
 def _system(problems, isa, keep):
     """The kernel's ``<model>_lanes`` struct of up to LANES problems of one key, and its ``y0`` (LANES, n)."""
     k = len(problems)
@@ -161,12 +168,7 @@ def _system(problems, isa, keep):
     b = first.model
     ffi, f = b._ffi, b._f
     padded = list(problems) + [problems[-1]] * (LANES - k)   # spare lanes repeat the last run
-
-    def ptr(arr, kind="double"):
-        arr = _nonempty(arr)
-        keep.append(arr)
-        return ffi.from_buffer(f"{kind}[]", arr, require_writable=False)
-
+    ptr = lambda arr, kind="double": _pointer(ffi, keep, arr, kind)
     sys_ = ffi.new(f"{b.name}_lanes *")
     sys_.lanes, sys_.n_live = LANES, k
     sys_.isa = -1 if isa is None else ISAS[isa]
@@ -201,12 +203,7 @@ def _kernel(problems, stop, isa, built=None) -> list:
         sys_, y0 = _system(problems, isa, keep)
     else:
         sys_, y0, keep = built
-
-    def ptr(arr, kind="double"):
-        arr = _nonempty(arr)
-        keep.append(arr)
-        return ffi.from_buffer(f"{kind}[]", arr, require_writable=False)
-
+    ptr = lambda arr, kind="double": _pointer(ffi, keep, arr, kind)
     o = first.options
     opt = ffi.new(f"{b.name}_options *")
     opt.method, opt.t_end, opt.dt, opt.n_steps = first.method.code, first.t_end, first.dt, first.n_steps
@@ -258,7 +255,7 @@ def _kernel(problems, stop, isa, built=None) -> list:
                 results.append(exc)
             continue
         r = s.n_recorded
-        results.append(b.result(q, t[:r], y[:r, :, lane], u[:r, :, lane], out[:r, :, lane] if n_out else np.empty((r, 0)),
-                                steps=s.steps, nfev=s.rhs_evals, seconds=seconds, lanes=k,
-                                lanes_isa=isa or best_isa(b)))
+        outs = out[:r, :, lane] if n_out else np.empty((r, 0))
+        results.append(b.result(q, t[:r], y[:r, :, lane], u[:r, :, lane], outs, steps=s.steps, nfev=s.rhs_evals,
+                                seconds=seconds, lanes=k, lanes_isa=isa or best_isa(b)))
     return results

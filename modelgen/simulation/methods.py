@@ -174,14 +174,19 @@ def n_loop(problem) -> int:
     return problem.y0.size - sum(1 for i in problem.model.road_states if i >= 0)
 
 
-def loop_matrix_c(problem) -> np.ndarray:
-    """:func:`loop_matrix_numpy` of a compiled model's run, in one call of its generated ``<model>_loop_matrix``."""
+def _loop_call(problem, name, *outputs):
+    """``<model>_<name>(system, y0, n_y0, *outputs)`` of a compiled model's run: its status code."""
     b = problem.model
     keep = []
     sys_ = b._system(problem, keep)
-    n = n_loop(problem)
+    return b._f[name](sys_, b._ptr(problem.y0), problem.y0.size, *outputs)
+
+
+def loop_matrix_c(problem) -> np.ndarray:
+    """:func:`loop_matrix_numpy` of a compiled model's run, in one call of its generated ``<model>_loop_matrix``."""
+    b, n = problem.model, n_loop(problem)
     A = np.empty((n, n))
-    code = b._f["loop_matrix"](sys_, b._ptr(problem.y0), problem.y0.size, b._out(A if A.size else np.empty(1)), A.size)
+    code = _loop_call(problem, "loop_matrix", b._out(A if A.size else np.empty(1)), A.size)
     if code != 0:
         b.failure(problem, code, 0.0, -1, 0.0)
     return A
@@ -190,12 +195,9 @@ def loop_matrix_c(problem) -> np.ndarray:
 def loop_eigenvalues_c(problem):
     """The eigenvalues of :func:`loop_matrix_c`, computed in the generated C (EISPACK's QR; no GIL held), or
     ``None`` when its QR iteration gave up (the caller then takes numpy's)."""
-    b = problem.model
-    keep = []
-    sys_ = b._system(problem, keep)
-    n = n_loop(problem)
+    b, n = problem.model, n_loop(problem)
     re, im = np.empty(max(n, 1)), np.empty(max(n, 1))
-    code = b._f["loop_eigenvalues"](sys_, b._ptr(problem.y0), problem.y0.size, b._out(re), b._out(im), n)
+    code = _loop_call(problem, "loop_eigenvalues", b._out(re), b._out(im), n)
     if code == 1:
         return None
     if code != 0:

@@ -222,7 +222,8 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
         :data:`~modelgen.simulation.lanes.LANES` at a time in lock-step (runs that share
         the time grid, recording, road kind and controller sizes;
         :func:`~modelgen.simulation.lanes.lane_groups`). Its results agree with the scalar
-        loop's to rounding. ``False`` runs every simulation with the scalar loop.
+        loop's to rounding. ``False`` runs every simulation with the scalar loop. The runs of
+        one kernel call share their record's arrays (each result's are views of its lane).
 
     Returns
     -------
