@@ -128,10 +128,10 @@ class Backend:
     def result(self, problem, t, y, u, out, *, steps, rejected=0, nfev=0, njev=0, seconds=0.0, **info):
         """The :class:`SimulationResult` of a run of ``problem``: states by name, outputs, the fixed statistics."""
         names = self.state_names + problem.controller_states
-        states = {n: y[:, i] for i, n in enumerate(names)}
-        outputs = {n: out[:, i] for i, n in enumerate(problem.out_names)}
-        for i, n in enumerate(self.input_names):
-            outputs.setdefault(n, u[:, i])
+        states = dict(zip(names, y.T))                     # each a column of y (a view)
+        outputs = dict(zip(problem.out_names, out.T))
+        for n, column in zip(self.input_names, u.T):
+            outputs.setdefault(n, column)
         stats = SimulationStats(method=problem.method.name, backend=self.backend, steps=int(steps),
                                 rejected=int(rejected), nfev=int(nfev), njev=int(njev), seconds=float(seconds))
         return SimulationResult(t=t, states=states, outputs=outputs, stats=stats,

@@ -84,7 +84,8 @@ def lane_groups(problems) -> list:
 
 def _lane_major(arrays) -> np.ndarray:
     """``(..., LANES)`` C-contiguous: entry k of lane l at ``[k * LANES + l]``."""
-    return np.ascontiguousarray(np.stack([np.asarray(a, dtype=np.float64) for a in arrays], axis=-1))
+    stacked = np.array(arrays, dtype=np.float64)                 # (LANES, ...)
+    return np.ascontiguousarray(stacked.reshape(len(arrays), -1).T).reshape(stacked.shape[1:] + (len(arrays),))
 
 
 def run_lanes(problems, stop=None, isa=None) -> list:

@@ -305,9 +305,15 @@ class FixedStep(Method):
                 lams[i] = self._eigenvalues(q) if got is None else got
             except Exception as exc:              # that run's error alone
                 out[i] = exc
+        alike = {}                                # one stability verdict for all runs of one size
         for i, lam in lams.items():
-            if lam.size and np.any(_grows(self.name, lam, problems[i].dt)):
-                try:                              # the one-run check names the mode and the largest stable step
+            if lam.size:
+                alike.setdefault(lam.size, []).append(i)
+        for idx in alike.values():
+            h = np.array([problems[i].dt for i in idx])[:, None]
+            unstable = np.any(_grows(self.name, np.stack([lams[i] for i in idx]), h), axis=1)
+            for i in np.asarray(idx)[unstable]:   # the one-run check names the mode and the largest stable step
+                try:
                     self.check_step(problems[i])
                 except ParameterError as exc:
                     out[i] = exc
