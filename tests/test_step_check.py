@@ -102,8 +102,10 @@ def _eig_c(model, A):
     wr, wi = np.empty(max(n, 1)), np.empty(max(n, 1))
     ffi = model._ffi
     code = getattr(model._lib, f"{model.name}_eigenvalues")(
-        ffi.from_buffer("double[]", a if a.size else np.zeros(1)), n, ffi.from_buffer("double[]", wr),
-        ffi.from_buffer("double[]", wi))
+        ffi.from_buffer("double[]", a if a.size else np.zeros(1)), n * n, n, ffi.from_buffer("double[]", wr),
+        ffi.from_buffer("double[]", wi), n)
+    if code == 0:
+        assert np.all(np.isfinite(wr[:n])) and np.all(np.isfinite(wi[:n]))
     return code, (wr + 1j * wi)[:n]
 
 
@@ -147,6 +149,53 @@ def test_the_c_eigenvalues_refuse_what_is_not_finite_and_take_the_trivial_cases(
     assert code == 0 and np.all(lam == 0)
     code, lam = _eig_c(passive, np.array([[0.0, 1.0], [-4.0, 0.0]]))        # +-2i
     _same_spectrum(lam, np.array([2j, -2j]), rtol=1e-15)
+
+
+def test_the_c_eigenvalues_of_entries_near_overflow_and_underflow(passive):
+    """Scaled by a power of 2 first: entries up to 1e308 neither overflow a sum (balancing looped forever on
+    an infinite column norm) nor the 2 x 2 closed form (it gave inf and NaN for a decaying mode), and entries
+    near 1e-308 lose nothing to underflow."""
+    rng = np.random.default_rng(7)
+    gauss = rng.standard_normal((10, 10))
+    cases = [np.array([[0.0, 1.0, 0.0], [1e308, 0.0, 0.0], [1e308, 0.0, 1.0]]),
+             np.array([[-1e300, 1e300], [1e300, -1e300]]), gauss * 1e200, gauss * 1e300, gauss * 1e-200,
+             gauss * 1e-300, np.diag([1e308, -1e-308, 1.0])]
+    for A in cases:
+        code, lam = _eig_c(passive, A)
+        assert code == 0
+        _same_spectrum(lam, np.linalg.eigvals(A), rtol=1e-9)
+
+
+def test_the_c_eigenvalues_refuse_sizes_not_as_stated(passive):
+    ffi = passive._ffi
+    f = getattr(passive._lib, f"{passive.name}_eigenvalues")
+    a, wr, wi = np.eye(3).ravel(), np.full(3, 7.0), np.full(3, 7.0)
+    for n_a, n, n_w in ((8, 3, 3), (9, 3, 2), (1, -1, 1), (9, 1 << 21, 3)):
+        code = f(ffi.from_buffer("double[]", a), n_a, n, ffi.from_buffer("double[]", wr),
+                 ffi.from_buffer("double[]", wi), n_w)
+        assert code == 7 and np.all(wr == 7.0) and np.all(wi == 7.0), (n_a, n, n_w)
+
+
+def test_a_loop_whose_matrix_is_near_overflow_is_refused_not_hung(passive):
+    """The observer with Bc scaled until |Bc M| reaches 1e308, all finite: a ParameterError, as before the C
+    eigenvalues (whose balancing looped forever on it), in a child process that must end."""
+    import subprocess
+    import sys
+    code = """
+import dataclasses, numpy as np, modelgen
+from modelgen.errors import ParameterError
+from modelgen.simulation.roads import SlantedBump
+from modelgen.thesis.vehicles import vehicle
+c = vehicle(4).controller
+big = dataclasses.replace(c, Bc=c.Bc * (1e308 / np.abs(c.Bc @ c.M).max()))
+try:
+    modelgen.simulate("vehicle7dof", SlantedBump(height=0.05), 0.01, dt=5e-4, controller=big)
+except ParameterError as exc:
+    print("refused:", exc)
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "refused:" in done.stdout and "largest stable step" in done.stdout
 
 
 def test_the_c_loop_eigenvalues_are_the_numpy_ones(passive):
@@ -193,12 +242,16 @@ def test_the_c_refuses_matrix_sizes_it_was_not_given_and_writes_nothing(passive)
 
 
 def test_an_unstable_step_is_refused_with_the_c_matrix_as_with_numpys(passive):
-    """The refusal's message names the same largest stable step whichever computed the matrix."""
+    """The refusal's message names the largest stable step of numpy's eigenvalues of the numpy matrix."""
+    import re
+    from modelgen.simulation.methods import largest_stable_step
     from modelgen.thesis.vehicles import vehicle
     c = vehicle(4).controller
-    with pytest.raises(ParameterError, match=r"largest stable step is 0\.00124 s"):
-        modelgen.simulate(passive, SlantedBump(height=0.05), 0.024, dt=0.002, controller=c)
     q = _q(passive, SlantedBump(height=0.05), controller=c, dt=0.002)
+    expected = largest_stable_step("rk4", np.linalg.eigvals(loop_matrix_numpy(q)), 0.002)
+    assert expected < 0.002
+    with pytest.raises(ParameterError, match=re.escape(f"largest stable step is {expected:.3g} s")):
+        modelgen.simulate(passive, SlantedBump(height=0.05), 0.024, dt=0.002, controller=c)
     lam_c = np.sort_complex(np.linalg.eigvals(loop_matrix_c(q)))
     lam_numpy = np.sort_complex(np.linalg.eigvals(loop_matrix_numpy(q)))
     assert np.allclose(lam_c, lam_numpy, rtol=1e-9)
@@ -227,6 +280,43 @@ def test_prepared_runs_are_the_problems_prepare_makes(passive):
             elif name not in ("model", "method"):
                 assert a[name] == b[name], name
     assert len(prepared._made) == 2               # one preparation per road
+
+
+def test_prepared_runs_share_a_controller_and_a_start_and_design_each_their_own(passive):
+    from modelgen.linear.controllers import ControllerDesign, LinearController
+    from modelgen.thesis.vehicles import vehicle
+    road, c = SlantedBump(height=0.05), vehicle(4).controller
+    x0 = np.zeros(passive.n_x)
+    x0[passive.state_names.index("zd")] = 0.2
+    prepared = _Prepared(passive, 0.5, dt=5e-4, method="rk4", outputs=None, options={})
+    for k_f in (18000.0, 21000.0, 24000.0):
+        got = prepared.problem({"k_f": k_f}, c, road, x0, None)
+        ref = _problem(passive, road, 0.5, dt=5e-4, method="rk4", controller=c, params={"k_f": k_f}, x0=x0,
+                       xc0=None, outputs=None, backend=None, options={})
+        for name in ("p", "y0", "M", "Dc", "Ac", "Bc", "Cc", "road_params", "out_index"):
+            assert np.array_equal(getattr(got, name), getattr(ref, name)), name
+        assert got.controller is c and got.controller_states == ref.controller_states
+    assert len(prepared._made) == 1
+    design = ControllerDesign(lambda ps: LinearController.state_feedback(np.full((passive.n_u, passive.n_x),
+                                                                                 1e-4 * ps["k_f"])),
+                              passive.catalogue)
+    runs = [prepared.problem({"k_f": k}, design, road, None, None) for k in (18000.0, 24000.0)]
+    assert runs[0].Dc[0, 0] == pytest.approx(1.8) and runs[1].Dc[0, 0] == pytest.approx(2.4)
+    assert len(prepared._made) == 1               # a design is prepared for each run, never shared
+
+
+def test_the_lanes_eigenvalues_refuse_a_road_longer_than_its_kind_before_reading_it(passive):
+    q = _q(passive, SlantedBump(height=0.05))
+    n = n_loop(q)
+    ffi, f = passive._ffi, passive._f
+    keep = []
+    lanes, y0 = _system([q] * 3, None, keep)
+    lanes.n_road = 7                               # a bump has 6: the 7th entry of the last lane is past the array
+    re, im = np.full(3 * n, 7.0), np.full(3 * n, 7.0)
+    codes = np.zeros(LANES, dtype=np.int32)
+    code = f["loop_eigenvalues_lanes"](lanes, y0, q.y0.size, ffi.from_buffer("double[]", re),
+                                       ffi.from_buffer("double[]", im), n, ffi.from_buffer("int32_t[]", codes))
+    assert code == 7 and np.all(re == 7.0) and np.all(codes == 0)
 
 
 def test_a_batch_refuses_a_later_runs_parameters_as_a_single_run_would(passive):

@@ -156,10 +156,10 @@ void vehicle7dof_system_rhs(const vehicle7dof_system *sys, double t, const doubl
  * finite 0. Returns OK, BAD_SIZE (n_y0, n_A or sys disagree with the compiled sizes), BAD_INPUT or NO_MEMORY. */
 int vehicle7dof_loop_matrix(const vehicle7dof_system *sys, const double *y0, int64_t n_y0, double *A, int64_t n_A);
 
-/* The eigenvalues of a real matrix a[n][n] (destroyed): wr[n] + i wi[n], a complex pair as consecutive entries;
- * EISPACK's balanc, elmhes and hqr. Returns 0, or 1 when an entry is not finite or the QR iteration did not
- * converge. */
-int vehicle7dof_eigenvalues(double *a, int64_t n, double *wr, double *wi);
+/* The eigenvalues of a real matrix a[n_a] (n x n, n_a = n * n; destroyed): wr[n_w] + i wi[n_w] (n_w >= n), a
+ * complex pair as consecutive entries; EISPACK's balanc, elmhes and hqr. Returns 0 (all finite), 1 when an entry
+ * is not finite, the QR iteration did not converge or a result is not finite, 7 (BAD_SIZE) for sizes not so. */
+int vehicle7dof_eigenvalues(double *a, int64_t n_a, int64_t n, double *wr, double *wi, int64_t n_w);
 
 /* The eigenvalues of that matrix (n = n_keep): re[n] + i im[n], a complex pair as consecutive entries (EISPACK's
  * balanc, elmhes and hqr). Returns OK; BAD_INPUT when an entry is not finite or the QR iteration did not
@@ -208,7 +208,8 @@ int vehicle7dof_simulate_lanes(const vehicle7dof_lanes *sys, const vehicle7dof_o
                           const double *y0, vehicle7dof_record *rec, vehicle7dof_status *status);
 
 /* The loop_eigenvalues of each live lane: y0[LANES][n_y0] as for simulate_lanes, re[n_live][n], im[n_live][n],
- * code[n_live] each lane's return code. Returns OK, or BAD_SIZE / NO_MEMORY before any lane is computed. */
+ * code[n_live] each lane's return code. Returns OK, or BAD_SIZE / BAD_INPUT (sys or its road) / NO_MEMORY
+ * before any lane is computed. */
 int vehicle7dof_loop_eigenvalues_lanes(const vehicle7dof_lanes *sys, const double *y0, int64_t n_y0, double *re,
                                    double *im, int64_t n, int32_t *code);
 

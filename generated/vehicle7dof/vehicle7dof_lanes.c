@@ -91,17 +91,13 @@ int vehicle7dof_lanes_sizes_ok(const vehicle7dof_lanes *s)
         && s->Cc_rows == NU && s->Cc_cols == nc;
 }
 
-/* Sizes first (BAD_SIZE: nothing may be read or written), then values (BAD_INPUT); every lane's road. */
-static int valid(const vehicle7dof_lanes *s, const vehicle7dof_options *o, const vehicle7dof_record *rec)
+/* The road kind and every lane's road length: OK, BAD_SIZE or BAD_INPUT (before any road entry is read past its
+ * first LANES, the sample counts). */
+static int road_valid(const vehicle7dof_lanes *s)
 {
     int64_t i;
     int l;
-    if (!vehicle7dof_lanes_sizes_ok(s) || o->n_y0 != NX + s->nc || rec->n_y != NX + s->nc || rec->n_u != NU)
-        return VEHICLE7DOF_BAD_SIZE;
-    if (!(o->dt > 0.0) || !(o->t_end > 0.0) || o->n_steps < 1 || o->record_every < 1)
-        return VEHICLE7DOF_BAD_INPUT;
-    if (o->method != VEHICLE7DOF_RK4 && o->method != VEHICLE7DOF_KUTTA_MERSON) return VEHICLE7DOF_BAD_INPUT;
-    if (s->isa < -1 || s->isa > vehicle7dof_lanes_isa()) return VEHICLE7DOF_BAD_INPUT;
+    if (s->n_road < 0 || s->n_road > ((int64_t)1 << 40)) return VEHICLE7DOF_BAD_SIZE;
     if (s->road_kind == VEHICLE7DOF_ROAD_BUMP || s->road_kind == VEHICLE7DOF_ROAD_STEP) {
         if (s->n_road != 6) return VEHICLE7DOF_BAD_SIZE;
     } else if (s->road_kind == VEHICLE7DOF_ROAD_SAMPLED || s->road_kind == VEHICLE7DOF_ROAD_INPUT) {
@@ -119,6 +115,22 @@ static int valid(const vehicle7dof_lanes *s, const vehicle7dof_options *o, const
     } else {
         return VEHICLE7DOF_BAD_INPUT;
     }
+    return VEHICLE7DOF_OK;
+}
+
+/* Sizes first (BAD_SIZE: nothing may be read or written), then values (BAD_INPUT); every lane's road. */
+static int valid(const vehicle7dof_lanes *s, const vehicle7dof_options *o, const vehicle7dof_record *rec)
+{
+    int64_t i;
+    int code;
+    if (!vehicle7dof_lanes_sizes_ok(s) || o->n_y0 != NX + s->nc || rec->n_y != NX + s->nc || rec->n_u != NU)
+        return VEHICLE7DOF_BAD_SIZE;
+    if (!(o->dt > 0.0) || !(o->t_end > 0.0) || o->n_steps < 1 || o->record_every < 1)
+        return VEHICLE7DOF_BAD_INPUT;
+    if (o->method != VEHICLE7DOF_RK4 && o->method != VEHICLE7DOF_KUTTA_MERSON) return VEHICLE7DOF_BAD_INPUT;
+    if (s->isa < -1 || s->isa > vehicle7dof_lanes_isa()) return VEHICLE7DOF_BAD_INPUT;
+    code = road_valid(s);
+    if (code != VEHICLE7DOF_OK) return code;
     if (rec->n_rec < records_needed(o) || rec->n_out < 0 || rec->n_out > NOUT) return VEHICLE7DOF_BAD_SIZE;
     for (i = 0; i < rec->n_out; i++)
         if (rec->out_index[i] < 0 || rec->out_index[i] >= NOUT) return VEHICLE7DOF_BAD_SIZE;
@@ -665,7 +677,8 @@ MG_TARGET static inline void K(copy)(double *restrict dst, const double *restric
 
 /* One row of the record at (w->t, y); u: the control there when known, else NULL. The record is lane-innermost as
  * the kernel's own arrays are (rec->y[n_rec][n_y][n_live]), so that a row is a copy, not a transpose into n_live
- * places. A stopped lane's entries after its last counted row are zeros; nothing reads them. */
+ * places. A stopped lane's entries after its last counted row are those of its zeroed state (its outputs there
+ * computed from it); nothing reads them. */
 MG_TARGET static void K(record)(const vehicle7dof_lanes *s, const work *wk, vehicle7dof_record *rec, int64_t row,
                    int64_t n, const road_lanes *w, const double *y, const double *u_known)
 {
@@ -1331,7 +1344,8 @@ MG_TARGET static inline void K(copy)(double *restrict dst, const double *restric
 
 /* One row of the record at (w->t, y); u: the control there when known, else NULL. The record is lane-innermost as
  * the kernel's own arrays are (rec->y[n_rec][n_y][n_live]), so that a row is a copy, not a transpose into n_live
- * places. A stopped lane's entries after its last counted row are zeros; nothing reads them. */
+ * places. A stopped lane's entries after its last counted row are those of its zeroed state (its outputs there
+ * computed from it); nothing reads them. */
 MG_TARGET static void K(record)(const vehicle7dof_lanes *s, const work *wk, vehicle7dof_record *rec, int64_t row,
                    int64_t n, const road_lanes *w, const double *y, const double *u_known)
 {
@@ -1998,7 +2012,8 @@ MG_TARGET static inline void K(copy)(double *restrict dst, const double *restric
 
 /* One row of the record at (w->t, y); u: the control there when known, else NULL. The record is lane-innermost as
  * the kernel's own arrays are (rec->y[n_rec][n_y][n_live]), so that a row is a copy, not a transpose into n_live
- * places. A stopped lane's entries after its last counted row are zeros; nothing reads them. */
+ * places. A stopped lane's entries after its last counted row are those of its zeroed state (its outputs there
+ * computed from it); nothing reads them. */
 MG_TARGET static void K(record)(const vehicle7dof_lanes *s, const work *wk, vehicle7dof_record *rec, int64_t row,
                    int64_t n, const road_lanes *w, const double *y, const double *u_known)
 {
@@ -2213,9 +2228,11 @@ int vehicle7dof_loop_eigenvalues_lanes(const vehicle7dof_lanes *s, const double 
     int64_t sizes[7], total = 0, i;
     double *buf, *part[7];
     vehicle7dof_system one;
-    int l;
+    int code, l;
 
-    if (!vehicle7dof_lanes_sizes_ok(s) || s->n_road < 0 || n_y0 != NX + nc || n < 0) return VEHICLE7DOF_BAD_SIZE;
+    if (!vehicle7dof_lanes_sizes_ok(s) || n_y0 != NX + nc || n < 0) return VEHICLE7DOF_BAD_SIZE;
+    code = road_valid(s);               /* before a lane's road is copied: its length is what it says */
+    if (code != VEHICLE7DOF_OK) return code;
     sizes[0] = VEHICLE7DOF_N_P; sizes[1] = s->n_road; sizes[2] = ny * NX; sizes[3] = NU * ny;
     sizes[4] = nc * nc; sizes[5] = nc * ny; sizes[6] = NU * nc;
     for (i = 0; i < 7; i++) total += sizes[i];

@@ -584,20 +584,31 @@ int vehicle7dof_onoff_loop_matrix(const vehicle7dof_onoff_system *s, const doubl
 /* The eigenvalues of a real n x n matrix, the EISPACK way (balanc, elmhes, hqr; as in Numerical Recipes, 2nd ed.,
  * 11.5-11.6): balancing by powers of 2, reduction to upper Hessenberg form by stabilised elementary similarity
  * transformations, then the Francis double-shift QR iteration. Indices inside are 1-based, as in the original.
- * a[n * n] (row-major) is destroyed; wr[n], wi[n] receive the real and imaginary parts (a complex pair as
- * consecutive entries). Returns 0, or 1 when an entry of a is not finite or the iteration did not converge
- * (30 max(n, 10) iterations in all, as LAPACK's dlahqr allows; an exceptional shift every 10 iterations on one
- * eigenvalue, as there): the caller then computes them another way. */
+ * The matrix is first scaled by a power of 2 (exact) so that its largest entry is in [1, 2): no sum or product
+ * of the algorithm overflows, whatever the entries' magnitude; the eigenvalues are scaled back at the end.
+ * a[n_a] (n x n row-major, n_a = n * n) is destroyed; wr[n_w], wi[n_w] (n_w >= n) receive the real and
+ * imaginary parts (a complex pair as consecutive entries). Returns 0 (every part finite); 1 when an entry of a
+ * is not finite, or the iteration did not converge within 30 max(n, 10) iterations in all (stricter than
+ * LAPACK's dlahqr, which counts afresh after each deflation; an exceptional shift every 10 iterations on one
+ * eigenvalue, as there), or a result is not finite: the caller then computes them another way; 7 (BAD_SIZE)
+ * when n_a, n or n_w are not as stated (n at most 2^20). */
 #define EA(i, j) a[((i) - 1) * n + ((j) - 1)]
-int vehicle7dof_onoff_eigenvalues(double *a, int64_t n, double *wr0, double *wi0)
+int vehicle7dof_onoff_eigenvalues(double *a, int64_t n_a, int64_t n, double *wr0, double *wi0, int64_t n_w)
 {
     double *wr = wr0 - 1, *wi = wi0 - 1;
     int64_t i, j, m, l, k, nn, its, mmin, sweeps, budget = 30 * (n > 10 ? n : 10);
-    double s, r, g, f, c, x, y, z, w, v, u, t, p, q, anorm;
-    int last;
+    double s, r, g, f, c, x, y, z, w, v, u, t, p, q, anorm, amax = 0.0;
+    int last, e = 0;
 
-    for (i = 0; i < n * n; i++)
+    if (n < 0 || n > ((int64_t)1 << 20) || n_a != n * n || n_w < n) return 7;
+    for (i = 0; i < n * n; i++) {
         if (!isfinite(a[i])) return 1;
+        if (fabs(a[i]) > amax) amax = fabs(a[i]);
+    }
+    if (amax > 0.0) {                   /* a = 2^e a', max |a'| in [1, 2) */
+        e = ilogb(amax);
+        for (i = 0; i < n * n; i++) a[i] = ldexp(a[i], -e);
+    }
     /* balanc: rows and columns scaled by powers of 2 until their norms are within a factor 0.95 */
     for (last = 0, sweeps = 0; !last && sweeps < 1000; sweeps++) {
         last = 1;
@@ -608,7 +619,7 @@ int vehicle7dof_onoff_eigenvalues(double *a, int64_t n, double *wr0, double *wi0
                     c += fabs(EA(j, i));
                     r += fabs(EA(i, j));
                 }
-            if (c != 0.0 && r != 0.0) {
+            if (c != 0.0 && r != 0.0 && isfinite(c + r)) {
                 g = r / 2.0;
                 f = 1.0;
                 s = c + r;
@@ -767,6 +778,11 @@ int vehicle7dof_onoff_eigenvalues(double *a, int64_t n, double *wr0, double *wi0
             }
         } while (l < nn - 1);
     }
+    for (i = 1; i <= n; i++) {
+        wr[i] = ldexp(wr[i], e);
+        wi[i] = ldexp(wi[i], e);
+        if (!isfinite(wr[i]) || !isfinite(wi[i])) return 1;
+    }
     return 0;
 }
 #undef EA
@@ -780,7 +796,7 @@ int vehicle7dof_onoff_loop_eigenvalues(const vehicle7dof_onoff_system *s, const 
     A = malloc((size_t)(n > 0 ? n * n : 1) * sizeof(double));
     if (!A) return VEHICLE7DOF_ONOFF_NO_MEMORY;
     code = vehicle7dof_onoff_loop_matrix(s, y0, n_y0, A, n * n);
-    if (code == VEHICLE7DOF_ONOFF_OK && vehicle7dof_onoff_eigenvalues(A, n, re, im) != 0) code = VEHICLE7DOF_ONOFF_BAD_INPUT;
+    if (code == VEHICLE7DOF_ONOFF_OK && vehicle7dof_onoff_eigenvalues(A, n * n, n, re, im, n) != 0) code = VEHICLE7DOF_ONOFF_BAD_INPUT;
     free(A);
     return code;
 }

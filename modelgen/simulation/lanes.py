@@ -24,7 +24,7 @@ from .problem import MAX_RECORD_BYTES
 
 __all__ = ["LANES", "MIN_LANES", "ISAS", "best_isa", "lane_key", "lane_groups", "run_lanes"]
 
-_OK, _RANGE = STATUS["ok"], STATUS["vector_range"]
+_OK, _RANGE, _GAVE_UP = STATUS["ok"], STATUS["vector_range"], STATUS["bad_input"]
 #: The fewest runs a kernel call is made for: every call computes all LANES lanes, at about a third of the
 #: time of LANES scalar runs (benchmarks/README.md), so fewer runs than this are faster one by one.
 MIN_LANES = 3
@@ -135,7 +135,8 @@ def run_lanes(problems, stop=None, isa=None) -> list:
 
 def _loop_eigenvalues(problems, sys_, y0) -> list:
     """The eigenvalues of each run's loop matrix (``FixedStep._eigenvalues``), all from one C call that holds no
-    GIL; an entry is ``None`` where the C's QR iteration gave up (numpy's are taken for that run)."""
+    GIL; an entry is ``None`` where the C's QR iteration gave up (numpy's are taken for that run), and the run's
+    exception where its C call failed otherwise."""
     first = problems[0]
     b = first.model
     n, k = n_loop(first), len(problems)
@@ -149,9 +150,15 @@ def _loop_eigenvalues(problems, sys_, y0) -> list:
     lam = (re + 1j * im)[:, :n]
     out = []
     for lane in range(k):
-        if codes[lane] not in (_OK, 1):
-            b.failure(problems[lane], int(codes[lane]), 0.0, -1, 0.0)
-        out.append(lam[lane] if codes[lane] == _OK else None)
+        if codes[lane] == _OK:
+            out.append(lam[lane])
+        elif codes[lane] == _GAVE_UP:
+            out.append(None)
+        else:
+            try:
+                b.failure(problems[lane], int(codes[lane]), 0.0, -1, 0.0)
+            except Exception as exc:          # that run's error alone, as the scalar check would give it
+                out.append(exc)
     return out
 
 

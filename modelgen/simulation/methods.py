@@ -6,7 +6,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from ..codegen.constants import METHOD_CODES
+from ..codegen.constants import METHOD_CODES, STATUS
 from ..errors import ParameterError
 from ..validation import finite_float, positive_int
 from .problem import MAX_STEPS
@@ -187,7 +187,7 @@ def loop_matrix_c(problem) -> np.ndarray:
     b, n = problem.model, n_loop(problem)
     A = np.empty((n, n))
     code = _loop_call(problem, "loop_matrix", b._out(A if A.size else np.empty(1)), A.size)
-    if code != 0:
+    if code != STATUS["ok"]:
         b.failure(problem, code, 0.0, -1, 0.0)
     return A
 
@@ -198,9 +198,9 @@ def loop_eigenvalues_c(problem):
     b, n = problem.model, n_loop(problem)
     re, im = np.empty(max(n, 1)), np.empty(max(n, 1))
     code = _loop_call(problem, "loop_eigenvalues", b._out(re), b._out(im), n)
-    if code == 1:
+    if code == STATUS["bad_input"]:
         return None
-    if code != 0:
+    if code != STATUS["ok"]:
         b.failure(problem, code, 0.0, -1, 0.0)
     return (re + 1j * im)[:n]
 
@@ -296,12 +296,15 @@ class FixedStep(Method):
         """:meth:`check_step` of many runs at once: each run's error or ``None``.
 
         ``eigenvalues``: the runs' loop eigenvalues when the caller has them already (the batch kernel computes
-        its lanes' in one C call; an entry ``None`` where that gave up), else each is computed here.
+        its lanes' in one C call; an entry ``None`` where that gave up, an exception where that run failed), else
+        each is computed here.
         """
         out, lams = [None] * len(problems), {}
         for i, q in enumerate(problems):
             try:
                 got = None if eigenvalues is None else eigenvalues[i]
+                if isinstance(got, BaseException):
+                    raise got
                 lams[i] = self._eigenvalues(q) if got is None else got
             except Exception as exc:              # that run's error alone
                 out[i] = exc
