@@ -21,11 +21,15 @@ def add_arguments(parser):
                              "(default: the source that reproduces the tables better)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar (there is none unless stderr "
                                                                    "is a terminal)")
+    parser.add_argument("--no-figure-cache", action="store_true",
+                        help="draw every figure, instead of copying those whose data did not change from the "
+                             "figure cache (beside the build cache, MODELGEN_CACHE)")
     add_format_argument(parser)
 
 
 def run(args) -> int:
-    summary = build_report(args.out, gains=args.gains, progress=not args.no_progress)
+    summary = build_report(args.out, gains=args.gains, progress=not args.no_progress,
+                           figure_cache=not args.no_figure_cache)
     if args.format == "json":
         emit_json(summary.as_dict())
         return 0

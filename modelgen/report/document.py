@@ -37,7 +37,8 @@ class ReportSummary:
     ``workers`` worker processes beside the other stages: ``stages`` holds
     each stage's own time (its computing, not the drawing of its figures),
     ``figures_wait`` the seconds waited after the last stage for what the
-    workers had still to do, ``seconds`` the whole run's.
+    workers had still to do, ``seconds`` the whole run's; ``figures_drawn``
+    figures were drawn and ``figures_reused`` copied from the figure cache.
     """
 
     folder: Path
@@ -48,6 +49,8 @@ class ReportSummary:
     figures_wait: float = 0.0
     workers: int = 0
     seconds: float = 0.0
+    figures_drawn: int = 0
+    figures_reused: int = 0
 
     @property
     def index(self) -> Path:
@@ -65,6 +68,7 @@ class ReportSummary:
                 "manifest": str(self.folder / MARKER), "gains": self.gains,
                 "stages": [{"name": n, "seconds": s} for n, s in self.stages],
                 "workers": {"processes": self.workers, "wait_seconds": self.figures_wait},
+                "figures": {"drawn": self.figures_drawn, "reused_from_cache": self.figures_reused},
                 "seconds": self.seconds,
                 "files": [{"path": p, **e} for p, e in sorted(self.files.items())],
                 "checks": {"out_was": "absent" if self.replaced is None else "empty" if not self.replaced
@@ -72,7 +76,7 @@ class ReportSummary:
 
 
 def build_report(out, *, gains: str | None = None, stages=None, progress: bool = True,
-                 workers: int = WORKERS) -> ReportSummary:
+                 workers: int = WORKERS, figure_cache: bool = True) -> ReportSummary:
     """Run the whole study and write the report into ``out``; returns what was written.
 
     The figures are drawn, and the stages of
@@ -80,7 +84,9 @@ def build_report(out, *, gains: str | None = None, stages=None, progress: bool =
     processes (0: by this process, in turn) while the other stages go on;
     those stages are handed over as soon as the gain source is chosen, so
     they start before the figures. The sections are in the order of
-    ``stages`` whatever ran where.
+    ``stages`` whatever ran where. With ``figure_cache`` a figure whose kind
+    and data were drawn before by the same code and settings is copied from
+    the figure cache (:mod:`modelgen.report.figcache`) instead of drawn.
 
     The report is built in a temporary folder beside ``out`` and moved into
     place only when every stage has succeeded, so a failed or interrupted run
@@ -106,7 +112,7 @@ def build_report(out, *, gains: str | None = None, stages=None, progress: bool =
     except OSError as exc:
         raise ParameterError(f"--out {out}: cannot create a folder in {out.parent}: {exc.strerror or exc}") from None
     began = time.perf_counter()
-    pool = Workers(workers)
+    pool = Workers(workers, figure_cache)
     try:
         ctx = Context(work / "figures", gains, pool)
         sections, timings = [], []
@@ -141,8 +147,9 @@ def build_report(out, *, gains: str | None = None, stages=None, progress: bool =
                 timings.append((name, seconds))
                 shown.append((f"{name} (in a worker process)" if apart else name, seconds))
             if pool.workers and (pool.drawn or any(apart for *_, apart in done)):
+                reused = f", {pool.reused} reused from the figure cache" if pool.reused else ""
                 shown.append((f"the wait after the last stage for the {workers} worker processes "
-                              f"({pool.drawn} figures drawn there)", wait))
+                              f"({pool.drawn} figures drawn there{reused})", wait))
             _write(work, sections, shown, time.perf_counter() - began)
             files = write_manifest(work)
             replaced = replace(work, out)
@@ -156,7 +163,7 @@ def build_report(out, *, gains: str | None = None, stages=None, progress: bool =
         raise
     pool.close()
     return ReportSummary(out, files, tuple(timings), ctx.gains, replaced, wait, pool.workers,
-                         time.perf_counter() - began)
+                         time.perf_counter() - began, pool.drawn, pool.reused)
 
 
 def _within(exc: OSError, work: Path, out: Path) -> bool:

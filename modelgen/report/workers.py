@@ -9,7 +9,7 @@ import time
 from concurrent.futures import Future, ProcessPoolExecutor
 
 from ..errors import ParameterError
-from . import figures
+from . import figcache, figures
 
 __all__ = ["WORKERS", "Workers"]
 
@@ -18,9 +18,11 @@ __all__ = ["WORKERS", "Workers"]
 WORKERS = 2
 
 
-def _start_worker():
-    """Load matplotlib (headless) once in each worker, before its first task."""
-    figures._pyplot()
+def _draw_kept(kind: str, path: str, key, data: dict):
+    """Draw the figure and keep it in the figure cache under ``key`` (see :mod:`~modelgen.report.figcache`)."""
+    figures.draw(kind, path, **data)
+    figcache.keep(key, path)
+    return path
 
 
 def _run_stage(func, context_type, figures_dir: str, gains):
@@ -52,6 +54,10 @@ class Workers:
     ----------
     workers : int
         Worker processes; 0 draws each figure and runs each stage in the calling process when handed over.
+    figure_cache : bool
+        Reuse a figure from the figure cache (:mod:`~modelgen.report.figcache`, in the build cache's
+        folder) when one was drawn of the same kind and data by the same code and settings, and keep
+        each figure drawn there. ``drawn`` counts the figures drawn, ``reused`` those copied from it.
 
     Notes
     -----
@@ -60,20 +66,25 @@ class Workers:
     with what this process has loaded and computed by then (the models'
     derivations, the designed gains, the simulations the stages memoise), so
     a stage run apart does not do that again. Otherwise they are spawned.
+    matplotlib is loaded by the first figure a process draws.
     """
 
-    def __init__(self, workers: int = WORKERS):
+    def __init__(self, workers: int = WORKERS, figure_cache: bool = False):
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
             raise ParameterError(f"`workers` must be a whole number >= 0 (got {workers!r})")
+        if not isinstance(figure_cache, bool):
+            raise ParameterError(f"`figure_cache` must be True or False (got {figure_cache!r})")
         self.workers = workers
+        self.figure_cache = figure_cache
         self.drawn = 0
+        self.reused = 0
         self._pool = None
         self._pending = []
 
     def start(self):
         """Start the worker processes now (all of them: the pool forks them on its first task)."""
         if self.workers and self._pool is None:
-            self._pool = ProcessPoolExecutor(self.workers, mp_context=_context(), initializer=_start_worker)
+            self._pool = ProcessPoolExecutor(self.workers, mp_context=_context())
             self._pool.submit(int).result()
         return self
 
@@ -81,11 +92,15 @@ class Workers:
         """Draw (or hand over to a worker) the figure ``kind`` of ``data`` to ``path``; returns ``path``."""
         if kind not in figures.FIGURE_KINDS:
             raise ParameterError(f"unknown figure kind {kind!r}: kinds are {', '.join(figures.FIGURE_KINDS)}")
+        key = figcache.figure_key(kind, data) if self.figure_cache else None
+        if figcache.fetch(key, path):
+            self.reused += 1
+            return path
         self.drawn += 1
         if not self.workers:
-            return figures.draw(kind, path, **data)
+            return _draw_kept(kind, path, key, data)
         self.start()
-        self._pending.append(self._pool.submit(figures.draw, kind, os.fspath(path), **data))
+        self._pending.append(self._pool.submit(_draw_kept, kind, os.fspath(path), key, data))
         return path
 
     def stage(self, func, ctx) -> Future:

@@ -1,0 +1,194 @@
+"""The figure cache: each report figure's PNG kept under a hash of its kind, its data and what drawing depends on.
+
+A figure of :func:`modelgen.report.figures.draw` is a function of its kind,
+its data, the drawing code (``figures.py`` and ``page.py``, whose number
+format it uses), matplotlib and Pillow (their versions) and matplotlib's
+settings (the ``matplotlibrc`` files it may read). :func:`figure_key` hashes
+all of that, so a warm report whose figures' data did not change copies
+their PNGs instead of drawing them again, as the render cache
+(:mod:`modelgen.codegen.rendercache`) reuses a rendering. Each entry is the
+PNG and a record with its sha256, written after it; the PNG is checked
+against the record before it is used, and an entry that fails (truncated,
+changed, record missing) is drawn again and replaced. Nothing is cached for
+data the key cannot describe (it is then drawn every time).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.metadata
+import importlib.util
+import json
+import os
+import warnings
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from ..codegen import cache
+
+__all__ = ["FORMAT", "figure_key", "fetch", "keep", "figure_folder"]
+
+#: The format of an entry; part of every key.
+FORMAT = 1
+
+_HERE = Path(__file__).resolve().parent
+#: The modules whose code decides a figure's pixels.
+_DRAWING_SOURCES = (_HERE / "figures.py", _HERE / "page.py")
+
+
+def _version(dist: str) -> str:
+    try:
+        return importlib.metadata.version(dist)
+    except importlib.metadata.PackageNotFoundError:
+        return "absent"
+
+
+def _rc_files() -> list[Path]:
+    """Every ``matplotlibrc`` matplotlib may read (``matplotlib_fname``'s candidates and its own defaults).
+
+    Found without importing matplotlib; one that matplotlib would not read only makes the key change more often.
+    """
+    found = [Path.cwd() / "matplotlibrc"]
+    if os.environ.get("MATPLOTLIBRC"):
+        rc = Path(os.environ["MATPLOTLIBRC"]).expanduser()
+        found += [rc, rc / "matplotlibrc"]
+    if os.environ.get("MPLCONFIGDIR"):
+        found.append(Path(os.environ["MPLCONFIGDIR"]).expanduser() / "matplotlibrc")
+    config = os.environ.get("XDG_CONFIG_HOME") or os.path.join(os.path.expanduser("~"), ".config")
+    found += [Path(config) / "matplotlib" / "matplotlibrc", Path(os.path.expanduser("~")) / ".matplotlib" / "matplotlibrc"]
+    spec = importlib.util.find_spec("matplotlib")
+    if spec is not None and spec.submodule_search_locations:
+        found.append(Path(list(spec.submodule_search_locations)[0]) / "mpl-data" / "matplotlibrc")
+    return found
+
+
+def _settings_digest() -> str:
+    """A hash of the drawing code, the matplotlib and Pillow versions and the ``matplotlibrc`` files there are."""
+    h = hashlib.sha256(f"figure cache {FORMAT}\0matplotlib {_version('matplotlib')}\0"
+                       f"pillow {_version('pillow')}\0numpy {np.__version__}\0".encode())
+    for path in (*_DRAWING_SOURCES, *_rc_files()):
+        try:
+            data = path.read_bytes() if path.is_file() else None
+        except OSError:
+            data = b"\0unreadable"
+        h.update(f"{path}\0".encode() + (b"\0absent" if data is None else f"{len(data)}\0".encode() + data))
+    return h.hexdigest()
+
+
+@lru_cache(maxsize=8)
+def _settings(stamp: tuple) -> str:
+    return _settings_digest()
+
+
+def _stamp() -> tuple:
+    # the digest is computed again when a drawing source or the environment that finds the rc files changes
+    files = []
+    for path in _DRAWING_SOURCES:
+        st = path.stat()
+        files.append((st.st_mtime_ns, st.st_size))
+    return (tuple(files), os.getcwd(), os.environ.get("MATPLOTLIBRC"), os.environ.get("MPLCONFIGDIR"),
+            os.environ.get("XDG_CONFIG_HOME"), os.environ.get("HOME"))
+
+
+class _Opaque(Exception):
+    """Data the key cannot describe exactly."""
+
+
+def _feed(h, value) -> None:
+    """Hash ``value`` with its type and structure (the order of a mapping's entries is the legend's: kept)."""
+    if value is None or isinstance(value, (bool, int, float, complex)):
+        h.update(f"{type(value).__name__}:{value!r}\0".encode())
+    elif isinstance(value, str):
+        data = value.encode("utf-8")
+        h.update(f"str:{len(data)}\0".encode() + data)
+    elif isinstance(value, (bytes, bytearray)):
+        h.update(f"bytes:{len(value)}\0".encode() + bytes(value))
+    elif isinstance(value, os.PathLike):
+        _feed(h, os.fspath(value))
+    elif isinstance(value, np.generic):
+        _feed(h, value.item())
+    elif isinstance(value, np.ndarray):
+        if value.dtype.hasobject:
+            raise _Opaque
+        data = np.ascontiguousarray(value)
+        h.update(f"ndarray:{data.dtype.str}:{data.shape}\0".encode() + data.tobytes())
+    elif isinstance(value, dict):
+        h.update(f"dict:{len(value)}\0".encode())
+        for k, v in value.items():
+            _feed(h, k)
+            _feed(h, v)
+    elif isinstance(value, (list, tuple)):
+        h.update(f"{type(value).__name__}:{len(value)}\0".encode())
+        for v in value:
+            _feed(h, v)
+    else:
+        raise _Opaque
+
+
+def figure_key(kind: str, data: dict) -> str | None:
+    """The cache key of the figure ``kind`` of ``data`` (the keywords of :func:`~modelgen.report.figures.draw`).
+
+    ``None`` when some value is not one the key describes exactly (numbers,
+    strings, arrays of numbers, and lists, tuples and mappings of them): that
+    figure is not cached.
+    """
+    h = hashlib.sha256(f"{_settings(_stamp())}\0{kind}\0".encode())
+    try:
+        _feed(h, dict(data))
+    except _Opaque:
+        return None
+    return h.hexdigest()
+
+
+def figure_folder(cache_dir=None) -> Path:
+    """The folder of the figure cache, inside the build cache's (``MODELGEN_CACHE``)."""
+    return cache.resolve(cache_dir)[0] / "figures"
+
+
+def _entry(key: str, cache_dir) -> tuple[Path, Path]:
+    folder = figure_folder(cache_dir)
+    return folder / f"{key}.png", folder / f"{key}.json"
+
+
+def fetch(key: str | None, path, cache_dir=None) -> bool:
+    """Write the cached PNG of ``key`` to ``path`` once it matches its recorded sha256; whether there was one.
+
+    An entry that fails the check is left to be replaced by :func:`keep`, with a warning.
+    """
+    if key is None:
+        return False
+    png, record = _entry(key, cache_dir)
+    if not record.is_file():
+        return False
+    try:
+        meta = json.loads(record.read_bytes())
+        data = png.read_bytes()
+        if meta.get("format") != FORMAT or meta.get("key") != key:
+            reason = "its record is not this key's"
+        elif hashlib.sha256(data).hexdigest() != meta.get("sha256") or len(data) != meta.get("size"):
+            reason = "the PNG does not match the sha256 recorded when it was drawn"
+        else:
+            Path(path).write_bytes(data)
+            return True
+    except (OSError, ValueError, AttributeError) as exc:
+        reason = f"it cannot be read ({type(exc).__name__})"
+    warnings.warn(f"modelgen: the cached figure {png} is not usable ({reason}); drawing it again",
+                  RuntimeWarning, stacklevel=2)
+    return False
+
+
+def keep(key: str | None, path, cache_dir=None) -> None:
+    """Keep the PNG at ``path`` (just drawn) as the entry of ``key``; a cache that cannot be written keeps nothing."""
+    if key is None:
+        return
+    png, record = _entry(key, cache_dir)
+    try:
+        data = Path(path).read_bytes()
+        png.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+        cache.atomic_write(png, data)
+        meta = {"format": FORMAT, "key": key, "sha256": hashlib.sha256(data).hexdigest(), "size": len(data)}
+        cache.atomic_write(record, json.dumps(meta, sort_keys=True).encode())   # last: the entry is complete
+    except OSError:
+        pass
