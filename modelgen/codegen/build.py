@@ -471,7 +471,9 @@ _RENDERED: dict = {}
 def model_sources(model, templates: Path | str = TEMPLATES) -> dict:
     """The generated files of the :class:`~modelgen.symbolic.model.Model` ``model`` as bytes, rendered in memory.
 
-    Rendered once per model object in a process; nothing is written. The
+    Rendered once per model object in a process (the object a registered
+    model's factory returns is rendered by the render cache,
+    :func:`~modelgen.codegen.rendercache.rendered`); nothing is written. The
     compiled library's cache key is a hash of these bytes (which hold every
     expression, parameter default, output and the templates' text) with the
     compiler and its flags, so two models with one name never share a build.
@@ -484,10 +486,25 @@ def model_sources(model, templates: Path | str = TEMPLATES) -> dict:
     key = (id(model), str(templates))
     hit = _RENDERED.get(key)
     if hit is None:
-        from .render import render
-        files = {f: text.encode("utf-8") for f, text in render(model, templates).items()}
+        if _is_registered(model) and Path(templates) == Path(TEMPLATES):
+            # the registered factory's own object: its rendering is the registered model's (render cache)
+            files = {f: text.encode("utf-8") for f, text in rendered(model.name).items()}
+        else:
+            from .render import render
+            files = {f: text.encode("utf-8") for f, text in render(model, templates).items()}
         hit = _RENDERED[key] = (model, files)
     return dict(hit[1])
+
+
+def _is_registered(model) -> bool:
+    """Whether ``model`` is the very object its registered factory returns (which caches what it made)."""
+    factory = MODELS.get(getattr(model, "name", None))
+    if factory is None:
+        return False
+    function = factory.function
+    info = getattr(function, "cache_info", None)
+    # a factory not called yet did not make this object; one that was is asked again (a cache hit)
+    return info is not None and info().currsize > 0 and function() is model
 
 
 def build(model, out: Path | str | None = None, *, check_only: bool = False,

@@ -15,7 +15,7 @@ from ..symbolic.registry import RegisteredFactory, model_factory
 from . import cache
 from .paths import PACKAGE, TEMPLATES
 
-__all__ = ["render_key", "rendered"]
+__all__ = ["render_key", "rendered", "package_sources"]
 
 # What the rendering of a registered model depends on, besides the templates: these modules and,
 # transitively, every module of the package they import.
@@ -72,8 +72,14 @@ def _parse_imports(path: Path, module: str, mtime_ns: int, size: int) -> frozens
 
 def _rendering_sources() -> list[Path]:
     """The package's source files a rendering depends on, found from their imports (nothing is imported)."""
+    return package_sources(_RENDER_ROOTS)
+
+
+def package_sources(roots) -> list[Path]:
+    """The source files of the package's modules ``roots`` and, transitively, of every package module they
+    import (in-function imports included), found by reading the files: nothing is imported."""
     seen: dict = {}
-    todo = list(_RENDER_ROOTS)
+    todo = list(roots)
     while todo:
         parts = todo.pop().split(".")
         for i in range(1, len(parts) + 1):           # a module's packages run their __init__ first

@@ -120,6 +120,22 @@ def rate_intensity(road_class, speed) -> float:
     return 2 * math.pi ** 2 * roughness(road_class) * N0 ** 2 * _speed(speed)
 
 
+def _tf2ss(num, den):
+    """The controller canonical form of the SISO ``num(s)/den(s)`` (highest power first, ``len(num) == len(den)``).
+
+    The realisation and the arithmetic of ``scipy.signal.tf2ss`` (tested equal to it), without importing
+    ``scipy.signal``, which takes a second and a half.
+    """
+    num, den = np.asarray(num, dtype=float), np.asarray(den, dtype=float)
+    num, den = num / den[0], den / den[0]
+    k = den.size
+    A = np.r_[-np.array([den[1:]]), np.eye(k - 2, k - 1)]
+    B = np.eye(k - 1, 1)
+    C = num[None, 1:] - np.outer(num[:1], den[1:])
+    D = np.atleast_2d(num[:1]).reshape((1, 1))
+    return A, B, C, D
+
+
 def pade_delay(tau: float, order: int = DEFAULT_PADE_ORDER):
     """A state-space ``(A, B, C, D)`` of the ``[order/order]`` Pade approximant of ``e^{-s tau}``.
 
@@ -142,9 +158,7 @@ def pade_delay(tau: float, order: int = DEFAULT_PADE_ORDER):
     ck = c * tau_r ** np.arange(N + 1)
     den = ck[::-1]                                  # highest power first
     num = (ck * (-1.0) ** np.arange(N + 1))[::-1]
-    from scipy.signal import tf2ss     # here: importing scipy.signal takes a second and a half
-
-    A, B, C, D = tf2ss(num, den)
+    A, B, C, D = _tf2ss(num, den)
     # Balanced realisation (square-root method): for an all-pass system both Gramians
     # become the identity, which keeps high orders well conditioned.
     Wc = sla.solve_continuous_lyapunov(A, -B @ B.T)

@@ -45,22 +45,26 @@ def _version(dist: str) -> str:
         return "absent"
 
 
-def _rc_files() -> list[Path]:
-    """Every ``matplotlibrc`` matplotlib may read (``matplotlib_fname``'s candidates and its own defaults).
+def _rc_files() -> list[tuple[str, Path]]:
+    """Every ``matplotlibrc`` matplotlib may read (``matplotlib_fname``'s candidates and its own defaults), by role.
 
     Found without importing matplotlib; one that matplotlib would not read only makes the key change more often.
+    A candidate that does not exist enters the key as absent, whatever its path (the current folder's, say).
     """
-    found = [Path.cwd() / "matplotlibrc"]
+    found = [("the current folder's", Path.cwd() / "matplotlibrc")]
     if os.environ.get("MATPLOTLIBRC"):
         rc = Path(os.environ["MATPLOTLIBRC"]).expanduser()
-        found += [rc, rc / "matplotlibrc"]
+        found += [("MATPLOTLIBRC", rc), ("MATPLOTLIBRC's folder", rc / "matplotlibrc")]
     if os.environ.get("MPLCONFIGDIR"):
-        found.append(Path(os.environ["MPLCONFIGDIR"]).expanduser() / "matplotlibrc")
-    config = os.environ.get("XDG_CONFIG_HOME") or os.path.join(os.path.expanduser("~"), ".config")
-    found += [Path(config) / "matplotlib" / "matplotlibrc", Path(os.path.expanduser("~")) / ".matplotlib" / "matplotlibrc"]
+        found.append(("MPLCONFIGDIR", Path(os.environ["MPLCONFIGDIR"]).expanduser() / "matplotlibrc"))
+    home = Path(os.path.expanduser("~"))
+    config = Path(os.environ.get("XDG_CONFIG_HOME") or home / ".config")
+    found += [("the user's", config / "matplotlib" / "matplotlibrc"),
+              ("the user's old", home / ".matplotlib" / "matplotlibrc")]
     spec = importlib.util.find_spec("matplotlib")
     if spec is not None and spec.submodule_search_locations:
-        found.append(Path(list(spec.submodule_search_locations)[0]) / "mpl-data" / "matplotlibrc")
+        found.append(("matplotlib's defaults", Path(list(spec.submodule_search_locations)[0]) / "mpl-data" /
+                      "matplotlibrc"))
     return found
 
 
@@ -68,12 +72,12 @@ def _settings_digest() -> str:
     """A hash of the drawing code, the matplotlib and Pillow versions and the ``matplotlibrc`` files there are."""
     h = hashlib.sha256(f"figure cache {FORMAT}\0matplotlib {_version('matplotlib')}\0"
                        f"pillow {_version('pillow')}\0numpy {np.__version__}\0".encode())
-    for path in (*_DRAWING_SOURCES, *_rc_files()):
+    for label, path in [(p.name, p) for p in _DRAWING_SOURCES] + _rc_files():
         try:
             data = path.read_bytes() if path.is_file() else None
         except OSError:
             data = b"\0unreadable"
-        h.update(f"{path}\0".encode() + (b"\0absent" if data is None else f"{len(data)}\0".encode() + data))
+        h.update(f"{label}\0".encode() + (b"\0absent" if data is None else f"{len(data)}\0".encode() + data))
     return h.hexdigest()
 
 

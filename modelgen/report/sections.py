@@ -8,7 +8,7 @@ import numpy as np
 import sympy as sp
 from scipy.constants import g as GRAVITY
 
-from ..codegen import build
+from ..codegen import build, derived
 from ..errors import ModelgenError
 from ..linear.frequency import BODY_OUTPUTS as FREQUENCY_OUTPUTS
 from ..linear.system import closed_loop
@@ -95,8 +95,12 @@ def stage_build(ctx):
 
 
 def stage_crosscheck(ctx):
-    """The derived matrices against Appendix C, the errata found and the natural frequencies."""
-    res = crosscheck()
+    """The derived matrices against Appendix C, the errata found and the natural frequencies.
+
+    The cross-check depends only on the package's code (the model, the transcription): it is reused from the
+    derivation cache (:mod:`modelgen.codegen.derived`) while that code is unchanged.
+    """
+    res = derived.cached("crosscheck", (crosscheck.__module__,), crosscheck)
     doc = SectionBuilder("Cross-check of the derived matrices against Appendix C")
     total = sum(res.compared.values())
     doc.para(f"{total} printed entries compared symbolically and at Appendix A and random parameter sets; "
@@ -540,6 +544,6 @@ STAGES = [
 
 #: The stages that read only the context's folder, parameters and gains and draw no figure: the report
 #: runs them in a worker process beside the others, handed over once :data:`GAIN_SOURCE_STAGE` has run.
-APART = (stage_hydraulics, stage_design)
+APART = (stage_questions, stage_hydraulics)
 #: The stage that chooses the gain source (``Context.gains``) when none is given.
 GAIN_SOURCE_STAGE = stage_gains

@@ -11,6 +11,7 @@ from ..errors import ParameterError
 from ..parameters import ParameterSpec
 from ..results import SimulationResult
 from ..simulation.backends import NumpyModel
+from ..symbolic.model import TIME
 from ..symbolic.semiactive import C_LOW
 from ..symbolic.vehicle7dof import CORNERS, INPUTS, ROAD_HEIGHT_STATES, Vehicle7DOF
 from .roadfit import road_case
@@ -49,23 +50,31 @@ def held_switch_model() -> Vehicle7DOF:
 
 @lru_cache(maxsize=None)
 def _held_backend():
-    """The numpy backend of :func:`held_switch_model` and eq 6.3's product ``rate * corner_rate`` per corner."""
+    """The numpy backend of :func:`held_switch_model`, eq 6.3's product ``rate * corner_rate`` per corner, and
+    the model's right-hand side and outputs lambdified as the backend lambdifies them (the same functions of
+    the same arguments; made here so that the backend's symbolic Jacobian, which RK4 does not use and which
+    takes a second to derive, is never made)."""
     model = held_switch_model()
     power = [-model.outputs[f"defl_rate_{c.label}"] * model.outputs[f"zd_{c.label}"] for c in CORNERS]
-    return NumpyModel(model), sp.lambdify([list(model.states), list(model.parameters)], power, modules="numpy")
+    args = [TIME, list(model.states), list(model.inputs), list(model.road_inputs), list(model.parameters)]
+    rhs = sp.lambdify(args, list(model.rhs), modules="numpy", cse=True)
+    outputs = sp.lambdify(args, list(model.outputs.values()), modules="numpy", cse=True)
+    return (NumpyModel(model), sp.lambdify([list(model.states), list(model.parameters)], power, modules="numpy"),
+            rhs, outputs)
 
 
-def _recorded_outputs(be: NumpyModel, t, x, switched, on, p, road_inputs) -> dict:
+def _recorded_outputs(be: NumpyModel, outputs, t, x, switched, on, p, road_inputs) -> dict:
     """The outputs at every recorded step, in one evaluation of the lambdified outputs over the whole record.
 
     ``x`` holds a state a row, ``switched`` the dampers' ``on`` parameters (at ``on`` in ``p``) of each
     row's decision, ``road_inputs`` a column a row; the inputs are zero. Each output is the elementwise
-    numpy expression :meth:`NumpyModel.outputs` evaluates a point at a time, here on arrays.
+    numpy expression :meth:`NumpyModel.outputs` evaluates a point at a time (``outputs`` is that function, of
+    :func:`_held_backend`), here on arrays.
     """
     n = t.size
     params = np.repeat(p[:, None], n, axis=1)
     params[on] = switched.T
-    values = be._functions[2](t, x.T, np.zeros((be.n_u, n)), road_inputs, params)
+    values = outputs(t, x.T, np.zeros((be.n_u, n)), road_inputs, params)
     return {name: np.broadcast_to(np.asarray(v, dtype=float), (n,)).copy() for name, v in zip(be.output_names, values)}
 
 
@@ -109,10 +118,11 @@ def onoff_simulation(number: int, road: str, *, decide: str = "step", dt: float 
     case = road_case(road)
     t_end = case.t_end if t_end is None else t_end
     v = semiactive_vehicle(number, gains, params)
-    be, power = _held_backend()
+    be, power, rhs, outputs = _held_backend()
     p = be.parameter_vector({n: v.params[n] for n in v.params})
     on = [be.parameter_names.index(f"on_{c.label}") for c in CORNERS]
     u = np.zeros(len(INPUTS))
+    u_list = u.tolist()
     roads = np.arange(ROAD_HEIGHT_STATES.start, ROAD_HEIGHT_STATES.stop)
     n = int(np.ceil(t_end / dt - 1e-9))
     starts = np.arange(n) * dt
@@ -129,7 +139,8 @@ def onoff_simulation(number: int, road: str, *, decide: str = "step", dt: float 
         x[roads] = heights[:, s, k]
         if decide == "stage":
             switch(x)
-        dx = be.rhs(t, x, u, inputs[:, s, k], p)
+        # NumpyModel.rhs's evaluation, on Python floats (the same IEEE operations and numpy's functions, faster)
+        dx = np.array(rhs(float(t), x.tolist(), u_list, inputs[:, s, k].tolist(), p.tolist()), dtype=float)
         dx[roads] = 0.0
         return dx
 
@@ -150,7 +161,7 @@ def onoff_simulation(number: int, road: str, *, decide: str = "step", dt: float 
         x_rec.append(x.copy())
         on_rec.append(p[on].copy())
     t_rec, x_rec = np.array(t_rec), np.array(x_rec)
-    outs = _recorded_outputs(be, t_rec, x_rec, np.array(on_rec), on, p,
+    outs = _recorded_outputs(be, outputs, t_rec, x_rec, np.array(on_rec), on, p,
                              np.column_stack([case.road.inputs(0.0)[:len(roads)], inputs[:, 2, :]]))
     for name in be.input_names:
         outs[name] = np.zeros_like(t_rec)
