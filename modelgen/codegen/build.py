@@ -473,7 +473,11 @@ def model_sources(model, templates: Path | str = TEMPLATES) -> dict:
 
     Rendered once per model object in a process (the object a registered
     model's factory returns is rendered by the render cache,
-    :func:`~modelgen.codegen.rendercache.rendered`); nothing is written. The
+    :func:`~modelgen.codegen.rendercache.rendered`, and the sensitivity
+    model of such an object is reused from the derivation cache,
+    :mod:`~modelgen.codegen.derived`, keyed by the code that makes and
+    renders it and its parameters and outputs); nothing is written to
+    ``generated/``. The
     compiled library's cache key is a hash of these bytes (which hold every
     expression, parameter default, output and the templates' text) with the
     compiler and its flags, so two models with one name never share a build.
@@ -486,14 +490,34 @@ def model_sources(model, templates: Path | str = TEMPLATES) -> dict:
     key = (id(model), str(templates))
     hit = _RENDERED.get(key)
     if hit is None:
-        if _is_registered(model) and Path(templates) == Path(TEMPLATES):
+        from .render import render
+        default = Path(templates) == Path(TEMPLATES)
+        if default and _is_registered(model):
             # the registered factory's own object: its rendering is the registered model's (render cache)
-            files = {f: text.encode("utf-8") for f, text in rendered(model.name).items()}
+            files = rendered(model.name)
+        elif default and _is_registered_sensitivity(model):
+            # the sensitivities of a registered model: a function of the code, the base and the names alone
+            from .derived import cached
+            files = cached("render-sensitivity", _SENSITIVITY_RENDER_ROOTS, lambda *names: render(model, templates),
+                           model.base.name, tuple(model.sensitivity_parameters), tuple(model.sensitivity_outputs))
         else:
-            from .render import render
-            files = {f: text.encode("utf-8") for f, text in render(model, templates).items()}
+            files = render(model, templates)
+        files = {f: text.encode("utf-8") for f, text in files.items()}
         hit = _RENDERED[key] = (model, files)
     return dict(hit[1])
+
+
+# What the rendering of a registered model's sensitivity model depends on, besides its names: the
+# sensitivity model's construction, the registry's models and the renderer (and what they import).
+_SENSITIVITY_RENDER_ROOTS = ("modelgen.symbolic.sensitivity", "modelgen.symbolic.registry", "modelgen.codegen.render",
+                             "modelgen.codegen.rendercache")
+
+
+def _is_registered_sensitivity(model) -> bool:
+    """Whether ``model`` is the :class:`~modelgen.symbolic.sensitivity.SensitivityModel` of a registered model's
+    own object, made by that class itself (not a subclass, whose construction the key would not describe)."""
+    from ..symbolic.sensitivity import SensitivityModel
+    return type(model) is SensitivityModel and _is_registered(model.base)
 
 
 def _is_registered(model) -> bool:
