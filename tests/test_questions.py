@@ -120,6 +120,23 @@ def test_the_held_loop_deciding_at_every_stage_is_the_compiled_simulation():
         assert np.max(np.abs(ours[name] - ref[name])) <= 1e-9 * scale, name
 
 
+def test_the_held_switch_loop_evaluates_the_numpy_backend_s_right_hand_side_and_outputs_exactly():
+    """The loop's own lambdified functions, on Python floats, give the backend's numbers bit for bit."""
+    from modelgen.thesis.switching import _held_backend
+    be, _, rhs, outputs = _held_backend()
+    rng = np.random.default_rng(6)
+    p = be.parameter_vector({})
+    for _ in range(5):
+        x, w = rng.normal(scale=0.05, size=be.n_x), rng.normal(scale=0.1, size=be.n_w)
+        p[[be.parameter_names.index(f"on_{c}") for c in "abcd"]] = rng.integers(0, 2, 4)
+        u = np.zeros(be.n_u)
+        want = be.rhs(0.25, x, u, w, p)
+        got = np.array(rhs(0.25, x.tolist(), u.tolist(), w.tolist(), p.tolist()), dtype=float)
+        assert np.array_equal(got, want)
+        values = be.outputs(0.25, x, u, w, p)
+        assert np.array_equal(np.array(outputs(0.25, x, u, w, p), dtype=float), [values[n] for n in be.output_names])
+
+
 @needs_compiler
 def test_deciding_the_switch_once_per_step_does_not_reproduce_vehicle_7s_step_J2_and_J3():
     q = questions.switching_question(GAINS)

@@ -36,6 +36,19 @@ def test_the_pade_order_matters_and_8_is_enough(loops):
     assert err[2] > 1e-2 > 1e-4 > err[8]
 
 
+@pytest.mark.parametrize("order", [1, 2, 5, 8, 12])
+def test_the_pade_realisation_is_scipy_signal_tf2ss_exactly(order):
+    from scipy.signal import tf2ss
+
+    from modelgen.linear.randomroad import _tf2ss
+    rng = np.random.default_rng(order)
+    for num, den in ((rng.normal(size=order + 1), rng.normal(size=order + 1)),
+                     (np.r_[0.0, rng.normal(size=order)], np.r_[2.5, rng.normal(size=order)])):
+        ours, theirs = _tf2ss(num, den), tf2ss(num, den)
+        for a, b in zip(ours, theirs):
+            assert a.shape == b.shape and np.array_equal(a, b)
+
+
 def test_pade_approximant_is_all_pass_and_close_to_the_delay():
     tau = 0.108
     A, B, C, D = pade_delay(tau, 8)

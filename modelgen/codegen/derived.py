@@ -24,6 +24,7 @@ import json
 import pickle
 import sys
 import warnings
+from functools import lru_cache
 from pathlib import Path
 
 from ..errors import ParameterError
@@ -39,7 +40,9 @@ FORMAT = 1
 _PLAIN = (type(None), bool, int, float, str)
 
 
+@lru_cache(maxsize=None)
 def _version(dist: str) -> str:
+    # the installed version, looked up once per process (the lookup takes milliseconds)
     try:
         return importlib.metadata.version(dist)
     except importlib.metadata.PackageNotFoundError:
@@ -53,6 +56,11 @@ def _plain(name: str, value):
         return [_plain(name, v) for v in value]
     raise ParameterError(f"`{name}` of a cached derivation must be a number, string, None or a tuple of them "
                          f"(got {type(value).__name__})")
+
+
+def _is_module(name: str) -> bool:
+    base = PACKAGE.joinpath(*name.split(".")[1:])
+    return (base / "__init__.py").is_file() or base.with_suffix(".py").is_file()
 
 
 def derivation_key(name: str, roots, args=(), kwargs=None) -> str:
@@ -75,9 +83,10 @@ def derivation_key(name: str, roots, args=(), kwargs=None) -> str:
     h = hashlib.sha256(f"derived {FORMAT}\0{name}\0{json.dumps(plain, sort_keys=True)}\0"
                        f"python {sys.version}\0numpy {_version('numpy')}\0scipy {_version('scipy')}\0"
                        f"sympy {_version('sympy')}\0".encode())
+    missing = [r for r in roots if not _is_module(r)]
+    if missing:
+        raise ParameterError(f"`roots` names no module of the package: {', '.join(missing)}")
     sources = package_sources(roots)
-    if not sources:
-        raise ParameterError(f"`roots` {roots!r} names no module of the package")
     for path in sources:
         data = path.read_bytes()
         h.update(f"{path.relative_to(PACKAGE).as_posix()}\0{len(data)}\0".encode() + data)

@@ -38,7 +38,9 @@ _HERE = Path(__file__).resolve().parent
 _DRAWING_SOURCES = (_HERE / "figures.py", _HERE / "page.py")
 
 
+@lru_cache(maxsize=None)
 def _version(dist: str) -> str:
+    # the installed version, looked up once per process (the lookup takes milliseconds)
     try:
         return importlib.metadata.version(dist)
     except importlib.metadata.PackageNotFoundError:
@@ -61,11 +63,19 @@ def _rc_files() -> list[tuple[str, Path]]:
     config = Path(os.environ.get("XDG_CONFIG_HOME") or home / ".config")
     found += [("the user's", config / "matplotlib" / "matplotlibrc"),
               ("the user's old", home / ".matplotlib" / "matplotlibrc")]
-    spec = importlib.util.find_spec("matplotlib")
-    if spec is not None and spec.submodule_search_locations:
-        found.append(("matplotlib's defaults", Path(list(spec.submodule_search_locations)[0]) / "mpl-data" /
-                      "matplotlibrc"))
+    defaults = _matplotlib_defaults()
+    if defaults is not None:
+        found.append(("matplotlib's defaults", defaults))
     return found
+
+
+@lru_cache(maxsize=None)
+def _matplotlib_defaults() -> Path | None:
+    """matplotlib's own ``mpl-data/matplotlibrc``, found without importing it (once per process)."""
+    spec = importlib.util.find_spec("matplotlib")
+    if spec is None or not spec.submodule_search_locations:
+        return None
+    return Path(list(spec.submodule_search_locations)[0]) / "mpl-data" / "matplotlibrc"
 
 
 def _settings_digest() -> str:
@@ -79,21 +89,6 @@ def _settings_digest() -> str:
             data = b"\0unreadable"
         h.update(f"{label}\0".encode() + (b"\0absent" if data is None else f"{len(data)}\0".encode() + data))
     return h.hexdigest()
-
-
-@lru_cache(maxsize=8)
-def _settings(stamp: tuple) -> str:
-    return _settings_digest()
-
-
-def _stamp() -> tuple:
-    # the digest is computed again when a drawing source or the environment that finds the rc files changes
-    files = []
-    for path in _DRAWING_SOURCES:
-        st = path.stat()
-        files.append((st.st_mtime_ns, st.st_size))
-    return (tuple(files), os.getcwd(), os.environ.get("MATPLOTLIBRC"), os.environ.get("MPLCONFIGDIR"),
-            os.environ.get("XDG_CONFIG_HOME"), os.environ.get("HOME"))
 
 
 class _Opaque(Exception):
@@ -138,7 +133,7 @@ def figure_key(kind: str, data: dict) -> str | None:
     strings, arrays of numbers, and lists, tuples and mappings of them): that
     figure is not cached.
     """
-    h = hashlib.sha256(f"{_settings(_stamp())}\0{kind}\0".encode())
+    h = hashlib.sha256(f"{_settings_digest()}\0{kind}\0".encode())     # the files read afresh: a fraction of a ms
     try:
         _feed(h, dict(data))
     except _Opaque:
