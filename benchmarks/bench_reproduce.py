@@ -13,7 +13,10 @@ is printed before, during and after: other processes on a shared machine slow
 every figure (and take the second core the workers need), so read the
 medians and their spread (interquartile range).
 
-Usage: ``python benchmarks/bench_reproduce.py [--repeats N] [--baseline SRC]``.
+With ``--no-figure-cache`` this tree draws every figure (its figure cache,
+which copies the figures whose data did not change, is not used).
+
+Usage: ``python benchmarks/bench_reproduce.py [--repeats N] [--baseline SRC] [--no-figure-cache]``.
 """
 
 from __future__ import annotations
@@ -33,14 +36,14 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def run_once(source: Path, scratch: Path, k: int) -> dict:
+def run_once(source: Path, scratch: Path, k: int, extra=()) -> dict:
     """One reproduce with ``source`` first on the path: ``{"wall": s, "stages": {name: s}, "seconds": s}``."""
     out = scratch / f"report-{source.name}-{k}"
     env = dict(os.environ, PYTHONPATH=str(source))
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     proc = subprocess.run([sys.executable, "-m", "modelgen", "reproduce", "--out", str(out), "--format", "json",
-                           "--no-progress"], capture_output=True, text=True, env=env, cwd=scratch)
+                           "--no-progress", *extra], capture_output=True, text=True, env=env, cwd=scratch)
     wall = time.perf_counter() - start
     after = resource.getrusage(resource.RUSAGE_CHILDREN)      # the process and the workers it reaped
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
@@ -49,6 +52,8 @@ def run_once(source: Path, scratch: Path, k: int) -> dict:
     data = json.loads(proc.stdout)
     shutil.rmtree(out, ignore_errors=True)
     stages = {s["name"]: s["seconds"] for s in data["stages"]}
+    if "figures" in data:
+        stages["(figures drawn)"] = data["figures"]["drawn"]
     wait = data.get("workers", {}).get("wait_seconds")
     if wait is not None:
         stages["(wait for the workers)"] = wait
@@ -66,6 +71,9 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--baseline", type=Path, default=None, help="a source tree to run alternately, for the ratio")
+    ap.add_argument("--no-figure-cache", action="store_true",
+                    help="this tree draws every figure (reproduce --no-figure-cache) instead of reusing the "
+                         "unchanged ones from the figure cache")
     args = ap.parse_args(argv)
     sources = {"this tree": ROOT}
     if args.baseline is not None:
@@ -73,13 +81,15 @@ def main(argv=None) -> int:
     scratch = Path(tempfile.mkdtemp(prefix="bench-reproduce-"))
     try:
         load_before = os.getloadavg()
-        for source in sources.values():
-            run_once(source, scratch, -1)                   # warms the cache; not timed
+        extra = {label: ("--no-figure-cache",) if args.no_figure_cache and label == "this tree" else ()
+                 for label in sources}
+        for label, source in sources.items():
+            run_once(source, scratch, -1, extra[label])     # warms the caches; not timed
         runs = {label: [] for label in sources}
         loads = []
         for k in range(args.repeats):
             for label, source in sources.items():           # alternating
-                runs[label].append(run_once(source, scratch, k))
+                runs[label].append(run_once(source, scratch, k, extra[label]))
                 loads.append(os.getloadavg()[0])
         load_after = os.getloadavg()
     finally:

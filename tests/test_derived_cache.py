@@ -6,7 +6,7 @@ import warnings
 import numpy as np
 import pytest
 
-from modelgen.codegen import build, derived
+from modelgen.codegen import build, derived, rendercache
 from modelgen.errors import ParameterError
 
 ROOTS = ("modelgen.parameters",)
@@ -140,7 +140,7 @@ def test_a_registered_model_and_its_sensitivity_model_render_as_rendered_afresh(
         build._RENDERED.pop((id(m), str(build.TEMPLATES)), None)
         assert build.model_sources(m) == fresh                # from the cache this time
     assert len(list((cache_dir / "derived").glob("render-sensitivity-*.pickle"))) == 1
-    assert build._is_registered(model) and build._is_registered_sensitivity(sens)
+    assert rendercache._is_registered(model) and rendercache._is_registered_sensitivity(sens)
     other = SensitivityModel(model, ("c_f",), ("F_a",))      # not the one sensitivity_model cached: still its base's
-    assert build._is_registered_sensitivity(other)
-    assert not build._is_registered(sens)
+    assert rendercache._is_registered_sensitivity(other)
+    assert not rendercache._is_registered(sens)

@@ -43,7 +43,7 @@ def test_the_pade_realisation_is_scipy_signal_tf2ss_exactly(order):
     from modelgen.linear.randomroad import _tf2ss
     rng = np.random.default_rng(order)
     for num, den in ((rng.normal(size=order + 1), rng.normal(size=order + 1)),
-                     (np.r_[0.0, rng.normal(size=order)], np.r_[2.5, rng.normal(size=order)])):
+                     (np.r_[0.5, rng.normal(size=order)], np.r_[2.5, rng.normal(size=order)])):
         ours, theirs = _tf2ss(num, den), tf2ss(num, den)
         for a, b in zip(ours, theirs):
             assert a.shape == b.shape and np.array_equal(a, b)

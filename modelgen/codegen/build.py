@@ -25,7 +25,7 @@ from ..errors import BuildError
 from ..symbolic.registry import MODELS, model_factory
 from . import cache
 from .paths import GENERATED, TEMPLATES, inside_package, installed
-from .rendercache import rendered
+from .rendercache import model_rendering, rendered
 
 __all__ = [
     "MODELS",
@@ -471,13 +471,9 @@ _RENDERED: dict = {}
 def model_sources(model, templates: Path | str = TEMPLATES) -> dict:
     """The generated files of the :class:`~modelgen.symbolic.model.Model` ``model`` as bytes, rendered in memory.
 
-    Rendered once per model object in a process (the object a registered
-    model's factory returns is rendered by the render cache,
-    :func:`~modelgen.codegen.rendercache.rendered`, and the sensitivity
-    model of such an object is reused from the derivation cache,
-    :mod:`~modelgen.codegen.derived`, keyed by the code that makes and
-    renders it and its parameters and outputs); nothing is written to
-    ``generated/``. The
+    Rendered once per model object in a process, by
+    :func:`~modelgen.codegen.rendercache.model_rendering` (which reuses the
+    caches' renderings where it can); nothing is written. The
     compiled library's cache key is a hash of these bytes (which hold every
     expression, parameter default, output and the templates' text) with the
     compiler and its flags, so two models with one name never share a build.
@@ -490,45 +486,10 @@ def model_sources(model, templates: Path | str = TEMPLATES) -> dict:
     key = (id(model), str(templates))
     hit = _RENDERED.get(key)
     if hit is None:
-        from .render import render
-        default = Path(templates) == Path(TEMPLATES)
-        if default and _is_registered(model):
-            # the registered factory's own object: its rendering is the registered model's (render cache)
-            files = rendered(model.name)
-        elif default and _is_registered_sensitivity(model):
-            # the sensitivities of a registered model: a function of the code, the base and the names alone
-            from .derived import cached
-            files = cached("render-sensitivity", _SENSITIVITY_RENDER_ROOTS, lambda *names: render(model, templates),
-                           model.base.name, tuple(model.sensitivity_parameters), tuple(model.sensitivity_outputs))
-        else:
-            files = render(model, templates)
+        files = model_rendering(model, templates)
         files = {f: text.encode("utf-8") for f, text in files.items()}
         hit = _RENDERED[key] = (model, files)
     return dict(hit[1])
-
-
-# What the rendering of a registered model's sensitivity model depends on, besides its names: the
-# sensitivity model's construction, the registry's models and the renderer (and what they import).
-_SENSITIVITY_RENDER_ROOTS = ("modelgen.symbolic.sensitivity", "modelgen.symbolic.registry", "modelgen.codegen.render",
-                             "modelgen.codegen.rendercache")
-
-
-def _is_registered_sensitivity(model) -> bool:
-    """Whether ``model`` is the :class:`~modelgen.symbolic.sensitivity.SensitivityModel` of a registered model's
-    own object, made by that class itself (not a subclass, whose construction the key would not describe)."""
-    from ..symbolic.sensitivity import SensitivityModel
-    return type(model) is SensitivityModel and _is_registered(model.base)
-
-
-def _is_registered(model) -> bool:
-    """Whether ``model`` is the very object its registered factory returns (which caches what it made)."""
-    factory = MODELS.get(getattr(model, "name", None))
-    if factory is None:
-        return False
-    function = factory.function
-    info = getattr(function, "cache_info", None)
-    # a factory not called yet did not make this object; one that was is asked again (a cache hit)
-    return info is not None and info().currsize > 0 and function() is model
 
 
 def build(model, out: Path | str | None = None, *, check_only: bool = False,

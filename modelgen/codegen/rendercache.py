@@ -11,11 +11,11 @@ import warnings
 from functools import lru_cache
 from pathlib import Path
 
-from ..symbolic.registry import RegisteredFactory, model_factory
+from ..symbolic.registry import MODELS, RegisteredFactory, model_factory
 from . import cache
 from .paths import PACKAGE, TEMPLATES
 
-__all__ = ["render_key", "rendered", "package_sources"]
+__all__ = ["render_key", "rendered", "model_rendering", "package_sources"]
 
 # What the rendering of a registered model depends on, besides the templates: these modules and,
 # transitively, every module of the package they import.
@@ -173,3 +173,49 @@ def rendered(name: str, templates: Path | str = TEMPLATES, cache_dir: Path | str
         except OSError:
             pass
     return files
+
+
+# What the rendering of a registered model's sensitivity model depends on, besides its names: the
+# sensitivity model's construction, the registry's models and the renderer (and what they import).
+_SENSITIVITY_RENDER_ROOTS = ("modelgen.symbolic.sensitivity", "modelgen.symbolic.registry", "modelgen.codegen.render",
+                             "modelgen.codegen.rendercache")
+
+
+def model_rendering(model, templates: Path | str = TEMPLATES) -> dict:
+    """``render`` of the :class:`~modelgen.symbolic.model.Model` ``model``, from a cache where one applies.
+
+    The very object a registered model's factory returns is rendered as that
+    model (:func:`rendered`); the
+    :class:`~modelgen.symbolic.sensitivity.SensitivityModel` of such an
+    object is reused from the derivation cache (:mod:`~modelgen.codegen.derived`,
+    keyed by the code that makes and renders it, the base's name and the
+    parameters and outputs). Any other model is rendered.
+    """
+    from .render import render          # jinja2 and sympy
+
+    if Path(templates) == Path(TEMPLATES):
+        if _is_registered(model):
+            return rendered(model.name)
+        if _is_registered_sensitivity(model):
+            from .derived import cached
+            return cached("render-sensitivity", _SENSITIVITY_RENDER_ROOTS, lambda *names: render(model, templates),
+                          model.base.name, tuple(model.sensitivity_parameters), tuple(model.sensitivity_outputs))
+    return render(model, templates)
+
+
+def _is_registered_sensitivity(model) -> bool:
+    """Whether ``model`` is the :class:`~modelgen.symbolic.sensitivity.SensitivityModel` of a registered model's
+    own object, made by that class itself (not a subclass, whose construction the key would not describe)."""
+    from ..symbolic.sensitivity import SensitivityModel
+    return type(model) is SensitivityModel and _is_registered(model.base)
+
+
+def _is_registered(model) -> bool:
+    """Whether ``model`` is the very object its registered factory returns (which caches what it made)."""
+    factory = MODELS.get(getattr(model, "name", None))
+    if factory is None:
+        return False
+    function = factory.function
+    info = getattr(function, "cache_info", None)
+    # a factory not called yet did not make this object; one that was is asked again (a cache hit)
+    return info is not None and info().currsize > 0 and function() is model
