@@ -17,6 +17,7 @@ from importlib.metadata import version
 from pathlib import Path
 
 from ..errors import ParameterError
+from ..thesis.derivations import use_cached_matrices
 from ..thesis.vehicles import check_gain_source
 from .folder import MARKER, check_output_folder, filesystem_error, replace, write_manifest
 from .workers import WORKERS, Workers
@@ -115,6 +116,7 @@ def build_report(out, *, gains: str | None = None, stages=None, progress: bool =
     pool = Workers(workers, figure_cache)
     try:
         ctx = Context(work / "figures", gains, pool)
+        use_cached_matrices()   # the model's linearised matrices from the derivation cache, before a stage needs them
         sections, timings = [], []
         try:
             ctx.figures_dir.mkdir()

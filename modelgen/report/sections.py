@@ -21,7 +21,6 @@ from ..symbolic.hydraulics import (HYDRAULICS, V_0, linear_coefficients, load_pr
                                    thesis_coefficients)
 from ..thesis import ledgers, peak_readings, questions, study, sweeps
 from ..thesis.crosscheck import crosscheck
-from ..thesis.derivations import use_cached_matrices
 from ..thesis.gaincompare import compare_gains
 from ..thesis.roadfit import FITTED, road_case
 from ..thesis.transcription.printed import printed_decimals
@@ -68,7 +67,6 @@ class Context:
     and the :class:`~modelgen.report.workers.Workers` that draw the figures (at once unless given)."""
 
     def __init__(self, figures_dir: Path, gains: str | None, workers: Workers | None = None):
-        use_cached_matrices()          # the model's linearised matrices, derived once (derivation cache)
         self.figures_dir = Path(figures_dir)
         self.params = APPENDIX_A.defaults()
         self.gains = gains
