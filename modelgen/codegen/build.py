@@ -25,7 +25,7 @@ from ..errors import BuildError
 from ..symbolic.registry import MODELS, model_factory
 from . import cache
 from .paths import GENERATED, TEMPLATES, inside_package, installed
-from .rendercache import rendered
+from .rendercache import model_rendering, rendered
 
 __all__ = [
     "MODELS",
@@ -471,7 +471,9 @@ _RENDERED: dict = {}
 def model_sources(model, templates: Path | str = TEMPLATES) -> dict:
     """The generated files of the :class:`~modelgen.symbolic.model.Model` ``model`` as bytes, rendered in memory.
 
-    Rendered once per model object in a process; nothing is written. The
+    Rendered once per model object in a process, by
+    :func:`~modelgen.codegen.rendercache.model_rendering` (which reuses the
+    caches' renderings where it can); nothing is written. The
     compiled library's cache key is a hash of these bytes (which hold every
     expression, parameter default, output and the templates' text) with the
     compiler and its flags, so two models with one name never share a build.
@@ -484,8 +486,8 @@ def model_sources(model, templates: Path | str = TEMPLATES) -> dict:
     key = (id(model), str(templates))
     hit = _RENDERED.get(key)
     if hit is None:
-        from .render import render
-        files = {f: text.encode("utf-8") for f, text in render(model, templates).items()}
+        files = model_rendering(model, templates)
+        files = {f: text.encode("utf-8") for f, text in files.items()}
         hit = _RENDERED[key] = (model, files)
     return dict(hit[1])
 
