@@ -71,12 +71,30 @@ def test_the_key_follows_the_kind_the_data_its_order_and_the_drawing_code(cache_
     assert base != figcache.figure_key("time_history", swapped)
     assert base != figcache.figure_key("time_history", {**_figure(), "title": "another"})
     assert figcache.figure_key("time_history", {**_figure(), "title": object()}) is None   # not describable
-    copy = tmp_path / "figures.py"
-    copy.write_bytes(figcache._DRAWING_SOURCES[0].read_bytes())
-    monkeypatch.setattr(figcache, "_DRAWING_SOURCES", (copy, *figcache._DRAWING_SOURCES[1:]))
+    digest = figcache._drawing_digest()
+    monkeypatch.setattr(figcache, "_drawing_digest", lambda: digest)
     assert figcache.figure_key("time_history", _figure()) == base     # the same code: the same key
-    copy.write_bytes(copy.read_bytes() + b"\n# edited\n")
+    monkeypatch.setattr(figcache, "_drawing_digest", lambda: digest[::-1])
     assert figcache.figure_key("time_history", _figure()) != base
+
+
+def test_the_drawing_code_is_figures_py_and_all_it_imports(tmp_path, monkeypatch):
+    """Not figures.py alone: the vehicles' names and the frequency responses it draws come from modules it
+    imports, whose edits must redraw; an edit to any of them changes the digest."""
+    from modelgen.codegen import rendercache
+    from modelgen.codegen.rendercache import PACKAGE, package_sources
+    names = {p.relative_to(PACKAGE).as_posix() for p in package_sources((figcache._DRAWING_ROOT,))}
+    assert {"report/figures.py", "report/page.py", "thesis/vehicles.py", "linear/frequency.py"} <= names
+    sources = package_sources((figcache._DRAWING_ROOT,))
+    vehicles = next(p for p in sources if p.relative_to(PACKAGE).as_posix() == "thesis/vehicles.py")
+    copy = tmp_path / "vehicles.py"
+    copy.write_bytes(vehicles.read_bytes())
+    monkeypatch.setattr(rendercache, "package_sources", lambda roots: [copy if p == vehicles else p for p in sources])
+    digest = figcache._drawing_digest.__wrapped__
+    before = digest()
+    assert digest() == before                                          # the same code: the same digest
+    copy.write_bytes(vehicles.read_bytes() + b"\n# edited\n")
+    assert digest() != before
 
 
 def test_a_matplotlibrc_in_the_current_folder_changes_the_key(cache_dir, tmp_path, monkeypatch):

@@ -1,8 +1,9 @@
 """The figure cache: each report figure's PNG kept under a hash of its kind, its data and what drawing depends on.
 
 A figure of :func:`modelgen.report.figures.draw` is a function of its kind,
-its data, the drawing code (``figures.py`` and ``page.py``, whose number
-format it uses), matplotlib and Pillow (their versions) and matplotlib's
+its data, the drawing code (``figures.py`` and every package module it
+imports, transitively: ``page.py``'s number format, the vehicles' names,
+the frequency responses it may compute), matplotlib and Pillow (their versions) and matplotlib's
 settings (the ``matplotlibrc`` files it may read). :func:`figure_key` hashes
 all of that, so a warm report whose figures' data did not change copies
 their PNGs instead of drawing them again, as the render cache
@@ -34,8 +35,21 @@ __all__ = ["FORMAT", "figure_key", "fetch", "keep", "figure_folder"]
 FORMAT = 1
 
 _HERE = Path(__file__).resolve().parent
-#: The modules whose code decides a figure's pixels.
-_DRAWING_SOURCES = (_HERE / "figures.py", _HERE / "page.py")
+#: The module whose code, with all it imports, decides a figure's pixels.
+_DRAWING_ROOT = "modelgen.report.figures"
+
+
+@lru_cache(maxsize=None)
+def _drawing_digest() -> str:
+    """A hash of the drawing code: ``figures.py`` and the package modules it imports, transitively (read once per
+    process: a figure drawn by code edited while the process runs is not what the process imported anyway)."""
+    from ..codegen.rendercache import PACKAGE, package_sources
+    h = hashlib.sha256()
+    for path in package_sources((_DRAWING_ROOT,)):
+        data = path.read_bytes()
+        label = path.relative_to(PACKAGE).as_posix() if path.is_relative_to(PACKAGE) else str(path)
+        h.update(f"{label}\0{len(data)}\0".encode() + data)
+    return h.hexdigest()
 
 
 @lru_cache(maxsize=None)
@@ -81,8 +95,8 @@ def _matplotlib_defaults() -> Path | None:
 def _settings_digest() -> str:
     """A hash of the drawing code, the matplotlib and Pillow versions and the ``matplotlibrc`` files there are."""
     h = hashlib.sha256(f"figure cache {FORMAT}\0matplotlib {_version('matplotlib')}\0"
-                       f"pillow {_version('pillow')}\0numpy {np.__version__}\0".encode())
-    for label, path in [(p.name, p) for p in _DRAWING_SOURCES] + _rc_files():
+                       f"pillow {_version('pillow')}\0numpy {np.__version__}\0{_drawing_digest()}\0".encode())
+    for label, path in _rc_files():
         try:
             data = path.read_bytes() if path.is_file() else None
         except OSError:
