@@ -442,3 +442,34 @@ def test_the_command_runs_on_a_scheduler(cluster, capsys):
     assert code == 0, out.err
     data = json.loads(out.out)
     assert data["where"] == client.scheduler.address and data["runs"] == 4 and data["failed"] == 0
+
+
+def test_the_tables_check_accepts_exactly_what_the_parameter_check_accepts():
+    """accepted() (the whole table at once) against parameters._checked_value, value by value, every rule."""
+    from modelgen.parameters import MAX_MAGNITUDE, MIN_POSITIVE, ParameterSpec, _checked_value
+    edges = [0.0, -0.0, 1.0, -1.0, MIN_POSITIVE, np.nextafter(MIN_POSITIVE, 0), 5e-324, MAX_MAGNITUDE,
+             np.nextafter(MAX_MAGNITUDE, np.inf), -MAX_MAGNITUDE, np.nextafter(-MAX_MAGNITUDE, -np.inf), np.inf,
+             -np.inf, np.nan, 1e-300, 3.5e11, -2e-13]
+    values = np.array(edges + list(np.random.default_rng(0).standard_normal(200) * 10.0 ** np.arange(-15, 15, 0.15)))
+    for rule in ("positive", "nonnegative", "finite"):
+        spec = ParameterSpec("x", 1.0, "-", rule, "test")
+        expected = []
+        for v in values:
+            try:
+                _checked_value(spec, v, "")
+                expected.append(True)
+            except ParameterError:
+                expected.append(False)
+        assert sw.accepted(spec, values).tolist() == expected, rule
+
+
+@needs_compiler
+def test_sets_beyond_a_parameters_bounds_are_refused_rows_with_the_single_runs_message():
+    """Positive but above 1e12 or below 1e-12: refused with the table's check, the message a run would get."""
+    from modelgen.simulation import simulate
+    frame = _sweep({"k_f": [14000.0, 2e12, 1e-13]}, metrics={"peak": lambda r: float(np.max(np.abs(r["F_a"])))})
+    assert frame["status"].tolist() == ["ok", "ParameterError", "ParameterError"]
+    for k_f, message in zip(frame["k_f"][1:], frame["message"][1:]):
+        with pytest.raises(ParameterError) as single:
+            simulate("vehicle7dof", CASE.road, CASE.t_end, dt=DT, params={"k_f": float(k_f)})
+        assert message == str(single.value)

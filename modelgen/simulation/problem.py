@@ -107,6 +107,11 @@ class Problem:
         from dataclasses import replace
         return replace(self, p=_frozen(self.model.parameter_vector(params)))
 
+    def with_vector(self, p) -> "Problem":
+        """The same problem with the parameter vector ``p``, which the parameter check has accepted already."""
+        from dataclasses import replace
+        return replace(self, p=_frozen(p))
+
     def with_options(self, **changes) -> "Problem":
         """The same problem with some validated options changed (the batch path uses it)."""
         from dataclasses import replace

@@ -68,7 +68,9 @@ class _Prepared:
         self.outputs, self.options = outputs, options
         self._made = {}                 # holds the objects of its keys, so that their ids stay theirs
 
-    def problem(self, params, controller, road, x0, xc0) -> Problem:
+    def problem(self, params, controller, road, x0, xc0, checked=False) -> Problem:
+        """The run's Problem; ``checked``: ``params`` is a parameter vector the parameter check has accepted already
+        (a sweep's table is checked at once), used as it is."""
         make = lambda: _problem(self.model, road, self.t_end, dt=self.dt, method=self.method, controller=controller,
                                 params=params, x0=x0, xc0=xc0, outputs=self.outputs, backend=None,
                                 options=dict(self.options))
@@ -77,7 +79,7 @@ class _Prepared:
         key = (id(road), id(controller), id(x0), id(xc0))
         hit = self._made.get(key)
         if hit is not None:
-            return hit[0].with_params(params)
+            return hit[0].with_vector(params) if checked else hit[0].with_params(params)
         q = make()
         self._made[key] = (q, road, controller, x0, xc0)
         return q

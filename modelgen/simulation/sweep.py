@@ -22,7 +22,7 @@ import numpy as np
 
 from ..errors import ModelgenError, ParameterError
 from ..linear.system import LinearSystem
-from ..parameters import RULES, ParameterSet
+from ..parameters import MAX_MAGNITUDE, MIN_POSITIVE, RULES, ParameterSet
 from ..symbolic.registry import MODELS
 from ..symbolic.sensitivity import check_sensitivity_parameters
 from ..validation import positive_int
@@ -167,8 +167,9 @@ class _Job:
     """Everything a chunk needs, the same for every run; pickled once per sweep for a cluster."""
 
     def __init__(self, ref, live, method, roads, t_end, dt, controller, p0, names, positions, columns,
-                 outputs, options, groups, sensitivities=None):
+                 outputs, options, groups, sensitivities=None, trusted=False):
         self.sensitivities = sensitivities
+        self.trusted = trusted          # the table's parameter sets checked at once: the runs' need no check
         self.ref, self._live, self.method, self.roads = ref, live, method, roads
         self.t_end, self.dt, self.controller, self.p0 = t_end, dt, controller, p0
         self.names, self.positions, self.columns = names, positions, columns
@@ -223,7 +224,7 @@ class _Job:
         for k, i in enumerate(idx):
             try:
                 problems[k] = prepared.problem(self.params(int(i)), self.controller, self.roads[int(i) // self.n_sets],
-                                               None, None)
+                                               None, None, checked=self.trusted)
             except Exception as exc:
                 rows[k] = (None, type(exc).__name__, str(exc))
         ks = sorted(problems)
@@ -258,13 +259,25 @@ def _chunk_task(job, idx) -> list:
     return _run_chunk(job, idx)
 
 
+def accepted(spec, values) -> np.ndarray:
+    """Where the parameter check (``parameters._checked_value``) accepts each of the float ``values`` of ``spec``:
+    finite, its rule, at most ``MAX_MAGNITUDE`` in magnitude, and a positive one at least ``MIN_POSITIVE`` (vectorised)."""
+    v = np.asarray(values, dtype=float)
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(v) & np.asarray(RULES[spec.rule][1](v), dtype=bool) & (np.abs(v) <= MAX_MAGNITUDE)
+        if spec.rule == "positive":
+            ok &= v >= MIN_POSITIVE
+    return ok
+
+
 def _refused(table, catalogue) -> dict:
-    """``{parameter set: message}`` for the sets that break a parameter's rule: those runs are rows, not runs."""
+    """``{parameter set: message}`` for the sets the parameter check refuses (every rule and bound, the whole table
+    at once): those runs are rows, not runs, and the others need no check of their own (``_Job.trusted``)."""
     if catalogue is None:
         return {}
     bad = np.zeros(table.n, dtype=bool)
     for name in table.names:
-        bad |= ~np.asarray(RULES[catalogue[name].rule][1](table.columns[name]), dtype=bool)
+        bad |= ~accepted(catalogue[name], table.columns[name])
     out = {}
     for j in np.flatnonzero(bad):
         try:
@@ -409,7 +422,7 @@ def sweep(model, roads, t_end, *, dt=None, params, base=None, controller=None, m
     columns = np.column_stack([table.columns[name] for name in table.names])
     job = _Job(cluster.model_ref(b) if client is not None else None, b, method, road_list, t_end, dt,
                controller, p0, b.parameter_names, positions, columns, outputs, dict(options), groups,
-               sensitivities)
+               sensitivities, trusted=catalogue is not None)
 
     values = np.full((n, len(metric_names)), np.nan)
     status = np.full(n, STATUS_OK, dtype=object)
