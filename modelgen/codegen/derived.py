@@ -32,7 +32,7 @@ from . import cache
 from .paths import PACKAGE
 from .rendercache import package_sources
 
-__all__ = ["FORMAT", "derivation_key", "cached", "derived_folder"]
+__all__ = ["FORMAT", "derivation_key", "cached", "derived_folder", "installed_version"]
 
 #: The format of an entry; part of every key.
 FORMAT = 1
@@ -41,8 +41,8 @@ _PLAIN = (type(None), bool, int, float, str)
 
 
 @lru_cache(maxsize=None)
-def _version(dist: str) -> str:
-    # the installed version, looked up once per process (the lookup takes milliseconds)
+def installed_version(dist: str) -> str:
+    """The installed version of the distribution ``dist`` (``"absent"``), looked up once per process (it takes ms)."""
     try:
         return importlib.metadata.version(dist)
     except importlib.metadata.PackageNotFoundError:
@@ -81,8 +81,8 @@ def derivation_key(name: str, roots, args=(), kwargs=None) -> str:
     plain = {"args": _plain("args", list(args)),
              "kwargs": {k: _plain(k, v) for k, v in sorted(dict(kwargs or {}).items())}}
     h = hashlib.sha256(f"derived {FORMAT}\0{name}\0{json.dumps(plain, sort_keys=True)}\0"
-                       f"python {sys.version}\0numpy {_version('numpy')}\0scipy {_version('scipy')}\0"
-                       f"sympy {_version('sympy')}\0".encode())
+                       f"python {sys.version}\0numpy {installed_version('numpy')}\0scipy {installed_version('scipy')}\0"
+                       f"sympy {installed_version('sympy')}\0".encode())
     missing = [r for r in roots if not _is_module(r)]
     if missing:
         raise ParameterError(f"`roots` names no module of the package: {', '.join(missing)}")

@@ -17,7 +17,6 @@ data the key cannot describe (it is then drawn every time).
 from __future__ import annotations
 
 import hashlib
-import importlib.metadata
 import importlib.util
 import json
 import os
@@ -28,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from ..codegen import cache
+from ..codegen.derived import installed_version
 
 __all__ = ["FORMAT", "figure_key", "fetch", "keep", "figure_folder"]
 
@@ -50,15 +50,6 @@ def _drawing_digest() -> str:
         label = path.relative_to(PACKAGE).as_posix() if path.is_relative_to(PACKAGE) else str(path)
         h.update(f"{label}\0{len(data)}\0".encode() + data)
     return h.hexdigest()
-
-
-@lru_cache(maxsize=None)
-def _version(dist: str) -> str:
-    # the installed version, looked up once per process (the lookup takes milliseconds)
-    try:
-        return importlib.metadata.version(dist)
-    except importlib.metadata.PackageNotFoundError:
-        return "absent"
 
 
 def _rc_files() -> list[tuple[str, Path]]:
@@ -94,8 +85,8 @@ def _matplotlib_defaults() -> Path | None:
 
 def _settings_digest() -> str:
     """A hash of the drawing code, the matplotlib and Pillow versions and the ``matplotlibrc`` files there are."""
-    h = hashlib.sha256(f"figure cache {FORMAT}\0matplotlib {_version('matplotlib')}\0"
-                       f"pillow {_version('pillow')}\0numpy {np.__version__}\0{_drawing_digest()}\0".encode())
+    h = hashlib.sha256(f"figure cache {FORMAT}\0matplotlib {installed_version('matplotlib')}\0"
+                       f"pillow {installed_version('pillow')}\0numpy {np.__version__}\0{_drawing_digest()}\0".encode())
     for label, path in _rc_files():
         try:
             data = path.read_bytes() if path.is_file() else None
