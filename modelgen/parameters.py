@@ -27,6 +27,7 @@ __all__ = [
     "MAX_MAGNITUDE",
     "MIN_POSITIVE",
     "MAX_FILE_BYTES",
+    "accepted",
     "catalogue_from_names",
     "values_key",
     "C_LOW",
@@ -408,6 +409,17 @@ def _checked_value(spec: ParameterSpec, raw, prefix: str) -> float:
         raise ParameterError(f"{name} must be at least {MIN_POSITIVE:g} (got {value!r}): smaller positive values "
                              "make the model's matrices overflow")
     return value
+
+
+def accepted(spec, values) -> np.ndarray:
+    """Where :func:`_checked_value` accepts each of the float ``values`` of ``spec``, all at once (a sweep's table):
+    finite, its rule, at most ``MAX_MAGNITUDE`` in magnitude, and a positive one at least ``MIN_POSITIVE``."""
+    v = np.asarray(values, dtype=float)
+    with np.errstate(invalid="ignore"):
+        ok = np.isfinite(v) & np.asarray(RULES[spec.rule][1](v), dtype=bool) & (np.abs(v) <= MAX_MAGNITUDE)
+        if spec.rule == "positive":
+            ok &= v >= MIN_POSITIVE
+    return ok
 
 
 def catalogue_from_names(title: str, names, defaults, specs=(), rules=None) -> Catalogue:

@@ -1,6 +1,7 @@
 """The derivation cache (modelgen.codegen.derived) and what the report reuses from it: verified, keyed by the code."""
 
 import pickle
+import shutil
 import warnings
 
 import numpy as np
@@ -99,10 +100,13 @@ def test_arguments_and_roots_the_key_cannot_describe_are_refused(cache_dir):
     assert not (cache_dir / "derived").exists()
 
 
-def test_the_cached_model_matrices_are_the_derived_ones(cache_dir):
+def test_the_cached_model_matrices_are_the_derived_ones(cache_dir, monkeypatch):
     from modelgen.symbolic.vehicle7dof import Vehicle7DOF, vehicle7dof
     from modelgen.thesis import derivations
 
+    calls = []
+    derive = derivations._derive
+    monkeypatch.setattr(derivations, "_derive", lambda: calls.append(1) or derive())
     model = vehicle7dof()
     saved = {name: model.__dict__.pop(name) for name in derivations.DERIVED if name in model.__dict__}
     try:
@@ -110,6 +114,7 @@ def test_the_cached_model_matrices_are_the_derived_ones(cache_dir):
         for name in derivations.DERIVED:
             model.__dict__.pop(name)
         derivations.use_cached_matrices()                  # loaded
+        assert len(calls) == 1 and len(list((cache_dir / "derived").glob("vehicle7dof-matrices-*.pickle"))) == 1
         fresh = Vehicle7DOF()
         for name in derivations.DERIVED:
             got, want = getattr(model, name), getattr(fresh, name)
@@ -126,7 +131,7 @@ def test_the_cached_model_matrices_are_the_derived_ones(cache_dir):
         model.__dict__.update(saved)
 
 
-def test_a_registered_model_and_its_sensitivity_model_render_as_rendered_afresh(cache_dir):
+def test_a_registered_model_and_its_sensitivity_model_render_as_rendered_afresh(cache_dir, tmp_path, monkeypatch):
     from modelgen.codegen.render import render
     from modelgen.symbolic.sensitivity import SensitivityModel, sensitivity_model
     from modelgen.symbolic.vehicle7dof import vehicle7dof
@@ -140,6 +145,16 @@ def test_a_registered_model_and_its_sensitivity_model_render_as_rendered_afresh(
         build._RENDERED.pop((id(m), str(build.TEMPLATES)), None)
         assert build.model_sources(m) == fresh                # from the cache this time
     assert len(list((cache_dir / "derived").glob("render-sensitivity-*.pickle"))) == 1
+    # the key follows the templates, which lie outside the package: an edited template renders afresh
+    key = lambda: derived.derivation_key("render-sensitivity", rendercache._SENSITIVITY_RENDER_ROOTS,
+                                         (rendercache.render_key(model.name), model.name, ("c_f",), ("F_a",)))
+    before = key()
+    templates = tmp_path / "templates"
+    shutil.copytree(build.TEMPLATES, templates)
+    (templates / "model.c.j2").write_text((templates / "model.c.j2").read_text() + "\n{# edited #}\n")
+    original = rendercache.render_key
+    monkeypatch.setattr(rendercache, "render_key", lambda name, t=rendercache.TEMPLATES: original(name, templates))
+    assert key() != before
     assert rendercache._is_registered(model) and rendercache._is_registered_sensitivity(sens)
     other = SensitivityModel(model, ("c_f",), ("F_a",))      # not the one sensitivity_model cached: still its base's
     assert rendercache._is_registered_sensitivity(other)

@@ -19,7 +19,7 @@ def test_a_figure_drawn_by_a_worker_is_the_one_drawn_here(tmp_path):
     pool = Workers(2)
     try:
         assert pool.draw("time_history", there, **_figure()) == there
-        assert pool.finish() >= 0.0
+        pool.finish()
     finally:
         pool.close()
     assert there.read_bytes() == here.read_bytes()

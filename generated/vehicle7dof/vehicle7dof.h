@@ -157,8 +157,8 @@ void vehicle7dof_system_rhs(const vehicle7dof_system *sys, double t, const doubl
 int vehicle7dof_loop_matrix(const vehicle7dof_system *sys, const double *y0, int64_t n_y0, double *A, int64_t n_A);
 
 /* The eigenvalues of a real matrix a[n_a] (n x n, n_a = n * n; destroyed): wr[n_w] + i wi[n_w] (n_w >= n), a
- * complex pair as consecutive entries; EISPACK's balanc, elmhes and hqr. Returns 0 (all finite), 1 when an entry
- * is not finite, the QR iteration did not converge or a result is not finite, 7 (BAD_SIZE) for sizes not so. */
+ * complex pair as consecutive entries; EISPACK's balanc, elmhes and hqr. Returns OK (all finite), BAD_INPUT when
+ * an entry is not finite, the QR iteration did not converge or a result is not finite, BAD_SIZE for sizes not so. */
 int vehicle7dof_eigenvalues(double *a, int64_t n_a, int64_t n, double *wr, double *wi, int64_t n_w);
 
 /* The eigenvalues of that matrix (n = n_keep): re[n] + i im[n], a complex pair as consecutive entries (EISPACK's

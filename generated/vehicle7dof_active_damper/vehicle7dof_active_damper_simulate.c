@@ -587,10 +587,10 @@ int vehicle7dof_active_damper_loop_matrix(const vehicle7dof_active_damper_system
  * The matrix is first scaled by a power of 2 (exact) so that its largest entry is in [1, 2): no sum or product
  * of the algorithm overflows, whatever the entries' magnitude; the eigenvalues are scaled back at the end.
  * a[n_a] (n x n row-major, n_a = n * n) is destroyed; wr[n_w], wi[n_w] (n_w >= n) receive the real and
- * imaginary parts (a complex pair as consecutive entries). Returns 0 (every part finite); 1 when an entry of a
+ * imaginary parts (a complex pair as consecutive entries). Returns OK (every part finite); BAD_INPUT when an entry of a
  * is not finite, or the iteration did not converge within 30 max(n, 10) iterations in all (stricter than
  * LAPACK's dlahqr, which counts afresh after each deflation; an exceptional shift every 10 iterations on one
- * eigenvalue, as there), or a result is not finite: the caller then computes them another way; 7 (BAD_SIZE)
+ * eigenvalue, as there), or a result is not finite: the caller then computes them another way; BAD_SIZE
  * when n_a, n or n_w are not as stated (n at most 2^20). */
 #define EA(i, j) a[((i) - 1) * n + ((j) - 1)]
 int vehicle7dof_active_damper_eigenvalues(double *a, int64_t n_a, int64_t n, double *wr0, double *wi0, int64_t n_w)
@@ -600,9 +600,9 @@ int vehicle7dof_active_damper_eigenvalues(double *a, int64_t n_a, int64_t n, dou
     double s, r, g, f, c, x, y, z, w, v, u, t, p, q, anorm, amax = 0.0;
     int last, e = 0;
 
-    if (n < 0 || n > ((int64_t)1 << 20) || n_a != n * n || n_w < n) return 7;
+    if (n < 0 || n > ((int64_t)1 << 20) || n_a != n * n || n_w < n) return VEHICLE7DOF_ACTIVE_DAMPER_BAD_SIZE;
     for (i = 0; i < n * n; i++) {
-        if (!isfinite(a[i])) return 1;
+        if (!isfinite(a[i])) return VEHICLE7DOF_ACTIVE_DAMPER_BAD_INPUT;
         if (fabs(a[i]) > amax) amax = fabs(a[i]);
     }
     if (amax > 0.0) {                   /* a = 2^e a', max |a'| in [1, 2) */
@@ -698,7 +698,7 @@ int vehicle7dof_active_damper_eigenvalues(double *a, int64_t n_a, int64_t n, dou
                     }
                     nn -= 2;
                 } else {
-                    if (budget-- == 0) return 1;
+                    if (budget-- == 0) return VEHICLE7DOF_ACTIVE_DAMPER_BAD_INPUT;
                     if (its > 0 && its % 10 == 0) {   /* an exceptional shift */
                         t += x;
                         for (i = 1; i <= nn; i++) EA(i, i) -= x;
@@ -781,9 +781,9 @@ int vehicle7dof_active_damper_eigenvalues(double *a, int64_t n_a, int64_t n, dou
     for (i = 1; i <= n; i++) {
         wr[i] = ldexp(wr[i], e);
         wi[i] = ldexp(wi[i], e);
-        if (!isfinite(wr[i]) || !isfinite(wi[i])) return 1;
+        if (!isfinite(wr[i]) || !isfinite(wi[i])) return VEHICLE7DOF_ACTIVE_DAMPER_BAD_INPUT;
     }
-    return 0;
+    return VEHICLE7DOF_ACTIVE_DAMPER_OK;
 }
 #undef EA
 
@@ -796,7 +796,7 @@ int vehicle7dof_active_damper_loop_eigenvalues(const vehicle7dof_active_damper_s
     A = malloc((size_t)(n > 0 ? n * n : 1) * sizeof(double));
     if (!A) return VEHICLE7DOF_ACTIVE_DAMPER_NO_MEMORY;
     code = vehicle7dof_active_damper_loop_matrix(s, y0, n_y0, A, n * n);
-    if (code == VEHICLE7DOF_ACTIVE_DAMPER_OK && vehicle7dof_active_damper_eigenvalues(A, n * n, n, re, im, n) != 0) code = VEHICLE7DOF_ACTIVE_DAMPER_BAD_INPUT;
+    if (code == VEHICLE7DOF_ACTIVE_DAMPER_OK) code = vehicle7dof_active_damper_eigenvalues(A, n * n, n, re, im, n);   /* OK, BAD_INPUT, BAD_SIZE */
     free(A);
     return code;
 }

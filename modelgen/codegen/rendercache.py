@@ -188,18 +188,21 @@ def model_rendering(model, templates: Path | str = TEMPLATES) -> dict:
     model (:func:`rendered`); the
     :class:`~modelgen.symbolic.sensitivity.SensitivityModel` of such an
     object is reused from the derivation cache (:mod:`~modelgen.codegen.derived`,
-    keyed by the code that makes and renders it, the base's name and the
-    parameters and outputs). Any other model is rendered.
+    keyed by the code that makes and renders it, the base's :func:`render_key`
+    (the templates, outside the package, and the sympy version among it), its
+    name and the parameters and outputs). Any other model is rendered.
     """
-    from .render import render          # jinja2 and sympy
-
     if Path(templates) == Path(TEMPLATES):
         if _is_registered(model):
             return rendered(model.name)
-        if _is_registered_sensitivity(model):
+        base_key = render_key(model.base.name, templates) if _is_registered_sensitivity(model) else None
+        if base_key is not None:
             from .derived import cached
+            from .render import render  # jinja2 and sympy, only when there is something to render
             return cached("render-sensitivity", _SENSITIVITY_RENDER_ROOTS, lambda *names: render(model, templates),
-                          model.base.name, tuple(model.sensitivity_parameters), tuple(model.sensitivity_outputs))
+                          base_key, model.base.name, tuple(model.sensitivity_parameters),
+                          tuple(model.sensitivity_outputs))
+    from .render import render          # jinja2 and sympy
     return render(model, templates)
 
 

@@ -28,8 +28,6 @@ _OK, _RANGE, _GAVE_UP = STATUS["ok"], STATUS["vector_range"], STATUS["bad_input"
 #: The fewest runs a kernel call is made for: every call computes all LANES lanes, at about a third of the
 #: time of LANES scalar runs (benchmarks/README.md), so fewer runs than this are faster one by one.
 MIN_LANES = 3
-#: The most a kernel call records at once (its runs' records together), bytes.
-MAX_CALL_RECORD_BYTES = MAX_RECORD_BYTES
 #: The instruction sets the kernel is compiled for, by the level the C numbers them with.
 ISAS = {"baseline": 0, "avx2": 1, "avx512": 2}
 
@@ -64,7 +62,7 @@ def lane_groups(problems) -> list:
     """The runs as kernel calls and single runs: lists of indices into ``problems``, in order of their first.
 
     Runs of one :func:`lane_key` go together, up to :data:`LANES` a call and no more than
-    :data:`MAX_CALL_RECORD_BYTES` of record a call; a group of fewer than :data:`MIN_LANES` runs, or a
+    ``MAX_RECORD_BYTES`` (a single run's limit) of record a call; a group of fewer than :data:`MIN_LANES` runs, or a
     run the kernel cannot take, is split into single runs (the scalar loop's).
     """
     groups, tasks = {}, []
@@ -75,7 +73,7 @@ def lane_groups(problems) -> list:
         else:
             groups.setdefault(key, []).append(i)
     for idx in groups.values():
-        size = max(1, min(LANES, MAX_CALL_RECORD_BYTES // max(1, problems[idx[0]].record_bytes)))
+        size = max(1, min(LANES, MAX_RECORD_BYTES // max(1, problems[idx[0]].record_bytes)))
         for j in range(0, len(idx), size):
             part = idx[j:j + size]
             tasks += [part] if len(part) >= MIN_LANES else [[i] for i in part]

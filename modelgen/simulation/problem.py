@@ -104,8 +104,7 @@ class Problem:
     def with_params(self, params) -> "Problem":
         """The same problem with other parameters, validated as :func:`prepare` validates them (batches and sweeps
         prepare a run once and only its parameters for the others: nothing else :func:`prepare` checks depends on them)."""
-        from dataclasses import replace
-        return replace(self, p=_frozen(self.model.parameter_vector(params)))
+        return self.with_vector(self.model.parameter_vector(params))
 
     def with_vector(self, p) -> "Problem":
         """The same problem with the parameter vector ``p``, which the parameter check has accepted already."""

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..errors import ModelgenError, ParameterError
 from ..linear.system import LinearSystem
-from ..parameters import MAX_MAGNITUDE, MIN_POSITIVE, RULES, ParameterSet
+from ..parameters import ParameterSet, accepted
 from ..symbolic.registry import MODELS
 from ..symbolic.sensitivity import check_sensitivity_parameters
 from ..validation import positive_int
@@ -257,17 +257,6 @@ def _run_chunk(job, idx, pool=None) -> list:
 def _chunk_task(job, idx) -> list:
     """A chunk on a worker: its runs one after another (the worker runs as many chunks as it has threads)."""
     return _run_chunk(job, idx)
-
-
-def accepted(spec, values) -> np.ndarray:
-    """Where the parameter check (``parameters._checked_value``) accepts each of the float ``values`` of ``spec``:
-    finite, its rule, at most ``MAX_MAGNITUDE`` in magnitude, and a positive one at least ``MIN_POSITIVE`` (vectorised)."""
-    v = np.asarray(values, dtype=float)
-    with np.errstate(invalid="ignore"):
-        ok = np.isfinite(v) & np.asarray(RULES[spec.rule][1](v), dtype=bool) & (np.abs(v) <= MAX_MAGNITUDE)
-        if spec.rule == "positive":
-            ok &= v >= MIN_POSITIVE
-    return ok
 
 
 def _refused(table, catalogue) -> dict:
