@@ -2,11 +2,76 @@
 
 from __future__ import annotations
 
+from collections.abc import MutableMapping
 from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["SimulationResult", "SimulationStats"]
+__all__ = ["SimulationResult", "SimulationStats", "Columns"]
+
+
+class Columns(MutableMapping):
+    """Named columns of 2-D arrays, a mapping of name to 1-D array whose views are made when first read.
+
+    What a run's ``states`` and ``outputs`` are: a batch of runs returns thousands of results, most
+    of whose 70-odd columns are never read one by one, and a view per name per result was a
+    third of the batch's Python time. A column read is a view of its block (read again, the
+    same object); assigning or deleting a name turns the mapping into a plain dict of views
+    first. Pickled, it is a plain dict.
+
+    Parameters
+    ----------
+    index : dict of str to (int, int)
+        Each name's block and column, in the mapping's order (shared by the results of a batch).
+    blocks : tuple of ndarray (n, k)
+        The arrays the columns are taken from.
+    """
+
+    __slots__ = ("_index", "_blocks", "_views")
+
+    def __init__(self, index: dict, blocks: tuple):
+        self._index, self._blocks, self._views = index, blocks, {}
+
+    def __getitem__(self, name) -> np.ndarray:
+        try:
+            return self._views[name]
+        except KeyError:
+            if self._index is None:
+                raise
+        block, column = self._index[name]             # KeyError names the missing name, as a dict's does
+        view = self._views[name] = self._blocks[block][:, column]
+        return view
+
+    def _plain(self) -> dict:
+        """Every column made a view, the index dropped: the mapping as it is written to."""
+        if self._index is not None:
+            self._views = {name: self[name] for name in self._index}
+            self._index = self._blocks = None
+        return self._views
+
+    def __setitem__(self, name, value):
+        self._plain()[name] = value
+
+    def __delitem__(self, name):
+        del self._plain()[name]
+
+    def __iter__(self):
+        return iter(self._views if self._index is None else self._index)
+
+    def __len__(self):
+        return len(self._views if self._index is None else self._index)
+
+    def __contains__(self, name):
+        return name in (self._views if self._index is None else self._index)
+
+    def __repr__(self):
+        return f"Columns({dict(self)!r})"
+
+    def __reduce__(self):
+        return dict, (dict(self),)
+
+    def copy(self) -> dict:
+        return dict(self)
 
 
 @dataclass(frozen=True)
@@ -53,10 +118,11 @@ class SimulationResult:
     ----------
     t : ndarray, shape (n,)
         Output times, in s.
-    states : dict of str to ndarray (n,)
+    states : mapping of str to ndarray (n,)
         Every state of the simulated system by name (model states, then
-        controller states), road heights as evaluated.
-    outputs : dict of str to ndarray (n,)
+        controller states), road heights as evaluated: a dict, or the
+        :class:`Columns` of the compiled loops (a mapping like a dict).
+    outputs : mapping of str to ndarray (n,)
         The recorded model outputs and the control inputs, by name.
     stats : SimulationStats
         Method, backend, steps, rejected steps, evaluations, wall time.

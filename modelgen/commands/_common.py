@@ -7,6 +7,7 @@ import math
 import re
 import sys
 import textwrap
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -84,7 +85,7 @@ def _first_non_finite(obj, path):
         elif obj.dtype == object:
             return _first_non_finite(obj.tolist(), path)
         return None, None
-    if isinstance(obj, dict):
+    if isinstance(obj, Mapping):
         items = ((f"{path}.{k}" if path else str(k), v) for k, v in obj.items())
     elif isinstance(obj, (list, tuple)):
         items = ((f"{path}[{i}]", v) for i, v in enumerate(obj))

@@ -21,6 +21,7 @@ import importlib.util
 import json
 import os
 import warnings
+from collections.abc import Mapping
 from functools import lru_cache
 from pathlib import Path
 
@@ -118,7 +119,7 @@ def _feed(h, value) -> None:
             raise _Opaque
         data = np.ascontiguousarray(value)
         h.update(f"ndarray:{data.dtype.str}:{data.shape}\0".encode() + data.tobytes())
-    elif isinstance(value, dict):
+    elif isinstance(value, Mapping):             # a dict, or a result's Columns
         h.update(f"dict:{len(value)}\0".encode())
         for k, v in value.items():
             _feed(h, k)

@@ -9,9 +9,10 @@ import numpy as np
 
 from ..errors import ParameterError, ShapeError, SimulationError
 from ..parameters import ParameterSet, values_key
-from ..results import SimulationResult, SimulationStats
+from ..results import Columns, SimulationResult, SimulationStats
 from ..validation import finite_array, finite_float
 from .interrupt import interruptible
+from .records import record_array
 
 __all__ = ["Backend", "CompiledModel", "NumpyModel", "load", "numpy_model", "as_backend"]
 
@@ -127,15 +128,29 @@ class Backend:
     # Results -------------------------------------------------------------------
     def result(self, problem, t, y, u, out, *, steps, rejected=0, nfev=0, njev=0, seconds=0.0, **info):
         """The :class:`SimulationResult` of a run of ``problem``: states by name, outputs, the fixed statistics."""
-        names = self.state_names + problem.controller_states
-        states = dict(zip(names, y.T))                     # each a column of y (a view)
-        outputs = dict(zip(problem.out_names, out.T))
-        for n, column in zip(self.input_names, u.T):
-            outputs.setdefault(n, column)
+        s_index, o_index = self._column_index(problem.controller_states, problem.out_names)
+        states = Columns(s_index, (y,))                   # each a column of y (a view) when read
+        outputs = Columns(o_index, (out, u))
         stats = SimulationStats(method=problem.method.name, backend=self.backend, steps=int(steps),
                                 rejected=int(rejected), nfev=int(nfev), njev=int(njev), seconds=float(seconds))
         return SimulationResult(t=t, states=states, outputs=outputs, stats=stats,
                                 info={"model": self.name, "dt": problem.dt, "t_end": problem.t_end, **info})
+
+    def _column_index(self, controller_states: tuple, out_names: tuple) -> tuple:
+        """The :class:`Columns` indexes of a run's states (``y``) and outputs (``out``, then the inputs ``u`` that
+        are not outputs), shared by every run of one controller and outputs."""
+        key = (controller_states, out_names)
+        cache = self.__dict__.setdefault("_column_indexes", {})
+        got = cache.get(key)
+        if got is None:
+            states = {n: (0, j) for j, n in enumerate(self.state_names + tuple(controller_states))}
+            outputs = {n: (0, j) for j, n in enumerate(out_names)}
+            for j, n in enumerate(self.input_names):
+                outputs.setdefault(n, (1, j))
+            if len(cache) >= 64:                   # a long study of many designs: drop the oldest
+                cache.pop(next(iter(cache), None), None)
+            got = cache[key] = (states, outputs)
+        return got
 
     def failure(self, problem, code, t, index, value):
         """Raise the :class:`SimulationError` for status ``code`` of a run stopped at ``t`` by state ``index``."""
@@ -322,10 +337,7 @@ class CompiledModel(Backend):
         keep.append(flag)
         opt.stop = ffi.from_buffer("int32_t[]", flag, require_writable=False)
         n, n_rec, n_out = problem.y0.size, problem.n_records, problem.out_index.size
-        t = np.empty(n_rec)
-        y = np.empty((n_rec, n))
-        u = np.empty((n_rec, self.n_u))
-        out = np.empty((n_rec, n_out))
+        t, y, u, out = (record_array(shape) for shape in (n_rec, (n_rec, n), (n_rec, self.n_u), (n_rec, n_out)))
         rec = ffi.new(f"{self.name}_record *")
         rec.n_rec = n_rec
         bufs = [_nonempty(a) for a in (t, y, u, out)]

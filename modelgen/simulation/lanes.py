@@ -21,6 +21,7 @@ from .backends import _nonempty
 from .interrupt import interruptible
 from .methods import AdaptiveKuttaMerson, FixedStep, n_loop
 from .problem import MAX_RECORD_BYTES
+from .records import record_array
 
 __all__ = ["LANES", "MIN_LANES", "ISAS", "best_isa", "lane_key", "lane_groups", "run_lanes"]
 
@@ -54,7 +55,7 @@ def lane_key(problem):
         return None
     o = problem.options
     return (id(b), problem.method.code, problem.t_end, problem.dt, problem.n_steps, o["record_every"],
-            o["blowup"], tuple(problem.out_index.tolist()), problem.road_kind, problem.road_params.size,
+            o["blowup"], problem.out_index.tobytes(), problem.road_kind, problem.road_params.size,
             problem.M.shape, problem.Ac.shape, problem.y0.size)
 
 
@@ -82,6 +83,10 @@ def lane_groups(problems) -> list:
 
 def _lane_major(arrays) -> np.ndarray:
     """``(..., LANES)`` C-contiguous: entry k of lane l at ``[k * LANES + l]``."""
+    first = arrays[0]
+    if all(a is first for a in arrays):                          # one controller for every lane: no stacking
+        flat = np.asarray(first, dtype=np.float64).reshape(-1, 1)
+        return np.repeat(flat, len(arrays), axis=1).reshape(np.shape(first) + (len(arrays),))
     stacked = np.array(arrays, dtype=np.float64)                 # (LANES, ...)
     return np.ascontiguousarray(stacked.reshape(len(arrays), -1).T).reshape(stacked.shape[1:] + (len(arrays),))
 
@@ -133,8 +138,9 @@ def run_lanes(problems, stop=None, isa=None) -> list:
 
 def _loop_eigenvalues(problems, sys_, y0) -> list:
     """The eigenvalues of each run's loop matrix (``FixedStep._eigenvalues``), all from one C call that holds no
-    GIL; an entry is ``None`` where the C's QR iteration gave up (numpy's are taken for that run), and the run's
-    exception where its C call failed otherwise."""
+    GIL: one complex array, a row per run, when every run's was computed; else a list whose entry is ``None``
+    where the C's QR iteration gave up (numpy's are taken for that run), and the run's exception where its C
+    call failed otherwise."""
     first = problems[0]
     b = first.model
     n, k = n_loop(first), len(problems)
@@ -146,6 +152,8 @@ def _loop_eigenvalues(problems, sys_, y0) -> list:
     if code != _OK:
         b.failure(first, code, 0.0, -1, 0.0)
     lam = (re + 1j * im)[:, :n]
+    if (codes[:k] == _OK).all():              # every lane's computed: a row each
+        return lam
     out = []
     for lane in range(k):
         if codes[lane] == _OK:
@@ -220,12 +228,9 @@ def _kernel(problems, stop, isa, built=None) -> list:
     keep.append(flag)
     opt.stop = ffi.from_buffer("int32_t[]", flag, require_writable=False)
     n, n_rec, n_out, n_u = first.y0.size, first.n_records, first.out_index.size, b.n_u
-    t = np.empty(n_rec)
     # lane-innermost, as the kernel holds them (a row is a copy); the filler lanes record nothing. A run's
     # result is a view of its lane: the runs of one call share these arrays.
-    y = np.empty((n_rec, n, k))
-    u = np.empty((n_rec, n_u, k))
-    out = np.empty((n_rec, n_out, k))
+    t, y, u, out = (record_array(shape) for shape in (n_rec, (n_rec, n, k), (n_rec, n_u, k), (n_rec, n_out, k)))
     rec = ffi.new(f"{b.name}_record *")
     rec.n_rec, rec.n_y, rec.n_u, rec.n_out = n_rec, n, n_u, n_out
     bufs = [_nonempty(a) for a in (t, y, u, out)]
@@ -245,7 +250,7 @@ def _kernel(problems, stop, isa, built=None) -> list:
             b.failure(first, code, 0.0, -1, 0.0)
         except Exception as exc:          # the same error for every run of the call
             return [exc] * k
-    results = []
+    results, ran_on = [], isa or best_isa(b)
     for lane, q in enumerate(problems):
         s = st[lane]
         if s.code == _RANGE:              # an angle beyond the kernel's sine: the scalar loop runs it
@@ -263,5 +268,5 @@ def _kernel(problems, stop, isa, built=None) -> list:
         r = s.n_recorded
         outs = out[:r, :, lane] if n_out else np.empty((r, 0))
         results.append(b.result(q, t[:r], y[:r, :, lane], u[:r, :, lane], outs, steps=s.steps, nfev=s.rhs_evals,
-                                seconds=seconds, lanes=k, lanes_isa=isa or best_isa(b)))
+                                seconds=seconds, lanes=k, lanes_isa=ran_on))
     return results

@@ -150,7 +150,8 @@ def stability_function(method: str, z) -> np.ndarray:
 def _grows(method: str, lam, h) -> np.ndarray:
     """Where a decaying mode ``lam`` (any shape; ``h`` broadcast against it) is amplified by a step ``h``."""
     lam = np.asarray(lam)
-    growth = np.abs(stability_function(method, (lam * h).ravel())).reshape(np.shape(lam * h))
+    z = lam * h
+    growth = np.abs(stability_function(method, z.ravel())).reshape(z.shape)
     return ~(growth <= 1 + 1e-12) & (lam.real < 0)     # NaN counts as growth
 
 
@@ -296,9 +297,19 @@ class FixedStep(Method):
         """:meth:`check_step` of many runs at once: each run's error or ``None``.
 
         ``eigenvalues``: the runs' loop eigenvalues when the caller has them already (the batch kernel computes
-        its lanes' in one C call; an entry ``None`` where that gave up, an exception where that run failed), else
-        each is computed here.
+        its lanes' in one C call; an entry ``None`` where that gave up, an exception where that run failed; or
+        one complex array, a row per run, when every run's was computed), else each is computed here.
         """
+        if isinstance(eigenvalues, np.ndarray):       # a row per run, all computed: one verdict for them all
+            out = [None] * len(problems)
+            if eigenvalues.size:
+                h = np.array([q.dt for q in problems])[:, None]
+                for i in np.flatnonzero(np.any(_grows(self.name, eigenvalues, h), axis=1)):
+                    try:                              # the one-run check names the mode and the largest stable step
+                        self.check_step(problems[i])
+                    except ParameterError as exc:
+                        out[i] = exc
+            return out
         out, lams = [None] * len(problems), {}
         for i, q in enumerate(problems):
             try:

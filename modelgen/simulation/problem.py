@@ -107,9 +107,14 @@ class Problem:
         return self.with_vector(self.model.parameter_vector(params))
 
     def with_vector(self, p) -> "Problem":
-        """The same problem with the parameter vector ``p``, which the parameter check has accepted already."""
-        from dataclasses import replace
-        return replace(self, p=_frozen(p))
+        """The same problem with the parameter vector ``p``, which the parameter check has accepted already.
+
+        A copy of the fields with ``p`` replaced (``dataclasses.replace`` without its ``__init__``, a fifth of
+        a batch's preparation: a Problem has no ``__post_init__`` to run)."""
+        new = object.__new__(type(self))
+        new.__dict__.update(self.__dict__)
+        new.__dict__["p"] = _frozen(p)
+        return new
 
     def with_options(self, **changes) -> "Problem":
         """The same problem with some validated options changed (the batch path uses it)."""

@@ -1,0 +1,125 @@
+"""Warm memory for the compiled loops' records: a block is handed out again once no array of it is left.
+
+A run that records every output at every step writes 1.6 MB (the 7-DOF vehicle, 3 s at 1 ms), and
+memory the process has given back to the system costs a page fault per 4 KB when it is touched again:
+5 us each on the 2-core machine this was measured on (1.2 ms per MB, about the time the batch kernel
+takes to compute the run). glibc gives a freed block back or keeps it by heuristics (the thread
+that freed it, the sizes around it), so a loop of batches paid it some rounds and not others. The
+pool keeps freed record blocks, up to :func:`record_pool_limit` bytes, and hands them out again.
+
+A block is handed out as an ndarray whose memory the pool owns; the block returns to the pool when
+that array and every view of it are gone (cffi calls the pool when the last reference dies), never
+before. Its content is what the last run left: the loops write every row they report.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+
+import numpy as np
+
+from ..errors import ParameterError
+
+__all__ = ["record_array", "record_pool_limit", "set_record_pool_limit", "release_record_memory",
+           "record_pool_bytes", "MIN_POOLED_BYTES"]
+
+#: Arrays smaller than this come from numpy directly (the allocator keeps such memory warm itself).
+MIN_POOLED_BYTES = 64 * 1024
+
+
+def _default_limit() -> int:
+    """1 GiB, or an eighth of the machine's memory where that is less."""
+    try:
+        physical = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        physical = 8 * 1024 ** 3
+    return min(1024 ** 3, physical // 8)
+
+
+class _Pool:
+    """Free record blocks by size; the blocks handed out are the pool's until cffi reports them free."""
+
+    def __init__(self, limit: int):
+        self.limit = limit
+        self.free = {}                 # nbytes -> list of free blocks (uint8 ndarrays)
+        self.held = 0                  # bytes of the free blocks
+        self.lock = threading.RLock()  # re-entrant: a release may run inside take (a garbage collection)
+        self._ffi = None
+
+    def ffi(self):
+        if self._ffi is None:
+            import cffi
+            self._ffi = cffi.FFI()
+        return self._ffi
+
+    def take(self, nbytes: int) -> np.ndarray:
+        with self.lock:
+            blocks = self.free.get(nbytes)
+            if blocks:
+                self.held -= nbytes
+                return blocks.pop()
+        return np.empty(nbytes, dtype=np.uint8)
+
+    def give_back(self, block: np.ndarray) -> None:
+        with self.lock:
+            if block.nbytes > self.limit:
+                return
+            while self.held + block.nbytes > self.limit:    # the oldest blocks of the fullest size go first
+                size = max(self.free, key=lambda s: s * len(self.free[s]))
+                self.free[size].pop(0)
+                if not self.free[size]:
+                    del self.free[size]
+                self.held -= size
+            self.free.setdefault(block.nbytes, []).append(block)
+            self.held += block.nbytes
+
+    def clear(self) -> None:
+        with self.lock:
+            self.free, self.held = {}, 0
+
+
+_POOL = _Pool(_default_limit())
+
+
+def record_array(shape) -> np.ndarray:
+    """An uninitialised float64 array of ``shape`` for a loop's record, from the pool when it is large.
+
+    Its memory returns to the pool when it and every view of it are gone.
+    """
+    shape = tuple(int(n) for n in np.atleast_1d(shape))
+    nbytes = 8 * int(np.prod(shape, dtype=np.int64))
+    if nbytes < MIN_POOLED_BYTES or _POOL.limit <= 0:
+        return np.empty(shape)
+    block = _POOL.take(nbytes)
+    ffi = _POOL.ffi()
+    owner = ffi.gc(ffi.from_buffer("char[]", block), lambda _, block=block, pool=_POOL: pool.give_back(block),
+                   nbytes)
+    return np.frombuffer(ffi.buffer(owner, nbytes), dtype=np.float64).reshape(shape)
+
+
+def record_pool_limit() -> int:
+    """The most bytes of free record memory the pool keeps (0: none is kept)."""
+    return _POOL.limit
+
+
+def set_record_pool_limit(nbytes: int) -> None:
+    """Keep at most ``nbytes`` of free record memory (0 keeps none: every record is fresh memory)."""
+    if isinstance(nbytes, bool) or not isinstance(nbytes, (int, np.integer)) or nbytes < 0:
+        raise ParameterError(f"the record pool's limit must be a whole number of bytes >= 0 (got {nbytes!r})")
+    with _POOL.lock:
+        _POOL.limit = int(nbytes)
+        kept = [b for blocks in _POOL.free.values() for b in blocks]
+        _POOL.clear()
+    for block in kept:
+        _POOL.give_back(block)
+
+
+def release_record_memory() -> None:
+    """Drop every free record block (the memory of results still held is untouched)."""
+    _POOL.clear()
+
+
+def record_pool_bytes() -> int:
+    """Bytes of free record memory the pool holds now."""
+    return _POOL.held
