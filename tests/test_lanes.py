@@ -11,7 +11,7 @@ from _codegen_support import HAVE_COMPILER
 import modelgen
 from modelgen import Catalogue, Model, ParameterSpec
 from modelgen.errors import ParameterError, SimulationError
-from modelgen.simulation.lanes import ISAS, LANES, best_isa, lane_key, run_lanes
+from modelgen.simulation.lanes import ISAS, LANES, MAX_BLOCKS, best_isa, lane_key, run_lanes
 from modelgen.simulation.roads import SampledRoad, SlantedBump, Step
 from modelgen.simulation.simulate import _problem, simulate_batch
 
@@ -271,8 +271,8 @@ def test_runs_go_through_the_kernel_only_together_with_their_like(passive):
     assert lane_key(adaptive) is None
     with pytest.raises(Exception, match="share a lane_key"):
         run_lanes(p)
-    with pytest.raises(Exception, match=f"1 to {LANES} problems"):
-        run_lanes(p[:1] * (LANES + 1))
+    with pytest.raises(Exception, match=f"1 to {LANES * MAX_BLOCKS} problems"):
+        run_lanes(p[:1] * (LANES * MAX_BLOCKS + 1))
     batch = simulate_batch(passive, [road, road], 0.5, dt=1e-2, method="kutta-merson-adaptive")
     assert all("lanes" not in r.info for r in batch)
 
@@ -385,6 +385,9 @@ def test_small_groups_run_alone(passive):
     problems = _problems(passive, [road] * 10 + [step] * 3, 0.2, 1e-3, [None] * 13)
     assert MIN_LANES == 3
     assert lane_groups(problems) == [list(range(8)), [8], [9], [10, 11, 12]]
+    many = _problems(passive, [road] * 41, 0.2, 1e-3, [None] * 41)
+    assert lane_groups(many, per_call=32) == [list(range(32)), list(range(32, 40)), [40]]   # no block of 1
+    assert lane_groups(many, per_call=LANES * MAX_BLOCKS + 5)[0] == list(range(LANES * MAX_BLOCKS))
     results = simulate_batch(passive, [road] * 10 + [step] * 3, 0.2, dt=1e-3)
     assert [r.info.get("lanes") for r in results] == [8] * 8 + [None] * 2 + [3] * 3
 
@@ -402,3 +405,44 @@ def test_a_model_without_disturbance_inputs_runs_alone_and_in_the_kernel(tmp_pat
     for k, r in zip(ks, run_lanes(problems)):
         assert r.info["lanes"] == 4
         assert np.max(np.abs(r["x"] - np.cos(np.sqrt(k) * r.t))) < 1e-9
+
+
+def test_the_blocks_of_one_call_are_each_runs_scalar_run(passive):
+    """19 runs in one call: blocks of 8, 8 and 3, each lane its own run's numbers, each block its own record."""
+    params = _varied(passive, 19, 11)
+    roads = [SlantedBump(height=h, lr_delay=0.02) for h in np.linspace(0.02, 0.07, 19)]
+    problems = _problems(passive, roads, 0.4, 1e-3, params)
+    results = run_lanes(problems)
+    assert [r.info["lanes"] for r in results] == [8] * 16 + [3] * 3
+    for q, r in zip(problems, results):
+        _agree(passive.run_loop(q), r)
+    assert results[0].states["z"].base is not results[8].states["z"].base
+
+
+def test_the_block_calls_refuse_counts_and_sizes_they_were_not_given(passive):
+    q = _problems(passive, [SlantedBump(height=0.05)], 0.1, 1e-3, [None])[0]
+    ffi, f = passive._ffi, passive._f
+    keep = []
+    from modelgen.simulation.lanes import _system
+    sys_, y0, n_blocks = _system([q] * 3, None, keep)
+    opt = ffi.new("vehicle7dof_options *")
+    opt.method, opt.t_end, opt.dt, opt.n_steps, opt.record_every = q.method.code, 0.1, 1e-3, q.n_steps, 1
+    opt.max_steps, opt.blowup, opt.n_y0 = 10 ** 6, 1e6, q.y0.size
+    flag = np.zeros(1, dtype=np.int32)
+    opt.stop = ffi.from_buffer("int32_t[]", flag)
+    recs = ffi.new("vehicle7dof_record[]", 1)
+    st = ffi.new("vehicle7dof_status[]", LANES)
+    for count, n_y0 in ((0, q.y0.size), (MAX_BLOCKS + 1, q.y0.size), (-1, q.y0.size), (1, q.y0.size + 1)):
+        codes = np.full(max(count, 1) + MAX_BLOCKS, 99, dtype=np.int32)
+        code = f["simulate_blocks"](sys_, opt, y0, n_y0, recs, st, count, ffi.from_buffer("int32_t[]", codes))
+        assert code == 7 and np.all(codes == 99), (count, n_y0)
+    n = q.y0.size - 4
+    re = np.full(LANES * n, 7.0)
+    for count, size in ((0, n), (MAX_BLOCKS + 1, n), (1, -1)):
+        codes = np.full(MAX_BLOCKS + 2, 99, dtype=np.int32)
+        lane_codes = np.zeros(LANES, dtype=np.int32)
+        code = f["loop_eigenvalues_blocks"](sys_, y0, q.y0.size, ffi.from_buffer("double[]", re),
+                                            ffi.from_buffer("double[]", re.copy()), size,
+                                            ffi.from_buffer("int32_t[]", lane_codes), count,
+                                            ffi.from_buffer("int32_t[]", codes))
+        assert code == 7 and np.all(codes == 99) and np.all(re == 7.0), (count, size)

@@ -207,17 +207,19 @@ def test_the_lanes_eigenvalues_are_each_runs(passive):
     from modelgen.thesis.vehicles import vehicle
     v4 = vehicle(4)
     rng = np.random.default_rng(3)
-    controllers = [dataclasses.replace(v4.controller, Cc=v4.controller.Cc * f) for f in rng.uniform(0.8, 1.2, 5)]
+    controllers = [dataclasses.replace(v4.controller, Cc=v4.controller.Cc * f) for f in rng.uniform(0.8, 1.2, 13)]
     problems = [_q(passive, SlantedBump(height=h), params=v4.params, controller=c, dt=5e-4)
-                for h, c in zip(rng.uniform(0.02, 0.08, 5), controllers)]
+                for h, c in zip(rng.uniform(0.02, 0.08, 13), controllers)]
     keep = []
-    sys_, y0 = _system(problems, None, keep)
-    lams = _loop_eigenvalues(problems, sys_, y0)
-    assert len(lams) == 5
+    sys_, y0, n_blocks = _system(problems, None, keep)     # two blocks: 8 runs and 5
+    assert n_blocks == 2
+    lams = _loop_eigenvalues(problems, sys_, y0, n_blocks)
+    assert len(lams) == 13
     for lam, q in zip(lams, problems):
         assert lam.shape == (n_loop(q),)
         _same_spectrum(lam, np.linalg.eigvals(loop_matrix_numpy(q)))
     assert not np.allclose(np.sort_complex(lams[0]), np.sort_complex(lams[1]))   # each lane its own controller
+    assert not np.allclose(np.sort_complex(lams[8]), np.sort_complex(lams[0]))   # and each block its own
 
 
 def test_the_c_refuses_matrix_sizes_it_was_not_given_and_writes_nothing(passive):
@@ -232,7 +234,7 @@ def test_the_c_refuses_matrix_sizes_it_was_not_given_and_writes_nothing(passive)
         code = f["loop_matrix"](sys_, ffi.from_buffer("double[]", y0), n_y0, ffi.from_buffer("double[]", A), n_A)
         assert code == 7 and np.all(A == 7.0), (n_y0, n_A)
     for n_y0, size in ((q.y0.size + 1, n), (q.y0.size, n + 1)):
-        lanes, y0 = _system([q] * 3, None, keep)
+        lanes, y0, _ = _system([q] * 3, None, keep)
         re, im = np.full(3 * (n + 1), 7.0), np.full(3 * (n + 1), 7.0)
         codes = np.zeros(LANES, dtype=np.int32)
         code = f["loop_eigenvalues_lanes"](lanes, y0, n_y0, ffi.from_buffer("double[]", re),
@@ -310,8 +312,8 @@ def test_the_lanes_eigenvalues_refuse_a_road_longer_than_its_kind_before_reading
     n = n_loop(q)
     ffi, f = passive._ffi, passive._f
     keep = []
-    lanes, y0 = _system([q] * 3, None, keep)
-    lanes.n_road = 7                               # a bump has 6: the 7th entry of the last lane is past the array
+    lanes, y0, _ = _system([q] * 3, None, keep)
+    lanes[0].n_road = 7                               # a bump has 6: the 7th entry of the last lane is past the array
     re, im = np.full(3 * n, 7.0), np.full(3 * n, 7.0)
     codes = np.zeros(LANES, dtype=np.int32)
     code = f["loop_eigenvalues_lanes"](lanes, y0, q.y0.size, ffi.from_buffer("double[]", re),

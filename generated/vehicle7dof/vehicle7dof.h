@@ -23,6 +23,7 @@
 #define VEHICLE7DOF_N_P 25
 #define VEHICLE7DOF_N_OUT 47
 #define VEHICLE7DOF_LANES 8
+#define VEHICLE7DOF_MAX_BLOCKS 4
 
 /* Road kinds of the road evaluator (modelgen.codegen.constants.ROAD_KINDS). */
 #define VEHICLE7DOF_ROAD_BUMP 0
@@ -212,6 +213,20 @@ int vehicle7dof_simulate_lanes(const vehicle7dof_lanes *sys, const vehicle7dof_o
  * before any lane is computed. */
 int vehicle7dof_loop_eigenvalues_lanes(const vehicle7dof_lanes *sys, const double *y0, int64_t n_y0, double *re,
                                    double *im, int64_t n, int32_t *code);
+
+/* n_blocks calls of simulate_lanes in one (1 <= n_blocks <= MAX_BLOCKS): block b's system sys[b], start
+ * y0[b][LANES][n_y0] (n_y0 = opt->n_y0), record rec[b] and statuses status[b][LANES]; code[b] its return.
+ * Returns OK, or BAD_SIZE (n_blocks, n_y0) before any block runs. */
+int vehicle7dof_simulate_blocks(const vehicle7dof_lanes *sys, const vehicle7dof_options *opt, const double *y0,
+                           int64_t n_y0, vehicle7dof_record *rec, vehicle7dof_status *status,
+                           int64_t n_blocks, int32_t *code);
+
+/* n_blocks calls of loop_eigenvalues_lanes in one: block b's sys[b], y0[b][LANES][n_y0], re and im rows
+ * b * LANES + l ([n] each), lane_code[b][LANES]; code[b] its return. Returns OK, or BAD_SIZE (n_blocks, n)
+ * before any block is computed. */
+int vehicle7dof_loop_eigenvalues_blocks(const vehicle7dof_lanes *sys, const double *y0, int64_t n_y0,
+                                    double *re, double *im, int64_t n, int32_t *lane_code, int64_t n_blocks,
+                                    int32_t *code);
 
 /* The instruction set isa = -1 runs: 2 (AVX-512F), 1 (AVX2) or 0 (the baseline). */
 int vehicle7dof_lanes_isa(void);

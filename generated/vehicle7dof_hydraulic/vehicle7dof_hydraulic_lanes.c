@@ -2878,3 +2878,26 @@ int vehicle7dof_hydraulic_loop_eigenvalues_lanes(const vehicle7dof_hydraulic_lan
     free(buf);
     return VEHICLE7DOF_HYDRAULIC_OK;
 }
+
+int vehicle7dof_hydraulic_simulate_blocks(const vehicle7dof_hydraulic_lanes *s, const vehicle7dof_hydraulic_options *o, const double *y0,
+                           int64_t n_y0, vehicle7dof_hydraulic_record *rec, vehicle7dof_hydraulic_status *st, int64_t n_blocks,
+                           int32_t *code)
+{
+    int64_t b;
+    if (n_blocks < 1 || n_blocks > VEHICLE7DOF_HYDRAULIC_MAX_BLOCKS || n_y0 != o->n_y0) return VEHICLE7DOF_HYDRAULIC_BAD_SIZE;
+    for (b = 0; b < n_blocks; b++)      /* each block's sizes are checked by simulate_lanes, its y0's by n_y0 */
+        code[b] = vehicle7dof_hydraulic_simulate_lanes(&s[b], o, y0 + b * NL * n_y0, &rec[b], st + b * NL);
+    return VEHICLE7DOF_HYDRAULIC_OK;
+}
+
+int vehicle7dof_hydraulic_loop_eigenvalues_blocks(const vehicle7dof_hydraulic_lanes *s, const double *y0, int64_t n_y0,
+                                    double *re, double *im, int64_t n, int32_t *lane_code, int64_t n_blocks,
+                                    int32_t *code)
+{
+    int64_t b;
+    if (n_blocks < 1 || n_blocks > VEHICLE7DOF_HYDRAULIC_MAX_BLOCKS || n < 0) return VEHICLE7DOF_HYDRAULIC_BAD_SIZE;
+    for (b = 0; b < n_blocks; b++)
+        code[b] = vehicle7dof_hydraulic_loop_eigenvalues_lanes(&s[b], y0 + b * NL * n_y0, n_y0, re + b * NL * n,
+                                                       im + b * NL * n, n, lane_code + b * NL);
+    return VEHICLE7DOF_HYDRAULIC_OK;
+}

@@ -1,6 +1,6 @@
 """The numbers the generated C and the Python side must agree on, defined once and passed into the templates."""
 
-__all__ = ["METHOD_CODES", "ROAD_KINDS", "STATUS", "MAX_CONTROLLER", "STOP_POLL_STEPS", "LANES"]
+__all__ = ["METHOD_CODES", "ROAD_KINDS", "STATUS", "MAX_CONTROLLER", "STOP_POLL_STEPS", "LANES", "MAX_BLOCKS"]
 
 #: Fixed-step and adaptive integration loops of the generated C, by the name ``simulate`` takes.
 METHOD_CODES = {"rk4": 0, "kutta-merson": 1, "kutta-merson-adaptive": 2}
@@ -16,3 +16,6 @@ MAX_CONTROLLER = 4096
 #: Simulations the batch kernel (``<model>_simulate_lanes``) integrates in lock-step: eight doubles fill
 #: one AVX-512 register, two AVX2 ones.
 LANES = 8
+#: Blocks of LANES runs one call of the kernel (``<model>_simulate_blocks``) takes at most: the Python around a
+#: call (packing the lanes, the step check, the results) is paid once for them all.
+MAX_BLOCKS = 4

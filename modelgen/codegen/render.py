@@ -15,7 +15,7 @@ from sympy.printing.c import C99CodePrinter
 from sympy.printing.precedence import PRECEDENCE
 
 from ..symbolic.model import TIME, Model
-from .constants import LANES, MAX_CONTROLLER, METHOD_CODES, ROAD_KINDS, STATUS, STOP_POLL_STEPS
+from .constants import LANES, MAX_BLOCKS, MAX_CONTROLLER, METHOD_CODES, ROAD_KINDS, STATUS, STOP_POLL_STEPS
 from .paths import TEMPLATES
 
 __all__ = [
@@ -346,7 +346,7 @@ def constants_context() -> dict:
         raise ValueError(f"the 'ok' status must be 0 (the C zero-fills its status), found {STATUS.get('ok')!r}")
     return {"method_codes": _enum(METHOD_CODES, "METHOD_CODES"), "road_kinds": _enum(ROAD_KINDS, "ROAD_KINDS"),
             "status": _enum(STATUS, "STATUS"), "max_controller": int(MAX_CONTROLLER),
-            "stop_poll_steps": int(STOP_POLL_STEPS), "lanes": int(LANES)}
+            "stop_poll_steps": int(STOP_POLL_STEPS), "lanes": int(LANES), "max_blocks": int(MAX_BLOCKS)}
 
 
 _ARRAY_SLOT = re.compile(r"(?<![\w\]])(x|u|w|p)\[(\d+)\]")

@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from ..codegen.constants import LANES, STATUS
+from ..codegen.constants import LANES, MAX_BLOCKS, STATUS
 from ..errors import ParameterError, ShapeError
 from .backends import _nonempty
 from .interrupt import interruptible
@@ -23,7 +23,7 @@ from .methods import AdaptiveKuttaMerson, FixedStep, n_loop
 from .problem import MAX_RECORD_BYTES
 from .records import record_array
 
-__all__ = ["LANES", "MIN_LANES", "ISAS", "best_isa", "lane_key", "lane_groups", "run_lanes"]
+__all__ = ["LANES", "MAX_BLOCKS", "MIN_LANES", "ISAS", "best_isa", "lane_key", "lane_groups", "run_lanes"]
 
 _OK, _RANGE, _GAVE_UP = STATUS["ok"], STATUS["vector_range"], STATUS["bad_input"]
 #: The fewest runs a kernel call is made for: every call computes all LANES lanes, at about a third of the
@@ -59,13 +59,15 @@ def lane_key(problem):
             problem.M.shape, problem.Ac.shape, problem.y0.size)
 
 
-def lane_groups(problems) -> list:
+def lane_groups(problems, per_call=LANES) -> list:
     """The runs as kernel calls and single runs: lists of indices into ``problems``, in order of their first.
 
-    Runs of one :func:`lane_key` go together, up to :data:`LANES` a call and no more than
-    ``MAX_RECORD_BYTES`` (a single run's limit) of record a call; a group of fewer than :data:`MIN_LANES` runs, or a
-    run the kernel cannot take, is split into single runs (the scalar loop's).
+    Runs of one :func:`lane_key` go together, up to ``per_call`` a call (at most ``LANES * MAX_BLOCKS``) and no
+    more than ``MAX_RECORD_BYTES`` (a single run's limit) of record a call; a group of fewer than
+    :data:`MIN_LANES` runs, a call's last block of fewer than :data:`MIN_LANES`, or a run the kernel cannot
+    take, is split into single runs (the scalar loop's).
     """
+    per_call = max(1, min(int(per_call), LANES * MAX_BLOCKS))
     groups, tasks = {}, []
     for i, q in enumerate(problems):
         key = lane_key(q)
@@ -74,31 +76,38 @@ def lane_groups(problems) -> list:
         else:
             groups.setdefault(key, []).append(i)
     for idx in groups.values():
-        size = max(1, min(LANES, MAX_RECORD_BYTES // max(1, problems[idx[0]].record_bytes)))
+        size = max(1, min(per_call, MAX_RECORD_BYTES // max(1, problems[idx[0]].record_bytes)))
         for j in range(0, len(idx), size):
             part = idx[j:j + size]
+            spare = len(part) % LANES if len(part) > LANES else 0
+            if 0 < spare < MIN_LANES:             # a last block of 1 or 2 runs costs more than they do alone
+                tasks += [[i] for i in part[-spare:]]
+                part = part[:-spare]
             tasks += [part] if len(part) >= MIN_LANES else [[i] for i in part]
     return sorted(tasks)
 
 
-def _lane_major(arrays) -> np.ndarray:
-    """``(..., LANES)`` C-contiguous: entry k of lane l at ``[k * LANES + l]``."""
+def _lane_major(arrays, n_blocks) -> np.ndarray:
+    """``(n_blocks, ..., LANES)`` C-contiguous: entry k of lane l of block b at ``[(b * size + k) * LANES + l]``,
+    from ``n_blocks * LANES`` arrays of one shape."""
     first = arrays[0]
+    shape = (n_blocks,) + np.shape(first) + (LANES,)
     if all(a is first for a in arrays):                          # one controller for every lane: no stacking
-        flat = np.asarray(first, dtype=np.float64).reshape(-1, 1)
-        return np.repeat(flat, len(arrays), axis=1).reshape(np.shape(first) + (len(arrays),))
-    stacked = np.array(arrays, dtype=np.float64)                 # (LANES, ...)
-    return np.ascontiguousarray(stacked.reshape(len(arrays), -1).T).reshape(stacked.shape[1:] + (len(arrays),))
+        flat = np.asarray(first, dtype=np.float64).reshape(1, -1, 1)
+        return np.ascontiguousarray(np.broadcast_to(flat, (n_blocks, flat.shape[1], LANES))).reshape(shape)
+    stacked = np.array(arrays, dtype=np.float64).reshape(n_blocks, LANES, -1)
+    return np.ascontiguousarray(stacked.transpose(0, 2, 1)).reshape(shape)
 
 
 def run_lanes(problems, stop=None, isa=None) -> list:
-    """Run up to :data:`LANES` problems of one :func:`lane_key` through the kernel.
+    """Run up to ``LANES * MAX_BLOCKS`` problems of one :func:`lane_key` through the kernel, in one call.
 
     Parameters
     ----------
     problems : list of Problem
-        1 to LANES problems with one ``lane_key``. The step's stability is checked for each, as the
-        scalar path does; a run it refuses gets its ParameterError, and the others run.
+        1 to ``LANES * MAX_BLOCKS`` problems with one ``lane_key``, integrated in blocks of :data:`LANES`
+        (the last block takes the rest). The step's stability is checked for each, as the scalar path
+        does; a run it refuses gets its ParameterError, and the others run.
     stop : ndarray of int32 (1,), optional
         Set nonzero to stop the call (Ctrl-C of a batch).
     isa : {None, "baseline", "avx2", "avx512"}
@@ -112,8 +121,8 @@ def run_lanes(problems, stop=None, isa=None) -> list:
     """
     k = len(problems)
     keys = {lane_key(q) for q in problems}
-    if not 1 <= k <= LANES or len(keys) != 1 or None in keys:
-        raise ShapeError(f"run_lanes takes 1 to {LANES} problems that share a lane_key (got {k}, "
+    if not 1 <= k <= LANES * MAX_BLOCKS or len(keys) != 1 or None in keys:
+        raise ShapeError(f"run_lanes takes 1 to {LANES * MAX_BLOCKS} problems that share a lane_key (got {k}, "
                          f"{len(keys)} distinct keys)")
     b = problems[0].model
     if isa is not None:
@@ -124,11 +133,11 @@ def run_lanes(problems, stop=None, isa=None) -> list:
     # the step's stability, as the scalar path checks it (the lanes' loop matrices from one C call): a refused
     # run gets its error, the rest run
     keep = []
-    sys_, y0 = _system(problems, isa, keep)
+    built = _system(problems, isa, keep)
     checked = {lane: exc for lane, exc in enumerate(problems[0].method.check_steps(problems, _loop_eigenvalues(
-        problems, sys_, y0))) if exc is not None}
+        problems, *built))) if exc is not None}
     if not checked:
-        return _kernel(problems, stop, isa, (sys_, y0, keep))
+        return _kernel(problems, stop, isa, (*built, keep))
     running = [q for lane, q in enumerate(problems) if lane not in checked]
     if not running:
         return [checked[lane] for lane in range(k)]
@@ -136,7 +145,7 @@ def run_lanes(problems, stop=None, isa=None) -> list:
     return [checked[lane] if lane in checked else next(ran) for lane in range(k)]
 
 
-def _loop_eigenvalues(problems, sys_, y0) -> list:
+def _loop_eigenvalues(problems, sys_, y0, n_blocks) -> list:
     """The eigenvalues of each run's loop matrix (``FixedStep._eigenvalues``), all from one C call that holds no
     GIL: one complex array, a row per run, when every run's was computed; else a list whose entry is ``None``
     where the C's QR iteration gave up (numpy's are taken for that run), and the run's exception where its C
@@ -144,25 +153,30 @@ def _loop_eigenvalues(problems, sys_, y0) -> list:
     first = problems[0]
     b = first.model
     n, k = n_loop(first), len(problems)
-    re, im = np.empty((k, max(n, 1))), np.empty((k, max(n, 1)))
-    codes = np.zeros(LANES, dtype=np.int32)
+    rows = n_blocks * LANES                   # run i is row i: blocks are full but the last
+    re, im = np.empty((rows, max(n, 1))), np.empty((rows, max(n, 1)))
+    lane_codes = np.zeros(rows, dtype=np.int32)
+    block_codes = np.zeros(n_blocks, dtype=np.int32)
     ffi = b._ffi
-    code = b._f["loop_eigenvalues_lanes"](sys_, y0, first.y0.size, ffi.from_buffer("double[]", re),
-                                          ffi.from_buffer("double[]", im), n, ffi.from_buffer("int32_t[]", codes))
+    code = b._f["loop_eigenvalues_blocks"](sys_, y0, first.y0.size, ffi.from_buffer("double[]", re),
+                                           ffi.from_buffer("double[]", im), n,
+                                           ffi.from_buffer("int32_t[]", lane_codes), n_blocks,
+                                           ffi.from_buffer("int32_t[]", block_codes))
     if code != _OK:
         b.failure(first, code, 0.0, -1, 0.0)
-    lam = (re + 1j * im)[:, :n]
-    if (codes[:k] == _OK).all():              # every lane's computed: a row each
+    codes = np.where(np.repeat(block_codes, LANES) != _OK, np.repeat(block_codes, LANES), lane_codes)[:k]
+    lam = (re.ravel()[:rows * n] + 1j * im.ravel()[:rows * n]).reshape(rows, n)[:k]
+    if (codes == _OK).all():                  # every lane's computed: a row each
         return lam
     out = []
-    for lane in range(k):
-        if codes[lane] == _OK:
-            out.append(lam[lane])
-        elif codes[lane] == _GAVE_UP:
+    for i in range(k):
+        if codes[i] == _OK:
+            out.append(lam[i])
+        elif codes[i] == _GAVE_UP and block_codes[i // LANES] == _OK:
             out.append(None)
         else:
             try:
-                b.failure(problems[lane], int(codes[lane]), 0.0, -1, 0.0)
+                b.failure(problems[i], int(codes[i]), 0.0, -1, 0.0)
             except Exception as exc:          # that run's error alone, as the scalar check would give it
                 out.append(exc)
     return out
@@ -176,37 +190,42 @@ def _pointer(ffi, keep, arr, kind="double"):
 
 
 def _system(problems, isa, keep):
-    """The kernel's ``<model>_lanes`` struct of up to LANES problems of one key, and its ``y0`` (LANES, n)."""
+    """The kernel's ``<model>_lanes`` structs, a block of up to LANES problems of one key each; their ``y0``
+    (blocks * LANES, n); and the number of blocks."""
     k = len(problems)
+    n_blocks = -(-k // LANES)
     first = problems[0]
     b = first.model
     ffi, f = b._ffi, b._f
-    padded = list(problems) + [problems[-1]] * (LANES - k)   # spare lanes repeat the last run
+    padded = list(problems) + [problems[-1]] * (n_blocks * LANES - k)   # spare lanes repeat the last run
     ptr = lambda arr, kind="double": _pointer(ffi, keep, arr, kind)
-    sys_ = ffi.new(f"{b.name}_lanes *")
-    sys_.lanes, sys_.n_live = LANES, k
-    sys_.isa = -1 if isa is None else ISAS[isa]
-    sys_.p = ptr(_lane_major([q.p for q in padded]))
-    sys_.n_p = first.p.size
-    sys_.road_kind = first.road_kind
-    sys_.n_road = first.road_params.size
-    sys_.road = ptr(_lane_major([q.road_params for q in padded]))
-    sys_.ny, sys_.nc = first.M.shape[0], first.Ac.shape[0]
+    packed = {"p": _lane_major([q.p for q in padded], n_blocks),
+              "road": _lane_major([q.road_params for q in padded], n_blocks)}
     for name in ("M", "Dc", "Ac", "Bc", "Cc"):
-        a = getattr(first, name)
-        setattr(sys_, name, ptr(_lane_major([getattr(q, name) for q in padded])))
-        setattr(sys_, f"{name}_rows", a.shape[0])
-        setattr(sys_, f"{name}_cols", a.shape[1])
-    if not f["lanes_sizes_ok"](sys_):
-        raise ShapeError(f"{b.name}: the controllers' matrices do not fit the model's batch kernel "
-                         f"(M {first.M.shape}, Ac {first.Ac.shape}, p {first.p.shape})")
-    return sys_, ptr(np.stack([q.y0 for q in padded]))
+        packed[name] = _lane_major([getattr(q, name) for q in padded], n_blocks)
+    sys_ = ffi.new(f"{b.name}_lanes[]", n_blocks)
+    for j in range(n_blocks):
+        s = sys_ + j
+        s.lanes, s.n_live = LANES, min(LANES, k - j * LANES)
+        s.isa = -1 if isa is None else ISAS[isa]
+        s.n_p, s.road_kind, s.n_road = first.p.size, first.road_kind, first.road_params.size
+        s.ny, s.nc = first.M.shape[0], first.Ac.shape[0]
+        s.p, s.road = ptr(packed["p"][j]), ptr(packed["road"][j])
+        for name in ("M", "Dc", "Ac", "Bc", "Cc"):
+            a = getattr(first, name)
+            setattr(s, name, ptr(packed[name][j]))
+            setattr(s, f"{name}_rows", a.shape[0])
+            setattr(s, f"{name}_cols", a.shape[1])
+        if not f["lanes_sizes_ok"](s):
+            raise ShapeError(f"{b.name}: the controllers' matrices do not fit the model's batch kernel "
+                             f"(M {first.M.shape}, Ac {first.Ac.shape}, p {first.p.shape})")
+    return sys_, ptr(np.stack([q.y0 for q in padded])), n_blocks
 
 
 def _kernel(problems, stop, isa, built=None) -> list:
     """The kernel call for problems whose step is checked (results or exceptions, in order).
 
-    ``built``: ``(struct, y0, keep)`` of :func:`_system` for these problems, when the caller made it.
+    ``built``: ``(structs, y0, n_blocks, keep)`` of :func:`_system` for these problems, when the caller made it.
     """
     k = len(problems)
     first = problems[0]
@@ -214,10 +233,9 @@ def _kernel(problems, stop, isa, built=None) -> list:
     ffi, f = b._ffi, b._f
     if built is None:
         keep = []
-        sys_, y0 = _system(problems, isa, keep)
+        sys_, y0, n_blocks = _system(problems, isa, keep)
     else:
-        sys_, y0, keep = built
-    ptr = lambda arr, kind="double": _pointer(ffi, keep, arr, kind)
+        sys_, y0, n_blocks, keep = built
     o = first.options
     opt = ffi.new(f"{b.name}_options *")
     opt.method, opt.t_end, opt.dt, opt.n_steps = first.method.code, first.t_end, first.dt, first.n_steps
@@ -228,17 +246,24 @@ def _kernel(problems, stop, isa, built=None) -> list:
     keep.append(flag)
     opt.stop = ffi.from_buffer("int32_t[]", flag, require_writable=False)
     n, n_rec, n_out, n_u = first.y0.size, first.n_records, first.out_index.size, b.n_u
+    out_index = _pointer(ffi, keep, first.out_index.astype(np.int64), "int64_t")
     # lane-innermost, as the kernel holds them (a row is a copy); the filler lanes record nothing. A run's
-    # result is a view of its lane: the runs of one call share these arrays.
-    t, y, u, out = (record_array(shape) for shape in (n_rec, (n_rec, n, k), (n_rec, n_u, k), (n_rec, n_out, k)))
-    rec = ffi.new(f"{b.name}_record *")
-    rec.n_rec, rec.n_y, rec.n_u, rec.n_out = n_rec, n, n_u, n_out
-    bufs = [_nonempty(a) for a in (t, y, u, out)]
-    keep.append(bufs)
-    rec.t, rec.y, rec.u, rec.out = (ffi.from_buffer("double[]", a) for a in bufs)
-    rec.out_index = ptr(first.out_index.astype(np.int64), "int64_t")
-    st = ffi.new(f"{b.name}_status[]", LANES)
-    call = lambda: f["simulate_lanes"](sys_, opt, y0, rec, st)
+    # result is a view of its lane: the runs of one block share these arrays.
+    recs, blocks = ffi.new(f"{b.name}_record[]", n_blocks), []
+    for j in range(n_blocks):
+        live = min(LANES, k - j * LANES)
+        arrays = [record_array(shape) for shape in (n_rec, (n_rec, n, live), (n_rec, n_u, live),
+                                                    (n_rec, n_out, live))]
+        blocks.append(arrays)
+        bufs = [_nonempty(a) for a in arrays]
+        keep.append(bufs)
+        rec = recs + j
+        rec.n_rec, rec.n_y, rec.n_u, rec.n_out = n_rec, n, n_u, n_out
+        rec.t, rec.y, rec.u, rec.out = (ffi.from_buffer("double[]", a) for a in bufs)
+        rec.out_index = out_index
+    st = ffi.new(f"{b.name}_status[]", n_blocks * LANES)
+    codes = np.zeros(n_blocks, dtype=np.int32)
+    call = lambda: f["simulate_blocks"](sys_, opt, y0, n, recs, st, n_blocks, ffi.from_buffer("int32_t[]", codes))
     start = time.perf_counter()
     if stop is None and threading.current_thread() is threading.main_thread():
         code = interruptible(call, flag)      # Ctrl-C sets the flag the C polls
@@ -251,8 +276,15 @@ def _kernel(problems, stop, isa, built=None) -> list:
         except Exception as exc:          # the same error for every run of the call
             return [exc] * k
     results, ran_on = [], isa or best_isa(b)
-    for lane, q in enumerate(problems):
-        s = st[lane]
+    for i, q in enumerate(problems):
+        j, lane = divmod(i, LANES)
+        s = st[i]
+        if codes[j] != _OK:               # the block refused before it ran: the same error for its runs
+            try:
+                b.failure(q, int(codes[j]), 0.0, -1, 0.0)
+            except Exception as exc:
+                results.append(exc)
+            continue
         if s.code == _RANGE:              # an angle beyond the kernel's sine: the scalar loop runs it
             try:
                 results.append(q.method.run(q, stop))
@@ -266,7 +298,8 @@ def _kernel(problems, stop, isa, built=None) -> list:
                 results.append(exc)
             continue
         r = s.n_recorded
+        t, y, u, out = blocks[j]
         outs = out[:r, :, lane] if n_out else np.empty((r, 0))
         results.append(b.result(q, t[:r], y[:r, :, lane], u[:r, :, lane], outs, steps=s.steps, nfev=s.rhs_evals,
-                                seconds=seconds, lanes=k, lanes_isa=ran_on))
+                                seconds=seconds, lanes=min(LANES, k - j * LANES), lanes_isa=ran_on))
     return results

@@ -87,8 +87,10 @@ def record_array(shape) -> np.ndarray:
 
     Its memory returns to the pool when it and every view of it are gone.
     """
-    shape = tuple(int(n) for n in np.atleast_1d(shape))
-    nbytes = 8 * int(np.prod(shape, dtype=np.int64))
+    shape = (int(shape),) if isinstance(shape, (int, np.integer)) else tuple(int(n) for n in shape)
+    nbytes = 8
+    for n in shape:
+        nbytes *= n
     if nbytes < MIN_POOLED_BYTES or _POOL.limit <= 0:
         return np.empty(shape)
     block = _POOL.take(nbytes)

@@ -13,7 +13,7 @@ from ..linear.system import LinearSystem
 from ..parameters import ParameterSet
 from .backends import as_backend
 from .implicit import Implicit
-from .lanes import MIN_LANES, lane_groups, run_lanes
+from .lanes import LANES, MAX_BLOCKS, MIN_LANES, lane_groups, run_lanes
 from .linear import Linear, LinearModel
 from .methods import AdaptiveKuttaMerson, FixedStep
 from .problem import Problem, prepare
@@ -31,6 +31,9 @@ METHODS = {
     "bdf": Implicit("bdf"),
     "linear": Linear(),
 }
+#: A batch's kernel calls per thread, at least, when it has the runs for them: calls of several blocks cost
+#: less Python per run, and more calls than threads even out the threads' ends.
+TASKS_PER_THREAD = 2
 
 
 def _method(method):
@@ -303,14 +306,17 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
             out.append((i, reduce(value) if reduce is not None else value))
         return out
 
+    threads = workers or os.cpu_count() or 1
     if vectorise and sensitivities is None and b.backend == "c":
-        tasks = lane_groups(problems)
+        # kernel calls of up to MAX_BLOCKS blocks (the Python around a call paid once for them), while every
+        # thread still gets TASKS_PER_THREAD calls or more to balance
+        tasks = lane_groups(problems, per_call=LANES * max(1, min(MAX_BLOCKS, n // (LANES * threads * TASKS_PER_THREAD))))
     else:
         tasks = [[i] for i in range(n)]
     if b.backend != "c":
         return [v for idx in tasks for _, v in task(idx)]
     # compiled runs go to worker threads even when there is one task: this thread waits in slices, so Ctrl-C reaches it
-    pool = ThreadPoolExecutor(max_workers=workers or os.cpu_count() or 1)
+    pool = ThreadPoolExecutor(max_workers=threads)
     futures = [pool.submit(task, idx) for idx in tasks]
     failed = False
     try:
