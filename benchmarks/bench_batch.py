@@ -16,7 +16,13 @@ Paths:
 * ``check``: the stability checks alone (Python, the same in both), so that the C loops can be
   compared without them.
 * ``batch``: the whole ``simulate_batch`` call (validation, checks, loop, results), ``vectorise``
-  False and True, on 1 worker; and on 2 workers against 1.
+  False and True, on 1 worker; and on 2 workers against 1. Its kernel calls take up to
+  ``MAX_BLOCKS`` blocks of 8 runs.
+* ``..., no pool``: the same with the record pool off (``set_record_pool_limit(0)``): each run's record
+  is memory from the allocator, which may have given it back to the system (a page fault per 4 KB).
+
+Paired ratios are the median of each round's own ratio (the two paths of a round ran back to back,
+under the same load); the tables' medians are per path.
 
 Usage: ``python benchmarks/bench_batch.py [--runs 64] [--rounds 9] [--vehicles 1 5 4]``.
 """
@@ -33,6 +39,7 @@ import modelgen
 from concurrent.futures import ThreadPoolExecutor
 
 from modelgen.simulation.lanes import ISAS, _kernel, best_isa, run_lanes
+from modelgen.simulation.records import record_pool_limit, set_record_pool_limit
 from modelgen.simulation.roads import SlantedBump
 from modelgen.simulation.simulate import _problem, simulate_batch
 
@@ -68,6 +75,16 @@ def problems_of(m, params, controllers, dt, outputs=None):
     c = (controllers or [None])[0]
     return [_problem(m, ROAD, T_END, dt=dt, method="rk4", controller=c, params=p, x0=None, xc0=None,
                      outputs=outputs, backend=None, options={"record_every": 1}) for p in params]
+
+
+def without_pool(f):
+    """``f()`` with the record pool off (every record fresh memory, as before the pool), then restored."""
+    limit = record_pool_limit()
+    set_record_pool_limit(0)
+    try:
+        return f()
+    finally:
+        set_record_pool_limit(limit)
 
 
 def cpu(f):
@@ -123,6 +140,9 @@ def bench(vehicle, runs, rounds):
         "batch scalar 2w wall": lambda: simulate_batch(m, ROAD, T_END, workers=2, vectorise=False, **kw),
         "batch lanes 1w wall": lambda: simulate_batch(m, ROAD, T_END, workers=1, **kw),
         "batch lanes 2w wall": lambda: simulate_batch(m, ROAD, T_END, workers=2, **kw),
+        "batch scalar 1w wall, no pool": lambda: without_pool(
+            lambda: simulate_batch(m, ROAD, T_END, workers=1, vectorise=False, **kw)),
+        "batch lanes 1w wall, no pool": lambda: without_pool(lambda: simulate_batch(m, ROAD, T_END, workers=1, **kw)),
     }
     for f in list(paths.values()) + list(walls.values()):
         f()                                   # warm: loaded, cached vectors
@@ -138,6 +158,7 @@ def bench(vehicle, runs, rounds):
     worst = max(np.max(np.abs(x.states[n] - y.states[n])) / max(np.max(np.abs(x.states[n])), 1e-300)
                 for x, y in zip(a, b) for n in x.states)
     med = {k: spread(v) for k, v in times.items()}
+    paired = lambda a, b: spread([x / y for x, y in zip(times[a], times[b])])   # round by round: the same load
     n_eval = runs * round(T_END / dt) * 4
     print(f"\nvehicle {vehicle} ({m.name}), {runs} runs of {round(T_END / dt)} RK4 steps, {rounds} rounds; "
           f"worst difference lanes vs scalar: {worst:.1e} of a state's peak; best isa {levels[0]}")
@@ -161,6 +182,20 @@ def bench(vehicle, runs, rounds):
           f"simulate_batch lanes: {med['batch lanes 1w wall'][0] / med['batch lanes 2w wall'][0]:.2f}")
     print(f"  the C calls alone: scalar loop {med['scalar loop 1 thread wall'][0] / med['scalar loop 2 threads wall'][0]:.2f}"
           f"   kernel {med['kernel 1 thread wall'][0] / med['kernel 2 threads wall'][0]:.2f}")
+    print("paired ratios (median and IQR of the rounds' own ratios):")
+    for label, a, b_ in (("simulate_batch per core, wall, 1 worker: scalar / lanes", "batch scalar 1w wall",
+                          "batch lanes 1w wall"),
+                         ("simulate_batch per core, CPU: scalar / lanes", "batch scalar 1w", "batch lanes 1w"),
+                         ("simulate_batch lanes, 1 worker / 2 workers", "batch lanes 1w wall", "batch lanes 2w wall"),
+                         ("the kernel's C calls, 1 thread / 2 threads", "kernel 1 thread wall", "kernel 2 threads wall"),
+                         ("without the record pool, per core: scalar / lanes", "batch scalar 1w wall, no pool",
+                          "batch lanes 1w wall, no pool"),
+                         ("the record pool's gain, lanes: without / with", "batch lanes 1w wall, no pool",
+                          "batch lanes 1w wall"),
+                         ("the record pool's gain, scalar: without / with", "batch scalar 1w wall, no pool",
+                          "batch scalar 1w wall")):
+        md, lo, hi = paired(a, b_)
+        print(f"  {label:<58}{md:6.2f}  ({lo:.2f}-{hi:.2f})")
     print(f"  kernel on 2 threads against the scalar loop on 1, runs/s: "
           f"{med['scalar loop 1 thread wall'][0] / med['kernel 2 threads wall'][0]:.2f}")
     print(f"ns per evaluation (C loops minus checks): scalar {(med['scalar C'][0] - chk) / n_eval * 1e9:.0f}, "

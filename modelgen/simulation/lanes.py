@@ -6,6 +6,10 @@ whichever the machine has). Each lane computes what the scalar loop computes for
 for operation, except for the sine and cosine (the kernel's own, within 2 ulp of the exact value):
 lane by lane the results agree with :meth:`CompiledModel.run_loop` to rounding. A lane whose sine or
 cosine argument leaves the kernel's range is run again by the scalar loop.
+
+One Python call (:func:`run_lanes`) takes up to :data:`MAX_BLOCKS` such blocks: ``<model>_simulate_blocks``
+runs them one after the other without the GIL, so that packing the lanes, the step check and the call
+itself are paid once for up to ``LANES * MAX_BLOCKS`` runs.
 """
 
 from __future__ import annotations

@@ -226,9 +226,12 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
         Run the fixed-step runs of the compiled backend through the batch kernel, 3 to
         :data:`~modelgen.simulation.lanes.LANES` at a time in lock-step (runs that share
         the time grid, recording, road kind and controller sizes;
-        :func:`~modelgen.simulation.lanes.lane_groups`). Its results agree with the scalar
-        loop's to rounding. ``False`` runs every simulation with the scalar loop. The runs of
-        one kernel call share their record's arrays (each result's are views of its lane).
+        :func:`~modelgen.simulation.lanes.lane_groups`), up to ``MAX_BLOCKS`` such blocks a
+        call while every thread still gets ``TASKS_PER_THREAD`` calls. Its results agree with
+        the scalar loop's to rounding. ``False`` runs every simulation with the scalar loop.
+        The runs of one block share their record's arrays (each result's are views of its
+        lane), which the record pool (:mod:`~modelgen.simulation.records`) reuses once every
+        view of them is gone.
 
     Returns
     -------

@@ -31,7 +31,7 @@ from .backends import as_backend
 from .designs import run_table
 from .linear import LinearModel
 from .problem import prepare
-from .lanes import LANES, MIN_LANES, lane_groups, run_lanes
+from .lanes import LANES, MAX_BLOCKS, MIN_LANES, lane_groups, run_lanes
 from .simulate import METHODS, _Prepared, simulate
 
 __all__ = ["Reduction", "METRICS", "DEFAULT_METRICS", "register_metrics", "sweep", "STATUS_OK", "MAX_CHUNK",
@@ -210,8 +210,9 @@ class _Job:
         except Exception as exc:
             return None, type(exc).__name__, str(exc)
 
-    def lane_tasks(self, model, idx):
-        """The chunk's runs as tasks (:func:`~modelgen.simulation.lanes.lane_groups`): kernel calls and single runs.
+    def lane_tasks(self, model, idx, threads=1):
+        """The chunk's runs as tasks (:func:`~modelgen.simulation.lanes.lane_groups`): kernel calls and single runs,
+        each call of up to ``MAX_BLOCKS`` blocks while each of ``threads`` still gets two calls or more.
 
         Returns ``(tasks, problems, rows)``: a task is a list of positions in ``idx``; ``rows`` holds the
         rows of runs refused while they were prepared.
@@ -228,13 +229,14 @@ class _Job:
             except Exception as exc:
                 rows[k] = (None, type(exc).__name__, str(exc))
         ks = sorted(problems)
-        tasks = [[ks[j] for j in group] for group in lane_groups([problems[k] for k in ks])]
+        per_call = LANES * max(1, min(MAX_BLOCKS, len(ks) // (LANES * threads * 2)))
+        tasks = [[ks[j] for j in group] for group in lane_groups([problems[k] for k in ks], per_call)]
         return tasks, problems, rows
 
 
-def _run_chunk(job, idx, pool=None) -> list:
+def _run_chunk(job, idx, pool=None, threads=1) -> list:
     model = job.backend()
-    tasks, problems, rows = job.lane_tasks(model, idx)
+    tasks, problems, rows = job.lane_tasks(model, idx, threads)
 
     def task(ks):
         if ks[0] not in problems:              # a run with sensitivities: simulate() as it is
@@ -444,7 +446,7 @@ def sweep(model, roads, t_end, *, dt=None, params, base=None, controller=None, m
         if client is None:
             with ThreadPoolExecutor(max_workers=threads) as pool:
                 for idx in chunks:
-                    done(idx, _run_chunk(job, idx, pool if threads > 1 else None))
+                    done(idx, _run_chunk(job, idx, pool if threads > 1 else None, threads))
         else:
             cluster.run_chunks(client, _chunk_task, job, chunks, done)
     finally:
