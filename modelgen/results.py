@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import MutableMapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -10,14 +10,15 @@ import numpy as np
 __all__ = ["SimulationResult", "SimulationStats", "Columns"]
 
 
-class Columns(MutableMapping):
-    """Named columns of 2-D arrays, a mapping of name to 1-D array whose views are made when first read.
+class Columns(Mapping):
+    """Named columns of 2-D arrays, read-only, each made a view when first read: how a compiled run's states and
+    outputs are held until they are asked for.
 
-    What a run's ``states`` and ``outputs`` are: a batch of runs returns thousands of results, most
-    of whose 70-odd columns are never read one by one, and a view per name per result was a
-    third of the batch's Python time. A column read is a view of its block (read again, the
-    same object); assigning or deleting a name turns the mapping into a plain dict of views
-    first. Pickled, it is a plain dict.
+    A batch returns thousands of results, most of whose 70-odd columns are never read one by one,
+    and a view per name per result was a third of the batch kernel's Python time. A
+    :class:`SimulationResult` keeps its columns so and hands out a plain dict of their views the
+    first time its ``states`` or ``outputs`` are read (a dict, as pandas, ``|`` and ``isinstance``
+    expect); ``result[name]`` reads one column without making the others. Pickled, it is a dict.
 
     Parameters
     ----------
@@ -36,42 +37,31 @@ class Columns(MutableMapping):
         try:
             return self._views[name]
         except KeyError:
-            if self._index is None:
-                raise
-        block, column = self._index[name]             # KeyError names the missing name, as a dict's does
-        view = self._views[name] = self._blocks[block][:, column]
-        return view
+            block, column = self._index[name]         # KeyError names the missing name, as a dict's does
+            view = self._views[name] = self._blocks[block][:, column]
+            return view
 
-    def _plain(self) -> dict:
-        """Every column made a view, the index dropped: the mapping as it is written to."""
-        if self._index is not None:
-            self._views = {name: self[name] for name in self._index}
-            self._index = self._blocks = None
-        return self._views
-
-    def __setitem__(self, name, value):
-        self._plain()[name] = value
-
-    def __delitem__(self, name):
-        del self._plain()[name]
+    def plain(self) -> dict:
+        """A dict of every column's view, in order."""
+        return {name: self[name] for name in self._index}
 
     def __iter__(self):
-        return iter(self._views if self._index is None else self._index)
+        return iter(self._index)
 
     def __len__(self):
-        return len(self._views if self._index is None else self._index)
+        return len(self._index)
 
     def __contains__(self, name):
-        return name in (self._views if self._index is None else self._index)
+        return name in self._index
 
     def __repr__(self):
-        return f"Columns({dict(self)!r})"
+        return f"Columns({self.plain()!r})"
 
     def __reduce__(self):
-        return dict, (dict(self),)
+        return dict, (self.plain(),)
 
-    def copy(self) -> dict:
-        return dict(self)
+
+_LAZY = frozenset(("states", "outputs"))
 
 
 @dataclass(frozen=True)
@@ -120,8 +110,8 @@ class SimulationResult:
         Output times, in s.
     states : mapping of str to ndarray (n,)
         Every state of the simulated system by name (model states, then
-        controller states), road heights as evaluated: a dict, or the
-        :class:`Columns` of the compiled loops (a mapping like a dict).
+        controller states), road heights as evaluated. (A compiled run holds
+        them as :class:`Columns` until they are first read.)
     outputs : mapping of str to ndarray (n,)
         The recorded model outputs and the control inputs, by name.
     stats : SimulationStats
@@ -142,14 +132,22 @@ class SimulationResult:
     info: dict = field(default_factory=dict)
     sensitivities: dict = field(default_factory=dict)
 
+    def __getattribute__(self, name):
+        value = object.__getattribute__(self, name)
+        if name in _LAZY and type(value) is Columns:    # first read of a compiled run's columns: a plain dict
+            value = value.plain()
+            object.__setattr__(self, name, value)
+        return value
+
     def __getitem__(self, name) -> np.ndarray:
-        """A state or output by name."""
-        if name in self.states:
-            return self.states[name]
-        if name in self.outputs:
-            return self.outputs[name]
-        raise KeyError(f"no state or output named {name!r} (states: {', '.join(self.states)}; "
-                       f"outputs: {', '.join(self.outputs)})")
+        """A state or output by name (without making the other columns' views)."""
+        states, outputs = object.__getattribute__(self, "states"), object.__getattribute__(self, "outputs")
+        if name in states:
+            return states[name]
+        if name in outputs:
+            return outputs[name]
+        raise KeyError(f"no state or output named {name!r} (states: {', '.join(states)}; "
+                       f"outputs: {', '.join(outputs)})")
 
     def __contains__(self, name):
-        return name in self.states or name in self.outputs
+        return name in object.__getattribute__(self, "states") or name in object.__getattribute__(self, "outputs")

@@ -286,7 +286,7 @@ def test_the_c_refuses_sizes_it_was_not_built_for_and_writes_nothing(passive):
         keep.append(a)
         return ffi.from_buffer(f"{kind}[]", a)
 
-    def call(lanes=LANES, n_y=None, n_p=None, isa=-1, n_live=LANES):
+    def call(lanes=LANES, n_y=None, n_p=None, isa=-1, n_live=LANES, n_lanes=None):
         s = ffi.new("vehicle7dof_lanes *")
         s.lanes, s.isa, s.n_live = lanes, isa, n_live
         s.p, s.n_p = buf(np.repeat(q.p, LANES)), q.p.size if n_p is None else n_p
@@ -306,6 +306,7 @@ def test_the_c_refuses_sizes_it_was_not_built_for_and_writes_nothing(passive):
         y = np.full((n_live + 1) * 101 * q.y0.size, 7.0)        # the runs' blocks and one more, never written
         u = np.full((n_live + 1) * 101 * passive.n_u, 7.0)
         rec.n_rec, rec.n_y, rec.n_u, rec.n_out = 101, q.y0.size if n_y is None else n_y, passive.n_u, 0
+        rec.n_lanes = n_live if n_lanes is None else n_lanes
         rec.t, rec.y, rec.u, rec.out = buf(t), buf(y), buf(u), buf(np.zeros(1))
         rec.out_index = buf(np.zeros(1, dtype=np.int64), "int64_t")
         st = ffi.new("vehicle7dof_status[]", LANES)
@@ -318,7 +319,8 @@ def test_the_c_refuses_sizes_it_was_not_built_for_and_writes_nothing(passive):
         block = 101 * q.y0.size
         assert not np.any(y[:n_live * block] == 7.0) and np.all(y[n_live * block:] == 7.0)
     for bad, expected in ((dict(lanes=LANES - 1), 7), (dict(n_y=3), 7), (dict(n_p=2), 7), (dict(isa=5), 1),
-                          (dict(n_live=0), 7), (dict(n_live=LANES + 1), 7)):
+                          (dict(n_live=0), 7), (dict(n_live=LANES + 1), 7),
+                          (dict(n_live=2, n_lanes=3), 7)):    # a record sized for more runs than the lanes
         code, t, y, codes = call(**bad)
         assert code == expected and codes == [expected] * LANES, bad
         assert np.all(t == 7.0) and np.all(y == 7.0), bad                   # nothing written
@@ -446,3 +448,18 @@ def test_the_block_calls_refuse_counts_and_sizes_they_were_not_given(passive):
                                             ffi.from_buffer("int32_t[]", lane_codes), count,
                                             ffi.from_buffer("int32_t[]", codes))
         assert code == 7 and np.all(codes == 99) and np.all(re == 7.0), (count, size)
+
+
+def test_a_refused_run_in_a_call_of_blocks_leaves_no_block_of_one(passive):
+    """27 runs, 2 refused (a tyre 2000 times stiffer): 24 go through the kernel in whole blocks, the 25th alone."""
+    params = _varied(passive, 27, 5)
+    for i in (10, 20):
+        params[i][passive.parameter_names.index("k_t")] *= 2000.0
+    problems = _problems(passive, [SlantedBump(height=0.02, lr_delay=0.02)] * 27, 0.3, 2e-3, params)
+    results = run_lanes(problems)
+    assert all(isinstance(results[i], ParameterError) for i in (10, 20))
+    ran = [r for i, r in enumerate(results) if i not in (10, 20)]
+    assert [r.info.get("lanes") for r in ran] == [8] * 24 + [None]
+    for i, r in enumerate(results):
+        if i not in (10, 20):
+            _agree(passive.run_loop(problems[i]), r)

@@ -17,6 +17,7 @@ from modelgen.simulation.roads import SlantedBump
 from modelgen.simulation.simulate import simulate, simulate_batch
 
 BIG = (3001, 51)            # 1.2 MB: pooled
+MIN = records.MIN_POOLED_BYTES
 ROAD = SlantedBump(height=0.05, lr_delay=0.02)
 
 
@@ -110,7 +111,7 @@ def test_threads_never_share_a_live_block(pool):
     assert errors == []
 
 
-def test_columns_read_like_a_dict():
+def test_columns_read_like_a_mapping_and_pickle_as_a_dict():
     block = np.arange(12.0).reshape(4, 3)
     inputs = np.arange(8.0).reshape(4, 2) + 100
     c = Columns({"a": (0, 0), "b": (0, 2), "u": (1, 1)}, (block, inputs))
@@ -119,20 +120,61 @@ def test_columns_read_like_a_dict():
     assert c["a"] is c["a"]                     # one view per name
     with pytest.raises(KeyError, match="z"):
         c["z"]
-    plain = dict(c)
-    assert list(plain) == ["a", "b", "u"] and np.array_equal(plain["a"], block[:, 0])
+    plain = c.plain()
+    assert type(plain) is dict and list(plain) == ["a", "b", "u"] and np.array_equal(plain["a"], block[:, 0])
     back = pickle.loads(pickle.dumps(c))
     assert type(back) is dict and np.array_equal(back["u"], inputs[:, 1])
 
 
-def test_columns_can_be_written_to():
-    block = np.arange(12.0).reshape(4, 3)
-    c = Columns({"a": (0, 0), "b": (0, 1), "c": (0, 2)}, (block,))
-    c["d"] = np.zeros(4)
-    del c["a"]
-    assert list(c) == ["b", "c", "d"] and np.array_equal(c["c"], block[:, 2])
-    c.update(e=np.ones(4))
-    assert len(c) == 4 and np.array_equal(c["e"], np.ones(4))
+def test_a_compiled_result_reads_one_column_lazily_and_hands_out_plain_dicts():
+    pandas = pytest.importorskip("pandas")
+    r = simulate_batch("vehicle7dof", ROAD, 0.1, dt=1e-3, params=[None] * 4)[1]
+    held = lambda name: type(object.__getattribute__(r, name)).__name__
+    assert np.array_equal(r["z"], r["z"]) and held("states") == "Columns"     # result[name] makes no dict
+    assert type(r.states) is dict and type(r.outputs) is dict and held("states") == "dict"
+    frame = pandas.DataFrame(r.states)
+    assert frame.shape == (r.t.size, len(r.states)) and np.array_equal(frame["z"].to_numpy(), r["z"])
+    merged = r.outputs | {"extra": np.zeros(r.t.size)}
+    assert len(merged) == len(r.outputs) + 1
+    r.outputs["again"] = r.outputs["F_a"]       # a plain dict: written to as the hydraulic vehicle's are
+    assert "again" in r
+
+
+def test_a_failed_run_hands_its_calls_records_back_without_a_garbage_collection(pool):
+    """A run that blows up keeps no frame of its call alive (its error has no traceback), so that the call's
+    records come back to the pool as soon as the results are dropped."""
+    m = modelgen.load("vehicle7dof", verbose=False)
+    heights = [0.01] * 16
+    heights[5] = 0.3
+    roads = [SlantedBump(height=h, lr_delay=0.02) for h in heights]
+    gc.disable()
+    try:
+        from modelgen.simulation.simulate import _problem
+        small = simulate(m, roads[0], 0.5, dt=1e-3)
+        limit = 2.0 * max(np.max(np.abs(v)) for v in small.states.values())     # above a 1 cm bump's, below 30 cm's
+        problems = [_problem(m, r, 0.5, dt=1e-3, method="rk4", controller=None, params=None, x0=None, xc0=None,
+                             outputs=None, backend=None, options={"blowup": limit}) for r in roads]
+        del small
+        gc.collect()
+        pool.release_record_memory()
+        from modelgen.simulation.lanes import run_lanes
+        results = run_lanes(problems)
+        assert isinstance(results[5], Exception) and results[5].__traceback__ is None
+        assert not isinstance(results[4], Exception)
+        del results
+        assert pool.record_pool_bytes() > 0
+    finally:
+        gc.enable()
+
+
+def test_a_block_given_back_while_the_pool_is_busy_is_filed_after():
+    p = records._Pool(10 ** 9)
+    block = np.empty(MIN, dtype=np.uint8)
+    p.busy = True                               # as inside take, when a garbage collection frees a result
+    p.give_back(block)
+    assert p.pending == [block] and p.free == {}
+    p.busy = False
+    assert p.take(MIN) is block and p.pending == [] and p.held == 0
 
 
 def test_results_of_a_pooled_batch_stay_put_while_the_next_batch_runs(pool):

@@ -284,6 +284,14 @@ def test_prepared_runs_are_the_problems_prepare_makes(passive):
     assert len(prepared._made) == 2               # one preparation per road
 
 
+def test_a_problem_copied_with_new_parameters_has_nothing_to_recompute():
+    """``Problem.with_vector`` copies the fields: a ``__post_init__`` or a cached property would go stale."""
+    from functools import cached_property
+    from modelgen.simulation.problem import Problem
+    assert not hasattr(Problem, "__post_init__")
+    assert not any(isinstance(v, cached_property) for v in vars(Problem).values())
+
+
 def test_prepared_runs_share_a_controller_and_a_start_and_design_each_their_own(passive):
     from modelgen.linear.controllers import ControllerDesign, LinearController
     from modelgen.thesis.vehicles import vehicle

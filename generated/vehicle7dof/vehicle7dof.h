@@ -97,6 +97,7 @@ typedef struct {
     int64_t n_out;            /* number of selected outputs */
     const int64_t *out_index; /* out_index[n_out]: indices into the outputs of vehicle7dof_outputs */
     double *out;              /* out[n_rec][n_out] */
+    int64_t n_lanes;          /* the batch kernel's runs recorded (its n_live: y[n_rec][n_y][n_lanes] ...); the scalar loop ignores it */
 } vehicle7dof_record;
 
 typedef struct {

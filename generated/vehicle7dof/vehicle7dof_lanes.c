@@ -123,7 +123,8 @@ static int valid(const vehicle7dof_lanes *s, const vehicle7dof_options *o, const
 {
     int64_t i;
     int code;
-    if (!vehicle7dof_lanes_sizes_ok(s) || o->n_y0 != NX + s->nc || rec->n_y != NX + s->nc || rec->n_u != NU)
+    if (!vehicle7dof_lanes_sizes_ok(s) || o->n_y0 != NX + s->nc || rec->n_y != NX + s->nc || rec->n_u != NU
+        || rec->n_lanes != s->n_live)
         return VEHICLE7DOF_BAD_SIZE;
     if (!(o->dt > 0.0) || !(o->t_end > 0.0) || o->n_steps < 1 || o->record_every < 1)
         return VEHICLE7DOF_BAD_INPUT;

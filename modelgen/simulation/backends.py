@@ -148,7 +148,10 @@ class Backend:
             for j, n in enumerate(self.input_names):
                 outputs.setdefault(n, (1, j))
             if len(cache) >= 64:                   # a long study of many designs: drop the oldest
-                cache.pop(next(iter(cache), None), None)
+                try:
+                    cache.pop(next(iter(cache), None), None)
+                except RuntimeError:               # another thread changed it meanwhile: it is bounded anyway
+                    pass
             got = cache[key] = (states, outputs)
         return got
 

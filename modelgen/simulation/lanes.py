@@ -27,12 +27,14 @@ from .methods import AdaptiveKuttaMerson, FixedStep, n_loop
 from .problem import MAX_RECORD_BYTES
 from .records import record_array
 
-__all__ = ["LANES", "MAX_BLOCKS", "MIN_LANES", "ISAS", "best_isa", "lane_key", "lane_groups", "run_lanes"]
+__all__ = ["LANES", "MAX_BLOCKS", "MIN_LANES", "TASKS_PER_THREAD", "per_call", "kernel_share", "ISAS", "best_isa", "lane_key", "lane_groups", "run_lanes"]
 
 _OK, _RANGE, _GAVE_UP = STATUS["ok"], STATUS["vector_range"], STATUS["bad_input"]
 #: The fewest runs a kernel call is made for: every call computes all LANES lanes, at about a third of the
 #: time of LANES scalar runs (benchmarks/README.md), so fewer runs than this are faster one by one.
 MIN_LANES = 3
+#: A batch's kernel calls per thread, at least, when it has the runs for them (:func:`per_call`).
+TASKS_PER_THREAD = 2
 #: The instruction sets the kernel is compiled for, by the level the C numbers them with.
 ISAS = {"baseline": 0, "avx2": 1, "avx512": 2}
 
@@ -81,14 +83,29 @@ def lane_groups(problems, per_call=LANES) -> list:
             groups.setdefault(key, []).append(i)
     for idx in groups.values():
         size = max(1, min(per_call, MAX_RECORD_BYTES // max(1, problems[idx[0]].record_bytes)))
+        if size > LANES:
+            size -= size % LANES                  # whole blocks: 17 would be 16 and a run alone
         for j in range(0, len(idx), size):
             part = idx[j:j + size]
-            spare = len(part) % LANES if len(part) > LANES else 0
-            if 0 < spare < MIN_LANES:             # a last block of 1 or 2 runs costs more than they do alone
-                tasks += [[i] for i in part[-spare:]]
-                part = part[:-spare]
-            tasks += [part] if len(part) >= MIN_LANES else [[i] for i in part]
+            n_kernel = kernel_share(len(part))
+            tasks += ([part[:n_kernel]] if n_kernel else []) + [[i] for i in part[n_kernel:]]
     return sorted(tasks)
+
+
+def kernel_share(n: int) -> int:
+    """How many of ``n`` runs of one key a kernel call takes: none below :data:`MIN_LANES`, else all but a last
+    block of fewer than ``MIN_LANES`` (every block computes all LANES lanes: 1 or 2 runs cost less alone)."""
+    if n < MIN_LANES:
+        return 0
+    spare = n % LANES if n > LANES else 0
+    return n - spare if 0 < spare < MIN_LANES else n
+
+
+def per_call(n_runs: int, threads: int) -> int:
+    """The runs a kernel call takes in a batch of ``n_runs`` on ``threads`` threads: up to :data:`MAX_BLOCKS`
+    blocks of LANES (the Python around a call paid once for them), while each thread still gets
+    :data:`TASKS_PER_THREAD` calls or more to even out the threads' ends."""
+    return LANES * max(1, min(MAX_BLOCKS, n_runs // (LANES * max(1, threads) * TASKS_PER_THREAD)))
 
 
 def _lane_major(arrays, n_blocks) -> np.ndarray:
@@ -145,7 +162,14 @@ def run_lanes(problems, stop=None, isa=None) -> list:
     running = [q for lane, q in enumerate(problems) if lane not in checked]
     if not running:
         return [checked[lane] for lane in range(k)]
-    ran = iter(_kernel(running, stop, isa))
+    n_kernel = kernel_share(len(running))       # a last block of 1 or 2 runs runs them alone, as lane_groups does
+    ran = _kernel(running[:n_kernel], stop, isa) if n_kernel else []
+    for q in running[n_kernel:]:
+        try:
+            ran.append(q.method.run(q, stop))
+        except Exception as exc:
+            ran.append(exc.with_traceback(None))
+    ran = iter(ran)
     return [checked[lane] if lane in checked else next(ran) for lane in range(k)]
 
 
@@ -182,7 +206,7 @@ def _loop_eigenvalues(problems, sys_, y0, n_blocks) -> list:
             try:
                 b.failure(problems[i], int(codes[i]), 0.0, -1, 0.0)
             except Exception as exc:          # that run's error alone, as the scalar check would give it
-                out.append(exc)
+                out.append(exc.with_traceback(None))   # no frame of this call kept alive by it
     return out
 
 
@@ -262,7 +286,7 @@ def _kernel(problems, stop, isa, built=None) -> list:
         bufs = [_nonempty(a) for a in arrays]
         keep.append(bufs)
         rec = recs + j
-        rec.n_rec, rec.n_y, rec.n_u, rec.n_out = n_rec, n, n_u, n_out
+        rec.n_rec, rec.n_y, rec.n_u, rec.n_out, rec.n_lanes = n_rec, n, n_u, n_out, live
         rec.t, rec.y, rec.u, rec.out = (ffi.from_buffer("double[]", a) for a in bufs)
         rec.out_index = out_index
     st = ffi.new(f"{b.name}_status[]", n_blocks * LANES)
@@ -278,7 +302,9 @@ def _kernel(problems, stop, isa, built=None) -> list:
         try:
             b.failure(first, code, 0.0, -1, 0.0)
         except Exception as exc:          # the same error for every run of the call
-            return [exc] * k
+            return [exc.with_traceback(None)] * k
+    # an error is kept without its traceback: its frames would hold this call's records (and the results
+    # list) in a cycle until the garbage collector ran, and the record pool would not have them back
     results, ran_on = [], isa or best_isa(b)
     for i, q in enumerate(problems):
         j, lane = divmod(i, LANES)
@@ -287,19 +313,19 @@ def _kernel(problems, stop, isa, built=None) -> list:
             try:
                 b.failure(q, int(codes[j]), 0.0, -1, 0.0)
             except Exception as exc:
-                results.append(exc)
+                results.append(exc.with_traceback(None))
             continue
         if s.code == _RANGE:              # an angle beyond the kernel's sine: the scalar loop runs it
             try:
                 results.append(q.method.run(q, stop))
             except Exception as exc:
-                results.append(exc)
+                results.append(exc.with_traceback(None))
             continue
         if s.code != _OK:
             try:
                 b.failure(q, s.code, s.bad_time, s.bad_index, s.bad_value)
             except BaseException as exc:
-                results.append(exc)
+                results.append(exc.with_traceback(None))
             continue
         r = s.n_recorded
         t, y, u, out = blocks[j]

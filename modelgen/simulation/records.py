@@ -5,7 +5,9 @@ memory the process has given back to the system costs a page fault per 4 KB when
 5 us each on the 2-core machine this was measured on (1.2 ms per MB, about the time the batch kernel
 takes to compute the run). glibc gives a freed block back or keeps it by heuristics (the thread
 that freed it, the sizes around it), so a loop of batches paid it some rounds and not others. The
-pool keeps freed record blocks, up to :func:`record_pool_limit` bytes, and hands them out again.
+pool keeps freed record blocks, up to :func:`record_pool_limit` bytes (by default 512 MiB, or a
+sixteenth of the memory the process may use), and hands them out again;
+:func:`release_record_memory` empties it, ``set_record_pool_limit(0)`` turns it off.
 
 A block is handed out as an ndarray whose memory the pool owns; the block returns to the pool when
 that array and every view of it are gone (cffi calls the pool when the last reference dies), never
@@ -29,22 +31,38 @@ MIN_POOLED_BYTES = 64 * 1024
 
 
 def _default_limit() -> int:
-    """1 GiB, or an eighth of the machine's memory where that is less."""
+    """512 MiB, or a sixteenth of the memory the process may use (the machine's, or its cgroup's limit) where
+    that is less."""
     try:
-        physical = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+        memory = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
     except (ValueError, OSError, AttributeError):
-        physical = 8 * 1024 ** 3
-    return min(1024 ** 3, physical // 8)
+        memory = 8 * 1024 ** 3
+    for path in ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"):
+        try:
+            with open(path) as f:
+                text = f.read().strip()
+        except OSError:
+            continue
+        if text.isdigit():
+            memory = min(memory, int(text))
+    return min(512 * 1024 ** 2, memory // 16)
 
 
 class _Pool:
-    """Free record blocks by size; the blocks handed out are the pool's until cffi reports them free."""
+    """Free record blocks by size; the blocks handed out are the pool's until cffi reports them free.
+
+    A block may come back from inside the pool's own work (a garbage collection that frees a result while
+    the pool is being changed, in the same thread): it is then kept aside and filed by the outer call, so
+    that the free lists are never changed while they are being read.
+    """
 
     def __init__(self, limit: int):
         self.limit = limit
-        self.free = {}                 # nbytes -> list of free blocks (uint8 ndarrays)
+        self.free = {}                 # nbytes -> list of free blocks (uint8 ndarrays), oldest first
         self.held = 0                  # bytes of the free blocks
         self.lock = threading.RLock()  # re-entrant: a release may run inside take (a garbage collection)
+        self.busy = False              # the lock's holder is changing the free lists
+        self.pending = []              # blocks given back meanwhile
         self._ffi = None
 
     def ffi(self):
@@ -55,18 +73,41 @@ class _Pool:
 
     def take(self, nbytes: int) -> np.ndarray:
         with self.lock:
-            blocks = self.free.get(nbytes)
-            if blocks:
-                self.held -= nbytes
-                return blocks.pop()
+            if not self.busy:
+                self.busy = True
+                try:
+                    self._file_pending()
+                    blocks = self.free.get(nbytes)
+                    if blocks:
+                        self.held -= nbytes
+                        block = blocks.pop()
+                        if not blocks:
+                            del self.free[nbytes]
+                        return block
+                finally:
+                    self.busy = False
         return np.empty(nbytes, dtype=np.uint8)
 
     def give_back(self, block: np.ndarray) -> None:
         with self.lock:
-            if block.nbytes > self.limit:
+            if self.busy:                          # from inside take or give_back: filed by that call
+                self.pending.append(block)
                 return
-            while self.held + block.nbytes > self.limit:    # the oldest blocks of the fullest size go first
-                size = max(self.free, key=lambda s: s * len(self.free[s]))
+            self.busy = True
+            try:
+                self.pending.append(block)
+                self._file_pending()
+            finally:
+                self.busy = False
+
+    def _file_pending(self) -> None:
+        """File the blocks given back, the oldest blocks of the fullest size dropped beyond the limit."""
+        while self.pending:
+            block = self.pending.pop()
+            if block.nbytes > self.limit:
+                continue
+            while self.held + block.nbytes > self.limit:
+                size = max(self.free, key=lambda n: n * len(self.free[n]))
                 self.free[size].pop(0)
                 if not self.free[size]:
                     del self.free[size]
@@ -74,9 +115,12 @@ class _Pool:
             self.free.setdefault(block.nbytes, []).append(block)
             self.held += block.nbytes
 
-    def clear(self) -> None:
+    def clear(self) -> list:
+        """Empty the pool; its former blocks."""
         with self.lock:
-            self.free, self.held = {}, 0
+            kept = [b for blocks in self.free.values() for b in blocks] + self.pending
+            self.free, self.held, self.pending = {}, 0, []
+            return kept
 
 
 _POOL = _Pool(_default_limit())
@@ -111,8 +155,7 @@ def set_record_pool_limit(nbytes: int) -> None:
         raise ParameterError(f"the record pool's limit must be a whole number of bytes >= 0 (got {nbytes!r})")
     with _POOL.lock:
         _POOL.limit = int(nbytes)
-        kept = [b for blocks in _POOL.free.values() for b in blocks]
-        _POOL.clear()
+        kept = _POOL.clear()
     for block in kept:
         _POOL.give_back(block)
 

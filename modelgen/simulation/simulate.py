@@ -13,7 +13,7 @@ from ..linear.system import LinearSystem
 from ..parameters import ParameterSet
 from .backends import as_backend
 from .implicit import Implicit
-from .lanes import LANES, MAX_BLOCKS, MIN_LANES, lane_groups, run_lanes
+from .lanes import MIN_LANES, lane_groups, per_call, run_lanes
 from .linear import Linear, LinearModel
 from .methods import AdaptiveKuttaMerson, FixedStep
 from .problem import Problem, prepare
@@ -31,9 +31,6 @@ METHODS = {
     "bdf": Implicit("bdf"),
     "linear": Linear(),
 }
-#: A batch's kernel calls per thread, at least, when it has the runs for them: calls of several blocks cost
-#: less Python per run, and more calls than threads even out the threads' ends.
-TASKS_PER_THREAD = 2
 
 
 def _method(method):
@@ -227,7 +224,7 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
         :data:`~modelgen.simulation.lanes.LANES` at a time in lock-step (runs that share
         the time grid, recording, road kind and controller sizes;
         :func:`~modelgen.simulation.lanes.lane_groups`), up to ``MAX_BLOCKS`` such blocks a
-        call while every thread still gets ``TASKS_PER_THREAD`` calls. Its results agree with
+        call while every thread still gets two calls (:func:`~modelgen.simulation.lanes.per_call`). Its results agree with
         the scalar loop's to rounding. ``False`` runs every simulation with the scalar loop.
         The runs of one block share their record's arrays (each result's are views of its
         lane), which the record pool (:mod:`~modelgen.simulation.records`) reuses once every
@@ -297,7 +294,7 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
             try:
                 values = [run(idx[0])]
             except (SimulationError, KeyboardInterrupt) as exc:
-                values = [exc]
+                values = [exc.with_traceback(None)]     # its frames would hold the run's record in a cycle
         out = []
         for i, value in zip(idx, values):
             if isinstance(value, KeyboardInterrupt):
@@ -311,9 +308,7 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
 
     threads = workers or os.cpu_count() or 1
     if vectorise and sensitivities is None and b.backend == "c":
-        # kernel calls of up to MAX_BLOCKS blocks (the Python around a call paid once for them), while every
-        # thread still gets TASKS_PER_THREAD calls or more to balance
-        tasks = lane_groups(problems, per_call=LANES * max(1, min(MAX_BLOCKS, n // (LANES * threads * TASKS_PER_THREAD))))
+        tasks = lane_groups(problems, per_call=per_call(n, threads))
     else:
         tasks = [[i] for i in range(n)]
     if b.backend != "c":
