@@ -140,17 +140,29 @@ def bench(vehicle, runs, rounds):
         "batch scalar 2w wall": lambda: simulate_batch(m, ROAD, T_END, workers=2, vectorise=False, **kw),
         "batch lanes 1w wall": lambda: simulate_batch(m, ROAD, T_END, workers=1, **kw),
         "batch lanes 2w wall": lambda: simulate_batch(m, ROAD, T_END, workers=2, **kw),
+    }
+    # the record pool off: measured in rounds of their own (turning the pool off empties it, and the paths
+    # after it would pay for that)
+    pooled = {
         "batch scalar 1w wall, no pool": lambda: without_pool(
             lambda: simulate_batch(m, ROAD, T_END, workers=1, vectorise=False, **kw)),
         "batch lanes 1w wall, no pool": lambda: without_pool(lambda: simulate_batch(m, ROAD, T_END, workers=1, **kw)),
+        "batch scalar 1w wall, pool": walls["batch scalar 1w wall"],
+        "batch lanes 1w wall, pool": walls["batch lanes 1w wall"],
     }
     for f in list(paths.values()) + list(walls.values()):
-        f()                                   # warm: loaded, cached vectors
+        f()                                   # warm: loaded, cached vectors, the record pool filled
     times = {k: [] for k in list(paths) + list(walls)}
     for _ in range(rounds):
         for k, f in paths.items():
             times[k].append(cpu(f))
         for k, f in walls.items():
+            times[k].append(wall(f))
+    times.update({k: [] for k in pooled})
+    for _ in range(rounds):
+        for k, f in pooled.items():
+            if k.endswith(", pool"):
+                f()                            # the pool filled again after the runs without it (untimed)
             times[k].append(wall(f))
     # agreement of the two paths on this work
     a = simulate_batch(m, ROAD, T_END, workers=1, vectorise=False, **kw)
@@ -191,9 +203,9 @@ def bench(vehicle, runs, rounds):
                          ("without the record pool, per core: scalar / lanes", "batch scalar 1w wall, no pool",
                           "batch lanes 1w wall, no pool"),
                          ("the record pool's gain, lanes: without / with", "batch lanes 1w wall, no pool",
-                          "batch lanes 1w wall"),
+                          "batch lanes 1w wall, pool"),
                          ("the record pool's gain, scalar: without / with", "batch scalar 1w wall, no pool",
-                          "batch scalar 1w wall")):
+                          "batch scalar 1w wall, pool")):
         md, lo, hi = paired(a, b_)
         print(f"  {label:<58}{md:6.2f}  ({lo:.2f}-{hi:.2f})")
     print(f"  kernel on 2 threads against the scalar loop on 1, runs/s: "

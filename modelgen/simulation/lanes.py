@@ -34,7 +34,7 @@ _OK, _RANGE, _GAVE_UP = STATUS["ok"], STATUS["vector_range"], STATUS["bad_input"
 #: time of LANES scalar runs (benchmarks/README.md), so fewer runs than this are faster one by one.
 MIN_LANES = 3
 #: A batch's kernel calls per thread, at least, when it has the runs for them (:func:`per_call`).
-TASKS_PER_THREAD = 2
+TASKS_PER_THREAD = 4
 #: The instruction sets the kernel is compiled for, by the level the C numbers them with.
 ISAS = {"baseline": 0, "avx2": 1, "avx512": 2}
 

@@ -224,7 +224,7 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
         :data:`~modelgen.simulation.lanes.LANES` at a time in lock-step (runs that share
         the time grid, recording, road kind and controller sizes;
         :func:`~modelgen.simulation.lanes.lane_groups`), up to ``MAX_BLOCKS`` such blocks a
-        call while every thread still gets two calls (:func:`~modelgen.simulation.lanes.per_call`). Its results agree with
+        call while every thread still gets four calls (:func:`~modelgen.simulation.lanes.per_call`). Its results agree with
         the scalar loop's to rounding. ``False`` runs every simulation with the scalar loop.
         The runs of one block share their record's arrays (each result's are views of its
         lane), which the record pool (:mod:`~modelgen.simulation.records`) reuses once every

@@ -212,7 +212,7 @@ class _Job:
 
     def lane_tasks(self, model, idx, threads=1):
         """The chunk's runs as tasks (:func:`~modelgen.simulation.lanes.lane_groups`): kernel calls and single runs,
-        each call of up to ``MAX_BLOCKS`` blocks while each of ``threads`` still gets two or more (:func:`per_call`).
+        each call of up to ``MAX_BLOCKS`` blocks while each of ``threads`` still gets four or more (:func:`per_call`).
 
         Returns ``(tasks, problems, rows)``: a task is a list of positions in ``idx``; ``rows`` holds the
         rows of runs refused while they were prepared.
