@@ -16,7 +16,7 @@ from modelgen.simulation import records
 from modelgen.simulation.roads import SlantedBump
 from modelgen.simulation.simulate import simulate, simulate_batch
 
-BIG = (3001, 51)            # 1.2 MB: pooled
+BIG = (1237, 61)            # 0.6 MB: pooled, a size no other test records
 MIN = records.MIN_POOLED_BYTES
 ROAD = SlantedBump(height=0.05, lr_delay=0.02)
 
@@ -25,6 +25,7 @@ ROAD = SlantedBump(height=0.05, lr_delay=0.02)
 def pool():
     """A pool emptied before and after, with its default limit restored."""
     limit = records.record_pool_limit()
+    gc.collect()                       # earlier tests' garbage gives its blocks back first, then they go
     records.release_record_memory()
     yield records
     records.set_record_pool_limit(limit)
