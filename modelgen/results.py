@@ -4,10 +4,11 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["SimulationResult", "SimulationStats", "Columns"]
+__all__ = ["SimulationResult", "SimulationStats", "Columns", "column_indexes"]
 
 
 class Columns(Mapping):
@@ -62,6 +63,18 @@ class Columns(Mapping):
 
 
 _LAZY = frozenset(("states", "outputs"))
+
+
+@lru_cache(maxsize=64)
+def column_indexes(state_names: tuple, out_names: tuple, input_names: tuple) -> tuple:
+    """The :class:`Columns` indexes of a run's states (block 0: its state record) and outputs (block 0: its
+    output record, then block 1: the inputs that are not outputs), shared by every run of one model,
+    controller and outputs."""
+    states = {n: (0, j) for j, n in enumerate(state_names)}
+    outputs = {n: (0, j) for j, n in enumerate(out_names)}
+    for j, n in enumerate(input_names):
+        outputs.setdefault(n, (1, j))
+    return states, outputs
 
 
 @dataclass(frozen=True)

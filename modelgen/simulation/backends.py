@@ -9,7 +9,7 @@ import numpy as np
 
 from ..errors import ParameterError, ShapeError, SimulationError
 from ..parameters import ParameterSet, values_key
-from ..results import Columns, SimulationResult, SimulationStats
+from ..results import Columns, SimulationResult, SimulationStats, column_indexes
 from ..validation import finite_array, finite_float
 from .interrupt import interruptible
 from .records import record_array
@@ -128,32 +128,14 @@ class Backend:
     # Results -------------------------------------------------------------------
     def result(self, problem, t, y, u, out, *, steps, rejected=0, nfev=0, njev=0, seconds=0.0, **info):
         """The :class:`SimulationResult` of a run of ``problem``: states by name, outputs, the fixed statistics."""
-        s_index, o_index = self._column_index(problem.controller_states, problem.out_names)
+        s_index, o_index = column_indexes(self.state_names + tuple(problem.controller_states), problem.out_names,
+                                          self.input_names)
         states = Columns(s_index, (y,))                   # each a column of y (a view) when read
         outputs = Columns(o_index, (out, u))
         stats = SimulationStats(method=problem.method.name, backend=self.backend, steps=int(steps),
                                 rejected=int(rejected), nfev=int(nfev), njev=int(njev), seconds=float(seconds))
         return SimulationResult(t=t, states=states, outputs=outputs, stats=stats,
                                 info={"model": self.name, "dt": problem.dt, "t_end": problem.t_end, **info})
-
-    def _column_index(self, controller_states: tuple, out_names: tuple) -> tuple:
-        """The :class:`Columns` indexes of a run's states (``y``) and outputs (``out``, then the inputs ``u`` that
-        are not outputs), shared by every run of one controller and outputs."""
-        key = (controller_states, out_names)
-        cache = self.__dict__.setdefault("_column_indexes", {})
-        got = cache.get(key)
-        if got is None:
-            states = {n: (0, j) for j, n in enumerate(self.state_names + tuple(controller_states))}
-            outputs = {n: (0, j) for j, n in enumerate(out_names)}
-            for j, n in enumerate(self.input_names):
-                outputs.setdefault(n, (1, j))
-            if len(cache) >= 64:                   # a long study of many designs: drop the oldest
-                try:
-                    cache.pop(next(iter(cache), None), None)
-                except RuntimeError:               # another thread changed it meanwhile: it is bounded anyway
-                    pass
-            got = cache[key] = (states, outputs)
-        return got
 
     def failure(self, problem, code, t, index, value):
         """Raise the :class:`SimulationError` for status ``code`` of a run stopped at ``t`` by state ``index``."""
