@@ -58,6 +58,19 @@ def test_a_corrupted_entry_is_refused_and_computed_again(cache_dir):
     assert compute.calls == 3
 
 
+def test_an_entry_that_is_a_symbolic_link_is_refused_even_with_the_recorded_content(cache_dir, tmp_path):
+    compute = _Counting()
+    derived.cached("probe", ROOTS, compute, 2.0)
+    (entry,) = _entry(cache_dir)
+    elsewhere = tmp_path / "elsewhere.pickle"
+    elsewhere.write_bytes(entry.read_bytes())
+    entry.unlink()
+    entry.symlink_to(elsewhere)
+    with pytest.warns(RuntimeWarning, match="not usable"):
+        assert derived.cached("probe", ROOTS, compute, 2.0)["sum"] == 3.0
+    assert compute.calls == 2
+
+
 def test_an_entry_without_its_record_is_computed_again(cache_dir):
     compute = _Counting()
     derived.cached("probe", ROOTS, compute, 2.0)

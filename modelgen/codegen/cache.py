@@ -35,7 +35,7 @@ try:
 except ImportError:          # not POSIX: builds still rename into place, without waiting for each other
     fcntl = None
 
-__all__ = ["MARKER", "STALE_AGE", "CacheError", "resolve", "writable", "unwritable", "sha256", "open_verified", "verify", "write_marker", "entry_lock", "clean_stale", "discard", "atomic_write"]
+__all__ = ["MARKER", "STALE_AGE", "CacheError", "resolve", "writable", "unwritable", "sha256", "open_verified", "verify", "write_marker", "entry_lock", "clean_stale", "discard", "atomic_write", "read_recorded", "write_recorded", "read_regular"]
 
 #: The completion marker of an entry, written last.
 MARKER = "COMPLETE"
@@ -130,6 +130,46 @@ def open_verified(path: Path | str, digest: str) -> int:
         os.close(fd)
         raise CacheError(f"{Path(path).name} does not match the sha256 recorded when it was built")
     return fd
+
+
+def read_regular(path: Path | str) -> bytes:
+    """The content of the regular file ``path`` (a symbolic link or anything else: :class:`CacheError`)."""
+    fd = _open(path)
+    try:
+        with os.fdopen(fd, "rb", closefd=False) as f:
+            return f.read()
+    finally:
+        os.close(fd)
+
+
+def write_recorded(data_path: Path, record_path: Path, data: bytes, **fields) -> None:
+    """Keep ``data`` at ``data_path`` and then, last, its record: ``fields`` with its size and sha256 (the record's
+    presence means the entry is complete). ``OSError`` if the folder cannot be written."""
+    atomic_write(data_path, data)
+    record = {**fields, "size": len(data), "sha256": hashlib.sha256(data).hexdigest()}
+    atomic_write(record_path, json.dumps(record, sort_keys=True).encode())
+
+
+def read_recorded(data_path: Path, record_path: Path, **expected) -> bytes:
+    """The bytes kept by :func:`write_recorded`, once its record holds ``expected`` and their size and sha256
+    match it; the bytes checked are the bytes returned, read from regular files only.
+
+    Raises
+    ------
+    CacheError
+        Naming why the entry is not usable (a file missing or not a regular file, the record another key's,
+        the content not what was recorded).
+    """
+    try:
+        record = json.loads(read_regular(record_path))
+    except ValueError as exc:
+        raise CacheError(f"its record cannot be read ({type(exc).__name__})") from None
+    if not isinstance(record, dict) or any(record.get(k) != v for k, v in expected.items()):
+        raise CacheError("its record is not this key's")
+    data = read_regular(data_path)
+    if len(data) != record.get("size") or hashlib.sha256(data).hexdigest() != record.get("sha256"):
+        raise CacheError("its content does not match the sha256 recorded when it was kept")
+    return data
 
 
 def write_marker(folder: Path, **record) -> dict:

@@ -103,15 +103,10 @@ def _load(data_path: Path, record_path: Path, key: str):
     if not record_path.is_file():
         return False, None
     try:
-        record = json.loads(record_path.read_bytes())
-        data = data_path.read_bytes()
-        if record.get("format") != FORMAT or record.get("key") != key:
-            reason = "its record is not this key's"
-        elif len(data) != record.get("size") or hashlib.sha256(data).hexdigest() != record.get("sha256"):
-            reason = "its content does not match the sha256 recorded when it was kept"
-        else:
-            return True, pickle.loads(data)
-    except (OSError, ValueError, AttributeError, pickle.UnpicklingError, EOFError) as exc:
+        return True, pickle.loads(cache.read_recorded(data_path, record_path, format=FORMAT, key=key))
+    except cache.CacheError as exc:
+        reason = str(exc)
+    except (AttributeError, pickle.UnpicklingError, EOFError, ValueError, ImportError) as exc:
         reason = f"it cannot be read ({type(exc).__name__})"
     warnings.warn(f"modelgen: the cached derivation {data_path} is not usable ({reason}); computing it again",
                   RuntimeWarning, stacklevel=3)
@@ -139,10 +134,7 @@ def cached(name: str, roots, compute, *args, cache_dir=None, **kwargs):
         return result                          # not one a pickle can keep: computed every time
     try:
         folder.mkdir(parents=True, exist_ok=True, mode=0o700)
-        cache.atomic_write(data_path, data)
-        record = {"format": FORMAT, "name": name, "key": key, "size": len(data),
-                  "sha256": hashlib.sha256(data).hexdigest()}
-        cache.atomic_write(record_path, json.dumps(record, sort_keys=True).encode())   # last: the entry is complete
+        cache.write_recorded(data_path, record_path, data, format=FORMAT, name=name, key=key)
     except OSError:
         pass
     return result

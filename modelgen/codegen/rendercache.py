@@ -134,12 +134,12 @@ def _files_digest(files: dict) -> str:
 def _read_rendering(path: Path, key: str) -> dict | None:
     """The files of a render-cache entry, or ``None`` (with a warning) when it fails verification."""
     try:
-        record = json.loads(path.read_bytes())
+        record = json.loads(cache.read_regular(path))
         files = record["files"]
         if record.get("key") == key and isinstance(files, dict) and record.get("sha256") == _files_digest(files):
             return files
         reason = "its content does not match its recorded sha256"
-    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+    except (cache.CacheError, OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
         reason = f"it cannot be read ({type(exc).__name__})"
     warnings.warn(f"modelgen: the cached rendering {path} is not usable ({reason}); rendering again",
                   RuntimeWarning, stacklevel=4)

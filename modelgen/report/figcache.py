@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
-import json
 import os
 import warnings
 from collections.abc import Mapping
@@ -168,17 +167,12 @@ def fetch(key: str | None, path, cache_dir=None) -> bool:
     if not record.is_file():
         return False
     try:
-        meta = json.loads(record.read_bytes())
-        data = png.read_bytes()
-        if meta.get("format") != FORMAT or meta.get("key") != key:
-            reason = "its record is not this key's"
-        elif hashlib.sha256(data).hexdigest() != meta.get("sha256") or len(data) != meta.get("size"):
-            reason = "the PNG does not match the sha256 recorded when it was drawn"
-        else:
-            Path(path).write_bytes(data)
-            return True
-    except (OSError, ValueError, AttributeError) as exc:
-        reason = f"it cannot be read ({type(exc).__name__})"
+        Path(path).write_bytes(cache.read_recorded(png, record, format=FORMAT, key=key))
+        return True
+    except cache.CacheError as exc:
+        reason = str(exc)
+    except OSError as exc:
+        reason = f"it cannot be written out ({type(exc).__name__})"
     warnings.warn(f"modelgen: the cached figure {png} is not usable ({reason}); drawing it again",
                   RuntimeWarning, stacklevel=2)
     return False
@@ -192,8 +186,6 @@ def keep(key: str | None, path, cache_dir=None) -> None:
     try:
         data = Path(path).read_bytes()
         png.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
-        cache.atomic_write(png, data)
-        meta = {"format": FORMAT, "key": key, "sha256": hashlib.sha256(data).hexdigest(), "size": len(data)}
-        cache.atomic_write(record, json.dumps(meta, sort_keys=True).encode())   # last: the entry is complete
+        cache.write_recorded(png, record, data, format=FORMAT, key=key)
     except OSError:
         pass

@@ -300,17 +300,12 @@ class FixedStep(Method):
         its lanes' in one C call; an entry ``None`` where that gave up, an exception where that run failed; or
         one complex array, a row per run, when every run's was computed), else each is computed here.
         """
+        out = [None] * len(problems)
         if isinstance(eigenvalues, np.ndarray):       # a row per run, all computed: one verdict for them all
-            out = [None] * len(problems)
             if eigenvalues.size:
-                h = np.array([q.dt for q in problems])[:, None]
-                for i in np.flatnonzero(np.any(_grows(self.name, eigenvalues, h), axis=1)):
-                    try:                              # the one-run check names the mode and the largest stable step
-                        self.check_step(problems[i])
-                    except ParameterError as exc:
-                        out[i] = exc
+                self._refuse_unstable(problems, range(len(problems)), eigenvalues, out)
             return out
-        out, lams = [None] * len(problems), {}
+        lams = {}
         for i, q in enumerate(problems):
             try:
                 got = None if eigenvalues is None else eigenvalues[i]
@@ -324,14 +319,18 @@ class FixedStep(Method):
             if lam.size:
                 alike.setdefault(lam.size, []).append(i)
         for idx in alike.values():
-            h = np.array([problems[i].dt for i in idx])[:, None]
-            unstable = np.any(_grows(self.name, np.stack([lams[i] for i in idx]), h), axis=1)
-            for i in np.asarray(idx)[unstable]:   # the one-run check names the mode and the largest stable step
-                try:
-                    self.check_step(problems[i])
-                except ParameterError as exc:
-                    out[i] = exc
+            self._refuse_unstable(problems, idx, np.stack([lams[i] for i in idx]), out)
         return out
+
+    def _refuse_unstable(self, problems, idx, lam, out) -> None:
+        """``out[i]``: the refusal of each run ``i`` of ``idx`` whose row of ``lam`` a step would amplify."""
+        idx = np.asarray(idx)
+        h = np.array([problems[i].dt for i in idx])[:, None]
+        for i in idx[np.any(_grows(self.name, lam, h), axis=1)]:
+            try:                                  # the one-run check names the mode and the largest stable step
+                self.check_step(problems[i])
+            except ParameterError as exc:
+                out[i] = exc
 
     def run(self, problem, stop=None):
         self.check_step(problem)
