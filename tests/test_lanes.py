@@ -394,6 +394,46 @@ def test_small_groups_run_alone(passive):
     assert [r.info.get("lanes") for r in results] == [8] * 8 + [None] * 2 + [3] * 3
 
 
+def _finish_times(sizes, speeds):
+    """Each thread's end when threads of these speeds take calls of these sizes in order, the first free first."""
+    ends = [0.0] * len(speeds)
+    for size in sizes:
+        t = min(range(len(ends)), key=lambda i: ends[i])
+        ends[t] += -(-size // LANES) / speeds[t]         # a call costs its blocks
+    return ends
+
+
+@pytest.mark.parametrize("n", [1, 2, 7, 8, 13, 34, 40, 100, 128, 256, 1000])
+@pytest.mark.parametrize("threads", [None, 1, 2, 3, 4])
+def test_call_sizes_cover_the_runs_in_whole_blocks_and_shrink(n, threads):
+    from modelgen.simulation.lanes import call_sizes
+    most = LANES * MAX_BLOCKS
+    sizes = call_sizes(n, most, threads)
+    assert sum(sizes) == n and all(0 < s <= most for s in sizes)
+    assert all(s % LANES == 0 for s in sizes[:-1])             # whole blocks but the last
+    assert sizes == sorted(sizes, reverse=True)               # the big calls first
+    if threads in (None, 1):
+        assert sizes[:-1] == [most] * (len(sizes) - 1)          # one thread: the fewest calls
+    else:
+        # threads that take the calls in order end within a block of each other (equal speeds), and within a
+        # block of the ideal when one runs 1.5 times as fast as the other
+        ends = _finish_times(sizes, [1.0] * threads)
+        if n >= LANES * threads:
+            assert max(ends) - min(ends) <= 1 + 1e-12
+        if threads == 2:
+            blocks = sum(-(-s // LANES) for s in sizes)
+            assert max(_finish_times(sizes, [1.5, 1.0])) <= blocks / 2.5 + 1 + 1e-12
+
+
+def test_guided_groups_end_with_single_blocks(passive):
+    from modelgen.simulation.lanes import lane_groups
+    road = SlantedBump(height=0.05)
+    many = _problems(passive, [road] * 64, 0.2, 1e-3, [None] * 64)
+    assert [len(g) for g in lane_groups(many, per_call=32, threads=2)] == [32, 16, 8, 8]
+    assert [len(g) for g in lane_groups(many, per_call=32)] == [32, 32]
+    assert sorted(i for g in lane_groups(many, per_call=32, threads=2) for i in g) == list(range(64))
+
+
 def test_a_model_without_disturbance_inputs_runs_alone_and_in_the_kernel(tmp_path, monkeypatch):
     """x'' = -k x from x = 1: cos(sqrt(k) t), with road=None (no inputs at all) on both loops."""
     monkeypatch.setenv("MODELGEN_CACHE", str(tmp_path / "cache"))

@@ -27,14 +27,12 @@ from .methods import AdaptiveKuttaMerson, FixedStep, n_loop
 from .problem import MAX_RECORD_BYTES
 from .records import record_array
 
-__all__ = ["LANES", "MAX_BLOCKS", "MIN_LANES", "TASKS_PER_THREAD", "per_call", "kernel_share", "ISAS", "best_isa", "lane_key", "lane_groups", "run_lanes"]
+__all__ = ["LANES", "MAX_BLOCKS", "MIN_LANES", "call_sizes", "kernel_share", "ISAS", "best_isa", "lane_key", "lane_groups", "run_lanes"]
 
 _OK, _RANGE, _GAVE_UP = STATUS["ok"], STATUS["vector_range"], STATUS["bad_input"]
 #: The fewest runs a kernel call is made for: every call computes all LANES lanes, at about a third of the
 #: time of LANES scalar runs (benchmarks/README.md), so fewer runs than this are faster one by one.
 MIN_LANES = 3
-#: A batch's kernel calls per thread, at least, when it has the runs for them (:func:`per_call`).
-TASKS_PER_THREAD = 4
 #: The instruction sets the kernel is compiled for, by the level the C numbers them with.
 ISAS = {"baseline": 0, "avx2": 1, "avx512": 2}
 
@@ -65,13 +63,17 @@ def lane_key(problem):
             problem.M.shape, problem.Ac.shape, problem.y0.size)
 
 
-def lane_groups(problems, per_call=LANES) -> list:
+def lane_groups(problems, per_call=LANES, threads=None) -> list:
     """The runs as kernel calls and single runs: lists of indices into ``problems``, in order of their first.
 
     Runs of one :func:`lane_key` go together, up to ``per_call`` a call (at most ``LANES * MAX_BLOCKS``) and no
     more than ``MAX_RECORD_BYTES`` (a single run's limit) of record a call; a group of fewer than
     :data:`MIN_LANES` runs, a call's last block of fewer than :data:`MIN_LANES`, or a run the kernel cannot
     take, is split into single runs (the scalar loop's).
+
+    With ``threads``, a group's calls shrink as its runs are used up (:func:`call_sizes`: guided
+    scheduling): the first calls pay the Python around a call once for many runs, the last are a block
+    each, so that threads taking the calls in order end together.
     """
     per_call = max(1, min(int(per_call), LANES * MAX_BLOCKS))
     groups, tasks = {}, []
@@ -85,11 +87,33 @@ def lane_groups(problems, per_call=LANES) -> list:
         size = max(1, min(per_call, MAX_RECORD_BYTES // max(1, problems[idx[0]].record_bytes)))
         if size > LANES:
             size -= size % LANES                  # whole blocks: 17 would be 16 and a run alone
-        for j in range(0, len(idx), size):
-            part = idx[j:j + size]
+        j = 0
+        for n in call_sizes(len(idx), size, threads):
+            part = idx[j:j + n]
+            j += n
             n_kernel = kernel_share(len(part))
             tasks += ([part[:n_kernel]] if n_kernel else []) + [[i] for i in part[n_kernel:]]
     return sorted(tasks)
+
+
+def call_sizes(n: int, most: int, threads=None) -> list:
+    """The sizes of the calls that take ``n`` runs of one key, ``most`` at most a call.
+
+    Without ``threads``, calls of ``most``. With them, guided self-scheduling in whole blocks: each call
+    takes a ``threads``-th of the runs left (at least a block, at most ``most``), so a batch's calls get
+    smaller towards its end and the threads, taking them in order, finish within about a block of each
+    other instead of a whole call. The last call takes the rest (:func:`lane_groups` runs a last block of
+    1 or 2 alone).
+    """
+    threads = 1 if threads is None else max(1, int(threads))
+    if threads == 1 or most <= LANES:
+        return [most] * (n // most) + ([n % most] if n % most else [])
+    sizes, left = [], n
+    while left > 0:
+        size = min(left, most, max(LANES, (left // threads // LANES) * LANES))
+        sizes.append(size)
+        left -= size
+    return sizes
 
 
 def kernel_share(n: int) -> int:
@@ -99,13 +123,6 @@ def kernel_share(n: int) -> int:
         return 0
     spare = n % LANES if n > LANES else 0
     return n - spare if 0 < spare < MIN_LANES else n
-
-
-def per_call(n_runs: int, threads: int) -> int:
-    """The runs a kernel call takes in a batch of ``n_runs`` on ``threads`` threads: up to :data:`MAX_BLOCKS`
-    blocks of LANES (the Python around a call paid once for them), while each thread still gets
-    :data:`TASKS_PER_THREAD` calls or more to even out the threads' ends."""
-    return LANES * max(1, min(MAX_BLOCKS, n_runs // (LANES * max(1, threads) * TASKS_PER_THREAD)))
 
 
 def _lane_major(arrays, n_blocks) -> np.ndarray:

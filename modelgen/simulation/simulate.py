@@ -10,10 +10,10 @@ import numpy as np
 from ..errors import ParameterError, ShapeError, SimulationError
 from ..linear.controllers import ControllerDesign, LinearController
 from ..linear.system import LinearSystem
-from ..parameters import ParameterSet
+from ..parameters import ParameterSet, accepted
 from .backends import as_backend
 from .implicit import Implicit
-from .lanes import MIN_LANES, lane_groups, per_call, run_lanes
+from .lanes import LANES, MAX_BLOCKS, MIN_LANES, lane_groups, run_lanes
 from .linear import Linear, LinearModel
 from .methods import AdaptiveKuttaMerson, FixedStep
 from .problem import Problem, prepare
@@ -176,6 +176,31 @@ def _broadcast(name, value, n, single):
     return seq
 
 
+def _checked_table(backend, ps):
+    """The batch's parameter vectors checked as one table, as :meth:`Backend.parameter_vector` checks each (finite,
+    and where the backend's catalogue names its parameters, every rule and bound: :func:`accepted`), or
+    ``None``: not all float vectors of the model's size, or one refused. Each run is then checked alone, and the
+    first refused one's error names it, as without this table.
+
+    Checking 128 runs' vectors one by one took 30-250 us each, before any run could start.
+    """
+    n_p = getattr(backend, "n_p", None)
+    if n_p is None or len(ps) < 2 or not all(isinstance(p, np.ndarray) and p.dtype.kind == "f" and p.shape == (n_p,)
+                                             for p in ps):
+        return None
+    table = np.array(ps, dtype=np.float64)
+    if not np.isfinite(table).all():
+        return None
+    catalogue = backend.catalogue
+    if catalogue is not None:
+        if set(catalogue) != set(backend.parameter_names):
+            return None
+        for j, name in enumerate(backend.parameter_names):
+            if not accepted(catalogue[name], table[:, j]).all():
+                return None
+    return list(table)
+
+
 def _is_road(value):
     return value is None or hasattr(value, "c_parameters") or hasattr(value, "inputs")
 
@@ -224,7 +249,8 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
         :data:`~modelgen.simulation.lanes.LANES` at a time in lock-step (runs that share
         the time grid, recording, road kind and controller sizes;
         :func:`~modelgen.simulation.lanes.lane_groups`), up to ``MAX_BLOCKS`` such blocks a
-        call while every thread still gets four calls (:func:`~modelgen.simulation.lanes.per_call`). Its results agree with
+        call, the calls smaller towards the batch's end so that the threads end together
+        (:func:`~modelgen.simulation.lanes.call_sizes`). Its results agree with
         the scalar loop's to rounding. ``False`` runs every simulation with the scalar loop.
         The runs of one block share their record's arrays (each result's are views of its
         lane), which the record pool (:mod:`~modelgen.simulation.records`) reuses once every
@@ -276,7 +302,9 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
             raise ParameterError(f"`sensitivities` are integrated by the fixed-step methods ('rk4', "
                                  f"'kutta-merson'), not by {m.name!r}")
     prepared = _Prepared(b, t_end, dt=dt, method=method, outputs=outputs, options=options)
-    problems = [prepared.problem(p, c, r, x, xc) for p, c, r, x, xc in zip(ps, cs, rs, x0s, xc0s)]
+    vectors = _checked_table(b, ps)
+    problems = [prepared.problem(p, c, r, x, xc, checked=vectors is not None)
+                for p, c, r, x, xc in zip(vectors or ps, cs, rs, x0s, xc0s)]
 
     stop = np.zeros(1, dtype=np.int32)         # Ctrl-C sets it; every compiled run polls it
 
@@ -308,7 +336,7 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
 
     threads = workers or os.cpu_count() or 1
     if vectorise and sensitivities is None and b.backend == "c":
-        tasks = lane_groups(problems, per_call=per_call(n, threads))
+        tasks = lane_groups(problems, per_call=LANES * MAX_BLOCKS, threads=threads)
     else:
         tasks = [[i] for i in range(n)]
     if b.backend != "c":

@@ -31,7 +31,7 @@ from .backends import as_backend
 from .designs import run_table
 from .linear import LinearModel
 from .problem import prepare
-from .lanes import LANES, MIN_LANES, lane_groups, per_call, run_lanes
+from .lanes import LANES, MAX_BLOCKS, MIN_LANES, lane_groups, run_lanes
 from .simulate import METHODS, _Prepared, simulate
 
 __all__ = ["Reduction", "METRICS", "DEFAULT_METRICS", "register_metrics", "sweep", "STATUS_OK", "MAX_CHUNK",
@@ -212,7 +212,7 @@ class _Job:
 
     def lane_tasks(self, model, idx, threads=1):
         """The chunk's runs as tasks (:func:`~modelgen.simulation.lanes.lane_groups`): kernel calls and single runs,
-        each call of up to ``MAX_BLOCKS`` blocks while each of ``threads`` still gets four or more (:func:`per_call`).
+        each call of up to ``MAX_BLOCKS`` blocks, smaller towards the chunk's end for ``threads`` (:func:`call_sizes`).
 
         Returns ``(tasks, problems, rows)``: a task is a list of positions in ``idx``; ``rows`` holds the
         rows of runs refused while they were prepared.
@@ -229,8 +229,8 @@ class _Job:
             except Exception as exc:
                 rows[k] = (None, type(exc).__name__, str(exc))
         ks = sorted(problems)
-        tasks = [[ks[j] for j in group] for group in lane_groups([problems[k] for k in ks],
-                                                                 per_call(len(ks), threads))]
+        tasks = [[ks[j] for j in group] for group in lane_groups([problems[k] for k in ks], LANES * MAX_BLOCKS,
+                                                                 threads)]
         return tasks, problems, rows
 
 

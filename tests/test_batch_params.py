@@ -1,0 +1,84 @@
+"""simulate_batch checks its parameter vectors as one table: it accepts exactly what the per-run check accepts."""
+
+import numpy as np
+import pytest
+from _codegen_support import HAVE_COMPILER
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import modelgen
+from modelgen.errors import ParameterError
+from modelgen.parameters import MAX_MAGNITUDE, MIN_POSITIVE
+from modelgen.simulation.roads import SlantedBump
+from modelgen.simulation.simulate import _checked_table, simulate_batch
+
+pytestmark = [pytest.mark.compiler,
+              pytest.mark.skipif(not HAVE_COMPILER, reason="no C compiler found (install gcc; CI has one)")]
+
+#: values that break one rule or bound or other, and values at the edges that every rule of theirs accepts
+ODD = [0.0, -0.0, -1.0, MIN_POSITIVE, MIN_POSITIVE / 2, MAX_MAGNITUDE, MAX_MAGNITUDE * 1.5, -MAX_MAGNITUDE,
+       np.inf, -np.inf, np.nan, 1e-300]
+
+
+@pytest.fixture(scope="module")
+def passive():
+    return modelgen.load("vehicle7dof", verbose=False)
+
+
+def _each_accepted(model, table) -> bool:
+    """The reference: every row through the per-run check (a cache of checked vectors emptied first)."""
+    model._vectors.clear()
+    try:
+        for row in table:
+            model.parameter_vector(row)
+    except ParameterError:
+        return False
+    return True
+
+
+@settings(max_examples=60, deadline=None)
+@given(cells=st.lists(st.tuples(st.integers(0, 7), st.integers(0, 24), st.sampled_from(ODD)), max_size=3))
+def test_the_table_accepts_what_each_run_check_accepts(passive, cells):
+    table = np.tile(passive.parameter_vector(), (8, 1))
+    for row, col, value in cells:
+        table[row, col] = value
+    got = _checked_table(passive, list(table))
+    assert (got is not None) == _each_accepted(passive, table)
+    if got is not None:
+        assert np.array_equal(np.array(got), table)
+
+
+def test_a_refused_run_is_named_as_without_the_table(passive):
+    ps = [passive.parameter_vector() for _ in range(6)]
+    ps[4] = ps[4].copy()
+    ps[4][passive.parameter_names.index("k_f")] = -1.0
+    assert _checked_table(passive, ps) is None
+    with pytest.raises(ParameterError) as batch:
+        simulate_batch(passive, SlantedBump(height=0.05), 0.1, dt=1e-3, params=ps)
+    with pytest.raises(ParameterError) as alone:
+        passive.parameter_vector(ps[4])
+    assert str(batch.value) == str(alone.value) and "'k_f'" in str(alone.value)
+
+
+def test_runs_from_the_table_are_the_runs_checked_one_by_one(passive):
+    rng = np.random.default_rng(3)
+    base = passive.parameter_vector()
+    ps = [base * rng.uniform(0.9, 1.1, base.size) for _ in range(10)]
+    assert _checked_table(passive, ps) is not None
+    road = SlantedBump(height=0.05)
+    table = simulate_batch(passive, road, 0.3, dt=1e-3, params=ps, workers=1)
+    lists = simulate_batch(passive, road, 0.3, dt=1e-3, params=[list(p) for p in ps], workers=1)   # not a table
+    assert _checked_table(passive, [list(p) for p in ps]) is None
+    for a, b in zip(table, lists):
+        assert np.array_equal(a.t, b.t)
+        assert all(np.array_equal(a.states[n], b.states[n]) for n in a.states)
+
+
+def test_other_inputs_go_run_by_run(passive):
+    p = passive.parameter_vector()
+    assert _checked_table(passive, [p]) is None                           # a single run: nothing to gain
+    assert _checked_table(passive, [p, p[:-1]]) is None                  # a wrong size: the run's own message
+    assert _checked_table(passive, [p, p.astype(np.float32)]) is not None
+    assert _checked_table(passive, [p, {"k_f": 1.0}]) is None
+    with pytest.raises(Exception, match="params"):
+        simulate_batch(passive, SlantedBump(height=0.05), 0.1, dt=1e-3, params=[p, p[:-1]])
