@@ -76,9 +76,11 @@ def lane_groups(problems, per_call=LANES, threads=None) -> list:
     each, so that threads taking the calls in order end together.
     """
     per_call = max(1, min(int(per_call), LANES * MAX_BLOCKS))
-    groups, tasks = {}, []
+    groups, tasks, keys = {}, [], {}
     for i, q in enumerate(problems):
-        key = lane_key(q)
+        key = keys.get(id(q), keys)               # runs that share one Problem object (a batch's) share its key
+        if key is keys:
+            key = keys[id(q)] = lane_key(q)
         if key is None:
             tasks.append([i])
         else:

@@ -68,9 +68,10 @@ class _Prepared:
         self.outputs, self.options = outputs, options
         self._made = {}                 # holds the objects of its keys, so that their ids stay theirs
 
-    def problem(self, params, controller, road, x0, xc0, checked=False) -> Problem:
+    def problem(self, params, controller, road, x0, xc0, checked=False, shared=False) -> Problem:
         """The run's Problem; ``checked``: ``params`` is a parameter vector the parameter check has accepted already
-        (a sweep's table is checked at once), used as it is."""
+        (a sweep's table is checked at once), used as it is. ``shared`` (with ``checked``): the Problem of the
+        first run of this road, controller and initial state, which ``with_vector(params)`` makes this run's."""
         make = lambda: _problem(self.model, road, self.t_end, dt=self.dt, method=self.method, controller=controller,
                                 params=params, x0=x0, xc0=xc0, outputs=self.outputs, backend=None,
                                 options=dict(self.options))
@@ -79,7 +80,9 @@ class _Prepared:
         key = (id(road), id(controller), id(x0), id(xc0))
         hit = self._made.get(key)
         if hit is not None:
-            return hit[0].with_vector(params) if checked else hit[0].with_params(params)
+            if checked:
+                return hit[0] if shared else hit[0].with_vector(params)
+            return hit[0].with_params(params)
         q = make()
         self._made[key] = (q, road, controller, x0, xc0)
         return q
@@ -303,21 +306,29 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
                                  f"'kutta-merson'), not by {m.name!r}")
     prepared = _Prepared(b, t_end, dt=dt, method=method, outputs=outputs, options=options)
     vectors = _checked_table(b, ps)
-    problems = [prepared.problem(p, c, r, x, xc, checked=vectors is not None)
-                for p, c, r, x, xc in zip(vectors or ps, cs, rs, x0s, xc0s)]
+    if vectors is not None and not any(isinstance(c, ControllerDesign) for c in cs):
+        # every input checked now (the table at once, each road, controller and state once): a run's Problem is
+        # its shared one with its own vector, made where it runs, not here before the first run can start
+        problems = [prepared.problem(p, c, r, x, xc, checked=True, shared=True)
+                    for p, c, r, x, xc in zip(vectors, cs, rs, x0s, xc0s)]
+        problem_of = lambda i: problems[i].with_vector(vectors[i])
+    else:
+        problems = [prepared.problem(p, c, r, x, xc) for p, c, r, x, xc in zip(ps, cs, rs, x0s, xc0s)]
+        problem_of = problems.__getitem__
 
     stop = np.zeros(1, dtype=np.int32)         # Ctrl-C sets it; every compiled run polls it
 
     def run(i):
         if sensitivities is None:
-            return problems[i].method.run(problems[i], stop)
+            q = problem_of(i)
+            return q.method.run(q, stop)
         return simulate_sensitivities(m, model, rs[i], t_end, sensitivities, dt=dt, controller=cs[i], params=ps[i],
                                       x0=x0s[i], xc0=xc0s[i], outputs=outputs, backend=backend, options=options,
                                       stop=stop)
 
     def task(idx):
         if len(idx) >= MIN_LANES:
-            values = run_lanes([problems[i] for i in idx], stop)
+            values = run_lanes([problem_of(i) for i in idx], stop)
         else:
             try:
                 values = [run(idx[0])]
