@@ -25,6 +25,13 @@ from modelgen.codegen.render import render
 from modelgen.codegen.paths import SOURCE_TREE
 from modelgen.errors import BuildError
 
+#: The toy model's builds in this file test the cache, the locks and the compiler handling, not the
+#: generated code's speed: they compile unoptimised (build.CFLAGS with -O0 for -O3, every other flag kept),
+#: which takes a third of the time. The default flags are compiled and checked against lambdify by
+#: test_codegen and run by every simulation test.
+TOY_CFLAGS = tuple("-O0" if flag == "-O3" else flag for flag in build.CFLAGS)
+assert TOY_CFLAGS != build.CFLAGS
+
 
 def test_check_reports_a_diff_when_generated_is_stale(tmp_path):
     stale = tmp_path / "generated"
@@ -59,21 +66,21 @@ def test_generate_writes_only_changed_files(tmp_path):
 def test_cache_rebuilds_on_template_or_model_change_only(tmp_path):
     cache = tmp_path / "cache"
     build.generate([toy_model()], tmp_path / "a")
-    folder, name, compiled = build.compile_model("toy", tmp_path / "a", cache)
+    folder, name, compiled = build.compile_model("toy", tmp_path / "a", cache, cflags=TOY_CFLAGS)
     assert compiled
-    assert build.compile_model("toy", tmp_path / "a", cache) == (folder, name, False)
+    assert build.compile_model("toy", tmp_path / "a", cache, cflags=TOY_CFLAGS) == (folder, name, False)
     # a template change
     templates = copy_templates(tmp_path)
     (templates / "model.c.j2").write_text((templates / "model.c.j2").read_text() + "/* changed */\n")
     build.generate([toy_model()], tmp_path / "b", templates)
-    folder_b, _, compiled_b = build.compile_model("toy", tmp_path / "b", cache)
+    folder_b, _, compiled_b = build.compile_model("toy", tmp_path / "b", cache, cflags=TOY_CFLAGS)
     assert compiled_b and folder_b != folder
     # a model change (a different default parameter value)
     build.generate([toy_model(scale=2.0)], tmp_path / "c")
-    folder_c, _, compiled_c = build.compile_model("toy", tmp_path / "c", cache)
+    folder_c, _, compiled_c = build.compile_model("toy", tmp_path / "c", cache, cflags=TOY_CFLAGS)
     assert compiled_c and folder_c not in (folder, folder_b)
     # a flag change
-    _, _, compiled_d = build.compile_model("toy", tmp_path / "a", cache, cflags=build.CFLAGS + ("-DMODELGEN_X",))
+    _, _, compiled_d = build.compile_model("toy", tmp_path / "a", cache, cflags=TOY_CFLAGS + ("-DMODELGEN_X",))
     assert compiled_d
     assert not [p for p in cache.iterdir() if p.name.startswith(".build-")]
 
@@ -84,7 +91,7 @@ def test_compiler_failure_carries_the_compiler_output(tmp_path):
     source = tmp_path / "toy" / "toy_model.c"
     source.write_text(source.read_text().replace("dx[0] = x[1];", "dx[0] = x[1] +* ;"))
     with pytest.raises(BuildError) as err:
-        build.compile_model("toy", tmp_path, tmp_path / "cache")
+        build.compile_model("toy", tmp_path, tmp_path / "cache", cflags=TOY_CFLAGS)
     assert "toy_model.c" in str(err.value) and "error" in str(err.value)
     assert not [p for p in (tmp_path / "cache").iterdir() if p.name.startswith(".build-")]
 
@@ -170,7 +177,7 @@ import json, sys, warnings
 from modelgen.codegen import build
 with warnings.catch_warnings(record=True) as caught:
     warnings.simplefilter("always")
-    ext = build.load_extension("toy", sys.argv[1], sys.argv[2], verbose=False)
+    ext = build.load_extension("toy", sys.argv[1], sys.argv[2], cflags=tuple(json.loads(sys.argv[3])), verbose=False)
 ffi, lib = ext.ffi, ext.lib
 dx = ffi.new("double[3]")
 lib.toy_rhs(0.5, ffi.new("double[3]", [0.3, -0.2, 0.1]), ffi.new("double[1]", [0.5]), ffi.new("double[1]", [0.25]),
@@ -187,10 +194,13 @@ def _toy_reference():
     return np.array(f(0.5, 0.3, -0.2, 0.1, 0.5, 0.25, 4.0, 0.3, 1.5))
 
 
+_TOY_FLAGS = json.dumps(TOY_CFLAGS)
+
+
 def _load_toy(gen, cache, env=None, **kw):
     """Load the toy model in a fresh interpreter; returns the process and what it printed (``None`` on failure)."""
-    proc = subprocess.run([sys.executable, "-c", _LOAD_TOY, str(gen), str(cache)], capture_output=True, text=True,
-                          cwd=SOURCE_TREE, env=env, timeout=300, **kw)
+    proc = subprocess.run([sys.executable, "-c", _LOAD_TOY, str(gen), str(cache), _TOY_FLAGS], capture_output=True,
+                          text=True, cwd=SOURCE_TREE, env=env, timeout=300, **kw)
     got = json.loads(proc.stdout.splitlines()[-1]) if proc.returncode == 0 else None
     if got is not None:
         np.testing.assert_allclose(got["dx"], _toy_reference(), rtol=1e-13, atol=1e-13)
@@ -311,8 +321,8 @@ def test_a_build_killed_mid_compile_leaves_nothing_that_breaks_the_next_load(toy
     gen, cache = toy_cache[0], tmp_path / "cache"
     cc, started = _hanging_compiler(tmp_path), tmp_path / "started"
     env = dict(os.environ, CC=str(cc), MODELGEN_TEST_HANG=str(started))
-    proc = subprocess.Popen([sys.executable, "-c", _LOAD_TOY, str(gen), str(cache)], cwd=SOURCE_TREE, env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    proc = subprocess.Popen([sys.executable, "-c", _LOAD_TOY, str(gen), str(cache), _TOY_FLAGS], cwd=SOURCE_TREE,
+                            env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     try:
         deadline = time.monotonic() + 120
         while not started.exists() and proc.poll() is None and time.monotonic() < deadline:
@@ -362,8 +372,8 @@ def test_two_concurrent_loads_of_one_model_both_load_and_agree(toy_cache, tmp_pa
     gen, cache = toy_cache[0], tmp_path / "cache"
     # a slow compile, so that the second process arrives while the first one builds
     env = dict(os.environ, CC=str(_hanging_compiler(tmp_path)), MODELGEN_TEST_SLOW="2")
-    procs = [subprocess.Popen([sys.executable, "-c", _LOAD_TOY, str(gen), str(cache)], cwd=SOURCE_TREE, env=env,
-                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    procs = [subprocess.Popen([sys.executable, "-c", _LOAD_TOY, str(gen), str(cache), _TOY_FLAGS], cwd=SOURCE_TREE,
+                              env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(2)]
     outs = [p.communicate(timeout=300) for p in procs]
     assert [p.returncode for p in procs] == [0, 0], [err for _, err in outs]
     got = [json.loads(out.splitlines()[-1]) for out, _ in outs]
@@ -409,7 +419,7 @@ def test_CC_is_the_compiler_that_runs(toy_cache, tmp_path, monkeypatch):
     log = tmp_path / "cc.log"
     monkeypatch.setenv("CC", str(_hanging_compiler(tmp_path)))
     monkeypatch.setenv("MODELGEN_TEST_LOG", str(log))
-    folder, _, compiled = build.compile_model("toy", toy_cache[0], tmp_path / "cache")
+    folder, _, compiled = build.compile_model("toy", toy_cache[0], tmp_path / "cache", cflags=TOY_CFLAGS)
     assert compiled and "-shared" in log.read_text()
     monkeypatch.setenv("CC", "no-such-cc --flag")
     with pytest.raises(BuildError, match=r"\$CC is 'no-such-cc --flag', which is not a command"):
@@ -428,7 +438,7 @@ def test_a_compiler_that_makes_no_library_is_a_build_error_and_leaves_no_entry(t
     monkeypatch.setenv("CC", cc)
     cache = tmp_path / "cache"
     with pytest.raises(BuildError, match="exited with status 0 but wrote (no library|a file that is not a shared library)"):
-        build.compile_model("toy", toy_cache[0], cache)
+        build.compile_model("toy", toy_cache[0], cache, cflags=TOY_CFLAGS)
     assert _entries(cache) == []
 
 
@@ -439,7 +449,7 @@ def test_stale_generated_sources_are_not_compiled(tmp_path, monkeypatch):
     monkeypatch.setitem(build.MODELS, "toy", lambda: toy_model(scale=2.0))     # the model changed since
     build.generate([toy_model()], tmp_path / "gen")                             # these files were generated
     with pytest.warns(RuntimeWarning, match="does not match the model 'toy' and the templates"):
-        ext = build.load_extension("toy", tmp_path / "gen", tmp_path / "cache", verbose=False)
+        ext = build.load_extension("toy", tmp_path / "gen", tmp_path / "cache", cflags=TOY_CFLAGS, verbose=False)
     fresh = render(toy_model(scale=2.0))
     assert (ext.path.parent / "toy_model.c").read_text() == fresh["toy_model.c"]
     assert ext.meta["defaults"][0] == 8.0
@@ -447,7 +457,8 @@ def test_stale_generated_sources_are_not_compiled(tmp_path, monkeypatch):
     build.generate(["toy"], tmp_path / "gen2", cache_dir=tmp_path / "cache")
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        assert build.load_extension("toy", tmp_path / "gen2", tmp_path / "cache", verbose=False).path == ext.path
+        assert build.load_extension("toy", tmp_path / "gen2", tmp_path / "cache", cflags=TOY_CFLAGS,
+                                    verbose=False).path == ext.path
 
 
 def test_a_damaged_render_cache_is_rendered_again(tmp_path, monkeypatch):
