@@ -55,7 +55,9 @@ def test_a_constraint_holds_at_the_optimum(grid):
 
 class _NotFinite(Metric):
     name = "nan"
-    signals = ("z",)
+    # What it reads does not matter (its value is NaN whatever the run): F_a, so that the run's sensitivity
+    # model (c_f, d[F_a]/d[c_f]) is the one test_sensitivities' batch test builds, not a build of its own.
+    signals = ("F_a",)
 
     def value(self, result, params):
         return float("nan")
