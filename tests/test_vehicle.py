@@ -17,6 +17,13 @@ def vehicle():
     return vehicle7dof()
 
 
+@pytest.fixture(scope="module")
+def rhs_jacobian(vehicle):
+    """df/dx of the nonlinear model, differentiated and lambdified once (not once an example)."""
+    return sp.lambdify([list(vehicle.states), list(vehicle.inputs), list(vehicle.road_inputs), list(vehicle.parameters)],
+                       vehicle.rhs.jacobian(list(vehicle.states)), "numpy")
+
+
 def random_params(seed):
     rng = np.random.default_rng(seed)
     return ParameterSet(APPENDIX_A, {n: s.value * rng.uniform(0.5, 2.0) for n, s in APPENDIX_A.items()})
@@ -40,16 +47,14 @@ def test_linearisation_is_the_jacobian_at_equilibrium(vehicle, seed):
 
 @settings(max_examples=15, deadline=None)
 @given(st.integers(0, 2**31 - 1))
-def test_symbolic_jacobian_matches_finite_differences_away_from_rest(vehicle, seed):
+def test_symbolic_jacobian_matches_finite_differences_away_from_rest(vehicle, rhs_jacobian, seed):
     """The same machinery at random states (angles up to 0.3 rad), where the model is nonlinear."""
     p = random_params(seed)
     rng = np.random.default_rng(seed)
     x = rng.normal(scale=0.1, size=18)
     x[2:4] = rng.uniform(-0.3, 0.3, 2)
     u, w = rng.normal(scale=100, size=4), rng.normal(scale=0.1, size=4)
-    jac = sp.lambdify([list(vehicle.states), list(vehicle.inputs), list(vehicle.road_inputs), list(vehicle.parameters)],
-                      vehicle.rhs.jacobian(list(vehicle.states)), "numpy")
-    J = np.array(jac(x, u, w, p.vector(vehicle.parameters)), dtype=float)
+    J = np.array(rhs_jacobian(x, u, w, p.vector(vehicle.parameters)), dtype=float)
     fd = central_jacobian(lambda xx: vehicle.evaluate_rhs(0, xx, u, w, p), x, np.full(18, 1e-6))
     assert np.allclose(J, fd, rtol=1e-5, atol=1e-5 * np.abs(J).max())
     # and away from rest the model is not its linearisation: the angles matter
