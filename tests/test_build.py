@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import shlex
@@ -186,7 +187,9 @@ print(json.dumps({"dx": list(dx), "compiled": ext.compiled, "warnings": [str(w.m
 """
 
 
+@functools.cache
 def _toy_reference():
+    """The toy's right-hand side at the _LOAD_TOY point by lambdify (built once: every load compares with it)."""
     import sympy as sp
     from modelgen.symbolic.model import TIME
     m = toy_model()
