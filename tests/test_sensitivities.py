@@ -7,6 +7,7 @@ import modelgen
 from modelgen.errors import ParameterError
 from modelgen.parameters import APPENDIX_A
 from modelgen.simulation.objectives import QuadraticIntegral, trapezoid_weights
+from modelgen.simulation.sweep import Reduction
 from modelgen.symbolic.hydraulics import hydraulic_vehicle
 from modelgen.symbolic.semiactive import onoff_vehicle
 from modelgen.thesis.hydraulic import widen
@@ -152,10 +153,15 @@ def test_bad_sensitivity_requests_are_refused(kwargs, match):
 
 def test_a_sweep_can_ask_for_sensitivities():
     grid = {"c_f": [500.0, 900.0]}
+    # The metric reads a state's sensitivity; it declares the one output it has the runs record (F_a), so the
+    # sweep's sensitivity model is test_batch_runs_carry_sensitivities' (c_f, d[F_a]/d[c_f]), not one with the
+    # derivatives of all 40 outputs built for this test alone.
+    metric = Reduction(("dz_dcf_end",), lambda r: float(r.sensitivities["c_f"]["z"][-1]), outputs=("F_a",))
     table = modelgen.sweep("vehicle7dof", BUMP, 1.0, dt=0.002, params=grid, sensitivities=("c_f",),
-                           metrics={"dz_dcf_end": lambda r: float(r.sensitivities["c_f"]["z"][-1])}, progress=False)
+                           metrics={"dz_dcf_end": metric}, progress=False)
     for c, got in zip(grid["c_f"], table["dz_dcf_end"]):
-        one = modelgen.simulate("vehicle7dof", BUMP, 1.0, dt=0.002, params={"c_f": c}, sensitivities=("c_f",))
+        one = modelgen.simulate("vehicle7dof", BUMP, 1.0, dt=0.002, params={"c_f": c}, sensitivities=("c_f",),
+                                outputs=("F_a",))
         assert got == one.sensitivities["c_f"]["z"][-1]
     with pytest.raises(ParameterError, match="unknown parameter 'c_z'"):
         modelgen.sweep("vehicle7dof", BUMP, 1.0, dt=0.002, params=grid, sensitivities=("c_z",),
