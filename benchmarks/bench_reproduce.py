@@ -13,8 +13,9 @@ is printed before, during and after: other processes on a shared machine slow
 every figure (and take the second core the workers need), so read the
 medians and their spread (interquartile range).
 
-With ``--no-figure-cache`` this tree draws every figure (its figure cache,
-which copies the figures whose data did not change, is not used).
+With ``--no-figure-cache`` every figure is drawn (the figure cache, which
+copies the figures whose data did not change, is not used), by both trees:
+a baseline without that option (before the figure cache) draws every figure anyway.
 
 Usage: ``python benchmarks/bench_reproduce.py [--repeats N] [--baseline SRC] [--no-figure-cache]``.
 """
@@ -60,6 +61,14 @@ def run_once(source: Path, scratch: Path, k: int, extra=()) -> dict:
     return {"wall": wall, "cpu": cpu, "stages": stages}
 
 
+def _has_option(source: Path, option: str) -> bool:
+    """Whether ``reproduce`` of the tree ``source`` takes ``option`` (a baseline may be older than it)."""
+    env = dict(os.environ, PYTHONPATH=str(source))
+    proc = subprocess.run([sys.executable, "-m", "modelgen", "reproduce", "--help"], capture_output=True, text=True,
+                          env=env)
+    return option in proc.stdout
+
+
 def quartiles(times):
     if len(times) < 2:
         return times[0], times[0], times[0]
@@ -72,8 +81,8 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--baseline", type=Path, default=None, help="a source tree to run alternately, for the ratio")
     ap.add_argument("--no-figure-cache", action="store_true",
-                    help="this tree draws every figure (reproduce --no-figure-cache) instead of reusing the "
-                         "unchanged ones from the figure cache")
+                    help="draw every figure (reproduce --no-figure-cache), in both trees, instead of reusing "
+                         "the unchanged ones from the figure cache")
     args = ap.parse_args(argv)
     sources = {"this tree": ROOT}
     if args.baseline is not None:
@@ -81,8 +90,8 @@ def main(argv=None) -> int:
     scratch = Path(tempfile.mkdtemp(prefix="bench-reproduce-"))
     try:
         load_before = os.getloadavg()
-        extra = {label: ("--no-figure-cache",) if args.no_figure_cache and label == "this tree" else ()
-                 for label in sources}
+        extra = {label: ("--no-figure-cache",) if args.no_figure_cache and _has_option(source, "--no-figure-cache")
+                 else () for label, source in sources.items()}
         for label, source in sources.items():
             run_once(source, scratch, -1, extra[label])     # warms the caches; not timed
         runs = {label: [] for label in sources}

@@ -62,6 +62,47 @@ def _pyplot():
     return plt
 
 
+#: This process's Agg renderers by ``(width px, height px, dpi)``, shared by the figures drawn here.
+_RENDERERS = {}
+_CANVAS = []
+
+
+def _canvas_class():
+    """``FigureCanvasAgg`` drawing with this process's renderers (:data:`_RENDERERS`); the class is made once.
+
+    Agg draws a figure into a cleared renderer, so one that drew a figure of
+    the same size and resolution draws the next to the same bytes. What
+    sharing it keeps are the caches matplotlib ties to a renderer: the
+    extents of the texts (tick labels, axis labels, legend entries: most
+    figures have the same) and their mathtext layouts (a log axis's
+    ``10^k``), measured once a process instead of once a figure.
+    """
+    if not _CANVAS:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg
+
+        class SharedRendererCanvas(FigureCanvasAgg):
+            """An Agg canvas whose renderer of a size and resolution is this process's one."""
+
+            def get_renderer(self):
+                key = (*self.get_width_height(physical=True), self.figure.dpi)
+                if key not in _RENDERERS:
+                    _RENDERERS[key] = RendererAgg(*key)
+                self.renderer = _RENDERERS[key]
+                return self.renderer
+
+        _CANVAS.append(SharedRendererCanvas)
+    return _CANVAS[0]
+
+
+def _figure(figsize):
+    """A new figure of ``figsize`` (inches) with one axes, on a canvas of :func:`_canvas_class` (not pyplot's)."""
+    _pyplot()                        # the Agg backend, as for the figures made with pyplot
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=figsize)
+    _canvas_class()(fig)
+    return fig, fig.subplots()
+
+
 def _output_path(path) -> Path:
     if path is None or str(path) == "":
         raise ParameterError("`path` is required: the PNG file to write")
@@ -175,7 +216,7 @@ def frequency_response_figure(frequencies, curves, path, *, title="", ylabel="|H
     path = _output_path(path)
     f = _axis("frequencies", frequencies)
     curves = _curves("curves", curves, f.size)
-    fig, ax = plt.subplots(figsize=(7.2, 4.6))
+    fig, ax = _figure((7.2, 4.6))
     largest = max(float(np.max(np.abs(m))) for m in curves.values())
     # A curve that is zero at every frequency (roll with the two sides in phase; round-off, 1e-9 of the
     # largest, counts as zero) has no point on a log axis, and one entirely below the axis's four decades
@@ -221,7 +262,7 @@ def time_history_figure(t, series, path, *, title="", ylabel="bounce z (m)", xla
     path = _output_path(path)
     t = _axis("t", t)
     series = _curves("series", series, t.size)
-    fig, ax = plt.subplots(figsize=(7.2, 4.2))
+    fig, ax = _figure((7.2, 4.2))
     styles = ["-", "--", "-.", ":"]
     for k, (label, y) in enumerate(series.items()):
         ax.plot(t, y, lw=1.4, ls=styles[k % len(styles)], label=label)
@@ -252,7 +293,7 @@ def sweep_figure(x, series, path, *, xlabel="actuator time constant τ_h (s)",
     path = _output_path(path)
     x = _axis("x", x)
     series = _curves("series", series, x.size)
-    fig, ax = plt.subplots(figsize=(7.2, 4.2))
+    fig, ax = _figure((7.2, 4.2))
     markers = ["o", "s", "^", "D", "v"]
     for k, (label, y) in enumerate(series.items()):
         ax.plot(x, y, marker=markers[k % len(markers)], ms=4, lw=1.4, label=label)
