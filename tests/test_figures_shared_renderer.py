@@ -4,6 +4,7 @@ import json
 import os
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -42,7 +43,7 @@ def _alone(name, tmp_path):
             "from modelgen.report import figures\n"
             "kind, data = _specs()[sys.argv[2]]\n"
             "figures.draw(kind, sys.argv[3], **data)\n"
-            "print(json.dumps(len(figures._RENDERERS)))\n")
+            "print(json.dumps(len(figures._renderers())))\n")
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
     proc = subprocess.run([sys.executable, "-c", code, str(ROOT), name, str(out)], capture_output=True, text=True,
                           env=env, cwd=tmp_path)
@@ -61,7 +62,7 @@ def test_figures_drawn_in_turn_are_those_drawn_alone(tmp_path):
             figures.draw(kind, path, **data)
             assert path.read_bytes() == alone[name], f"{name} drawn after {order[:k]} differs from it drawn alone"
     # one renderer for each size at each resolution (the layout's 100 dpi, the PNG's 110), used by every figure
-    assert {(720, 460, 100.0), (792, 506, 110), (720, 420, 100.0), (792, 462, 110)} <= set(figures._RENDERERS)
+    assert {(720, 460, 100.0), (792, 506, 110), (720, 420, 100.0), (792, 462, 110)} <= set(figures._renderers())
 
 
 def test_a_figure_that_failed_midway_leaves_the_next_one_as_drawn_alone(tmp_path, monkeypatch):
@@ -79,3 +80,21 @@ def test_a_figure_that_failed_midway_leaves_the_next_one_as_drawn_alone(tmp_path
             figures.draw(kind, tmp_path / "broken.png", **data)
     figures.draw(kind, tmp_path / "after.png", **data)
     assert (tmp_path / "after.png").read_bytes() == alone
+
+
+def test_each_thread_draws_with_renderers_of_its_own(tmp_path):
+    kind, data = _specs()["th.png"]
+    figures.draw(kind, tmp_path / "here.png", **data)
+    here = figures._renderers()
+    seen = {}
+
+    def draw():
+        figures.draw(kind, tmp_path / "there.png", **data)
+        seen["renderers"] = figures._renderers()
+
+    thread = threading.Thread(target=draw)
+    thread.start()
+    thread.join()
+    assert set(seen["renderers"]) == {(720, 420, 100.0), (792, 462, 110)}
+    assert not {id(r) for r in seen["renderers"].values()} & {id(r) for r in here.values()}
+    assert (tmp_path / "there.png").read_bytes() == (tmp_path / "here.png").read_bytes()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import re
 import textwrap
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -62,13 +63,22 @@ def _pyplot():
     return plt
 
 
-#: This process's Agg renderers by ``(width px, height px, dpi)``, shared by the figures drawn here.
-_RENDERERS = {}
+_THREAD = threading.local()
 _CANVAS = []
 
 
+def _renderers() -> dict:
+    """The calling thread's Agg renderers by ``(width px, height px, dpi)``, shared by the figures it draws.
+
+    One set a thread, as matplotlib keeps its fonts: two threads drawing at once never share a buffer.
+    """
+    if not hasattr(_THREAD, "renderers"):
+        _THREAD.renderers = {}
+    return _THREAD.renderers
+
+
 def _canvas_class():
-    """``FigureCanvasAgg`` drawing with this process's renderers (:data:`_RENDERERS`); the class is made once.
+    """``FigureCanvasAgg`` drawing with the thread's renderers (:func:`_renderers`); the class is made once.
 
     Agg draws a figure into a cleared renderer, so one that drew a figure of
     the same size and resolution draws the next to the same bytes. What
@@ -81,13 +91,14 @@ def _canvas_class():
         from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg
 
         class SharedRendererCanvas(FigureCanvasAgg):
-            """An Agg canvas whose renderer of a size and resolution is this process's one."""
+            """An Agg canvas whose renderer of a size and resolution is the drawing thread's one."""
 
             def get_renderer(self):
                 key = (*self.get_width_height(physical=True), self.figure.dpi)
-                if key not in _RENDERERS:
-                    _RENDERERS[key] = RendererAgg(*key)
-                self.renderer = _RENDERERS[key]
+                shared = _renderers()
+                if key not in shared:
+                    shared[key] = RendererAgg(*key)
+                self.renderer = shared[key]
                 return self.renderer
 
         _CANVAS.append(SharedRendererCanvas)
