@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import re
 import textwrap
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -60,6 +61,57 @@ def _pyplot():
     matplotlib.use("Agg", force=True)
     import matplotlib.pyplot as plt
     return plt
+
+
+_THREAD = threading.local()
+_CANVAS = []
+
+
+def _renderers() -> dict:
+    """The calling thread's Agg renderers by ``(width px, height px, dpi)``, shared by the figures it draws.
+
+    One set a thread, as matplotlib keeps its fonts: two threads drawing at once never share a buffer.
+    """
+    if not hasattr(_THREAD, "renderers"):
+        _THREAD.renderers = {}
+    return _THREAD.renderers
+
+
+def _canvas_class():
+    """``FigureCanvasAgg`` drawing with the thread's renderers (:func:`_renderers`); the class is made once.
+
+    Agg draws a figure into a cleared renderer, so one that drew a figure of
+    the same size and resolution draws the next to the same bytes. What
+    sharing it keeps are the caches matplotlib ties to a renderer: the
+    extents of the texts (tick labels, axis labels, legend entries: most
+    figures have the same) and their mathtext layouts (a log axis's
+    ``10^k``), measured once a process instead of once a figure.
+    """
+    if not _CANVAS:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg
+
+        class SharedRendererCanvas(FigureCanvasAgg):
+            """An Agg canvas whose renderer of a size and resolution is the drawing thread's one."""
+
+            def get_renderer(self):
+                key = (*self.get_width_height(physical=True), self.figure.dpi)
+                shared = _renderers()
+                if key not in shared:
+                    shared[key] = RendererAgg(*key)
+                self.renderer = shared[key]
+                return self.renderer
+
+        _CANVAS.append(SharedRendererCanvas)
+    return _CANVAS[0]
+
+
+def _figure(figsize):
+    """A new figure of ``figsize`` (inches) with one axes, on a canvas of :func:`_canvas_class` (not pyplot's)."""
+    _pyplot()                        # the Agg backend, as for the figures made with pyplot
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=figsize)
+    _canvas_class()(fig)
+    return fig, fig.subplots()
 
 
 def _output_path(path) -> Path:
@@ -175,7 +227,7 @@ def frequency_response_figure(frequencies, curves, path, *, title="", ylabel="|H
     path = _output_path(path)
     f = _axis("frequencies", frequencies)
     curves = _curves("curves", curves, f.size)
-    fig, ax = plt.subplots(figsize=(7.2, 4.6))
+    fig, ax = _figure((7.2, 4.6))
     largest = max(float(np.max(np.abs(m))) for m in curves.values())
     # A curve that is zero at every frequency (roll with the two sides in phase; round-off, 1e-9 of the
     # largest, counts as zero) has no point on a log axis, and one entirely below the axis's four decades
@@ -221,7 +273,7 @@ def time_history_figure(t, series, path, *, title="", ylabel="bounce z (m)", xla
     path = _output_path(path)
     t = _axis("t", t)
     series = _curves("series", series, t.size)
-    fig, ax = plt.subplots(figsize=(7.2, 4.2))
+    fig, ax = _figure((7.2, 4.2))
     styles = ["-", "--", "-.", ":"]
     for k, (label, y) in enumerate(series.items()):
         ax.plot(t, y, lw=1.4, ls=styles[k % len(styles)], label=label)
@@ -252,7 +304,7 @@ def sweep_figure(x, series, path, *, xlabel="actuator time constant τ_h (s)",
     path = _output_path(path)
     x = _axis("x", x)
     series = _curves("series", series, x.size)
-    fig, ax = plt.subplots(figsize=(7.2, 4.2))
+    fig, ax = _figure((7.2, 4.2))
     markers = ["o", "s", "^", "D", "v"]
     for k, (label, y) in enumerate(series.items()):
         ax.plot(x, y, marker=markers[k % len(markers)], ms=4, lw=1.4, label=label)
