@@ -198,8 +198,11 @@ def _checked_table(backend, ps):
     if catalogue is not None:
         if set(catalogue) != set(backend.parameter_names):
             return None
+        by_rule = {}                            # the columns of each rule at once: ``accepted`` is by the rule
         for j, name in enumerate(backend.parameter_names):
-            if not accepted(catalogue[name], table[:, j]).all():
+            by_rule.setdefault(catalogue[name].rule, (catalogue[name], []))[1].append(j)
+        for spec, columns in by_rule.values():
+            if not accepted(spec, table[:, columns]).all():
                 return None
     return list(table)
 
