@@ -23,11 +23,10 @@ from ..errors import BuildError
 from ..symbolic.model import Model
 from ..symbolic.registry import MODELS, model_factory
 from .variables import SOLVER_METHODS, FMUVariables, fmu_variables
+from . import KINDS        # defined with the package, so that the command line has it without sympy
 
 __all__ = ["KINDS", "FMUExport", "export_fmu", "fmi_headers", "platform_folder", "fmu_files"]
 
-#: The kinds of FMU: Model Exchange, Co-Simulation, or one unit that is both.
-KINDS = ("me", "cs", "both")
 #: The DefaultExperiment of every exported unit: a second, recorded every millisecond.
 STOP_TIME, OUTPUT_STEP = 1.0, 1e-3
 #: A Model Exchange unit refuses to go on (an error, not a crawl) after this many events within this many seconds:

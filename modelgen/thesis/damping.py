@@ -11,6 +11,7 @@ from ..simulation.optimise import check_bounds, optimise
 from ..simulation.sensitivities import base_model
 from ..simulation.simulate import simulate_batch
 from ..symbolic.vehicle7dof import CORNERS
+from .names import DESIGN_VEHICLES
 from .metrics import PRINT_INTERVAL, improvement, printed_times
 from .roadfit import road_case
 from .vehicles import SEMIACTIVE_DT, semiactive_vehicle, vehicle
@@ -18,9 +19,6 @@ from .vehicles import SEMIACTIVE_DT, semiactive_vehicle, vehicle
 __all__ = ["DESIGN_VEHICLES", "DESIGN_DT", "PASSIVE_OVER", "thesis_metrics", "design_vehicle", "optimise_vehicle",
            "grid_search", "passive_design"]
 
-#: The vehicles a design can start from: the linear ones (1-4) and the passive car with twice the damping (6),
-#: all on the compiled 7-DOF model with their gains held fixed.
-DESIGN_VEHICLES = (1, 2, 3, 4, 6)
 #: The step of the design runs, s: the chapter-6 step (RK4 on the compiled nonlinear model; vehicle 4's
 #: observer needs less than 1.2 ms).
 DESIGN_DT = SEMIACTIVE_DT

@@ -14,6 +14,7 @@ from .metrics import J4_DEFINITION, PEAK_FORCE_DEFINITION, QUANTITIES, cost_inte
 from ..parameters import SPEED, ParameterSet
 from ..simulation.problem import check_rise
 from ..simulation.roads import SlantedBump, Step
+from .names import ROADS
 from .vehicles import DT
 
 __all__ = [
@@ -29,9 +30,6 @@ __all__ = [
     "vehicle1_targets",
     "check_case",
 ]
-
-#: The roads of the study and the table that gives vehicle 1's response to each.
-ROADS = {"bump": "3.1", "step": "3.2"}
 
 #: The fitted road parameters, the defaults of the study: :func:`fit_road` on vehicle 1's column of
 #: Table 3.1 (bump) and Table 3.2 (step), nothing else. ``t_end`` is the simulation length over which

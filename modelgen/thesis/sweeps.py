@@ -49,6 +49,7 @@ from ..linear.actuators import ActuatorDynamics, first_order_actuator, second_or
 from ..errors import ParameterError
 from ..linear.system import closed_loop
 from ..simulation.linear import stable_substeps
+from .names import DEFAULT_POINTS, SWEEPS
 from .vehicles import DT
 from .metrics import COST_GROUPS, response_peak, table_entries, total_cost
 
@@ -69,18 +70,6 @@ __all__ = [
     "figure_loop",
 ]
 
-#: The two sweeps of section 5.2: the range the thesis sweeps, its unit and what the value is.
-SWEEPS = {
-    "tau": {"range": (0.01, 1.0), "unit": "s", "order": "first",
-            "label": "first-order actuator time constant τ_h (s)",
-            "description": "first-order actuator F_out/F_des = 1/(tau_h s + 1) (eq 5.26), tau_h from 0.01 to 1 s"},
-    "omega": {"range": (0.5, 20.0), "unit": "Hz", "order": "second", "zeta": 1.0,
-              "label": "second-order actuator natural frequency ω_n (Hz), ζ = 1",
-              "description": "second-order actuator 1/(s^2/w_n^2 + 2 zeta s/w_n + 1) (eq 5.27 corrected), "
-                             "omega_n from 0.5 to 20 Hz, zeta = 1 (critical)"},
-}
-#: Points of the default sweep (logarithmically spaced over the thesis's range).
-DEFAULT_POINTS = 21
 
 #: The quantities of Figures 5.5 / 5.10 (peaks, from :func:`modelgen.thesis.metrics.response_peak`) ...
 PEAK_QUANTITIES = ("peak roll", "peak pitch", "peak bounce")

@@ -15,32 +15,13 @@ from ..errors import ParameterError
 from ..parameters import APPENDIX_A, ParameterSet
 from ..simulation.simulate import simulate
 from ..symbolic.vehicle7dof import MEASUREMENTS, REGULATOR_STATES, VEHICLE_STATES, Vehicle7DOF, vehicle7dof
+from .names import ALL_VEHICLES, GAIN_SOURCES, LINEAR_VEHICLES, SEMIACTIVE_DESCRIPTIONS, SEMIACTIVE_VEHICLES, VEHICLES
 
 __all__ = ["VEHICLES", "SEMIACTIVE_DESCRIPTIONS", "ALL_VEHICLES", "C_LOW_STUDY", "LINEAR_VEHICLES", "SEMIACTIVE_VEHICLES", "GAIN_SOURCES", "DT", "SEMIACTIVE_DT",
            "ACTIVE_DAMPER_FEEDBACK", "OBSERVER_MEASUREMENTS", "OBSERVER_MEASUREMENT", "Vehicle", "SemiActiveVehicle",
            "vehicle", "semiactive_vehicle", "thesis_gains", "parse_vehicles", "check_gain_source",
            "check_measurement", "observer_measurement"]
 
-#: The vehicles of chapters 3 and 4, by number.
-VEHICLES = {
-    1: "passive suspension",
-    2: "ideal active: full-state LQR tracking feedback, road heights included (18 states)",
-    3: "active, road height removed from the state vector (14-state LQR)",
-    4: "active with an optimal observer measuring suspension deflections and their rates",
-}
-#: The semi-active vehicles of chapter 6, by number.
-SEMIACTIVE_DESCRIPTIONS = {
-    5: "on/off dampers, baseline damping (section 6.1)",
-    6: "passive, twice the damping (section 6.1)",
-    7: "on/off dampers, twice the damping (section 6.1)",
-    8: "active dampers following vehicle 4's observer-based control force, passive dampers kept (section 6.2)",
-}
-#: Every vehicle of the thesis (what ``--vehicles`` lists may name).
-ALL_VEHICLES = {**VEHICLES, **SEMIACTIVE_DESCRIPTIONS}
-#: The vehicles that :func:`vehicle` builds (linear models, simulated by :mod:`modelgen.simulation.linear`).
-LINEAR_VEHICLES = (1, 2, 3, 4)
-#: The vehicles of chapter 6, built by :func:`semiactive_vehicle` and simulated on the compiled path.
-SEMIACTIVE_VEHICLES = (5, 6, 7, 8)
 
 #: Integration step of the chapter-6 vehicles, s: fixed-step RK4 with the switching laws evaluated
 #: at every stage. A quarter of the text's 2 ms: halving it changes no entry of Tables 6.1-6.6 by
@@ -60,8 +41,6 @@ C_LOW_STUDY = 0.0
 
 #: Where vehicle 8's desired force comes from: the control law of this vehicle (see :func:`semiactive_vehicle`).
 ACTIVE_DAMPER_FEEDBACK = 4
-#: Where the gains can come from.
-GAIN_SOURCES = ("computed", "thesis")
 
 #: What the observer of vehicles 4 and 8 is fed: ``y = M x_tilde`` on the tracking state (issue 15, question 1).
 #: Either way ``K_e`` is designed with the ``C`` of eq 4.34 and the observer is ``A - K_e C - B K_r``: the two
