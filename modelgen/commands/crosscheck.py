@@ -3,9 +3,6 @@
 from __future__ import annotations
 
 from ..errors import ParameterError
-from ..linear.crosscheck import crosscheck as check_matrices
-from ..symbolic.factories import model_from_spec
-from ..thesis.crosscheck import MATRICES, crosscheck
 from ._common import emit_json, format_table, wrap
 
 __all__ = ["NAME", "HELP", "add_arguments", "run"]
@@ -41,6 +38,8 @@ def add_arguments(parser):
 def run(args) -> int:
     if args.model is not None or args.printed is not None:
         return _run_own(args)
+    from ..thesis.crosscheck import crosscheck     # here, not at the top: parsing the command needs no sympy
+
     result = crosscheck(seed=args.seed)
     if args.format == "json":
         emit_json(result.records())
@@ -53,6 +52,9 @@ def _run_own(args) -> int:
     if args.model is None or args.printed is None:
         raise ParameterError("--model and --printed go together: the model to linearise and the file of matrices "
                              "to compare it with")
+    from ..linear.crosscheck import crosscheck as check_matrices
+    from ..symbolic.factories import model_from_spec
+
     model = model_from_spec(args.model)
     result = check_matrices(model.linearise(), args.printed, seed=args.seed)
     if args.format == "json":
@@ -92,6 +94,8 @@ def _differences(differences) -> list[str]:
 
 def render_text(result) -> str:
     """The human-readable cross-check report."""
+    from ..thesis.crosscheck import MATRICES
+
     out = ["Cross-check of the derived matrices against Appendix C of the thesis", ""]
     total = sum(result.compared.values())
     out.append(f"{total} printed entries compared, {len(result.differences)} differ:")

@@ -5,8 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import BuildError
-from ..fmu import KINDS, export_fmu
-from ..symbolic.factories import model_from_spec
+from ..fmu import KINDS
 from ..symbolic.registry import MODELS
 from ._common import add_format_argument, emit_json, wrap
 
@@ -37,6 +36,9 @@ def run(args) -> int:
     if args.name is not None and args.name not in MODELS:
         raise BuildError(f"unknown model {args.name!r} (known: {', '.join(MODELS)}; a model of your own: "
                          f"--model FILE.py:FACTORY)")
+    from ..fmu.export import export_fmu       # here, not at the top: parsing the command needs no sympy or jinja2
+    from ..symbolic.factories import model_from_spec
+
     model = MODELS[args.name]() if args.name is not None else model_from_spec(args.model)
     out = Path(args.out) if args.out else Path(f"{model.name}.fmu")
     result = export_fmu(model, out, args.kind, verbose=args.verbose)

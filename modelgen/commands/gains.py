@@ -5,8 +5,6 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ParameterError
-from ..linear.control import design
-from ..thesis.gaincompare import KE_TOLERANCE, compare_gains
 from ._common import add_format_argument, add_params_argument, emit_json, format_table, load_params, require_finite, wrap
 
 __all__ = ["NAME", "HELP", "add_arguments", "run"]
@@ -21,6 +19,9 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
+    from ..linear.control import design           # here, not at the top: parsing the command needs no scipy
+    from ..thesis.gaincompare import KE_TOLERANCE, compare_gains
+
     params = load_params(args)
     d = design(params)
     require_finite("gains", {"K_r": d.K_r, "K_r_14": d.K_r_14, "K_e": d.K_e}, params)

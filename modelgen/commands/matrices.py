@@ -5,8 +5,6 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ParameterError
-from ..symbolic.factories import model_from_spec
-from ..symbolic.vehicle7dof import MEASUREMENTS, vehicle7dof
 from ._common import add_format_argument, add_params_argument, emit_json, format_table, load_params, require_finite
 
 __all__ = ["NAME", "HELP", "add_arguments", "run"]
@@ -25,6 +23,8 @@ def add_arguments(parser):
 
 def numeric_matrices(params) -> dict:
     """Every matrix of the foundation evaluated at ``params``, with the label lists."""
+    from ..symbolic.vehicle7dof import MEASUREMENTS, vehicle7dof
+
     vehicle = vehicle7dof()
     mats = vehicle.matrices()
     out = {name: m.numeric(params).tolist() for name, m in mats.items()}
@@ -37,6 +37,8 @@ def numeric_matrices(params) -> dict:
 
 
 def _values(params) -> dict:
+    from ..symbolic.vehicle7dof import vehicle7dof     # here, not at the top: parsing the command needs no sympy
+
     return {name: m.numeric(params) for name, m in vehicle7dof().matrices().items()}
 
 
@@ -44,6 +46,8 @@ def _run_own(args) -> int:
     if getattr(args, "params", None):
         raise ParameterError("--params applies to the thesis's vehicle; a model of your own uses its catalogue's "
                              "defaults here")
+    from ..symbolic.factories import model_from_spec
+
     model = model_from_spec(args.model)
     lin = model.linearise()
     mats = {m.name: m for m in (lin.A, lin.B1, lin.B2)}
@@ -71,6 +75,8 @@ def run(args) -> int:
     if args.format == "json":
         emit_json(numeric_matrices(params))
         return 0
+    from ..symbolic.vehicle7dof import vehicle7dof
+
     for name, matrix in vehicle7dof().matrices().items():
         print(format_matrix(name, values[name], matrix.rows, matrix.cols))
         print()

@@ -5,16 +5,19 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..errors import ParameterError
-from ..simulation.optimise import OPTIMISERS
-from ..thesis.damping import DESIGN_VEHICLES, optimise_vehicle
-from ..thesis.roadfit import ROADS
+from ..thesis.names import DESIGN_VEHICLES, ROADS
 from ._common import add_format_argument, add_params_argument, emit_json, format_table, load_params, wrap
 
-__all__ = ["NAME", "HELP", "add_arguments", "run", "parse_over"]
+__all__ = ["NAME", "HELP", "METHODS", "add_arguments", "run", "parse_over"]
 
 NAME = "optimise"
 HELP = ("optimise a vehicle's parameters (damping, springs ...) for J1-J4 on the thesis's bump or step, "
         "with gradients from the generated sensitivities")
+
+#: The scipy.optimize methods ``--method`` offers: :data:`modelgen.simulation.optimise.OPTIMISERS`, named again here
+#: because that module imports scipy.optimize and parsing the command should not (tests/test_cli_imports.py
+#: checks that the two agree).
+METHODS = ("SLSQP", "L-BFGS-B")
 
 
 def add_arguments(parser):
@@ -30,7 +33,7 @@ def add_arguments(parser):
     parser.add_argument("--constraint", action="append", metavar="METRIC<=BOUND",
                         help="e.g. J4<=0.5 (repeatable; SLSQP only)")
     parser.add_argument("--road", choices=tuple(ROADS), default="bump", help="the thesis's road (default bump)")
-    parser.add_argument("--method", choices=OPTIMISERS, default="SLSQP", help="scipy.optimize method")
+    parser.add_argument("--method", choices=METHODS, default="SLSQP", help="scipy.optimize method")
     parser.add_argument("--maxiter", type=int, default=50, help="most iterations (default 50)")
     parser.add_argument("--plot", metavar="FILE", help="draw the history (objective and parameters) to FILE (.png)")
     add_params_argument(parser)
@@ -76,6 +79,8 @@ def _plot(history, path: Path) -> None:
 
 
 def run(args) -> int:
+    from ..thesis.damping import optimise_vehicle     # here, not at the top: parsing the command needs no scipy
+
     params = load_params(args)
     over = parse_over(args.over)
     if args.plot is not None and not Path(args.plot).parent.is_dir():

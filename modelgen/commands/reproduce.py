@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-from ..report.document import build_report
-from ..thesis.vehicles import GAIN_SOURCES
+from ..thesis.names import GAIN_SOURCES
 from ._common import add_format_argument, emit_json
 
 __all__ = ["NAME", "HELP", "add_arguments", "run"]
@@ -28,6 +27,8 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
+    from ..report.document import build_report     # here, not at the top: parsing the command needs no study
+
     summary = build_report(args.out, gains=args.gains, progress=not args.no_progress,
                            figure_cache=not args.no_figure_cache)
     if args.format == "json":

@@ -9,7 +9,7 @@ import sys
 import numpy as np
 
 from ..errors import ParameterError
-from ..thesis.sweeps import DEFAULT_POINTS, QUANTITIES, SWEEPS, run_sweep
+from ..thesis.names import DEFAULT_POINTS, SWEEPS
 from ._common import emit_json, wrap
 
 __all__ = ["NAME", "HELP", "add_arguments", "run", "parse_grid", "parse_vary"]
@@ -163,6 +163,8 @@ def run(args) -> int:
 
 
 def _run_actuator(args) -> int:
+    from ..thesis.sweeps import QUANTITIES, run_sweep     # here, not at the top: parsing needs no sympy or scipy
+
     result = run_sweep(args.kind, points=args.points, gains=args.gains,
                        progress=not args.no_progress and sys.stderr.isatty())
     if args.format == "json":

@@ -4,10 +4,7 @@ from __future__ import annotations
 
 import math
 
-from ..thesis.roadfit import FITTED
-from ..thesis.study import CHAPTER6_TABLES, STUDY_TABLES, chapter7, response_reductions, table_records
-from ..thesis.vehicles import (ACTIVE_DAMPER_FEEDBACK, ALL_VEHICLES, GAIN_SOURCES, LINEAR_VEHICLES, SEMIACTIVE_DT,
-                        check_gain_source, parse_vehicles)
+from ..thesis.names import ALL_VEHICLES, GAIN_SOURCES, LINEAR_VEHICLES
 from ._common import add_format_argument, add_params_argument, emit_json, format_table, load_params, require_finite, wrap
 
 __all__ = ["NAME", "HELP", "add_arguments", "run"]
@@ -36,6 +33,11 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
+    # here, not at the top: parsing the command needs no sympy or scipy
+    from ..thesis.roadfit import FITTED
+    from ..thesis.study import CHAPTER6_TABLES, STUDY_TABLES, chapter7, response_reductions, table_records
+    from ..thesis.vehicles import ACTIVE_DAMPER_FEEDBACK, SEMIACTIVE_DT, check_gain_source, parse_vehicles
+
     check_gain_source(args.gains)
     numbers = parse_vehicles(args.vehicles)
     params = load_params(args)
