@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import modelgen
-from modelgen.errors import ParameterError
+from modelgen.errors import ParameterError, ShapeError
 from modelgen.parameters import MAX_MAGNITUDE, MIN_POSITIVE
 from modelgen.simulation.roads import SlantedBump
 from modelgen.simulation.simulate import _checked_table, simulate_batch
@@ -80,5 +80,5 @@ def test_other_inputs_go_run_by_run(passive):
     assert _checked_table(passive, [p, p[:-1]]) is None                  # a wrong size: the run's own message
     assert _checked_table(passive, [p, p.astype(np.float32)]) is not None
     assert _checked_table(passive, [p, {"k_f": 1.0}]) is None
-    with pytest.raises(Exception, match="params"):
+    with pytest.raises(ShapeError, match=r"`params`: expected shape \(25,\) but found \(24,\)"):
         simulate_batch(passive, SlantedBump(height=0.05), 0.1, dt=1e-3, params=[p, p[:-1]])

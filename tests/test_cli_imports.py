@@ -92,3 +92,16 @@ def test_the_methods_optimise_offers_are_the_optimisers():
     from modelgen.simulation.optimise import OPTIMISERS
 
     assert METHODS == OPTIMISERS
+
+
+def test_the_fmu_package_still_reaches_its_submodules_and_exporter():
+    """``modelgen.fmu`` loads its exporter on first use; its submodules and names are reached as before."""
+    code = ("import modelgen.fmu as f, sys; assert 'modelgen.fmu.export' not in sys.modules; "
+            "assert f.export.KINDS is f.KINDS and f.variables.__name__ == 'modelgen.fmu.variables'; "
+            "assert f.export_fmu is f.export.export_fmu and f.FMUExport is f.export.FMUExport; "
+            "import modelgen; assert modelgen.export_fmu is f.export_fmu; print('ok')")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0 and proc.stdout.strip() == "ok", proc.stderr
+    with pytest.raises(AttributeError, match="no attribute 'nothing'"):
+        import modelgen.fmu
+        modelgen.fmu.nothing

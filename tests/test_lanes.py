@@ -386,7 +386,7 @@ def test_small_groups_run_alone(passive):
     road, step = SlantedBump(height=0.05), Step(height=0.05)
     problems = _problems(passive, [road] * 10 + [step] * 3, 0.2, 1e-3, [None] * 13)
     assert MIN_LANES == 3
-    assert lane_groups(problems) == [list(range(8)), [8], [9], [10, 11, 12]]
+    assert lane_groups(problems) == [list(range(8)), [10, 11, 12], [8], [9]]      # the large first
     many = _problems(passive, [road] * 41, 0.2, 1e-3, [None] * 41)
     assert lane_groups(many, per_call=32) == [list(range(32)), list(range(32, 40)), [40]]   # no block of 1
     assert lane_groups(many, per_call=LANES * MAX_BLOCKS + 5)[0] == list(range(LANES * MAX_BLOCKS))
@@ -425,6 +425,15 @@ def test_call_sizes_cover_the_runs_in_whole_blocks_and_shrink(n, threads):
             assert max(_finish_times(sizes, [1.5, 1.0])) <= blocks / 2.5 + 1 + 1e-12
 
 
+def test_call_sizes_refuse_what_is_not_a_count():
+    from modelgen.simulation.lanes import call_sizes
+    for n, most in ((-1, 32), (2.5, 32), (True, 32), (5, 0), (5, -8), (5, 1.5)):
+        with pytest.raises(ParameterError):
+            call_sizes(n, most, 2)
+    assert call_sizes(0, 32, 2) == []
+    assert call_sizes(100, 20, 2) == [16, 16, 16, 16, 16, 8, 8, 4]        # at most 20: whole blocks of 16
+
+
 def test_guided_groups_end_with_single_blocks(passive):
     from modelgen.simulation.lanes import lane_groups
     road = SlantedBump(height=0.05)
@@ -432,6 +441,9 @@ def test_guided_groups_end_with_single_blocks(passive):
     assert [len(g) for g in lane_groups(many, per_call=32, threads=2)] == [32, 16, 8, 8]
     assert [len(g) for g in lane_groups(many, per_call=32)] == [32, 32]
     assert sorted(i for g in lane_groups(many, per_call=32, threads=2) for i in g) == list(range(64))
+    # two keys: the large calls of both before the small ones of either
+    mixed = _problems(passive, [road, Step(height=0.05)] * 32, 0.2, 1e-3, [None] * 64)
+    assert [len(g) for g in lane_groups(mixed, per_call=32, threads=2)] == [16, 16, 8, 8, 8, 8]
 
 
 def test_a_model_without_disturbance_inputs_runs_alone_and_in_the_kernel(tmp_path, monkeypatch):

@@ -13,6 +13,8 @@ KINDS = ("me", "cs", "both")
 
 
 def __getattr__(name):
+    if name in ("export", "variables"):       # the submodules, as ``modelgen.fmu.export`` reached them before
+        return importlib.import_module(f"{__name__}.{name}")
     if name not in ("FMUExport", "export_fmu"):
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
     value = getattr(importlib.import_module(f"{__name__}.export"), name)

@@ -64,7 +64,8 @@ def lane_key(problem):
 
 
 def lane_groups(problems, per_call=LANES, threads=None) -> list:
-    """The runs as kernel calls and single runs: lists of indices into ``problems``, in order of their first.
+    """The runs as kernel calls and single runs: lists of indices into ``problems``, the largest first (then in
+    order of their first index), so that threads taking them in order end on the small ones.
 
     Runs of one :func:`lane_key` go together, up to ``per_call`` a call (at most ``LANES * MAX_BLOCKS``) and no
     more than ``MAX_RECORD_BYTES`` (a single run's limit) of record a call; a group of fewer than
@@ -95,7 +96,7 @@ def lane_groups(problems, per_call=LANES, threads=None) -> list:
             j += n
             n_kernel = kernel_share(len(part))
             tasks += ([part[:n_kernel]] if n_kernel else []) + [[i] for i in part[n_kernel:]]
-    return sorted(tasks)
+    return sorted(tasks, key=lambda task: (-len(task), task[0]))    # the large first, across keys too
 
 
 def call_sizes(n: int, most: int, threads=None) -> list:
@@ -107,6 +108,12 @@ def call_sizes(n: int, most: int, threads=None) -> list:
     other instead of a whole call. The last call takes the rest (:func:`lane_groups` runs a last block of
     1 or 2 alone).
     """
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+        raise ParameterError(f"`n` must be a count of runs, 0 or more (got {n!r})")
+    if isinstance(most, bool) or not isinstance(most, (int, np.integer)) or most < 1:
+        raise ParameterError(f"`most` must be a positive number of runs a call (got {most!r})")
+    n, most = int(n), int(most)
+    most -= most % LANES if most > LANES else 0     # whole blocks: 20 would be 16
     threads = 1 if threads is None else max(1, int(threads))
     if threads == 1 or most <= LANES:
         return [most] * (n // most) + ([n % most] if n % most else [])
