@@ -27,7 +27,7 @@ __all__ = [
     "MAX_MAGNITUDE",
     "MIN_POSITIVE",
     "MAX_FILE_BYTES",
-    "accepted",
+    "accepted", "accepted_rows",
     "catalogue_from_names",
     "values_key",
     "C_LOW",
@@ -419,6 +419,21 @@ def accepted(spec, values) -> np.ndarray:
         ok = np.isfinite(v) & np.asarray(RULES[spec.rule][1](v), dtype=bool) & (np.abs(v) <= MAX_MAGNITUDE)
         if spec.rule == "positive":
             ok &= v >= MIN_POSITIVE
+    return ok
+
+
+def accepted_rows(catalogue, names, table) -> np.ndarray:
+    """Where every value of a row of ``table`` (float, ``(n, len(names))``, column ``j`` the parameter ``names[j]``
+    of ``catalogue``) meets its parameter's rule and the bounds: :func:`accepted` of the columns of each rule at
+    once (a sweep's table, a batch's vectors)."""
+    table = np.asarray(table, dtype=float)
+    by_rule = {}
+    for j, name in enumerate(names):
+        spec = catalogue[name]
+        by_rule.setdefault(spec.rule, (spec, []))[1].append(j)
+    ok = np.ones(table.shape[0], dtype=bool)
+    for spec, columns in by_rule.values():
+        ok &= accepted(spec, table[:, columns]).all(axis=1)
     return ok
 
 

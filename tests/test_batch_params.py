@@ -82,3 +82,16 @@ def test_other_inputs_go_run_by_run(passive):
     assert _checked_table(passive, [p, {"k_f": 1.0}]) is None
     with pytest.raises(ShapeError, match=r"`params`: expected shape \(25,\) but found \(24,\)"):
         simulate_batch(passive, SlantedBump(height=0.05), 0.1, dt=1e-3, params=[p, p[:-1]])
+
+
+def test_accepted_rows_is_accepted_of_every_value_of_a_row(passive):
+    from modelgen.parameters import accepted, accepted_rows
+    rng = np.random.default_rng(5)
+    names = passive.parameter_names
+    table = np.tile(passive.parameter_vector(), (40, 1))
+    for row in range(0, 40, 2):                          # half the rows with an odd value somewhere
+        table[row, rng.integers(len(names))] = ODD[rng.integers(len(ODD))]
+    cat = passive.catalogue
+    reference = np.array([all(accepted(cat[n], table[r, j]) for j, n in enumerate(names)) for r in range(40)])
+    assert np.array_equal(accepted_rows(cat, names, table), reference)
+    assert not reference.all() and reference.any()

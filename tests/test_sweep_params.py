@@ -446,7 +446,7 @@ def test_the_command_runs_on_a_scheduler(cluster, capsys):
 
 def test_the_tables_check_accepts_exactly_what_the_parameter_check_accepts():
     """accepted() (the whole table at once) against parameters._checked_value, value by value, every rule."""
-    from modelgen.parameters import MAX_MAGNITUDE, MIN_POSITIVE, ParameterSpec, _checked_value
+    from modelgen.parameters import MAX_MAGNITUDE, MIN_POSITIVE, ParameterSpec, _checked_value, accepted
     edges = [0.0, -0.0, 1.0, -1.0, MIN_POSITIVE, np.nextafter(MIN_POSITIVE, 0), 5e-324, MAX_MAGNITUDE,
              np.nextafter(MAX_MAGNITUDE, np.inf), -MAX_MAGNITUDE, np.nextafter(-MAX_MAGNITUDE, -np.inf), np.inf,
              -np.inf, np.nan, 1e-300, 3.5e11, -2e-13]
@@ -460,7 +460,7 @@ def test_the_tables_check_accepts_exactly_what_the_parameter_check_accepts():
                 expected.append(True)
             except ParameterError:
                 expected.append(False)
-        assert sw.accepted(spec, values).tolist() == expected, rule
+        assert accepted(spec, values).tolist() == expected, rule
 
 
 @needs_compiler

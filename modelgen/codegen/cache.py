@@ -138,6 +138,8 @@ def read_regular(path: Path | str) -> bytes:
     try:
         with os.fdopen(fd, "rb", closefd=False) as f:
             return f.read()
+    except OSError as exc:                     # a read error is the entry's, as an open error is
+        raise CacheError(f"{Path(path).name}: {exc.strerror or exc}") from None
     finally:
         os.close(fd)
 

@@ -88,8 +88,6 @@ def lane_groups(problems, per_call=LANES, threads=None) -> list:
             groups.setdefault(key, []).append(i)
     for idx in groups.values():
         size = max(1, min(per_call, MAX_RECORD_BYTES // max(1, problems[idx[0]].record_bytes)))
-        if size > LANES:
-            size -= size % LANES                  # whole blocks: 17 would be 16 and a run alone
         j = 0
         for n in call_sizes(len(idx), size, threads):
             part = idx[j:j + n]
@@ -113,7 +111,7 @@ def call_sizes(n: int, most: int, threads=None) -> list:
     if isinstance(most, bool) or not isinstance(most, (int, np.integer)) or most < 1:
         raise ParameterError(f"`most` must be a positive number of runs a call (got {most!r})")
     n, most = int(n), int(most)
-    most -= most % LANES if most > LANES else 0     # whole blocks: 20 would be 16
+    most -= most % LANES if most > LANES else 0     # whole blocks: 20 would be 16, 17 not 16 and a run alone
     threads = 1 if threads is None else max(1, int(threads))
     if threads == 1 or most <= LANES:
         return [most] * (n // most) + ([n % most] if n % most else [])

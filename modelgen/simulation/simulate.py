@@ -10,7 +10,7 @@ import numpy as np
 from ..errors import ParameterError, ShapeError, SimulationError
 from ..linear.controllers import ControllerDesign, LinearController
 from ..linear.system import LinearSystem
-from ..parameters import ParameterSet, accepted
+from ..parameters import ParameterSet, accepted_rows
 from .backends import as_backend
 from .implicit import Implicit
 from .lanes import LANES, MAX_BLOCKS, MIN_LANES, lane_groups, run_lanes
@@ -181,7 +181,7 @@ def _broadcast(name, value, n, single):
 
 def _checked_table(backend, ps):
     """The batch's parameter vectors checked as one table, as :meth:`Backend.parameter_vector` checks each (finite,
-    and where the backend's catalogue names its parameters, every rule and bound: :func:`accepted`), or
+    and where the backend's catalogue names its parameters, every rule and bound: :func:`~modelgen.parameters.accepted_rows`), or
     ``None``: not all float vectors of the model's size, or one refused. Each run is then checked alone, and the
     first refused one's error names it, as without this table.
 
@@ -198,12 +198,8 @@ def _checked_table(backend, ps):
     if catalogue is not None:
         if set(catalogue) != set(backend.parameter_names):
             return None
-        by_rule = {}                            # the columns of each rule at once: ``accepted`` is by the rule
-        for j, name in enumerate(backend.parameter_names):
-            by_rule.setdefault(catalogue[name].rule, (catalogue[name], []))[1].append(j)
-        for spec, columns in by_rule.values():
-            if not accepted(spec, table[:, columns]).all():
-                return None
+        if not accepted_rows(catalogue, backend.parameter_names, table).all():
+            return None
     return list(table)
 
 

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..errors import ModelgenError, ParameterError
 from ..linear.system import LinearSystem
-from ..parameters import ParameterSet, accepted
+from ..parameters import ParameterSet, accepted_rows
 from ..symbolic.registry import MODELS
 from ..symbolic.sensitivity import check_sensitivity_parameters
 from ..validation import positive_int
@@ -261,14 +261,13 @@ def _chunk_task(job, idx) -> list:
     return _run_chunk(job, idx)
 
 
-def _refused(table, catalogue) -> dict:
+def _refused(table, columns, catalogue) -> dict:
     """``{parameter set: message}`` for the sets the parameter check refuses (every rule and bound, the whole table
-    at once): those runs are rows, not runs, and the others need no check of their own (``_Job.trusted``)."""
+    at once; ``columns``: the table's columns side by side): those runs are rows, not runs, and the others need
+    no check of their own (``_Job.trusted``)."""
     if catalogue is None:
         return {}
-    bad = np.zeros(table.n, dtype=bool)
-    for name in table.names:
-        bad |= ~accepted(catalogue[name], table.columns[name])
+    bad = ~accepted_rows(catalogue, table.names, columns)
     out = {}
     for j in np.flatnonzero(bad):
         try:
@@ -401,7 +400,8 @@ def sweep(model, roads, t_end, *, dt=None, params, base=None, controller=None, m
     threads = (max(1, sum(client.nthreads().values())) if client is not None
                else (workers or os.cpu_count() or 1) if b.backend == "c" else 1)
     catalogue = _catalogue(b)
-    refused = _refused(table, catalogue)
+    columns = np.column_stack([table.columns[name] for name in table.names])
+    refused = _refused(table, columns, catalogue)
     n_sets, n = table.n, table.n * len(road_list)
     runnable = np.array([i for i in range(n) if i % n_sets not in refused], dtype=np.int64)
     if chunk is None:
@@ -410,7 +410,6 @@ def sweep(model, roads, t_end, *, dt=None, params, base=None, controller=None, m
     chunk = positive_int("chunk", chunk)
     chunks = [runnable[k:k + chunk] for k in range(0, runnable.size, chunk)]
     positions = np.array([b.parameter_names.index(name) for name in table.names], dtype=np.int64)
-    columns = np.column_stack([table.columns[name] for name in table.names])
     job = _Job(cluster.model_ref(b) if client is not None else None, b, method, road_list, t_end, dt,
                controller, p0, b.parameter_names, positions, columns, outputs, dict(options), groups,
                sensitivities, trusted=catalogue is not None)
