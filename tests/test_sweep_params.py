@@ -387,13 +387,46 @@ def cluster(tmp_path_factory):
     cloudpickle.register_pickle_by_value(sys.modules[__name__])    # the plugin and metrics travel by value
     root = tmp_path_factory.mktemp("worker-caches")
     plugin = type("WorkerCache", (_WorkerCache, WorkerPlugin), {})(root)
-    local = distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None)
-    client = distributed.Client(local, set_as_default=False)
-    client.register_plugin(plugin)
-    yield client, root
-    client.close()
-    local.close()
+    with cl.kept_environment():             # the nannies' variables stay theirs (a killed worker sets them again)
+        local = distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None)
+        client = distributed.Client(local, set_as_default=False)
+        client.register_plugin(plugin)
+        yield client, root
+        client.close()
+        local.close()
     cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
+
+
+def test_kept_environment_gives_back_added_changed_and_removed_variables(monkeypatch):
+    monkeypatch.setenv("MODELGEN_TEST_KEPT", "before")
+    monkeypatch.setenv("MODELGEN_TEST_GONE", "there")
+    monkeypatch.delenv("MODELGEN_TEST_NEW", raising=False)
+    before = dict(os.environ)
+    with pytest.raises(RuntimeError, match="inside"):
+        with cl.kept_environment():
+            os.environ["MODELGEN_TEST_KEPT"] = "changed"
+            os.environ["MODELGEN_TEST_NEW"] = "added"
+            del os.environ["MODELGEN_TEST_GONE"]
+            raise RuntimeError("inside")
+    assert dict(os.environ) == before
+
+
+@pytest.mark.slow
+def test_a_local_cluster_gives_its_workers_one_blas_thread_and_leaves_this_process_environment_alone(monkeypatch):
+    """Dask's nanny sets OPENBLAS_NUM_THREADS=1 (and more) in the process that starts it; processes started
+    later would inherit it and round their BLAS sums differently from this one."""
+    pytest.importorskip("distributed", reason="needs modelgen[distributed]")
+    for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS", "MALLOC_TRIM_THRESHOLD_"):
+        monkeypatch.delenv(name, raising=False)
+    before = dict(os.environ)
+    cluster, client = cl.local_cluster(1)
+    try:
+        assert dict(os.environ) == before
+        seen = list(client.run(lambda: os.environ.get("OPENBLAS_NUM_THREADS")).values())
+        assert seen == ["1"]                      # the worker has Dask's setting
+    finally:
+        client.close()
+        cluster.close()
 
 
 GRID = {"k_f": np.linspace(1e4, 2e4, 6), "c_f": [-1.0, 350.0, 700.0], "k_t": [240000.0, 1e12]}

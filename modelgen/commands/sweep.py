@@ -204,24 +204,25 @@ def _design(args, case):
 
 
 def _run_params(args) -> int:
-    from ..simulation.cluster import connect, local_cluster
+    from ..simulation.cluster import connect, kept_environment, local_cluster
     from ..thesis.vehicle_sweep import vehicle_case
 
     case = vehicle_case(args.vehicle, args.road, args.gains)
     design = _design(args, case)
     cluster = client = None
-    try:
-        if args.scheduler:
-            client = connect(args.scheduler, timeout=args.connect_timeout)
-        elif args.local_cluster is not None:
-            cluster, client = local_cluster(args.local_cluster)
-        frame = case.sweep(design, metrics=args.metric, client=client, chunk=args.chunk, out=args.out,
-                           progress=False if args.no_progress else None)
-    finally:
-        if client is not None:
-            client.close()
-        if cluster is not None:
-            cluster.close()
+    with kept_environment():             # a nanny that restarts a worker sets its variables here again
+        try:
+            if args.scheduler:
+                client = connect(args.scheduler, timeout=args.connect_timeout)
+            elif args.local_cluster is not None:
+                cluster, client = local_cluster(args.local_cluster)
+            frame = case.sweep(design, metrics=args.metric, client=client, chunk=args.chunk, out=args.out,
+                               progress=False if args.no_progress else None)
+        finally:
+            if client is not None:
+                client.close()
+            if cluster is not None:
+                cluster.close()
     if args.figure:
         from ..report.sweep_figures import sweep_figure
         sweep_figure(frame, args.figure_metric, args.figure)

@@ -16,6 +16,7 @@ import shutil
 import tempfile
 import threading
 import uuid
+from contextlib import contextmanager
 from pathlib import Path
 
 from ..errors import BuildError, ParameterError
@@ -23,7 +24,7 @@ from ..linear.system import LinearSystem
 from ..symbolic.registry import MODELS
 from .backends import Backend, load, numpy_model
 
-__all__ = ["CONNECT_TIMEOUT", "ModelRef", "model_ref", "connect", "local_cluster", "run_chunks", "sources_digest"]
+__all__ = ["CONNECT_TIMEOUT", "ModelRef", "model_ref", "connect", "local_cluster", "kept_environment", "run_chunks", "sources_digest"]
 
 #: How long :func:`connect` waits for a scheduler to answer, s.
 CONNECT_TIMEOUT = 10.0
@@ -63,14 +64,39 @@ def connect(address: str, timeout: float = CONNECT_TIMEOUT):
 def local_cluster(workers: int, threads: int = 1):
     """A :class:`distributed.LocalCluster` of ``workers`` processes of ``threads`` threads, no dashboard, and its client.
 
-    Returns ``(cluster, client)``; close the client, then the cluster.
+    Returns ``(cluster, client)``; close the client, then the cluster. The workers get Dask's one-thread BLAS
+    settings; this process keeps its environment as it was (:func:`kept_environment`).
     """
     distributed = _require("a local cluster")
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ParameterError(f"`workers` of a local cluster must be a positive integer (got {workers!r})")
-    cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=threads, processes=True,
-                                       dashboard_address=None)
+    with kept_environment():
+        cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=threads, processes=True,
+                                           dashboard_address=None)
     return cluster, distributed.Client(cluster, set_as_default=False)
+
+
+@contextmanager
+def kept_environment():
+    """Give this process its environment back after the block: variable for variable, as it was before.
+
+    A Dask nanny sets its ``distributed.nanny.pre-spawn-environ`` (``OMP_NUM_THREADS``, ``MKL_NUM_THREADS``,
+    ``OPENBLAS_NUM_THREADS`` = 1, ``MALLOC_TRIM_THRESHOLD_``) and a ``PYTHONHASHSEED`` in the environment of the
+    process that starts it, so that its worker processes inherit them. The workers keep them; without this,
+    every process the caller starts afterwards (the report's workers, a spawned pool) would too, and run its
+    BLAS on one thread, whose sums round differently from the caller's at about 1e-12. A worker the nanny
+    restarts later (one that died) sets them again, so ``modelgen sweep --local-cluster`` keeps its
+    environment until its cluster is closed.
+    """
+    before = dict(os.environ)
+    try:
+        yield
+    finally:
+        for name in [n for n in os.environ if n not in before]:
+            del os.environ[name]
+        for name, value in before.items():
+            if os.environ.get(name) != value:
+                os.environ[name] = value
 
 
 def sources_digest(files: dict) -> str:
