@@ -198,3 +198,32 @@ def test_results_of_a_pooled_batch_stay_put_while_the_next_batch_runs(pool):
     assert np.max(np.abs(one.states["z"] - copy)) < 1e-12 * np.max(np.abs(copy))
     other = simulate(m, ROAD, 1.0, dt=1e-3, params=params[4])
     assert np.max(np.abs(other.states["z"] - copy)) > 1e-6 * np.max(np.abs(copy))
+
+
+def test_pooled_blocks_start_on_the_alignment_the_kernel_streams_to(pool):
+    sizes = [(MIN // 8 + k, 1) for k in (0, 1, 3, 7)] + [BIG]
+    arrays = [pool.record_array(s) for s in sizes]
+    assert all(_address(a) % records.ALIGNMENT == 0 for a in arrays)
+    raw = [pool.aligned_bytes(n) for n in (1, 63, 64, 65, 4096 + 8)]
+    assert [r.nbytes for r in raw] == [1, 63, 64, 65, 4104]
+    assert all(_address(r) % records.ALIGNMENT == 0 for r in raw)
+
+
+def test_records_written_with_streaming_stores_equal_those_written_plainly(pool):
+    """Pooled (64-byte aligned) records take the kernel's streaming stores; with the pool off, records are numpy's
+    own memory, 16-byte aligned here, which the AVX2 and AVX-512 kernels copy plainly. Every column agrees bit for
+    bit, on full blocks and on a last block of 5 live lanes."""
+    m = modelgen.load("vehicle7dof", verbose=False)
+    base = m.parameter_vector()
+    k_f = m.parameter_names.index("k_f")
+    params = [base * (1 + 0.01 * i * (np.arange(base.size) == k_f)) for i in range(13)]
+    streamed = simulate_batch(m, ROAD, 1.0, dt=1e-3, params=params, workers=1)
+    pool.set_record_pool_limit(0)
+    plain = simulate_batch(m, ROAD, 1.0, dt=1e-3, params=params, workers=1)
+    assert [r.info.get("lanes") for r in streamed] == [8] * 8 + [5] * 5
+    for a, b in zip(streamed, plain):
+        assert np.array_equal(a.t, b.t)
+        for name in a.states:
+            assert np.array_equal(a.states[name], b.states[name]), name
+        for name in a.outputs:
+            assert np.array_equal(a.outputs[name], b.outputs[name]), name

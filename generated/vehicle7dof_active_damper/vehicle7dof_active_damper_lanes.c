@@ -40,6 +40,7 @@
  * is compiled once, for the baseline. */
 #if defined(__x86_64__) && defined(__GNUC__)
 #define MG_DISPATCH 1
+#include <immintrin.h>
 #else
 #define MG_DISPATCH 0
 #endif
@@ -146,6 +147,8 @@ static int stop_requested(const vehicle7dof_active_damper_options *o)
 #if MG_DISPATCH
 #define K(name) name##_avx512
 #define MG_TARGET __attribute__((target("avx512f,prefer-vector-width=512")))
+#define MG_STREAM_DOUBLES 8
+#define MG_STREAM(dst, src) _mm512_stream_pd((dst), _mm512_loadu_pd(src))
 /* sin and cos that vectorise: Cody-Waite reduction by pi/2 in three parts (the constants of FreeBSD's
  * e_rem_pio2.c, every round always taken), FreeBSD's k_sin.c and k_cos.c polynomials on [-pi/4, pi/4],
  * and the quadrant chosen by selects, not branches. Accurate for |x| <= MG_TRIG_LIMIT (2^19 pi/2, up to
@@ -710,6 +713,22 @@ MG_TARGET static inline void K(copy)(double *restrict dst, const double *restric
     for (i = 0; i < count; i++) dst[i] = src[i];
 }
 
+/* K(copy) into the record, which is written once and read only after the call: where dst is aligned to
+ * MG_STREAM_DOUBLES, whole vectors are stored past the caches (no read of each line before it is
+ * written, and the cache keeps the kernel's own work); the same values either way. */
+MG_TARGET static inline void K(record_copy)(double *restrict dst, const double *restrict src, int64_t count)
+{
+#if MG_STREAM_DOUBLES > 0
+    int64_t i = 0;
+    if (((uintptr_t)dst % (MG_STREAM_DOUBLES * sizeof(double))) == 0) {
+        for (; i + MG_STREAM_DOUBLES <= count; i += MG_STREAM_DOUBLES) MG_STREAM(dst + i, src + i);
+    }
+    for (; i < count; i++) dst[i] = src[i];
+#else
+    K(copy)(dst, src, count);
+#endif
+}
+
 /* One row of the record at (w->t, y); u: the control there when known, else NULL. The record is lane-innermost as
  * the kernel's own arrays are (rec->y[n_rec][n_y][n_live]), so that a row is a copy, not a transpose into n_live
  * places. A stopped lane's entries after its last counted row are those of its zeroed state (its outputs there
@@ -729,9 +748,9 @@ MG_TARGET static void K(record)(const vehicle7dof_active_damper_lanes *s, const 
     else K(control_lanes)(s, wk, x, y + NX * NL, u, NULL);
     if (n_out > 0) K(outputs_lanes)(w->t, x, u, w->r, s->p, out, wk->bad);
     if (nl == NL) {
-        K(copy)(ry, y, n * NL);
-        K(copy)(ru, u, NU * NL);
-        for (i = 0; i < n_out; i++) K(copy)(ro + i * NL, out + rec->out_index[i] * NL, NL);
+        K(record_copy)(ry, y, n * NL);
+        K(record_copy)(ru, u, NU * NL);
+        for (i = 0; i < n_out; i++) K(record_copy)(ro + i * NL, out + rec->out_index[i] * NL, NL);
     } else {
         for (i = 0; i < n; i++)
             for (l = 0; l < nl; l++) ry[i * nl + l] = y[i * NL + l];
@@ -845,8 +864,12 @@ MG_TARGET static void K(sincos)(const double *x, double *s, double *c, int32_t *
 
 #undef K
 #undef MG_TARGET
+#undef MG_STREAM_DOUBLES
+#undef MG_STREAM
 #define K(name) name##_avx2
 #define MG_TARGET __attribute__((target("avx2")))
+#define MG_STREAM_DOUBLES 4
+#define MG_STREAM(dst, src) _mm256_stream_pd((dst), _mm256_loadu_pd(src))
 /* sin and cos that vectorise: Cody-Waite reduction by pi/2 in three parts (the constants of FreeBSD's
  * e_rem_pio2.c, every round always taken), FreeBSD's k_sin.c and k_cos.c polynomials on [-pi/4, pi/4],
  * and the quadrant chosen by selects, not branches. Accurate for |x| <= MG_TRIG_LIMIT (2^19 pi/2, up to
@@ -1411,6 +1434,22 @@ MG_TARGET static inline void K(copy)(double *restrict dst, const double *restric
     for (i = 0; i < count; i++) dst[i] = src[i];
 }
 
+/* K(copy) into the record, which is written once and read only after the call: where dst is aligned to
+ * MG_STREAM_DOUBLES, whole vectors are stored past the caches (no read of each line before it is
+ * written, and the cache keeps the kernel's own work); the same values either way. */
+MG_TARGET static inline void K(record_copy)(double *restrict dst, const double *restrict src, int64_t count)
+{
+#if MG_STREAM_DOUBLES > 0
+    int64_t i = 0;
+    if (((uintptr_t)dst % (MG_STREAM_DOUBLES * sizeof(double))) == 0) {
+        for (; i + MG_STREAM_DOUBLES <= count; i += MG_STREAM_DOUBLES) MG_STREAM(dst + i, src + i);
+    }
+    for (; i < count; i++) dst[i] = src[i];
+#else
+    K(copy)(dst, src, count);
+#endif
+}
+
 /* One row of the record at (w->t, y); u: the control there when known, else NULL. The record is lane-innermost as
  * the kernel's own arrays are (rec->y[n_rec][n_y][n_live]), so that a row is a copy, not a transpose into n_live
  * places. A stopped lane's entries after its last counted row are those of its zeroed state (its outputs there
@@ -1430,9 +1469,9 @@ MG_TARGET static void K(record)(const vehicle7dof_active_damper_lanes *s, const 
     else K(control_lanes)(s, wk, x, y + NX * NL, u, NULL);
     if (n_out > 0) K(outputs_lanes)(w->t, x, u, w->r, s->p, out, wk->bad);
     if (nl == NL) {
-        K(copy)(ry, y, n * NL);
-        K(copy)(ru, u, NU * NL);
-        for (i = 0; i < n_out; i++) K(copy)(ro + i * NL, out + rec->out_index[i] * NL, NL);
+        K(record_copy)(ry, y, n * NL);
+        K(record_copy)(ru, u, NU * NL);
+        for (i = 0; i < n_out; i++) K(record_copy)(ro + i * NL, out + rec->out_index[i] * NL, NL);
     } else {
         for (i = 0; i < n; i++)
             for (l = 0; l < nl; l++) ry[i * nl + l] = y[i * NL + l];
@@ -1546,6 +1585,12 @@ MG_TARGET static void K(sincos)(const double *x, double *s, double *c, int32_t *
 
 #undef K
 #undef MG_TARGET
+#undef MG_STREAM_DOUBLES
+#undef MG_STREAM
+#define MG_STREAM_DOUBLES 2
+#define MG_STREAM(dst, src) _mm_stream_pd((dst), _mm_loadu_pd(src))
+#else
+#define MG_STREAM_DOUBLES 0
 #endif
 #define K(name) name##_base
 #define MG_TARGET
@@ -2113,6 +2158,22 @@ MG_TARGET static inline void K(copy)(double *restrict dst, const double *restric
     for (i = 0; i < count; i++) dst[i] = src[i];
 }
 
+/* K(copy) into the record, which is written once and read only after the call: where dst is aligned to
+ * MG_STREAM_DOUBLES, whole vectors are stored past the caches (no read of each line before it is
+ * written, and the cache keeps the kernel's own work); the same values either way. */
+MG_TARGET static inline void K(record_copy)(double *restrict dst, const double *restrict src, int64_t count)
+{
+#if MG_STREAM_DOUBLES > 0
+    int64_t i = 0;
+    if (((uintptr_t)dst % (MG_STREAM_DOUBLES * sizeof(double))) == 0) {
+        for (; i + MG_STREAM_DOUBLES <= count; i += MG_STREAM_DOUBLES) MG_STREAM(dst + i, src + i);
+    }
+    for (; i < count; i++) dst[i] = src[i];
+#else
+    K(copy)(dst, src, count);
+#endif
+}
+
 /* One row of the record at (w->t, y); u: the control there when known, else NULL. The record is lane-innermost as
  * the kernel's own arrays are (rec->y[n_rec][n_y][n_live]), so that a row is a copy, not a transpose into n_live
  * places. A stopped lane's entries after its last counted row are those of its zeroed state (its outputs there
@@ -2132,9 +2193,9 @@ MG_TARGET static void K(record)(const vehicle7dof_active_damper_lanes *s, const 
     else K(control_lanes)(s, wk, x, y + NX * NL, u, NULL);
     if (n_out > 0) K(outputs_lanes)(w->t, x, u, w->r, s->p, out, wk->bad);
     if (nl == NL) {
-        K(copy)(ry, y, n * NL);
-        K(copy)(ru, u, NU * NL);
-        for (i = 0; i < n_out; i++) K(copy)(ro + i * NL, out + rec->out_index[i] * NL, NL);
+        K(record_copy)(ry, y, n * NL);
+        K(record_copy)(ru, u, NU * NL);
+        for (i = 0; i < n_out; i++) K(record_copy)(ro + i * NL, out + rec->out_index[i] * NL, NL);
     } else {
         for (i = 0; i < n; i++)
             for (l = 0; l < nl; l++) ry[i * nl + l] = y[i * NL + l];
@@ -2309,6 +2370,7 @@ int vehicle7dof_active_damper_simulate_lanes(const vehicle7dof_active_damper_lan
     case 1: run_avx2(s, o, &wk, rec, st, live); break;
     default: run_base(s, o, &wk, rec, st, live); break;
     }
+    _mm_sfence();                       /* the record's streamed stores, ordered before the caller reads it */
 #else
     run_base(s, o, &wk, rec, st, live);
 #endif

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..errors import ParameterError
 
-__all__ = ["record_array", "record_pool_limit", "set_record_pool_limit", "release_record_memory",
+__all__ = ["ALIGNMENT", "aligned_bytes", "record_array", "record_pool_limit", "set_record_pool_limit", "release_record_memory",
            "record_pool_bytes", "MIN_POOLED_BYTES"]
 
 #: Arrays smaller than this come from numpy directly (the allocator keeps such memory warm itself).
@@ -86,7 +86,7 @@ class _Pool:
                         return block
                 finally:
                     self.busy = False
-        return np.empty(nbytes, dtype=np.uint8)
+        return aligned_bytes(nbytes)
 
     def give_back(self, block: np.ndarray) -> None:
         with self.lock:
@@ -124,6 +124,17 @@ class _Pool:
 
 
 _POOL = _Pool(_default_limit())
+
+#: The alignment of a pooled block, bytes: a cache line, and the widest vector the batch kernel stores (its
+#: record rows are written with streaming stores where they are aligned to the vector).
+ALIGNMENT = 64
+
+
+def aligned_bytes(nbytes: int) -> np.ndarray:
+    """An uninitialised uint8 array of ``nbytes`` whose data starts on an :data:`ALIGNMENT`-byte boundary."""
+    raw = np.empty(nbytes + ALIGNMENT, dtype=np.uint8)
+    start = -raw.ctypes.data % ALIGNMENT
+    return raw[start:start + nbytes]
 
 
 def record_array(shape) -> np.ndarray:
