@@ -144,6 +144,10 @@ static void control(const vehicle7dof_onoff_system *s, const double *x, const do
     const int64_t ny = s->ny, nc = s->nc;
     double y[ny > 0 ? ny : 1];
     int64_t i;
+    if (ny == 0 && nc == 0) {           /* no controller: u = -(0), what the products below give */
+        for (i = 0; i < NU; i++) u[i] = -0.0;
+        return;
+    }
     for (i = 0; i < ny; i++) y[i] = 0.0;
     matvec_add(s->M, ny, NX, x, y);
     for (i = 0; i < NU; i++) u[i] = 0.0;

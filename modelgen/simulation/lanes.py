@@ -243,35 +243,46 @@ def _pointer(ffi, keep, arr, kind="double"):
 
 def _system(problems, isa, keep):
     """The kernel's ``<model>_lanes`` structs, a block of up to LANES problems of one key each; their ``y0``
-    (blocks * LANES, n); and the number of blocks."""
+    (blocks * LANES, n); and the number of blocks.
+
+    Each packed array is one buffer for every block (block j's part at ``j`` times a block's size), and the
+    blocks' structs are copies of the first one's sizes with their own pointers and live lanes: the blocks
+    share their sizes (one :func:`lane_key`), which ``<model>_lanes_sizes_ok`` checks once, here, and
+    ``<model>_simulate_lanes`` again for every block.
+    """
     k = len(problems)
     n_blocks = -(-k // LANES)
     first = problems[0]
     b = first.model
     ffi, f = b._ffi, b._f
     padded = list(problems) + [problems[-1]] * (n_blocks * LANES - k)   # spare lanes repeat the last run
-    ptr = lambda arr, kind="double": _pointer(ffi, keep, arr, kind)
-    packed = {"p": _lane_major([q.p for q in padded], n_blocks),
-              "road": _lane_major([q.road_params for q in padded], n_blocks)}
-    for name in ("M", "Dc", "Ac", "Bc", "Cc"):
-        packed[name] = _lane_major([getattr(q, name) for q in padded], n_blocks)
     sys_ = ffi.new(f"{b.name}_lanes[]", n_blocks)
-    for j in range(n_blocks):
-        s = sys_ + j
-        s.lanes, s.n_live = LANES, min(LANES, k - j * LANES)
-        s.isa = -1 if isa is None else ISAS[isa]
-        s.n_p, s.road_kind, s.n_road = first.p.size, first.road_kind, first.road_params.size
-        s.ny, s.nc = first.M.shape[0], first.Ac.shape[0]
-        s.p, s.road = ptr(packed["p"][j]), ptr(packed["road"][j])
-        for name in ("M", "Dc", "Ac", "Bc", "Cc"):
+    s = sys_[0]
+    s.lanes, s.n_live = LANES, min(LANES, k)
+    s.isa = -1 if isa is None else ISAS[isa]
+    s.n_p, s.road_kind, s.n_road = first.p.size, first.road_kind, first.road_params.size
+    s.ny, s.nc = first.M.shape[0], first.Ac.shape[0]
+    bases = []
+    for name, field in (("p", "p"), ("road", "road_params"), ("M", "M"), ("Dc", "Dc"), ("Ac", "Ac"), ("Bc", "Bc"),
+                        ("Cc", "Cc")):
+        packed = _lane_major([getattr(q, field) for q in padded], n_blocks)
+        base = _pointer(ffi, keep, packed.reshape(-1))
+        setattr(s, name, base)
+        bases.append((name, base, packed[0].size))
+        if name not in ("p", "road"):
             a = getattr(first, name)
-            setattr(s, name, ptr(packed[name][j]))
             setattr(s, f"{name}_rows", a.shape[0])
             setattr(s, f"{name}_cols", a.shape[1])
-        if not f["lanes_sizes_ok"](s):
-            raise ShapeError(f"{b.name}: the controllers' matrices do not fit the model's batch kernel "
-                             f"(M {first.M.shape}, Ac {first.Ac.shape}, p {first.p.shape})")
-    return sys_, ptr(np.stack([q.y0 for q in padded])), n_blocks
+    if not f["lanes_sizes_ok"](sys_):
+        raise ShapeError(f"{b.name}: the controllers' matrices do not fit the model's batch kernel "
+                         f"(M {first.M.shape}, Ac {first.Ac.shape}, p {first.p.shape})")
+    for j in range(1, n_blocks):
+        sys_[j] = s
+        block = sys_ + j
+        block.n_live = min(LANES, k - j * LANES)
+        for name, base, size in bases:
+            setattr(block, name, base + j * size)
+    return sys_, _pointer(ffi, keep, np.stack([q.y0 for q in padded])), n_blocks
 
 
 def _kernel(problems, stop, isa, built=None) -> list:

@@ -70,20 +70,25 @@ class _Prepared:
 
     def problem(self, params, controller, road, x0, xc0, checked=False, shared=False) -> Problem:
         """The run's Problem; ``checked``: ``params`` is a parameter vector the parameter check has accepted already
-        (a sweep's table is checked at once), used as it is. ``shared`` (with ``checked``): the Problem of the
-        first run of this road, controller and initial state, which ``with_vector(params)`` makes this run's."""
-        make = lambda: _problem(self.model, road, self.t_end, dt=self.dt, method=self.method, controller=controller,
-                                params=params, x0=x0, xc0=xc0, outputs=self.outputs, backend=None,
-                                options=dict(self.options))
+        (a sweep's table is checked at once), used as it is. ``shared`` (with ``checked``): the one Problem of this
+        road, controller and initial state, prepared with the default parameters, which ``with_vector(params)``
+        makes this run's."""
+        make = lambda p: _problem(self.model, road, self.t_end, dt=self.dt, method=self.method, controller=controller,
+                                  params=p, x0=x0, xc0=xc0, outputs=self.outputs, backend=None,
+                                  options=dict(self.options))
         if isinstance(controller, ControllerDesign):
-            return make()
+            return make(params)
         key = (id(road), id(controller), id(x0), id(xc0))
         hit = self._made.get(key)
         if hit is not None:
             if checked:
                 return hit[0] if shared else hit[0].with_vector(params)
             return hit[0].with_params(params)
-        q = make()
+        if checked:                     # the vector is checked already: the rest is prepared with the defaults
+            q = make(None)
+            self._made[key] = (q, road, controller, x0, xc0)
+            return q if shared else q.with_vector(params)
+        q = make(params)
         self._made[key] = (q, road, controller, x0, xc0)
         return q
 
@@ -308,8 +313,11 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
     if vectors is not None and not any(isinstance(c, ControllerDesign) for c in cs):
         # every input checked now (the table at once, each road, controller and state once): a run's Problem is
         # its shared one with its own vector, made where it runs, not here before the first run can start
-        problems = [prepared.problem(p, c, r, x, xc, checked=True, shared=True)
-                    for p, c, r, x, xc in zip(vectors, cs, rs, x0s, xc0s)]
+        if all(len(set(map(id, v))) == 1 for v in (cs, rs, x0s, xc0s)):   # one road, controller and state for all
+            problems = [prepared.problem(vectors[0], cs[0], rs[0], x0s[0], xc0s[0], checked=True, shared=True)] * n
+        else:
+            problems = [prepared.problem(p, c, r, x, xc, checked=True, shared=True)
+                        for p, c, r, x, xc in zip(vectors, cs, rs, x0s, xc0s)]
         problem_of = lambda i: problems[i].with_vector(vectors[i])
     else:
         problems = [prepared.problem(p, c, r, x, xc) for p, c, r, x, xc in zip(ps, cs, rs, x0s, xc0s)]
