@@ -209,17 +209,29 @@ def test_pooled_blocks_start_on_the_alignment_the_kernel_streams_to(pool):
     assert all(_address(r) % records.ALIGNMENT == 0 for r in raw)
 
 
-def test_records_written_with_streaming_stores_equal_those_written_plainly(pool):
-    """Pooled (64-byte aligned) records take the kernel's streaming stores; with the pool off, records are numpy's
-    own memory, 16-byte aligned here, which the AVX2 and AVX-512 kernels copy plainly. Every column agrees bit for
-    bit, on full blocks and on a last block of 5 live lanes."""
+def test_records_written_with_streaming_stores_equal_those_written_plainly(pool, monkeypatch):
+    """Pooled (64-byte aligned) records take the kernel's streaming stores; records 8 bytes past a line, which
+    every copy of the kernel writes plainly, agree with them bit for bit in every column, on full blocks and
+    on a last block of 5 live lanes."""
+    from modelgen.simulation import lanes
+
     m = modelgen.load("vehicle7dof", verbose=False)
     base = m.parameter_vector()
     k_f = m.parameter_names.index("k_f")
     params = [base * (1 + 0.01 * i * (np.arange(base.size) == k_f)) for i in range(13)]
     streamed = simulate_batch(m, ROAD, 1.0, dt=1e-3, params=params, workers=1)
-    pool.set_record_pool_limit(0)
+    offsets = []
+
+    def off_the_line(shape):
+        shape = (shape,) if isinstance(shape, int) else tuple(shape)
+        nbytes = 8 * int(np.prod(shape))
+        a = pool.aligned_bytes(nbytes + 64)[8:8 + nbytes].view(np.float64).reshape(shape)
+        offsets.append(_address(a) % 64)
+        return a
+
+    monkeypatch.setattr(lanes, "record_array", off_the_line)
     plain = simulate_batch(m, ROAD, 1.0, dt=1e-3, params=params, workers=1)
+    assert offsets and set(offsets) == {8}
     assert [r.info.get("lanes") for r in streamed] == [8] * 8 + [5] * 5
     for a, b in zip(streamed, plain):
         assert np.array_equal(a.t, b.t)

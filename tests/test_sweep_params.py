@@ -387,28 +387,46 @@ def cluster(tmp_path_factory):
     cloudpickle.register_pickle_by_value(sys.modules[__name__])    # the plugin and metrics travel by value
     root = tmp_path_factory.mktemp("worker-caches")
     plugin = type("WorkerCache", (_WorkerCache, WorkerPlugin), {})(root)
-    with cl.kept_environment():             # the nannies' variables stay theirs (a killed worker sets them again)
-        local = distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None)
-        client = distributed.Client(local, set_as_default=False)
-        client.register_plugin(plugin)
-        yield client, root
-        client.close()
-        local.close()
-    cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
+    try:
+        with cl.kept_environment():         # the nannies' variables stay theirs (a killed worker sets them again)
+            local = distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1,
+                                             dashboard_address=None)
+            try:
+                client = distributed.Client(local, set_as_default=False)
+                try:
+                    client.register_plugin(plugin)
+                    yield client, root
+                finally:
+                    client.close()
+            finally:
+                local.close()
+    finally:
+        cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
 
 
-def test_kept_environment_gives_back_added_changed_and_removed_variables(monkeypatch):
+def test_kept_environment_gives_back_added_changed_and_removed_variables_and_leaves_the_others(monkeypatch):
     monkeypatch.setenv("MODELGEN_TEST_KEPT", "before")
     monkeypatch.setenv("MODELGEN_TEST_GONE", "there")
     monkeypatch.delenv("MODELGEN_TEST_NEW", raising=False)
+    monkeypatch.setenv("MODELGEN_TEST_OTHER", "before")
+    names = ("MODELGEN_TEST_KEPT", "MODELGEN_TEST_GONE", "MODELGEN_TEST_NEW")
     before = dict(os.environ)
     with pytest.raises(RuntimeError, match="inside"):
-        with cl.kept_environment():
+        with cl.kept_environment(names):
             os.environ["MODELGEN_TEST_KEPT"] = "changed"
             os.environ["MODELGEN_TEST_NEW"] = "added"
             del os.environ["MODELGEN_TEST_GONE"]
+            os.environ["MODELGEN_TEST_OTHER"] = "changed on purpose"
             raise RuntimeError("inside")
-    assert dict(os.environ) == before
+    assert dict(os.environ) == dict(before, MODELGEN_TEST_OTHER="changed on purpose")
+
+
+def test_the_nanny_variables_are_dask_s_own():
+    dask = pytest.importorskip("dask", reason="needs modelgen[distributed]")
+    pytest.importorskip("distributed", reason="needs modelgen[distributed]")
+    configured = dask.config.get("distributed.nanny.pre-spawn-environ")
+    assert set(configured) <= set(cl.nanny_variables())
+    assert {"OPENBLAS_NUM_THREADS", "PYTHONHASHSEED"} <= set(cl.nanny_variables())
 
 
 @pytest.mark.slow

@@ -713,14 +713,15 @@ MG_TARGET static inline void K(copy)(double *restrict dst, const double *restric
     for (i = 0; i < count; i++) dst[i] = src[i];
 }
 
-/* K(copy) into the record, which is written once and read only after the call: where dst is aligned to
- * MG_STREAM_DOUBLES, whole vectors are stored past the caches (no read of each line before it is
- * written, and the cache keeps the kernel's own work); the same values either way. */
+/* K(copy) into the record, which is written once and read only after the call: where dst starts a cache line
+ * (64 bytes: a row of a full block's record is a line per entry), whole vectors of MG_STREAM_DOUBLES are
+ * stored past the caches (no read of each line before it is written, and the cache keeps the kernel's own
+ * work); the same values either way. */
 MG_TARGET static inline void K(record_copy)(double *restrict dst, const double *restrict src, int64_t count)
 {
 #if MG_STREAM_DOUBLES > 0
     int64_t i = 0;
-    if (((uintptr_t)dst % (MG_STREAM_DOUBLES * sizeof(double))) == 0) {
+    if (((uintptr_t)dst % 64) == 0) {
         for (; i + MG_STREAM_DOUBLES <= count; i += MG_STREAM_DOUBLES) MG_STREAM(dst + i, src + i);
     }
     for (; i < count; i++) dst[i] = src[i];
@@ -1434,14 +1435,15 @@ MG_TARGET static inline void K(copy)(double *restrict dst, const double *restric
     for (i = 0; i < count; i++) dst[i] = src[i];
 }
 
-/* K(copy) into the record, which is written once and read only after the call: where dst is aligned to
- * MG_STREAM_DOUBLES, whole vectors are stored past the caches (no read of each line before it is
- * written, and the cache keeps the kernel's own work); the same values either way. */
+/* K(copy) into the record, which is written once and read only after the call: where dst starts a cache line
+ * (64 bytes: a row of a full block's record is a line per entry), whole vectors of MG_STREAM_DOUBLES are
+ * stored past the caches (no read of each line before it is written, and the cache keeps the kernel's own
+ * work); the same values either way. */
 MG_TARGET static inline void K(record_copy)(double *restrict dst, const double *restrict src, int64_t count)
 {
 #if MG_STREAM_DOUBLES > 0
     int64_t i = 0;
-    if (((uintptr_t)dst % (MG_STREAM_DOUBLES * sizeof(double))) == 0) {
+    if (((uintptr_t)dst % 64) == 0) {
         for (; i + MG_STREAM_DOUBLES <= count; i += MG_STREAM_DOUBLES) MG_STREAM(dst + i, src + i);
     }
     for (; i < count; i++) dst[i] = src[i];
@@ -2158,14 +2160,15 @@ MG_TARGET static inline void K(copy)(double *restrict dst, const double *restric
     for (i = 0; i < count; i++) dst[i] = src[i];
 }
 
-/* K(copy) into the record, which is written once and read only after the call: where dst is aligned to
- * MG_STREAM_DOUBLES, whole vectors are stored past the caches (no read of each line before it is
- * written, and the cache keeps the kernel's own work); the same values either way. */
+/* K(copy) into the record, which is written once and read only after the call: where dst starts a cache line
+ * (64 bytes: a row of a full block's record is a line per entry), whole vectors of MG_STREAM_DOUBLES are
+ * stored past the caches (no read of each line before it is written, and the cache keeps the kernel's own
+ * work); the same values either way. */
 MG_TARGET static inline void K(record_copy)(double *restrict dst, const double *restrict src, int64_t count)
 {
 #if MG_STREAM_DOUBLES > 0
     int64_t i = 0;
-    if (((uintptr_t)dst % (MG_STREAM_DOUBLES * sizeof(double))) == 0) {
+    if (((uintptr_t)dst % 64) == 0) {
         for (; i + MG_STREAM_DOUBLES <= count; i += MG_STREAM_DOUBLES) MG_STREAM(dst + i, src + i);
     }
     for (; i < count; i++) dst[i] = src[i];

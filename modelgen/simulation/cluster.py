@@ -24,7 +24,7 @@ from ..linear.system import LinearSystem
 from ..symbolic.registry import MODELS
 from .backends import Backend, load, numpy_model
 
-__all__ = ["CONNECT_TIMEOUT", "ModelRef", "model_ref", "connect", "local_cluster", "kept_environment", "run_chunks", "sources_digest"]
+__all__ = ["CONNECT_TIMEOUT", "ModelRef", "model_ref", "connect", "local_cluster", "kept_environment", "nanny_variables", "run_chunks", "sources_digest"]
 
 #: How long :func:`connect` waits for a scheduler to answer, s.
 CONNECT_TIMEOUT = 10.0
@@ -65,7 +65,9 @@ def local_cluster(workers: int, threads: int = 1):
     """A :class:`distributed.LocalCluster` of ``workers`` processes of ``threads`` threads, no dashboard, and its client.
 
     Returns ``(cluster, client)``; close the client, then the cluster. The workers get Dask's one-thread BLAS
-    settings; this process keeps its environment as it was (:func:`kept_environment`).
+    settings; this process gets back the variables their nannies set in its environment when they started
+    (:func:`kept_environment`). A nanny that later restarts a worker that died sets them again: a caller that
+    cares keeps the cluster's whole life inside ``kept_environment()``, as ``modelgen sweep --local-cluster`` does.
     """
     distributed = _require("a local cluster")
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
@@ -76,26 +78,41 @@ def local_cluster(workers: int, threads: int = 1):
     return cluster, distributed.Client(cluster, set_as_default=False)
 
 
-@contextmanager
-def kept_environment():
-    """Give this process its environment back after the block: variable for variable, as it was before.
+def nanny_variables() -> tuple:
+    """The environment variables a Dask cluster sets in the process that starts it: the names of its nannies'
+    ``distributed.nanny.pre-spawn-environ`` (``OMP_NUM_THREADS``, ``MKL_NUM_THREADS``, ``OPENBLAS_NUM_THREADS``,
+    ``MALLOC_TRIM_THRESHOLD_`` by default), ``PYTHONHASHSEED``, and ``__DASK_PARENT_PID`` (which lets its
+    workers set their process titles)."""
+    try:
+        import dask
+        configured = dask.config.get("distributed.nanny.pre-spawn-environ", default={}) or {}
+    except ImportError:
+        configured = {}
+    defaults = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MALLOC_TRIM_THRESHOLD_")
+    return tuple(sorted(set(configured) | set(defaults) | {"PYTHONHASHSEED", "__DASK_PARENT_PID"}))
 
-    A Dask nanny sets its ``distributed.nanny.pre-spawn-environ`` (``OMP_NUM_THREADS``, ``MKL_NUM_THREADS``,
-    ``OPENBLAS_NUM_THREADS`` = 1, ``MALLOC_TRIM_THRESHOLD_``) and a ``PYTHONHASHSEED`` in the environment of the
-    process that starts it, so that its worker processes inherit them. The workers keep them; without this,
-    every process the caller starts afterwards (the report's workers, a spawned pool) would too, and run its
-    BLAS on one thread, whose sums round differently from the caller's at about 1e-12. A worker the nanny
-    restarts later (one that died) sets them again, so ``modelgen sweep --local-cluster`` keeps its
-    environment until its cluster is closed.
+
+@contextmanager
+def kept_environment(names=None):
+    """Give this process back the environment variables ``names`` after the block, each as it was before (set to
+    its value, or unset); by default :func:`nanny_variables`. Other variables, and what the block does to them,
+    are left alone.
+
+    A Dask nanny sets those variables in the environment of the process that starts it, so that its worker
+    processes inherit them. The workers keep them; without this, every process the caller starts afterwards
+    (the report's workers, a spawned pool) would too, and run its BLAS on one thread, whose sums round
+    differently from the caller's at about 1e-12. The nanny sets them from Dask's own thread: a worker
+    restarted by another cluster of this process while the block ends can leave them set.
     """
-    before = dict(os.environ)
+    names = nanny_variables() if names is None else tuple(names)
+    before = {name: os.environ.get(name) for name in names}
     try:
         yield
     finally:
-        for name in [n for n in os.environ if n not in before]:
-            del os.environ[name]
         for name, value in before.items():
-            if os.environ.get(name) != value:
+            if value is None:
+                os.environ.pop(name, None)
+            elif os.environ.get(name) != value:
                 os.environ[name] = value
 
 
