@@ -515,3 +515,27 @@ def test_a_refused_run_in_a_call_of_blocks_leaves_no_block_of_one(passive):
     for i, r in enumerate(results):
         if i not in (10, 20):
             _agree(passive.run_loop(problems[i]), r)
+
+
+def test_a_calls_results_share_their_index_and_statistics_and_equal_those_made_one_by_one():
+    """Backend.result with a call's memo: the same columns, statistics and info as without it; runs with equal
+    statistics share one (frozen) SimulationStats, runs with other counts get their own."""
+    m = modelgen.load("vehicle7dof", verbose=False)
+    q = _problems(m, [SlantedBump(height=0.05)], 0.01, 1e-3, [m.parameter_vector()])[0]
+    n_rec, n, n_u, n_out = q.n_records, q.y0.size, m.n_u, q.out_index.size
+    rng = np.random.default_rng(3)
+    t, y, u, out = rng.random(n_rec), rng.random((n_rec, n)), rng.random((n_rec, n_u)), rng.random((n_rec, n_out))
+    memo = {}
+    made = [m.result(q, t, y, u, out, steps=steps, nfev=4 * steps, seconds=1e-3, lanes=8, memo=memo)
+            for steps in (10, 10, 7)]
+    alone = [m.result(q, t, y, u, out, steps=steps, nfev=4 * steps, seconds=1e-3, lanes=8) for steps in (10, 10, 7)]
+    for a, b in zip(made, alone):
+        assert a.stats == b.stats and a.info == b.info
+        assert a.states.keys() == b.states.keys() and a.outputs.keys() == b.outputs.keys()
+        for name in a.states:
+            assert np.array_equal(a.states[name], b.states[name])
+        for name in a.outputs:
+            assert np.array_equal(a.outputs[name], b.outputs[name])
+    assert made[0].stats is made[1].stats and made[2].stats is not made[0].stats
+    assert made[2].stats.steps == 7 and made[2].stats.nfev == 28
+    assert alone[0].stats is not alone[1].stats

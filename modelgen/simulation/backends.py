@@ -126,14 +126,30 @@ class Backend:
         return J
 
     # Results -------------------------------------------------------------------
-    def result(self, problem, t, y, u, out, *, steps, rejected=0, nfev=0, njev=0, seconds=0.0, **info):
-        """The :class:`SimulationResult` of a run of ``problem``: states by name, outputs, the fixed statistics."""
-        s_index, o_index = column_indexes(self.state_names + tuple(problem.controller_states), problem.out_names,
-                                          self.input_names)
+    def result(self, problem, t, y, u, out, *, steps, rejected=0, nfev=0, njev=0, seconds=0.0, memo=None, **info):
+        """The :class:`SimulationResult` of a run of ``problem``: states by name, outputs, the fixed statistics.
+
+        ``memo``: a dict kept by a caller that makes the results of many runs at once (a kernel call) while their
+        problems are alive; runs with the same state and output names share one column index, and runs with the
+        same statistics one (immutable) :class:`SimulationStats`.
+        """
+        names = (id(problem.controller_states), id(problem.out_names))
+        indexes = None if memo is None else memo.get(names)
+        if indexes is None:
+            indexes = column_indexes(self.state_names + tuple(problem.controller_states), problem.out_names,
+                                     self.input_names)
+            if memo is not None:
+                memo[names] = indexes
+        s_index, o_index = indexes
         states = Columns(s_index, (y,))                   # each a column of y (a view) when read
         outputs = Columns(o_index, (out, u))
-        stats = SimulationStats(method=problem.method.name, backend=self.backend, steps=int(steps),
-                                rejected=int(rejected), nfev=int(nfev), njev=int(njev), seconds=float(seconds))
+        counts = (problem.method.name, int(steps), int(rejected), int(nfev), int(njev), float(seconds))
+        stats = None if memo is None else memo.get(counts)
+        if stats is None:
+            stats = SimulationStats(method=counts[0], backend=self.backend, steps=counts[1], rejected=counts[2],
+                                    nfev=counts[3], njev=counts[4], seconds=counts[5])
+            if memo is not None:
+                memo[counts] = stats
         return SimulationResult(t=t, states=states, outputs=outputs, stats=stats,
                                 info={"model": self.name, "dt": problem.dt, "t_end": problem.t_end, **info})
 

@@ -340,7 +340,7 @@ def _kernel(problems, stop, isa, built=None) -> list:
             return [exc.with_traceback(None)] * k
     # an error is kept without its traceback: its frames would hold this call's records (and the results
     # list) in a cycle until the garbage collector ran, and the record pool would not have them back
-    results, ran_on = [], isa or best_isa(b)
+    results, ran_on, memo = [], isa or best_isa(b), {}
     for i, q in enumerate(problems):
         j, lane = divmod(i, LANES)
         s = st[i]
@@ -366,5 +366,5 @@ def _kernel(problems, stop, isa, built=None) -> list:
         t, y, u, out = blocks[j]
         outs = out[:r, :, lane] if n_out else np.empty((r, 0))
         results.append(b.result(q, t[:r], y[:r, :, lane], u[:r, :, lane], outs, steps=s.steps, nfev=s.rhs_evals,
-                                seconds=seconds, lanes=min(LANES, k - j * LANES), lanes_isa=ran_on))
+                                seconds=seconds, lanes=min(LANES, k - j * LANES), lanes_isa=ran_on, memo=memo))
     return results
