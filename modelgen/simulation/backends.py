@@ -129,28 +129,21 @@ class Backend:
     def result(self, problem, t, y, u, out, *, steps, rejected=0, nfev=0, njev=0, seconds=0.0, memo=None, **info):
         """The :class:`SimulationResult` of a run of ``problem``: states by name, outputs, the fixed statistics.
 
-        ``memo``: a dict kept by a caller that makes the results of many runs at once (a kernel call) while their
-        problems are alive; runs with the same state and output names share one column index, and runs with the
-        same statistics one (immutable) :class:`SimulationStats`.
+        ``memo``: a dict a caller keeps while it makes many runs' results at once (a kernel call) and their
+        problems are alive: runs with the same names share one column index, runs with the same counts one
+        (immutable) :class:`SimulationStats`.
         """
+        memo = {} if memo is None else memo
         names = (id(problem.controller_states), id(problem.out_names))
-        indexes = None if memo is None else memo.get(names)
-        if indexes is None:
-            indexes = column_indexes(self.state_names + tuple(problem.controller_states), problem.out_names,
-                                     self.input_names)
-            if memo is not None:
-                memo[names] = indexes
-        s_index, o_index = indexes
-        states = Columns(s_index, (y,))                   # each a column of y (a view) when read
-        outputs = Columns(o_index, (out, u))
+        if names not in memo:
+            memo[names] = column_indexes(self.state_names + tuple(problem.controller_states), problem.out_names,
+                                         self.input_names)
+        s_index, o_index = memo[names]
         counts = (problem.method.name, int(steps), int(rejected), int(nfev), int(njev), float(seconds))
-        stats = None if memo is None else memo.get(counts)
-        if stats is None:
-            stats = SimulationStats(method=counts[0], backend=self.backend, steps=counts[1], rejected=counts[2],
-                                    nfev=counts[3], njev=counts[4], seconds=counts[5])
-            if memo is not None:
-                memo[counts] = stats
-        return SimulationResult(t=t, states=states, outputs=outputs, stats=stats,
+        if counts not in memo:
+            memo[counts] = SimulationStats(counts[0], self.backend, *counts[1:])
+        return SimulationResult(t=t, states=Columns(s_index, (y,)), outputs=Columns(o_index, (out, u)),
+                                stats=memo[counts],       # the columns: views of y, out and u when read
                                 info={"model": self.name, "dt": problem.dt, "t_end": problem.t_end, **info})
 
     def failure(self, problem, code, t, index, value):
