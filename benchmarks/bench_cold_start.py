@@ -8,8 +8,8 @@ already (the first call builds it; that run is not timed).
 Every interpreter reads compiled bytecode, as after a normal install: the children share a bytecode cache of
 their own (``PYTHONPYCACHEPREFIX``, a temporary folder), written by an untimed first run of each statement.
 Without it, where ``PYTHONDONTWRITEBYTECODE`` is set (as on the machines here) and the checkout is an
-editable install, every start compiles modelgen's modules from source (57 ms measured), while numpy's came
-compiled with its wheel: ``--as-is`` measures that.
+editable install, every start compiles modelgen's modules from source (57 ms measured), while numpy's was
+compiled when pip installed it: ``--as-is`` measures that.
 
 Usage: ``python benchmarks/bench_cold_start.py [--repeats N] [--model NAME] [--as-is]``.
 """

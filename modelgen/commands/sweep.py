@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import sys
 
@@ -210,11 +211,13 @@ def _run_params(args) -> int:
     case = vehicle_case(args.vehicle, args.road, args.gains)
     design = _design(args, case)
     cluster = client = None
-    with kept_environment():             # a nanny that restarts a worker sets its variables here again
+    local = args.local_cluster is not None and not args.scheduler
+    # a local cluster's nanny that restarts a worker sets its variables in this process again
+    with kept_environment() if local else contextlib.nullcontext():
         try:
             if args.scheduler:
                 client = connect(args.scheduler, timeout=args.connect_timeout)
-            elif args.local_cluster is not None:
+            elif local:
                 cluster, client = local_cluster(args.local_cluster)
             frame = case.sweep(design, metrics=args.metric, client=client, chunk=args.chunk, out=args.out,
                                progress=False if args.no_progress else None)

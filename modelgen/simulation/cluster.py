@@ -86,10 +86,9 @@ def nanny_variables() -> tuple:
     try:
         import dask
         configured = dask.config.get("distributed.nanny.pre-spawn-environ", default={}) or {}
-    except ImportError:
+    except ImportError:                  # no Dask, no nanny: only the names it would add
         configured = {}
-    defaults = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MALLOC_TRIM_THRESHOLD_")
-    return tuple(sorted(set(configured) | set(defaults) | {"PYTHONHASHSEED", "__DASK_PARENT_PID"}))
+    return tuple(sorted(set(configured) | {"PYTHONHASHSEED", "__DASK_PARENT_PID"}))
 
 
 @contextmanager

@@ -125,8 +125,8 @@ class _Pool:
 
 _POOL = _Pool(_default_limit())
 
-#: The alignment of a pooled block, bytes: a cache line, and the widest vector the batch kernel stores (its
-#: record rows are written with streaming stores where they are aligned to the vector).
+#: The alignment of a pooled block, bytes: a cache line, and the widest vector the batch kernel stores (it
+#: writes a record row with streaming stores where the row starts a cache line).
 ALIGNMENT = 64
 
 

@@ -313,11 +313,8 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
     if vectors is not None and not any(isinstance(c, ControllerDesign) for c in cs):
         # every input checked now (the table at once, each road, controller and state once): a run's Problem is
         # its shared one with its own vector, made where it runs, not here before the first run can start
-        if all(len(set(map(id, v))) == 1 for v in (cs, rs, x0s, xc0s)):   # one road, controller and state for all
-            problems = [prepared.problem(vectors[0], cs[0], rs[0], x0s[0], xc0s[0], checked=True, shared=True)] * n
-        else:
-            problems = [prepared.problem(p, c, r, x, xc, checked=True, shared=True)
-                        for p, c, r, x, xc in zip(vectors, cs, rs, x0s, xc0s)]
+        problems = [prepared.problem(p, c, r, x, xc, checked=True, shared=True)
+                    for p, c, r, x, xc in zip(vectors, cs, rs, x0s, xc0s)]
         problem_of = lambda i: problems[i].with_vector(vectors[i])
     else:
         problems = [prepared.problem(p, c, r, x, xc) for p, c, r, x, xc in zip(ps, cs, rs, x0s, xc0s)]
