@@ -111,7 +111,63 @@ def test_sine_and_cosine_flag_an_argument_beyond_their_range_and_pass_nan(passiv
     assert np.isnan(s[6]) and np.isnan(c[6])
 
 
+def _scalar_sincos(model, x):
+    x = np.ascontiguousarray(x, dtype=float)
+    s, c = np.empty_like(x), np.empty_like(x)
+    ffi = model._ffi
+    model._f["sincos"](ffi.from_buffer("double[]", x), ffi.from_buffer("double[]", s), ffi.from_buffer("double[]", c),
+                       x.size)
+    return s, c
+
+
+def test_the_scalar_code_s_sine_and_cosine_are_the_kernel_s_bit_for_bit(passive):
+    """In the kernel's range the scalar mg_sincos is the kernel's arithmetic, its shortcut below 0.78 included."""
+    mpmath.mp.prec = 160
+    rng = np.random.default_rng(5)
+    edge = np.array([0.78, np.pi / 4])
+    samples = [rng.uniform(-1e-3, 1e-3, 300), rng.uniform(-4, 4, 600), rng.uniform(-8.2e5, 8.2e5, 400),
+               np.concatenate([edge, -edge, np.nextafter(edge, 0), np.nextafter(edge, 9), [0.0, -0.0, 823_549.0]])]
+    for x in samples:
+        s, c = _scalar_sincos(passive, x)
+        ks, kc, bad = _sincos(passive, x)
+        assert not bad.any()
+        assert s.tobytes() == ks.tobytes() and c.tobytes() == kc.tobytes()      # signs of zero included
+        assert _ulps(s, [mpmath.sin(mpmath.mpf(v)) for v in x]) <= 2.0
+        assert _ulps(c, [mpmath.cos(mpmath.mpf(v)) for v in x]) <= 2.0
+
+
+def test_beyond_the_kernel_s_range_the_scalar_code_takes_libm_s_sine_and_cosine(passive):
+    import math
+
+    x = np.array([823_550.0, -1e7, 3.0e15, 1e300, np.inf, -np.inf, np.nan])
+    s, c = _scalar_sincos(passive, x)
+    for v, sv, cv in zip(x[:4], s, c):
+        assert sv == math.sin(v) and cv == math.cos(v)
+    assert np.isnan(s[4:]).all() and np.isnan(c[4:]).all()
+
+
 # --- lane by lane the scalar loop ---------------------------------------------------------------------
+
+@pytest.mark.parametrize("name", ["vehicle7dof", "vehicle7dof_onoff"])
+@pytest.mark.parametrize("method", ["rk4", "kutta-merson"])
+def test_every_lane_is_its_scalar_run_bit_for_bit(name, method):
+    """The same operations in the same order and the same sine and cosine: every recorded number is equal."""
+    model = modelgen.load(name, verbose=False)
+    rng = np.random.default_rng(2)
+    params = _varied(model, 11, 3)
+    roads = [SlantedBump(height=rng.uniform(0.02, 0.08), lr_delay=rng.uniform(0.0, 0.05)) for _ in params]
+    kw = dict(dt=1e-3, params=params, method=method, outputs=list(model.output_names), record_every=2)
+    scalar = simulate_batch(model, roads, 1.0, vectorise=False, **kw)
+    lanes = simulate_batch(model, roads, 1.0, **kw)
+    assert [r.info.get("lanes") for r in lanes] == [8] * 8 + [3] * 3
+    for a, b in zip(scalar, lanes):
+        assert a.t.tobytes() == b.t.tobytes()
+        for table in ("states", "outputs"):               # the outputs hold the control inputs too
+            x, y = getattr(a, table), getattr(b, table)
+            assert list(x) == list(y)
+            for key in x:
+                assert np.asarray(x[key]).tobytes() == np.asarray(y[key]).tobytes(), (table, key)
+
 
 @pytest.mark.parametrize("method", ["rk4", "kutta-merson"])
 def test_every_lane_of_a_passive_batch_is_its_scalar_run(passive, method):

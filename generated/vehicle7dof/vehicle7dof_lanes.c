@@ -149,10 +149,9 @@ static int stop_requested(const vehicle7dof_options *o)
 #define MG_TARGET __attribute__((target("avx512f,prefer-vector-width=512")))
 #define MG_STREAM_DOUBLES 8
 #define MG_STREAM(dst, src) _mm512_stream_pd((dst), _mm512_loadu_pd(src))
-/* sin and cos that vectorise: Cody-Waite reduction by pi/2 in three parts (the constants of FreeBSD's
- * e_rem_pio2.c, every round always taken), FreeBSD's k_sin.c and k_cos.c polynomials on [-pi/4, pi/4],
- * and the quadrant chosen by selects, not branches. Accurate for |x| <= MG_TRIG_LIMIT (2^19 pi/2, up to
- * which fn * pio2_1 is exact); beyond it *bad is set (NaN passes through as NaN). */
+/* sin and cos that vectorise (the reduction and polynomials of _macros.j2's trig_core, which the scalar
+ * loop uses too), the quadrant chosen by selects, not branches. Beyond MG_TRIG_LIMIT *bad is set (NaN
+ * passes through as NaN). */
 MG_TARGET static inline double K(mg_reduce)(double x, double *y0, double *y1)
 {
     const double invpio2 = 6.36619772367581382433e-01, shift = 6755399441055744.0;   /* 1.5 * 2^52 */
@@ -189,22 +188,31 @@ MG_TARGET static inline double K(mg_kcos)(double x, double y)
     return one_hz + (((1.0 - one_hz) - hz) + (z * r - x * y));
 }
 
+MG_TARGET static inline void K(mg_sincos)(double *bad, double x, double *s, double *c)
+{
+    double y0, y1, sv, cv;
+    const double n = K(mg_reduce)(x, &y0, &y1);
+    sv = K(mg_ksin)(y0, y1);
+    cv = K(mg_kcos)(y0, y1);
+    *bad = fabs(x) > MG_TRIG_LIMIT ? 1.0 : *bad;
+    *s = ((n == 1.0) | (n == 3.0)) ? cv : sv;
+    *s = n >= 2.0 ? -*s : *s;
+    *c = ((n == 1.0) | (n == 3.0)) ? sv : cv;
+    *c = ((n == 1.0) | (n == 2.0)) ? -*c : *c;
+}
+
 MG_TARGET static inline double K(mg_sin)(double *bad, double x)
 {
-    double y0, y1, v;
-    const double n = K(mg_reduce)(x, &y0, &y1), s = K(mg_ksin)(y0, y1), c = K(mg_kcos)(y0, y1);
-    *bad = fabs(x) > MG_TRIG_LIMIT ? 1.0 : *bad;
-    v = ((n == 1.0) | (n == 3.0)) ? c : s;
-    return n >= 2.0 ? -v : v;
+    double s, c;
+    K(mg_sincos)(bad, x, &s, &c);
+    return s;
 }
 
 MG_TARGET static inline double K(mg_cos)(double *bad, double x)
 {
-    double y0, y1, v;
-    const double n = K(mg_reduce)(x, &y0, &y1), s = K(mg_ksin)(y0, y1), c = K(mg_kcos)(y0, y1);
-    *bad = fabs(x) > MG_TRIG_LIMIT ? 1.0 : *bad;
-    v = ((n == 1.0) | (n == 3.0)) ? s : c;
-    return ((n == 1.0) | (n == 2.0)) ? -v : v;
+    double s, c;
+    K(mg_sincos)(bad, x, &s, &c);
+    return c;
 }
 
 /* The model right-hand side of every lane; bad[l] is set where a sine or cosine argument is out of range. */
@@ -257,47 +265,49 @@ MG_TARGET static void K(rhs_lanes)(double t, const double *restrict x, const dou
         const double x_15 = x[15 * NL + l];
         const double x_16 = x[16 * NL + l];
         const double x_17 = x[17 * NL + l];
-        const double tmp0 = K(mg_cos)(&bad, x_3);
-        const double tmp1 = ((1.0/2.0))*K(mg_sin)(&bad, x_2);
-        const double tmp2 = p_14*tmp1;
-        const double tmp3 = tmp0*tmp2;
-        const double tmp4 = K(mg_sin)(&bad, x_3);
-        const double tmp5 = p_0*tmp4 - x_4;
-        const double tmp6 = ((1.0/2.0))*tmp0*K(mg_cos)(&bad, x_2);
-        const double tmp7 = p_14*tmp6;
-        const double tmp8 = x_0*tmp7;
-        const double tmp9 = p_0*tmp0;
-        const double tmp10 = tmp2*tmp4;
-        const double tmp11 = -tmp10 - tmp9;
-        const double tmp12 = u_0 + p_2*(-x_1*tmp11 - tmp8 + x_7 - x_5) + p_6*(-tmp3 + tmp5 + x_6);
-        const double tmp13 = -x_5;
-        const double tmp14 = tmp10 - tmp9;
-        const double tmp15 = u_2 + p_2*(-x_1*tmp14 + tmp13 + tmp8 + x_11) + p_6*(tmp3 + tmp5 + x_10);
-        const double tmp16 = p_15*tmp1;
-        const double tmp17 = tmp0*tmp16;
-        const double tmp18 = p_1*tmp4 + x_4;
-        const double tmp19 = p_15*tmp6;
-        const double tmp20 = x_0*tmp19;
-        const double tmp21 = p_1*tmp0;
-        const double tmp22 = tmp16*tmp4;
-        const double tmp23 = tmp21 - tmp22;
-        const double tmp24 = u_1 + p_3*(-x_1*tmp23 - tmp20 + x_9 - x_5) + p_7*(-tmp17 - tmp18 + x_8);
-        const double tmp25 = tmp21 + tmp22;
-        const double tmp26 = u_3 + p_3*(-x_1*tmp25 + tmp13 + tmp20 + x_13) + p_7*(tmp17 - tmp18 + x_12);
-        dx[0 * NL + l] = (tmp12*tmp7 - tmp15*tmp7 + tmp19*tmp24 - tmp19*tmp26)/p_4;
-        dx[1 * NL + l] = (tmp11*tmp12 + tmp14*tmp15 + tmp23*tmp24 + tmp25*tmp26)/p_5;
+        double tmp_sin0, tmp_cos0;
+        K(mg_sincos)(&bad, x_2, &tmp_sin0, &tmp_cos0);
+        double tmp_sin1, tmp_cos1;
+        K(mg_sincos)(&bad, x_3, &tmp_sin1, &tmp_cos1);
+        const double tmp0 = ((1.0/2.0))*tmp_sin0;
+        const double tmp1 = p_14*tmp0;
+        const double tmp2 = tmp1*tmp_cos1;
+        const double tmp3 = p_0*tmp_sin1 - x_4;
+        const double tmp4 = ((1.0/2.0))*tmp_cos0*tmp_cos1;
+        const double tmp5 = p_14*tmp4;
+        const double tmp6 = x_0*tmp5;
+        const double tmp7 = p_0*tmp_cos1;
+        const double tmp8 = tmp1*tmp_sin1;
+        const double tmp9 = -tmp7 - tmp8;
+        const double tmp10 = u_0 + p_2*(-x_1*tmp9 - tmp6 + x_7 - x_5) + p_6*(-tmp2 + tmp3 + x_6);
+        const double tmp11 = -x_5;
+        const double tmp12 = -tmp7 + tmp8;
+        const double tmp13 = u_2 + p_2*(-x_1*tmp12 + tmp11 + tmp6 + x_11) + p_6*(tmp2 + tmp3 + x_10);
+        const double tmp14 = p_15*tmp0;
+        const double tmp15 = tmp14*tmp_cos1;
+        const double tmp16 = p_1*tmp_sin1 + x_4;
+        const double tmp17 = p_15*tmp4;
+        const double tmp18 = x_0*tmp17;
+        const double tmp19 = p_1*tmp_cos1;
+        const double tmp20 = tmp14*tmp_sin1;
+        const double tmp21 = tmp19 - tmp20;
+        const double tmp22 = u_1 + p_3*(-x_1*tmp21 - tmp18 + x_9 - x_5) + p_7*(-tmp15 - tmp16 + x_8);
+        const double tmp23 = tmp19 + tmp20;
+        const double tmp24 = u_3 + p_3*(-x_1*tmp23 + tmp11 + tmp18 + x_13) + p_7*(tmp15 - tmp16 + x_12);
+        dx[0 * NL + l] = (tmp10*tmp5 - tmp13*tmp5 + tmp17*tmp22 - tmp17*tmp24)/p_4;
+        dx[1 * NL + l] = (tmp10*tmp9 + tmp12*tmp13 + tmp21*tmp22 + tmp23*tmp24)/p_5;
         dx[2 * NL + l] = x_0;
         dx[3 * NL + l] = x_1;
         dx[4 * NL + l] = x_5;
-        dx[5 * NL + l] = (tmp12 + tmp15 + tmp24 + tmp26)/p_9;
+        dx[5 * NL + l] = (tmp10 + tmp13 + tmp22 + tmp24)/p_9;
         dx[6 * NL + l] = x_7;
-        dx[7 * NL + l] = (p_8*(-x_6 + x_14) - tmp12)/p_10;
+        dx[7 * NL + l] = (p_8*(-x_6 + x_14) - tmp10)/p_10;
         dx[8 * NL + l] = x_9;
-        dx[9 * NL + l] = (p_8*(-x_8 + x_15) - tmp24)/p_11;
+        dx[9 * NL + l] = (p_8*(-x_8 + x_15) - tmp22)/p_11;
         dx[10 * NL + l] = x_11;
-        dx[11 * NL + l] = (p_8*(-x_10 + x_16) - tmp15)/p_12;
+        dx[11 * NL + l] = (p_8*(-x_10 + x_16) - tmp13)/p_12;
         dx[12 * NL + l] = x_13;
-        dx[13 * NL + l] = (p_8*(-x_12 + x_17) - tmp26)/p_13;
+        dx[13 * NL + l] = (p_8*(-x_12 + x_17) - tmp24)/p_13;
         dx[14 * NL + l] = w_0;
         dx[15 * NL + l] = w_1;
         dx[16 * NL + l] = w_2;
@@ -345,107 +355,109 @@ MG_TARGET static void K(outputs_lanes)(double t, const double *restrict x, const
         const double x_15 = x[15 * NL + l];
         const double x_16 = x[16 * NL + l];
         const double x_17 = x[17 * NL + l];
-        const double tmp0 = K(mg_cos)(&bad, x_3);
-        const double tmp1 = ((1.0/2.0))*K(mg_sin)(&bad, x_2);
-        const double tmp2 = p_14*tmp1;
-        const double tmp3 = tmp0*tmp2;
-        const double tmp4 = -x_4;
-        const double tmp5 = K(mg_sin)(&bad, x_3);
-        const double tmp6 = p_0*tmp5;
-        const double tmp7 = tmp4 + tmp6;
-        const double tmp8 = -tmp3 + tmp7 + x_6;
-        const double tmp9 = p_6*tmp8;
-        const double tmp10 = ((1.0/2.0))*x_0*tmp0*K(mg_cos)(&bad, x_2);
-        const double tmp11 = p_14*tmp10;
-        const double tmp12 = p_0*tmp0;
-        const double tmp13 = tmp2*tmp5;
-        const double tmp14 = x_1*(-tmp12 - tmp13) + tmp11 + x_5;
-        const double tmp15 = tmp14 - x_7;
-        const double tmp16 = -p_2*tmp15;
-        const double tmp17 = x_6 - x_14;
-        const double tmp18 = -tmp17;
-        const double tmp19 = p_15*tmp1;
-        const double tmp20 = tmp0*tmp19;
-        const double tmp21 = p_1*tmp5 + x_4;
-        const double tmp22 = tmp20 + tmp21;
-        const double tmp23 = tmp22 - x_8;
-        const double tmp24 = -p_7*tmp23;
-        const double tmp25 = p_15*tmp10;
-        const double tmp26 = p_1*tmp0;
-        const double tmp27 = tmp19*tmp5;
-        const double tmp28 = x_1*(tmp26 - tmp27) + tmp25 + x_5;
-        const double tmp29 = tmp28 - x_9;
-        const double tmp30 = -p_3*tmp29;
-        const double tmp31 = -x_15;
-        const double tmp32 = tmp31 + x_8;
-        const double tmp33 = -tmp32;
-        const double tmp34 = tmp3 + tmp7;
-        const double tmp35 = tmp34 + x_10;
-        const double tmp36 = p_6*tmp35;
-        const double tmp37 = -x_5;
-        const double tmp38 = x_1*(-tmp12 + tmp13);
-        const double tmp39 = tmp11 + tmp37 - tmp38 + x_11;
-        const double tmp40 = p_2*tmp39;
-        const double tmp41 = -x_16;
-        const double tmp42 = tmp41 + x_10;
-        const double tmp43 = -tmp42;
-        const double tmp44 = -tmp20 + tmp21;
-        const double tmp45 = tmp44 - x_12;
-        const double tmp46 = -p_7*tmp45;
-        const double tmp47 = x_1*(tmp26 + tmp27);
-        const double tmp48 = tmp25 + tmp37 - tmp47 + x_13;
-        const double tmp49 = p_3*tmp48;
-        const double tmp50 = -x_17;
-        const double tmp51 = tmp50 + x_12;
-        const double tmp52 = -tmp51;
-        const double tmp53 = ((1.0/2.0))/(p_0 + p_1);
-        out[0 * NL + l] = u_0 + tmp16 + tmp9;
-        out[1 * NL + l] = tmp9;
-        out[2 * NL + l] = tmp16;
+        double tmp_sin0, tmp_cos0;
+        K(mg_sincos)(&bad, x_2, &tmp_sin0, &tmp_cos0);
+        double tmp_sin1, tmp_cos1;
+        K(mg_sincos)(&bad, x_3, &tmp_sin1, &tmp_cos1);
+        const double tmp0 = ((1.0/2.0))*tmp_sin0;
+        const double tmp1 = p_14*tmp0;
+        const double tmp2 = tmp1*tmp_cos1;
+        const double tmp3 = -x_4;
+        const double tmp4 = p_0*tmp_sin1;
+        const double tmp5 = tmp3 + tmp4;
+        const double tmp6 = -tmp2 + tmp5 + x_6;
+        const double tmp7 = p_6*tmp6;
+        const double tmp8 = ((1.0/2.0))*x_0*tmp_cos0*tmp_cos1;
+        const double tmp9 = p_14*tmp8;
+        const double tmp10 = p_0*tmp_cos1;
+        const double tmp11 = tmp1*tmp_sin1;
+        const double tmp12 = x_1*(-tmp10 - tmp11) + tmp9 + x_5;
+        const double tmp13 = tmp12 - x_7;
+        const double tmp14 = -p_2*tmp13;
+        const double tmp15 = x_6 - x_14;
+        const double tmp16 = -tmp15;
+        const double tmp17 = p_15*tmp0;
+        const double tmp18 = tmp17*tmp_cos1;
+        const double tmp19 = p_1*tmp_sin1 + x_4;
+        const double tmp20 = tmp18 + tmp19;
+        const double tmp21 = tmp20 - x_8;
+        const double tmp22 = -p_7*tmp21;
+        const double tmp23 = p_15*tmp8;
+        const double tmp24 = p_1*tmp_cos1;
+        const double tmp25 = tmp17*tmp_sin1;
+        const double tmp26 = x_1*(tmp24 - tmp25) + tmp23 + x_5;
+        const double tmp27 = tmp26 - x_9;
+        const double tmp28 = -p_3*tmp27;
+        const double tmp29 = -x_15;
+        const double tmp30 = tmp29 + x_8;
+        const double tmp31 = -tmp30;
+        const double tmp32 = tmp2 + tmp5;
+        const double tmp33 = tmp32 + x_10;
+        const double tmp34 = p_6*tmp33;
+        const double tmp35 = -x_5;
+        const double tmp36 = x_1*(-tmp10 + tmp11);
+        const double tmp37 = tmp35 - tmp36 + tmp9 + x_11;
+        const double tmp38 = p_2*tmp37;
+        const double tmp39 = -x_16;
+        const double tmp40 = tmp39 + x_10;
+        const double tmp41 = -tmp40;
+        const double tmp42 = -tmp18 + tmp19;
+        const double tmp43 = tmp42 - x_12;
+        const double tmp44 = -p_7*tmp43;
+        const double tmp45 = x_1*(tmp24 + tmp25);
+        const double tmp46 = tmp23 + tmp35 - tmp45 + x_13;
+        const double tmp47 = p_3*tmp46;
+        const double tmp48 = -x_17;
+        const double tmp49 = tmp48 + x_12;
+        const double tmp50 = -tmp49;
+        const double tmp51 = ((1.0/2.0))/(p_0 + p_1);
+        out[0 * NL + l] = u_0 + tmp14 + tmp7;
+        out[1 * NL + l] = tmp7;
+        out[2 * NL + l] = tmp14;
         out[3 * NL + l] = u_0;
-        out[4 * NL + l] = p_8*tmp18;
-        out[5 * NL + l] = tmp3 - tmp6 + x_4;
-        out[6 * NL + l] = tmp14;
-        out[7 * NL + l] = -tmp8;
-        out[8 * NL + l] = tmp15;
-        out[9 * NL + l] = tmp18;
-        out[10 * NL + l] = u_1 + tmp24 + tmp30;
-        out[11 * NL + l] = tmp24;
-        out[12 * NL + l] = tmp30;
+        out[4 * NL + l] = p_8*tmp16;
+        out[5 * NL + l] = tmp2 - tmp4 + x_4;
+        out[6 * NL + l] = tmp12;
+        out[7 * NL + l] = -tmp6;
+        out[8 * NL + l] = tmp13;
+        out[9 * NL + l] = tmp16;
+        out[10 * NL + l] = u_1 + tmp22 + tmp28;
+        out[11 * NL + l] = tmp22;
+        out[12 * NL + l] = tmp28;
         out[13 * NL + l] = u_1;
-        out[14 * NL + l] = p_8*tmp33;
-        out[15 * NL + l] = tmp22;
-        out[16 * NL + l] = tmp28;
-        out[17 * NL + l] = tmp23;
-        out[18 * NL + l] = tmp29;
-        out[19 * NL + l] = tmp33;
-        out[20 * NL + l] = u_2 + tmp36 + tmp40;
-        out[21 * NL + l] = tmp36;
-        out[22 * NL + l] = tmp40;
+        out[14 * NL + l] = p_8*tmp31;
+        out[15 * NL + l] = tmp20;
+        out[16 * NL + l] = tmp26;
+        out[17 * NL + l] = tmp21;
+        out[18 * NL + l] = tmp27;
+        out[19 * NL + l] = tmp31;
+        out[20 * NL + l] = u_2 + tmp34 + tmp38;
+        out[21 * NL + l] = tmp34;
+        out[22 * NL + l] = tmp38;
         out[23 * NL + l] = u_2;
-        out[24 * NL + l] = p_8*tmp43;
-        out[25 * NL + l] = -tmp34;
-        out[26 * NL + l] = -tmp11 + tmp38 + x_5;
-        out[27 * NL + l] = -tmp35;
-        out[28 * NL + l] = -tmp39;
-        out[29 * NL + l] = tmp43;
-        out[30 * NL + l] = u_3 + tmp46 + tmp49;
-        out[31 * NL + l] = tmp46;
-        out[32 * NL + l] = tmp49;
+        out[24 * NL + l] = p_8*tmp41;
+        out[25 * NL + l] = -tmp32;
+        out[26 * NL + l] = tmp36 - tmp9 + x_5;
+        out[27 * NL + l] = -tmp33;
+        out[28 * NL + l] = -tmp37;
+        out[29 * NL + l] = tmp41;
+        out[30 * NL + l] = u_3 + tmp44 + tmp47;
+        out[31 * NL + l] = tmp44;
+        out[32 * NL + l] = tmp47;
         out[33 * NL + l] = u_3;
-        out[34 * NL + l] = p_8*tmp52;
-        out[35 * NL + l] = tmp44;
-        out[36 * NL + l] = -tmp25 + tmp47 + x_5;
-        out[37 * NL + l] = tmp45;
-        out[38 * NL + l] = -tmp48;
-        out[39 * NL + l] = tmp52;
-        out[40 * NL + l] = x_2 - (1.0/2.0)*(tmp50 + x_15)/p_15 - (1.0/2.0)*(tmp41 + x_14)/p_14;
-        out[41 * NL + l] = x_3 - tmp53*(tmp31 + x_14) - tmp53*(tmp50 + x_16);
-        out[42 * NL + l] = -p_0*tmp53*(x_15 + x_17) - p_1*tmp53*(x_14 + x_16) - tmp4;
-        out[43 * NL + l] = tmp17;
-        out[44 * NL + l] = tmp32;
-        out[45 * NL + l] = tmp42;
-        out[46 * NL + l] = tmp51;
+        out[34 * NL + l] = p_8*tmp50;
+        out[35 * NL + l] = tmp42;
+        out[36 * NL + l] = -tmp23 + tmp45 + x_5;
+        out[37 * NL + l] = tmp43;
+        out[38 * NL + l] = -tmp46;
+        out[39 * NL + l] = tmp50;
+        out[40 * NL + l] = x_2 - (1.0/2.0)*(tmp48 + x_15)/p_15 - (1.0/2.0)*(tmp39 + x_14)/p_14;
+        out[41 * NL + l] = x_3 - tmp51*(tmp29 + x_14) - tmp51*(tmp48 + x_16);
+        out[42 * NL + l] = -p_0*tmp51*(x_15 + x_17) - p_1*tmp51*(x_14 + x_16) - tmp3;
+        out[43 * NL + l] = tmp15;
+        out[44 * NL + l] = tmp30;
+        out[45 * NL + l] = tmp40;
+        out[46 * NL + l] = tmp49;
         bad_arg[l] = bad > bad_arg[l] ? bad : bad_arg[l];
     }
 }
@@ -587,7 +599,7 @@ MG_TARGET static void K(model_state)(const road_lanes *w, const double *y, doubl
 
 /* The closed-loop right-hand side of every lane at w->t; the control is kept in u_out when given. The
  * road heights of w are written into y's road states (y is the state or a stage's scratch, whose road
- * entries nothing else reads), which is the model state the scalar loop copies out. */
+ * entries nothing else reads), as the scalar loop's stage does. */
 MG_TARGET static void K(stage)(const vehicle7dof_lanes *s, const work *wk, const road_lanes *w, double *y, double *dy,
                   double *u_out)
 {
@@ -765,13 +777,14 @@ MG_TARGET static void K(run)(const vehicle7dof_lanes *s, const vehicle7dof_optio
                              vehicle7dof_record *rec, vehicle7dof_status *st, int *live)
 {
     const int64_t n = NX + s->nc, m = n * NL;
-    road_lanes cur, last_stage;
+    road_lanes roads[2];              /* the road at the time y is at, and at a step's last stage */
+    road_lanes *cur = &roads[0], *last_stage = &roads[1], *old;
     int64_t step, row = 0;
     int have_k1 = 0, l, any;
 
-    K(road_at)(s, 0.0, &cur, wk->bad);
-    K(set_road)(&cur, wk->y);
-    K(record)(s, wk, rec, row++, n, &cur, wk->y, NULL);
+    K(road_at)(s, 0.0, cur, wk->bad);
+    K(set_road)(cur, wk->y);
+    K(record)(s, wk, rec, row++, n, cur, wk->y, NULL);
     K(check_lanes)(wk, wk->y, n, 0.0, INFINITY, live, st);   /* an out-of-range argument at t = 0 */
     for (l = 0; l < NL; l++)
         if (live[l]) st[l].n_recorded = 1;
@@ -787,12 +800,17 @@ MG_TARGET static void K(run)(const vehicle7dof_lanes *s, const vehicle7dof_optio
                 }
             break;
         }
-        if (o->method == VEHICLE7DOF_RK4) K(rk4_step)(s, wk, m, t1 - t0, wk->y, wk->ynew, &cur, have_k1, &last_stage);
-        else K(km_step)(s, wk, m, t1 - t0, wk->y, wk->ynew, &cur, have_k1, &last_stage);
+        if (o->method == VEHICLE7DOF_RK4) K(rk4_step)(s, wk, m, t1 - t0, wk->y, wk->ynew, cur, have_k1, last_stage);
+        else K(km_step)(s, wk, m, t1 - t0, wk->y, wk->ynew, cur, have_k1, last_stage);
         memcpy(wk->y, wk->ynew, m * sizeof(double));
-        if (last_stage.t == t1) cur = last_stage;     /* the last stage's road, as road_cached reuses it */
-        else K(road_at)(s, t1, &cur, wk->bad);
-        K(set_road)(&cur, wk->y);
+        if (last_stage->t == t1) {        /* the last stage's road, as the scalar road_advance reuses it */
+            old = cur;
+            cur = last_stage;
+            last_stage = old;
+        } else {
+            K(road_at)(s, t1, cur, wk->bad);
+        }
+        K(set_road)(cur, wk->y);
         for (l = 0; l < NL; l++)
             if (live[l]) {
                 st[l].steps++;
@@ -801,14 +819,14 @@ MG_TARGET static void K(run)(const vehicle7dof_lanes *s, const vehicle7dof_optio
         K(check_lanes)(wk, wk->y, n, t1, o->blowup, live, st);
         have_k1 = 0;
         if (step + 1 < o->n_steps) {      /* the next step's first stage, whose control a record reuses */
-            K(stage)(s, wk, &cur, wk->y, wk->k, wk->u_cur);
+            K(stage)(s, wk, cur, wk->y, wk->k, wk->u_cur);
             have_k1 = 1;
         }
         any = 0;
         for (l = 0; l < NL; l++) any |= live[l];
         if (!any) break;
         if ((step + 1) % o->record_every == 0 || step + 1 == o->n_steps) {
-            K(record)(s, wk, rec, row, n, &cur, wk->y, have_k1 ? wk->u_cur : NULL);
+            K(record)(s, wk, rec, row, n, cur, wk->y, have_k1 ? wk->u_cur : NULL);
             /* a record's out-of-range argument (an output's sine) stops the lane before the row counts */
             K(check_lanes)(wk, wk->y, n, t1, INFINITY, live, st);
             for (l = 0; l < NL; l++)
@@ -837,10 +855,9 @@ MG_TARGET static void K(sincos)(const double *x, double *s, double *c, int32_t *
 #define MG_TARGET __attribute__((target("avx2")))
 #define MG_STREAM_DOUBLES 4
 #define MG_STREAM(dst, src) _mm256_stream_pd((dst), _mm256_loadu_pd(src))
-/* sin and cos that vectorise: Cody-Waite reduction by pi/2 in three parts (the constants of FreeBSD's
- * e_rem_pio2.c, every round always taken), FreeBSD's k_sin.c and k_cos.c polynomials on [-pi/4, pi/4],
- * and the quadrant chosen by selects, not branches. Accurate for |x| <= MG_TRIG_LIMIT (2^19 pi/2, up to
- * which fn * pio2_1 is exact); beyond it *bad is set (NaN passes through as NaN). */
+/* sin and cos that vectorise (the reduction and polynomials of _macros.j2's trig_core, which the scalar
+ * loop uses too), the quadrant chosen by selects, not branches. Beyond MG_TRIG_LIMIT *bad is set (NaN
+ * passes through as NaN). */
 MG_TARGET static inline double K(mg_reduce)(double x, double *y0, double *y1)
 {
     const double invpio2 = 6.36619772367581382433e-01, shift = 6755399441055744.0;   /* 1.5 * 2^52 */
@@ -877,22 +894,31 @@ MG_TARGET static inline double K(mg_kcos)(double x, double y)
     return one_hz + (((1.0 - one_hz) - hz) + (z * r - x * y));
 }
 
+MG_TARGET static inline void K(mg_sincos)(double *bad, double x, double *s, double *c)
+{
+    double y0, y1, sv, cv;
+    const double n = K(mg_reduce)(x, &y0, &y1);
+    sv = K(mg_ksin)(y0, y1);
+    cv = K(mg_kcos)(y0, y1);
+    *bad = fabs(x) > MG_TRIG_LIMIT ? 1.0 : *bad;
+    *s = ((n == 1.0) | (n == 3.0)) ? cv : sv;
+    *s = n >= 2.0 ? -*s : *s;
+    *c = ((n == 1.0) | (n == 3.0)) ? sv : cv;
+    *c = ((n == 1.0) | (n == 2.0)) ? -*c : *c;
+}
+
 MG_TARGET static inline double K(mg_sin)(double *bad, double x)
 {
-    double y0, y1, v;
-    const double n = K(mg_reduce)(x, &y0, &y1), s = K(mg_ksin)(y0, y1), c = K(mg_kcos)(y0, y1);
-    *bad = fabs(x) > MG_TRIG_LIMIT ? 1.0 : *bad;
-    v = ((n == 1.0) | (n == 3.0)) ? c : s;
-    return n >= 2.0 ? -v : v;
+    double s, c;
+    K(mg_sincos)(bad, x, &s, &c);
+    return s;
 }
 
 MG_TARGET static inline double K(mg_cos)(double *bad, double x)
 {
-    double y0, y1, v;
-    const double n = K(mg_reduce)(x, &y0, &y1), s = K(mg_ksin)(y0, y1), c = K(mg_kcos)(y0, y1);
-    *bad = fabs(x) > MG_TRIG_LIMIT ? 1.0 : *bad;
-    v = ((n == 1.0) | (n == 3.0)) ? s : c;
-    return ((n == 1.0) | (n == 2.0)) ? -v : v;
+    double s, c;
+    K(mg_sincos)(bad, x, &s, &c);
+    return c;
 }
 
 /* The model right-hand side of every lane; bad[l] is set where a sine or cosine argument is out of range. */
@@ -945,47 +971,49 @@ MG_TARGET static void K(rhs_lanes)(double t, const double *restrict x, const dou
         const double x_15 = x[15 * NL + l];
         const double x_16 = x[16 * NL + l];
         const double x_17 = x[17 * NL + l];
-        const double tmp0 = K(mg_cos)(&bad, x_3);
-        const double tmp1 = ((1.0/2.0))*K(mg_sin)(&bad, x_2);
-        const double tmp2 = p_14*tmp1;
-        const double tmp3 = tmp0*tmp2;
-        const double tmp4 = K(mg_sin)(&bad, x_3);
-        const double tmp5 = p_0*tmp4 - x_4;
-        const double tmp6 = ((1.0/2.0))*tmp0*K(mg_cos)(&bad, x_2);
-        const double tmp7 = p_14*tmp6;
-        const double tmp8 = x_0*tmp7;
-        const double tmp9 = p_0*tmp0;
-        const double tmp10 = tmp2*tmp4;
-        const double tmp11 = -tmp10 - tmp9;
-        const double tmp12 = u_0 + p_2*(-x_1*tmp11 - tmp8 + x_7 - x_5) + p_6*(-tmp3 + tmp5 + x_6);
-        const double tmp13 = -x_5;
-        const double tmp14 = tmp10 - tmp9;
-        const double tmp15 = u_2 + p_2*(-x_1*tmp14 + tmp13 + tmp8 + x_11) + p_6*(tmp3 + tmp5 + x_10);
-        const double tmp16 = p_15*tmp1;
-        const double tmp17 = tmp0*tmp16;
-        const double tmp18 = p_1*tmp4 + x_4;
-        const double tmp19 = p_15*tmp6;
-        const double tmp20 = x_0*tmp19;
-        const double tmp21 = p_1*tmp0;
-        const double tmp22 = tmp16*tmp4;
-        const double tmp23 = tmp21 - tmp22;
-        const double tmp24 = u_1 + p_3*(-x_1*tmp23 - tmp20 + x_9 - x_5) + p_7*(-tmp17 - tmp18 + x_8);
-        const double tmp25 = tmp21 + tmp22;
-        const double tmp26 = u_3 + p_3*(-x_1*tmp25 + tmp13 + tmp20 + x_13) + p_7*(tmp17 - tmp18 + x_12);
-        dx[0 * NL + l] = (tmp12*tmp7 - tmp15*tmp7 + tmp19*tmp24 - tmp19*tmp26)/p_4;
-        dx[1 * NL + l] = (tmp11*tmp12 + tmp14*tmp15 + tmp23*tmp24 + tmp25*tmp26)/p_5;
+        double tmp_sin0, tmp_cos0;
+        K(mg_sincos)(&bad, x_2, &tmp_sin0, &tmp_cos0);
+        double tmp_sin1, tmp_cos1;
+        K(mg_sincos)(&bad, x_3, &tmp_sin1, &tmp_cos1);
+        const double tmp0 = ((1.0/2.0))*tmp_sin0;
+        const double tmp1 = p_14*tmp0;
+        const double tmp2 = tmp1*tmp_cos1;
+        const double tmp3 = p_0*tmp_sin1 - x_4;
+        const double tmp4 = ((1.0/2.0))*tmp_cos0*tmp_cos1;
+        const double tmp5 = p_14*tmp4;
+        const double tmp6 = x_0*tmp5;
+        const double tmp7 = p_0*tmp_cos1;
+        const double tmp8 = tmp1*tmp_sin1;
+        const double tmp9 = -tmp7 - tmp8;
+        const double tmp10 = u_0 + p_2*(-x_1*tmp9 - tmp6 + x_7 - x_5) + p_6*(-tmp2 + tmp3 + x_6);
+        const double tmp11 = -x_5;
+        const double tmp12 = -tmp7 + tmp8;
+        const double tmp13 = u_2 + p_2*(-x_1*tmp12 + tmp11 + tmp6 + x_11) + p_6*(tmp2 + tmp3 + x_10);
+        const double tmp14 = p_15*tmp0;
+        const double tmp15 = tmp14*tmp_cos1;
+        const double tmp16 = p_1*tmp_sin1 + x_4;
+        const double tmp17 = p_15*tmp4;
+        const double tmp18 = x_0*tmp17;
+        const double tmp19 = p_1*tmp_cos1;
+        const double tmp20 = tmp14*tmp_sin1;
+        const double tmp21 = tmp19 - tmp20;
+        const double tmp22 = u_1 + p_3*(-x_1*tmp21 - tmp18 + x_9 - x_5) + p_7*(-tmp15 - tmp16 + x_8);
+        const double tmp23 = tmp19 + tmp20;
+        const double tmp24 = u_3 + p_3*(-x_1*tmp23 + tmp11 + tmp18 + x_13) + p_7*(tmp15 - tmp16 + x_12);
+        dx[0 * NL + l] = (tmp10*tmp5 - tmp13*tmp5 + tmp17*tmp22 - tmp17*tmp24)/p_4;
+        dx[1 * NL + l] = (tmp10*tmp9 + tmp12*tmp13 + tmp21*tmp22 + tmp23*tmp24)/p_5;
         dx[2 * NL + l] = x_0;
         dx[3 * NL + l] = x_1;
         dx[4 * NL + l] = x_5;
-        dx[5 * NL + l] = (tmp12 + tmp15 + tmp24 + tmp26)/p_9;
+        dx[5 * NL + l] = (tmp10 + tmp13 + tmp22 + tmp24)/p_9;
         dx[6 * NL + l] = x_7;
-        dx[7 * NL + l] = (p_8*(-x_6 + x_14) - tmp12)/p_10;
+        dx[7 * NL + l] = (p_8*(-x_6 + x_14) - tmp10)/p_10;
         dx[8 * NL + l] = x_9;
-        dx[9 * NL + l] = (p_8*(-x_8 + x_15) - tmp24)/p_11;
+        dx[9 * NL + l] = (p_8*(-x_8 + x_15) - tmp22)/p_11;
         dx[10 * NL + l] = x_11;
-        dx[11 * NL + l] = (p_8*(-x_10 + x_16) - tmp15)/p_12;
+        dx[11 * NL + l] = (p_8*(-x_10 + x_16) - tmp13)/p_12;
         dx[12 * NL + l] = x_13;
-        dx[13 * NL + l] = (p_8*(-x_12 + x_17) - tmp26)/p_13;
+        dx[13 * NL + l] = (p_8*(-x_12 + x_17) - tmp24)/p_13;
         dx[14 * NL + l] = w_0;
         dx[15 * NL + l] = w_1;
         dx[16 * NL + l] = w_2;
@@ -1033,107 +1061,109 @@ MG_TARGET static void K(outputs_lanes)(double t, const double *restrict x, const
         const double x_15 = x[15 * NL + l];
         const double x_16 = x[16 * NL + l];
         const double x_17 = x[17 * NL + l];
-        const double tmp0 = K(mg_cos)(&bad, x_3);
-        const double tmp1 = ((1.0/2.0))*K(mg_sin)(&bad, x_2);
-        const double tmp2 = p_14*tmp1;
-        const double tmp3 = tmp0*tmp2;
-        const double tmp4 = -x_4;
-        const double tmp5 = K(mg_sin)(&bad, x_3);
-        const double tmp6 = p_0*tmp5;
-        const double tmp7 = tmp4 + tmp6;
-        const double tmp8 = -tmp3 + tmp7 + x_6;
-        const double tmp9 = p_6*tmp8;
-        const double tmp10 = ((1.0/2.0))*x_0*tmp0*K(mg_cos)(&bad, x_2);
-        const double tmp11 = p_14*tmp10;
-        const double tmp12 = p_0*tmp0;
-        const double tmp13 = tmp2*tmp5;
-        const double tmp14 = x_1*(-tmp12 - tmp13) + tmp11 + x_5;
-        const double tmp15 = tmp14 - x_7;
-        const double tmp16 = -p_2*tmp15;
-        const double tmp17 = x_6 - x_14;
-        const double tmp18 = -tmp17;
-        const double tmp19 = p_15*tmp1;
-        const double tmp20 = tmp0*tmp19;
-        const double tmp21 = p_1*tmp5 + x_4;
-        const double tmp22 = tmp20 + tmp21;
-        const double tmp23 = tmp22 - x_8;
-        const double tmp24 = -p_7*tmp23;
-        const double tmp25 = p_15*tmp10;
-        const double tmp26 = p_1*tmp0;
-        const double tmp27 = tmp19*tmp5;
-        const double tmp28 = x_1*(tmp26 - tmp27) + tmp25 + x_5;
-        const double tmp29 = tmp28 - x_9;
-        const double tmp30 = -p_3*tmp29;
-        const double tmp31 = -x_15;
-        const double tmp32 = tmp31 + x_8;
-        const double tmp33 = -tmp32;
-        const double tmp34 = tmp3 + tmp7;
-        const double tmp35 = tmp34 + x_10;
-        const double tmp36 = p_6*tmp35;
-        const double tmp37 = -x_5;
-        const double tmp38 = x_1*(-tmp12 + tmp13);
-        const double tmp39 = tmp11 + tmp37 - tmp38 + x_11;
-        const double tmp40 = p_2*tmp39;
-        const double tmp41 = -x_16;
-        const double tmp42 = tmp41 + x_10;
-        const double tmp43 = -tmp42;
-        const double tmp44 = -tmp20 + tmp21;
-        const double tmp45 = tmp44 - x_12;
-        const double tmp46 = -p_7*tmp45;
-        const double tmp47 = x_1*(tmp26 + tmp27);
-        const double tmp48 = tmp25 + tmp37 - tmp47 + x_13;
-        const double tmp49 = p_3*tmp48;
-        const double tmp50 = -x_17;
-        const double tmp51 = tmp50 + x_12;
-        const double tmp52 = -tmp51;
-        const double tmp53 = ((1.0/2.0))/(p_0 + p_1);
-        out[0 * NL + l] = u_0 + tmp16 + tmp9;
-        out[1 * NL + l] = tmp9;
-        out[2 * NL + l] = tmp16;
+        double tmp_sin0, tmp_cos0;
+        K(mg_sincos)(&bad, x_2, &tmp_sin0, &tmp_cos0);
+        double tmp_sin1, tmp_cos1;
+        K(mg_sincos)(&bad, x_3, &tmp_sin1, &tmp_cos1);
+        const double tmp0 = ((1.0/2.0))*tmp_sin0;
+        const double tmp1 = p_14*tmp0;
+        const double tmp2 = tmp1*tmp_cos1;
+        const double tmp3 = -x_4;
+        const double tmp4 = p_0*tmp_sin1;
+        const double tmp5 = tmp3 + tmp4;
+        const double tmp6 = -tmp2 + tmp5 + x_6;
+        const double tmp7 = p_6*tmp6;
+        const double tmp8 = ((1.0/2.0))*x_0*tmp_cos0*tmp_cos1;
+        const double tmp9 = p_14*tmp8;
+        const double tmp10 = p_0*tmp_cos1;
+        const double tmp11 = tmp1*tmp_sin1;
+        const double tmp12 = x_1*(-tmp10 - tmp11) + tmp9 + x_5;
+        const double tmp13 = tmp12 - x_7;
+        const double tmp14 = -p_2*tmp13;
+        const double tmp15 = x_6 - x_14;
+        const double tmp16 = -tmp15;
+        const double tmp17 = p_15*tmp0;
+        const double tmp18 = tmp17*tmp_cos1;
+        const double tmp19 = p_1*tmp_sin1 + x_4;
+        const double tmp20 = tmp18 + tmp19;
+        const double tmp21 = tmp20 - x_8;
+        const double tmp22 = -p_7*tmp21;
+        const double tmp23 = p_15*tmp8;
+        const double tmp24 = p_1*tmp_cos1;
+        const double tmp25 = tmp17*tmp_sin1;
+        const double tmp26 = x_1*(tmp24 - tmp25) + tmp23 + x_5;
+        const double tmp27 = tmp26 - x_9;
+        const double tmp28 = -p_3*tmp27;
+        const double tmp29 = -x_15;
+        const double tmp30 = tmp29 + x_8;
+        const double tmp31 = -tmp30;
+        const double tmp32 = tmp2 + tmp5;
+        const double tmp33 = tmp32 + x_10;
+        const double tmp34 = p_6*tmp33;
+        const double tmp35 = -x_5;
+        const double tmp36 = x_1*(-tmp10 + tmp11);
+        const double tmp37 = tmp35 - tmp36 + tmp9 + x_11;
+        const double tmp38 = p_2*tmp37;
+        const double tmp39 = -x_16;
+        const double tmp40 = tmp39 + x_10;
+        const double tmp41 = -tmp40;
+        const double tmp42 = -tmp18 + tmp19;
+        const double tmp43 = tmp42 - x_12;
+        const double tmp44 = -p_7*tmp43;
+        const double tmp45 = x_1*(tmp24 + tmp25);
+        const double tmp46 = tmp23 + tmp35 - tmp45 + x_13;
+        const double tmp47 = p_3*tmp46;
+        const double tmp48 = -x_17;
+        const double tmp49 = tmp48 + x_12;
+        const double tmp50 = -tmp49;
+        const double tmp51 = ((1.0/2.0))/(p_0 + p_1);
+        out[0 * NL + l] = u_0 + tmp14 + tmp7;
+        out[1 * NL + l] = tmp7;
+        out[2 * NL + l] = tmp14;
         out[3 * NL + l] = u_0;
-        out[4 * NL + l] = p_8*tmp18;
-        out[5 * NL + l] = tmp3 - tmp6 + x_4;
-        out[6 * NL + l] = tmp14;
-        out[7 * NL + l] = -tmp8;
-        out[8 * NL + l] = tmp15;
-        out[9 * NL + l] = tmp18;
-        out[10 * NL + l] = u_1 + tmp24 + tmp30;
-        out[11 * NL + l] = tmp24;
-        out[12 * NL + l] = tmp30;
+        out[4 * NL + l] = p_8*tmp16;
+        out[5 * NL + l] = tmp2 - tmp4 + x_4;
+        out[6 * NL + l] = tmp12;
+        out[7 * NL + l] = -tmp6;
+        out[8 * NL + l] = tmp13;
+        out[9 * NL + l] = tmp16;
+        out[10 * NL + l] = u_1 + tmp22 + tmp28;
+        out[11 * NL + l] = tmp22;
+        out[12 * NL + l] = tmp28;
         out[13 * NL + l] = u_1;
-        out[14 * NL + l] = p_8*tmp33;
-        out[15 * NL + l] = tmp22;
-        out[16 * NL + l] = tmp28;
-        out[17 * NL + l] = tmp23;
-        out[18 * NL + l] = tmp29;
-        out[19 * NL + l] = tmp33;
-        out[20 * NL + l] = u_2 + tmp36 + tmp40;
-        out[21 * NL + l] = tmp36;
-        out[22 * NL + l] = tmp40;
+        out[14 * NL + l] = p_8*tmp31;
+        out[15 * NL + l] = tmp20;
+        out[16 * NL + l] = tmp26;
+        out[17 * NL + l] = tmp21;
+        out[18 * NL + l] = tmp27;
+        out[19 * NL + l] = tmp31;
+        out[20 * NL + l] = u_2 + tmp34 + tmp38;
+        out[21 * NL + l] = tmp34;
+        out[22 * NL + l] = tmp38;
         out[23 * NL + l] = u_2;
-        out[24 * NL + l] = p_8*tmp43;
-        out[25 * NL + l] = -tmp34;
-        out[26 * NL + l] = -tmp11 + tmp38 + x_5;
-        out[27 * NL + l] = -tmp35;
-        out[28 * NL + l] = -tmp39;
-        out[29 * NL + l] = tmp43;
-        out[30 * NL + l] = u_3 + tmp46 + tmp49;
-        out[31 * NL + l] = tmp46;
-        out[32 * NL + l] = tmp49;
+        out[24 * NL + l] = p_8*tmp41;
+        out[25 * NL + l] = -tmp32;
+        out[26 * NL + l] = tmp36 - tmp9 + x_5;
+        out[27 * NL + l] = -tmp33;
+        out[28 * NL + l] = -tmp37;
+        out[29 * NL + l] = tmp41;
+        out[30 * NL + l] = u_3 + tmp44 + tmp47;
+        out[31 * NL + l] = tmp44;
+        out[32 * NL + l] = tmp47;
         out[33 * NL + l] = u_3;
-        out[34 * NL + l] = p_8*tmp52;
-        out[35 * NL + l] = tmp44;
-        out[36 * NL + l] = -tmp25 + tmp47 + x_5;
-        out[37 * NL + l] = tmp45;
-        out[38 * NL + l] = -tmp48;
-        out[39 * NL + l] = tmp52;
-        out[40 * NL + l] = x_2 - (1.0/2.0)*(tmp50 + x_15)/p_15 - (1.0/2.0)*(tmp41 + x_14)/p_14;
-        out[41 * NL + l] = x_3 - tmp53*(tmp31 + x_14) - tmp53*(tmp50 + x_16);
-        out[42 * NL + l] = -p_0*tmp53*(x_15 + x_17) - p_1*tmp53*(x_14 + x_16) - tmp4;
-        out[43 * NL + l] = tmp17;
-        out[44 * NL + l] = tmp32;
-        out[45 * NL + l] = tmp42;
-        out[46 * NL + l] = tmp51;
+        out[34 * NL + l] = p_8*tmp50;
+        out[35 * NL + l] = tmp42;
+        out[36 * NL + l] = -tmp23 + tmp45 + x_5;
+        out[37 * NL + l] = tmp43;
+        out[38 * NL + l] = -tmp46;
+        out[39 * NL + l] = tmp50;
+        out[40 * NL + l] = x_2 - (1.0/2.0)*(tmp48 + x_15)/p_15 - (1.0/2.0)*(tmp39 + x_14)/p_14;
+        out[41 * NL + l] = x_3 - tmp51*(tmp29 + x_14) - tmp51*(tmp48 + x_16);
+        out[42 * NL + l] = -p_0*tmp51*(x_15 + x_17) - p_1*tmp51*(x_14 + x_16) - tmp3;
+        out[43 * NL + l] = tmp15;
+        out[44 * NL + l] = tmp30;
+        out[45 * NL + l] = tmp40;
+        out[46 * NL + l] = tmp49;
         bad_arg[l] = bad > bad_arg[l] ? bad : bad_arg[l];
     }
 }
@@ -1275,7 +1305,7 @@ MG_TARGET static void K(model_state)(const road_lanes *w, const double *y, doubl
 
 /* The closed-loop right-hand side of every lane at w->t; the control is kept in u_out when given. The
  * road heights of w are written into y's road states (y is the state or a stage's scratch, whose road
- * entries nothing else reads), which is the model state the scalar loop copies out. */
+ * entries nothing else reads), as the scalar loop's stage does. */
 MG_TARGET static void K(stage)(const vehicle7dof_lanes *s, const work *wk, const road_lanes *w, double *y, double *dy,
                   double *u_out)
 {
@@ -1453,13 +1483,14 @@ MG_TARGET static void K(run)(const vehicle7dof_lanes *s, const vehicle7dof_optio
                              vehicle7dof_record *rec, vehicle7dof_status *st, int *live)
 {
     const int64_t n = NX + s->nc, m = n * NL;
-    road_lanes cur, last_stage;
+    road_lanes roads[2];              /* the road at the time y is at, and at a step's last stage */
+    road_lanes *cur = &roads[0], *last_stage = &roads[1], *old;
     int64_t step, row = 0;
     int have_k1 = 0, l, any;
 
-    K(road_at)(s, 0.0, &cur, wk->bad);
-    K(set_road)(&cur, wk->y);
-    K(record)(s, wk, rec, row++, n, &cur, wk->y, NULL);
+    K(road_at)(s, 0.0, cur, wk->bad);
+    K(set_road)(cur, wk->y);
+    K(record)(s, wk, rec, row++, n, cur, wk->y, NULL);
     K(check_lanes)(wk, wk->y, n, 0.0, INFINITY, live, st);   /* an out-of-range argument at t = 0 */
     for (l = 0; l < NL; l++)
         if (live[l]) st[l].n_recorded = 1;
@@ -1475,12 +1506,17 @@ MG_TARGET static void K(run)(const vehicle7dof_lanes *s, const vehicle7dof_optio
                 }
             break;
         }
-        if (o->method == VEHICLE7DOF_RK4) K(rk4_step)(s, wk, m, t1 - t0, wk->y, wk->ynew, &cur, have_k1, &last_stage);
-        else K(km_step)(s, wk, m, t1 - t0, wk->y, wk->ynew, &cur, have_k1, &last_stage);
+        if (o->method == VEHICLE7DOF_RK4) K(rk4_step)(s, wk, m, t1 - t0, wk->y, wk->ynew, cur, have_k1, last_stage);
+        else K(km_step)(s, wk, m, t1 - t0, wk->y, wk->ynew, cur, have_k1, last_stage);
         memcpy(wk->y, wk->ynew, m * sizeof(double));
-        if (last_stage.t == t1) cur = last_stage;     /* the last stage's road, as road_cached reuses it */
-        else K(road_at)(s, t1, &cur, wk->bad);
-        K(set_road)(&cur, wk->y);
+        if (last_stage->t == t1) {        /* the last stage's road, as the scalar road_advance reuses it */
+            old = cur;
+            cur = last_stage;
+            last_stage = old;
+        } else {
+            K(road_at)(s, t1, cur, wk->bad);
+        }
+        K(set_road)(cur, wk->y);
         for (l = 0; l < NL; l++)
             if (live[l]) {
                 st[l].steps++;
@@ -1489,14 +1525,14 @@ MG_TARGET static void K(run)(const vehicle7dof_lanes *s, const vehicle7dof_optio
         K(check_lanes)(wk, wk->y, n, t1, o->blowup, live, st);
         have_k1 = 0;
         if (step + 1 < o->n_steps) {      /* the next step's first stage, whose control a record reuses */
-            K(stage)(s, wk, &cur, wk->y, wk->k, wk->u_cur);
+            K(stage)(s, wk, cur, wk->y, wk->k, wk->u_cur);
             have_k1 = 1;
         }
         any = 0;
         for (l = 0; l < NL; l++) any |= live[l];
         if (!any) break;
         if ((step + 1) % o->record_every == 0 || step + 1 == o->n_steps) {
-            K(record)(s, wk, rec, row, n, &cur, wk->y, have_k1 ? wk->u_cur : NULL);
+            K(record)(s, wk, rec, row, n, cur, wk->y, have_k1 ? wk->u_cur : NULL);
             /* a record's out-of-range argument (an output's sine) stops the lane before the row counts */
             K(check_lanes)(wk, wk->y, n, t1, INFINITY, live, st);
             for (l = 0; l < NL; l++)
@@ -1528,10 +1564,9 @@ MG_TARGET static void K(sincos)(const double *x, double *s, double *c, int32_t *
 #endif
 #define K(name) name##_base
 #define MG_TARGET
-/* sin and cos that vectorise: Cody-Waite reduction by pi/2 in three parts (the constants of FreeBSD's
- * e_rem_pio2.c, every round always taken), FreeBSD's k_sin.c and k_cos.c polynomials on [-pi/4, pi/4],
- * and the quadrant chosen by selects, not branches. Accurate for |x| <= MG_TRIG_LIMIT (2^19 pi/2, up to
- * which fn * pio2_1 is exact); beyond it *bad is set (NaN passes through as NaN). */
+/* sin and cos that vectorise (the reduction and polynomials of _macros.j2's trig_core, which the scalar
+ * loop uses too), the quadrant chosen by selects, not branches. Beyond MG_TRIG_LIMIT *bad is set (NaN
+ * passes through as NaN). */
 MG_TARGET static inline double K(mg_reduce)(double x, double *y0, double *y1)
 {
     const double invpio2 = 6.36619772367581382433e-01, shift = 6755399441055744.0;   /* 1.5 * 2^52 */
@@ -1568,22 +1603,31 @@ MG_TARGET static inline double K(mg_kcos)(double x, double y)
     return one_hz + (((1.0 - one_hz) - hz) + (z * r - x * y));
 }
 
+MG_TARGET static inline void K(mg_sincos)(double *bad, double x, double *s, double *c)
+{
+    double y0, y1, sv, cv;
+    const double n = K(mg_reduce)(x, &y0, &y1);
+    sv = K(mg_ksin)(y0, y1);
+    cv = K(mg_kcos)(y0, y1);
+    *bad = fabs(x) > MG_TRIG_LIMIT ? 1.0 : *bad;
+    *s = ((n == 1.0) | (n == 3.0)) ? cv : sv;
+    *s = n >= 2.0 ? -*s : *s;
+    *c = ((n == 1.0) | (n == 3.0)) ? sv : cv;
+    *c = ((n == 1.0) | (n == 2.0)) ? -*c : *c;
+}
+
 MG_TARGET static inline double K(mg_sin)(double *bad, double x)
 {
-    double y0, y1, v;
-    const double n = K(mg_reduce)(x, &y0, &y1), s = K(mg_ksin)(y0, y1), c = K(mg_kcos)(y0, y1);
-    *bad = fabs(x) > MG_TRIG_LIMIT ? 1.0 : *bad;
-    v = ((n == 1.0) | (n == 3.0)) ? c : s;
-    return n >= 2.0 ? -v : v;
+    double s, c;
+    K(mg_sincos)(bad, x, &s, &c);
+    return s;
 }
 
 MG_TARGET static inline double K(mg_cos)(double *bad, double x)
 {
-    double y0, y1, v;
-    const double n = K(mg_reduce)(x, &y0, &y1), s = K(mg_ksin)(y0, y1), c = K(mg_kcos)(y0, y1);
-    *bad = fabs(x) > MG_TRIG_LIMIT ? 1.0 : *bad;
-    v = ((n == 1.0) | (n == 3.0)) ? s : c;
-    return ((n == 1.0) | (n == 2.0)) ? -v : v;
+    double s, c;
+    K(mg_sincos)(bad, x, &s, &c);
+    return c;
 }
 
 /* The model right-hand side of every lane; bad[l] is set where a sine or cosine argument is out of range. */
@@ -1636,47 +1680,49 @@ MG_TARGET static void K(rhs_lanes)(double t, const double *restrict x, const dou
         const double x_15 = x[15 * NL + l];
         const double x_16 = x[16 * NL + l];
         const double x_17 = x[17 * NL + l];
-        const double tmp0 = K(mg_cos)(&bad, x_3);
-        const double tmp1 = ((1.0/2.0))*K(mg_sin)(&bad, x_2);
-        const double tmp2 = p_14*tmp1;
-        const double tmp3 = tmp0*tmp2;
-        const double tmp4 = K(mg_sin)(&bad, x_3);
-        const double tmp5 = p_0*tmp4 - x_4;
-        const double tmp6 = ((1.0/2.0))*tmp0*K(mg_cos)(&bad, x_2);
-        const double tmp7 = p_14*tmp6;
-        const double tmp8 = x_0*tmp7;
-        const double tmp9 = p_0*tmp0;
-        const double tmp10 = tmp2*tmp4;
-        const double tmp11 = -tmp10 - tmp9;
-        const double tmp12 = u_0 + p_2*(-x_1*tmp11 - tmp8 + x_7 - x_5) + p_6*(-tmp3 + tmp5 + x_6);
-        const double tmp13 = -x_5;
-        const double tmp14 = tmp10 - tmp9;
-        const double tmp15 = u_2 + p_2*(-x_1*tmp14 + tmp13 + tmp8 + x_11) + p_6*(tmp3 + tmp5 + x_10);
-        const double tmp16 = p_15*tmp1;
-        const double tmp17 = tmp0*tmp16;
-        const double tmp18 = p_1*tmp4 + x_4;
-        const double tmp19 = p_15*tmp6;
-        const double tmp20 = x_0*tmp19;
-        const double tmp21 = p_1*tmp0;
-        const double tmp22 = tmp16*tmp4;
-        const double tmp23 = tmp21 - tmp22;
-        const double tmp24 = u_1 + p_3*(-x_1*tmp23 - tmp20 + x_9 - x_5) + p_7*(-tmp17 - tmp18 + x_8);
-        const double tmp25 = tmp21 + tmp22;
-        const double tmp26 = u_3 + p_3*(-x_1*tmp25 + tmp13 + tmp20 + x_13) + p_7*(tmp17 - tmp18 + x_12);
-        dx[0 * NL + l] = (tmp12*tmp7 - tmp15*tmp7 + tmp19*tmp24 - tmp19*tmp26)/p_4;
-        dx[1 * NL + l] = (tmp11*tmp12 + tmp14*tmp15 + tmp23*tmp24 + tmp25*tmp26)/p_5;
+        double tmp_sin0, tmp_cos0;
+        K(mg_sincos)(&bad, x_2, &tmp_sin0, &tmp_cos0);
+        double tmp_sin1, tmp_cos1;
+        K(mg_sincos)(&bad, x_3, &tmp_sin1, &tmp_cos1);
+        const double tmp0 = ((1.0/2.0))*tmp_sin0;
+        const double tmp1 = p_14*tmp0;
+        const double tmp2 = tmp1*tmp_cos1;
+        const double tmp3 = p_0*tmp_sin1 - x_4;
+        const double tmp4 = ((1.0/2.0))*tmp_cos0*tmp_cos1;
+        const double tmp5 = p_14*tmp4;
+        const double tmp6 = x_0*tmp5;
+        const double tmp7 = p_0*tmp_cos1;
+        const double tmp8 = tmp1*tmp_sin1;
+        const double tmp9 = -tmp7 - tmp8;
+        const double tmp10 = u_0 + p_2*(-x_1*tmp9 - tmp6 + x_7 - x_5) + p_6*(-tmp2 + tmp3 + x_6);
+        const double tmp11 = -x_5;
+        const double tmp12 = -tmp7 + tmp8;
+        const double tmp13 = u_2 + p_2*(-x_1*tmp12 + tmp11 + tmp6 + x_11) + p_6*(tmp2 + tmp3 + x_10);
+        const double tmp14 = p_15*tmp0;
+        const double tmp15 = tmp14*tmp_cos1;
+        const double tmp16 = p_1*tmp_sin1 + x_4;
+        const double tmp17 = p_15*tmp4;
+        const double tmp18 = x_0*tmp17;
+        const double tmp19 = p_1*tmp_cos1;
+        const double tmp20 = tmp14*tmp_sin1;
+        const double tmp21 = tmp19 - tmp20;
+        const double tmp22 = u_1 + p_3*(-x_1*tmp21 - tmp18 + x_9 - x_5) + p_7*(-tmp15 - tmp16 + x_8);
+        const double tmp23 = tmp19 + tmp20;
+        const double tmp24 = u_3 + p_3*(-x_1*tmp23 + tmp11 + tmp18 + x_13) + p_7*(tmp15 - tmp16 + x_12);
+        dx[0 * NL + l] = (tmp10*tmp5 - tmp13*tmp5 + tmp17*tmp22 - tmp17*tmp24)/p_4;
+        dx[1 * NL + l] = (tmp10*tmp9 + tmp12*tmp13 + tmp21*tmp22 + tmp23*tmp24)/p_5;
         dx[2 * NL + l] = x_0;
         dx[3 * NL + l] = x_1;
         dx[4 * NL + l] = x_5;
-        dx[5 * NL + l] = (tmp12 + tmp15 + tmp24 + tmp26)/p_9;
+        dx[5 * NL + l] = (tmp10 + tmp13 + tmp22 + tmp24)/p_9;
         dx[6 * NL + l] = x_7;
-        dx[7 * NL + l] = (p_8*(-x_6 + x_14) - tmp12)/p_10;
+        dx[7 * NL + l] = (p_8*(-x_6 + x_14) - tmp10)/p_10;
         dx[8 * NL + l] = x_9;
-        dx[9 * NL + l] = (p_8*(-x_8 + x_15) - tmp24)/p_11;
+        dx[9 * NL + l] = (p_8*(-x_8 + x_15) - tmp22)/p_11;
         dx[10 * NL + l] = x_11;
-        dx[11 * NL + l] = (p_8*(-x_10 + x_16) - tmp15)/p_12;
+        dx[11 * NL + l] = (p_8*(-x_10 + x_16) - tmp13)/p_12;
         dx[12 * NL + l] = x_13;
-        dx[13 * NL + l] = (p_8*(-x_12 + x_17) - tmp26)/p_13;
+        dx[13 * NL + l] = (p_8*(-x_12 + x_17) - tmp24)/p_13;
         dx[14 * NL + l] = w_0;
         dx[15 * NL + l] = w_1;
         dx[16 * NL + l] = w_2;
@@ -1724,107 +1770,109 @@ MG_TARGET static void K(outputs_lanes)(double t, const double *restrict x, const
         const double x_15 = x[15 * NL + l];
         const double x_16 = x[16 * NL + l];
         const double x_17 = x[17 * NL + l];
-        const double tmp0 = K(mg_cos)(&bad, x_3);
-        const double tmp1 = ((1.0/2.0))*K(mg_sin)(&bad, x_2);
-        const double tmp2 = p_14*tmp1;
-        const double tmp3 = tmp0*tmp2;
-        const double tmp4 = -x_4;
-        const double tmp5 = K(mg_sin)(&bad, x_3);
-        const double tmp6 = p_0*tmp5;
-        const double tmp7 = tmp4 + tmp6;
-        const double tmp8 = -tmp3 + tmp7 + x_6;
-        const double tmp9 = p_6*tmp8;
-        const double tmp10 = ((1.0/2.0))*x_0*tmp0*K(mg_cos)(&bad, x_2);
-        const double tmp11 = p_14*tmp10;
-        const double tmp12 = p_0*tmp0;
-        const double tmp13 = tmp2*tmp5;
-        const double tmp14 = x_1*(-tmp12 - tmp13) + tmp11 + x_5;
-        const double tmp15 = tmp14 - x_7;
-        const double tmp16 = -p_2*tmp15;
-        const double tmp17 = x_6 - x_14;
-        const double tmp18 = -tmp17;
-        const double tmp19 = p_15*tmp1;
-        const double tmp20 = tmp0*tmp19;
-        const double tmp21 = p_1*tmp5 + x_4;
-        const double tmp22 = tmp20 + tmp21;
-        const double tmp23 = tmp22 - x_8;
-        const double tmp24 = -p_7*tmp23;
-        const double tmp25 = p_15*tmp10;
-        const double tmp26 = p_1*tmp0;
-        const double tmp27 = tmp19*tmp5;
-        const double tmp28 = x_1*(tmp26 - tmp27) + tmp25 + x_5;
-        const double tmp29 = tmp28 - x_9;
-        const double tmp30 = -p_3*tmp29;
-        const double tmp31 = -x_15;
-        const double tmp32 = tmp31 + x_8;
-        const double tmp33 = -tmp32;
-        const double tmp34 = tmp3 + tmp7;
-        const double tmp35 = tmp34 + x_10;
-        const double tmp36 = p_6*tmp35;
-        const double tmp37 = -x_5;
-        const double tmp38 = x_1*(-tmp12 + tmp13);
-        const double tmp39 = tmp11 + tmp37 - tmp38 + x_11;
-        const double tmp40 = p_2*tmp39;
-        const double tmp41 = -x_16;
-        const double tmp42 = tmp41 + x_10;
-        const double tmp43 = -tmp42;
-        const double tmp44 = -tmp20 + tmp21;
-        const double tmp45 = tmp44 - x_12;
-        const double tmp46 = -p_7*tmp45;
-        const double tmp47 = x_1*(tmp26 + tmp27);
-        const double tmp48 = tmp25 + tmp37 - tmp47 + x_13;
-        const double tmp49 = p_3*tmp48;
-        const double tmp50 = -x_17;
-        const double tmp51 = tmp50 + x_12;
-        const double tmp52 = -tmp51;
-        const double tmp53 = ((1.0/2.0))/(p_0 + p_1);
-        out[0 * NL + l] = u_0 + tmp16 + tmp9;
-        out[1 * NL + l] = tmp9;
-        out[2 * NL + l] = tmp16;
+        double tmp_sin0, tmp_cos0;
+        K(mg_sincos)(&bad, x_2, &tmp_sin0, &tmp_cos0);
+        double tmp_sin1, tmp_cos1;
+        K(mg_sincos)(&bad, x_3, &tmp_sin1, &tmp_cos1);
+        const double tmp0 = ((1.0/2.0))*tmp_sin0;
+        const double tmp1 = p_14*tmp0;
+        const double tmp2 = tmp1*tmp_cos1;
+        const double tmp3 = -x_4;
+        const double tmp4 = p_0*tmp_sin1;
+        const double tmp5 = tmp3 + tmp4;
+        const double tmp6 = -tmp2 + tmp5 + x_6;
+        const double tmp7 = p_6*tmp6;
+        const double tmp8 = ((1.0/2.0))*x_0*tmp_cos0*tmp_cos1;
+        const double tmp9 = p_14*tmp8;
+        const double tmp10 = p_0*tmp_cos1;
+        const double tmp11 = tmp1*tmp_sin1;
+        const double tmp12 = x_1*(-tmp10 - tmp11) + tmp9 + x_5;
+        const double tmp13 = tmp12 - x_7;
+        const double tmp14 = -p_2*tmp13;
+        const double tmp15 = x_6 - x_14;
+        const double tmp16 = -tmp15;
+        const double tmp17 = p_15*tmp0;
+        const double tmp18 = tmp17*tmp_cos1;
+        const double tmp19 = p_1*tmp_sin1 + x_4;
+        const double tmp20 = tmp18 + tmp19;
+        const double tmp21 = tmp20 - x_8;
+        const double tmp22 = -p_7*tmp21;
+        const double tmp23 = p_15*tmp8;
+        const double tmp24 = p_1*tmp_cos1;
+        const double tmp25 = tmp17*tmp_sin1;
+        const double tmp26 = x_1*(tmp24 - tmp25) + tmp23 + x_5;
+        const double tmp27 = tmp26 - x_9;
+        const double tmp28 = -p_3*tmp27;
+        const double tmp29 = -x_15;
+        const double tmp30 = tmp29 + x_8;
+        const double tmp31 = -tmp30;
+        const double tmp32 = tmp2 + tmp5;
+        const double tmp33 = tmp32 + x_10;
+        const double tmp34 = p_6*tmp33;
+        const double tmp35 = -x_5;
+        const double tmp36 = x_1*(-tmp10 + tmp11);
+        const double tmp37 = tmp35 - tmp36 + tmp9 + x_11;
+        const double tmp38 = p_2*tmp37;
+        const double tmp39 = -x_16;
+        const double tmp40 = tmp39 + x_10;
+        const double tmp41 = -tmp40;
+        const double tmp42 = -tmp18 + tmp19;
+        const double tmp43 = tmp42 - x_12;
+        const double tmp44 = -p_7*tmp43;
+        const double tmp45 = x_1*(tmp24 + tmp25);
+        const double tmp46 = tmp23 + tmp35 - tmp45 + x_13;
+        const double tmp47 = p_3*tmp46;
+        const double tmp48 = -x_17;
+        const double tmp49 = tmp48 + x_12;
+        const double tmp50 = -tmp49;
+        const double tmp51 = ((1.0/2.0))/(p_0 + p_1);
+        out[0 * NL + l] = u_0 + tmp14 + tmp7;
+        out[1 * NL + l] = tmp7;
+        out[2 * NL + l] = tmp14;
         out[3 * NL + l] = u_0;
-        out[4 * NL + l] = p_8*tmp18;
-        out[5 * NL + l] = tmp3 - tmp6 + x_4;
-        out[6 * NL + l] = tmp14;
-        out[7 * NL + l] = -tmp8;
-        out[8 * NL + l] = tmp15;
-        out[9 * NL + l] = tmp18;
-        out[10 * NL + l] = u_1 + tmp24 + tmp30;
-        out[11 * NL + l] = tmp24;
-        out[12 * NL + l] = tmp30;
+        out[4 * NL + l] = p_8*tmp16;
+        out[5 * NL + l] = tmp2 - tmp4 + x_4;
+        out[6 * NL + l] = tmp12;
+        out[7 * NL + l] = -tmp6;
+        out[8 * NL + l] = tmp13;
+        out[9 * NL + l] = tmp16;
+        out[10 * NL + l] = u_1 + tmp22 + tmp28;
+        out[11 * NL + l] = tmp22;
+        out[12 * NL + l] = tmp28;
         out[13 * NL + l] = u_1;
-        out[14 * NL + l] = p_8*tmp33;
-        out[15 * NL + l] = tmp22;
-        out[16 * NL + l] = tmp28;
-        out[17 * NL + l] = tmp23;
-        out[18 * NL + l] = tmp29;
-        out[19 * NL + l] = tmp33;
-        out[20 * NL + l] = u_2 + tmp36 + tmp40;
-        out[21 * NL + l] = tmp36;
-        out[22 * NL + l] = tmp40;
+        out[14 * NL + l] = p_8*tmp31;
+        out[15 * NL + l] = tmp20;
+        out[16 * NL + l] = tmp26;
+        out[17 * NL + l] = tmp21;
+        out[18 * NL + l] = tmp27;
+        out[19 * NL + l] = tmp31;
+        out[20 * NL + l] = u_2 + tmp34 + tmp38;
+        out[21 * NL + l] = tmp34;
+        out[22 * NL + l] = tmp38;
         out[23 * NL + l] = u_2;
-        out[24 * NL + l] = p_8*tmp43;
-        out[25 * NL + l] = -tmp34;
-        out[26 * NL + l] = -tmp11 + tmp38 + x_5;
-        out[27 * NL + l] = -tmp35;
-        out[28 * NL + l] = -tmp39;
-        out[29 * NL + l] = tmp43;
-        out[30 * NL + l] = u_3 + tmp46 + tmp49;
-        out[31 * NL + l] = tmp46;
-        out[32 * NL + l] = tmp49;
+        out[24 * NL + l] = p_8*tmp41;
+        out[25 * NL + l] = -tmp32;
+        out[26 * NL + l] = tmp36 - tmp9 + x_5;
+        out[27 * NL + l] = -tmp33;
+        out[28 * NL + l] = -tmp37;
+        out[29 * NL + l] = tmp41;
+        out[30 * NL + l] = u_3 + tmp44 + tmp47;
+        out[31 * NL + l] = tmp44;
+        out[32 * NL + l] = tmp47;
         out[33 * NL + l] = u_3;
-        out[34 * NL + l] = p_8*tmp52;
-        out[35 * NL + l] = tmp44;
-        out[36 * NL + l] = -tmp25 + tmp47 + x_5;
-        out[37 * NL + l] = tmp45;
-        out[38 * NL + l] = -tmp48;
-        out[39 * NL + l] = tmp52;
-        out[40 * NL + l] = x_2 - (1.0/2.0)*(tmp50 + x_15)/p_15 - (1.0/2.0)*(tmp41 + x_14)/p_14;
-        out[41 * NL + l] = x_3 - tmp53*(tmp31 + x_14) - tmp53*(tmp50 + x_16);
-        out[42 * NL + l] = -p_0*tmp53*(x_15 + x_17) - p_1*tmp53*(x_14 + x_16) - tmp4;
-        out[43 * NL + l] = tmp17;
-        out[44 * NL + l] = tmp32;
-        out[45 * NL + l] = tmp42;
-        out[46 * NL + l] = tmp51;
+        out[34 * NL + l] = p_8*tmp50;
+        out[35 * NL + l] = tmp42;
+        out[36 * NL + l] = -tmp23 + tmp45 + x_5;
+        out[37 * NL + l] = tmp43;
+        out[38 * NL + l] = -tmp46;
+        out[39 * NL + l] = tmp50;
+        out[40 * NL + l] = x_2 - (1.0/2.0)*(tmp48 + x_15)/p_15 - (1.0/2.0)*(tmp39 + x_14)/p_14;
+        out[41 * NL + l] = x_3 - tmp51*(tmp29 + x_14) - tmp51*(tmp48 + x_16);
+        out[42 * NL + l] = -p_0*tmp51*(x_15 + x_17) - p_1*tmp51*(x_14 + x_16) - tmp3;
+        out[43 * NL + l] = tmp15;
+        out[44 * NL + l] = tmp30;
+        out[45 * NL + l] = tmp40;
+        out[46 * NL + l] = tmp49;
         bad_arg[l] = bad > bad_arg[l] ? bad : bad_arg[l];
     }
 }
@@ -1966,7 +2014,7 @@ MG_TARGET static void K(model_state)(const road_lanes *w, const double *y, doubl
 
 /* The closed-loop right-hand side of every lane at w->t; the control is kept in u_out when given. The
  * road heights of w are written into y's road states (y is the state or a stage's scratch, whose road
- * entries nothing else reads), which is the model state the scalar loop copies out. */
+ * entries nothing else reads), as the scalar loop's stage does. */
 MG_TARGET static void K(stage)(const vehicle7dof_lanes *s, const work *wk, const road_lanes *w, double *y, double *dy,
                   double *u_out)
 {
@@ -2144,13 +2192,14 @@ MG_TARGET static void K(run)(const vehicle7dof_lanes *s, const vehicle7dof_optio
                              vehicle7dof_record *rec, vehicle7dof_status *st, int *live)
 {
     const int64_t n = NX + s->nc, m = n * NL;
-    road_lanes cur, last_stage;
+    road_lanes roads[2];              /* the road at the time y is at, and at a step's last stage */
+    road_lanes *cur = &roads[0], *last_stage = &roads[1], *old;
     int64_t step, row = 0;
     int have_k1 = 0, l, any;
 
-    K(road_at)(s, 0.0, &cur, wk->bad);
-    K(set_road)(&cur, wk->y);
-    K(record)(s, wk, rec, row++, n, &cur, wk->y, NULL);
+    K(road_at)(s, 0.0, cur, wk->bad);
+    K(set_road)(cur, wk->y);
+    K(record)(s, wk, rec, row++, n, cur, wk->y, NULL);
     K(check_lanes)(wk, wk->y, n, 0.0, INFINITY, live, st);   /* an out-of-range argument at t = 0 */
     for (l = 0; l < NL; l++)
         if (live[l]) st[l].n_recorded = 1;
@@ -2166,12 +2215,17 @@ MG_TARGET static void K(run)(const vehicle7dof_lanes *s, const vehicle7dof_optio
                 }
             break;
         }
-        if (o->method == VEHICLE7DOF_RK4) K(rk4_step)(s, wk, m, t1 - t0, wk->y, wk->ynew, &cur, have_k1, &last_stage);
-        else K(km_step)(s, wk, m, t1 - t0, wk->y, wk->ynew, &cur, have_k1, &last_stage);
+        if (o->method == VEHICLE7DOF_RK4) K(rk4_step)(s, wk, m, t1 - t0, wk->y, wk->ynew, cur, have_k1, last_stage);
+        else K(km_step)(s, wk, m, t1 - t0, wk->y, wk->ynew, cur, have_k1, last_stage);
         memcpy(wk->y, wk->ynew, m * sizeof(double));
-        if (last_stage.t == t1) cur = last_stage;     /* the last stage's road, as road_cached reuses it */
-        else K(road_at)(s, t1, &cur, wk->bad);
-        K(set_road)(&cur, wk->y);
+        if (last_stage->t == t1) {        /* the last stage's road, as the scalar road_advance reuses it */
+            old = cur;
+            cur = last_stage;
+            last_stage = old;
+        } else {
+            K(road_at)(s, t1, cur, wk->bad);
+        }
+        K(set_road)(cur, wk->y);
         for (l = 0; l < NL; l++)
             if (live[l]) {
                 st[l].steps++;
@@ -2180,14 +2234,14 @@ MG_TARGET static void K(run)(const vehicle7dof_lanes *s, const vehicle7dof_optio
         K(check_lanes)(wk, wk->y, n, t1, o->blowup, live, st);
         have_k1 = 0;
         if (step + 1 < o->n_steps) {      /* the next step's first stage, whose control a record reuses */
-            K(stage)(s, wk, &cur, wk->y, wk->k, wk->u_cur);
+            K(stage)(s, wk, cur, wk->y, wk->k, wk->u_cur);
             have_k1 = 1;
         }
         any = 0;
         for (l = 0; l < NL; l++) any |= live[l];
         if (!any) break;
         if ((step + 1) % o->record_every == 0 || step + 1 == o->n_steps) {
-            K(record)(s, wk, rec, row, n, &cur, wk->y, have_k1 ? wk->u_cur : NULL);
+            K(record)(s, wk, rec, row, n, cur, wk->y, have_k1 ? wk->u_cur : NULL);
             /* a record's out-of-range argument (an output's sine) stops the lane before the row counts */
             K(check_lanes)(wk, wk->y, n, t1, INFINITY, live, st);
             for (l = 0; l < NL; l++)

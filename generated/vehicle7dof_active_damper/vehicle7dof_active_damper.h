@@ -232,6 +232,9 @@ int vehicle7dof_active_damper_loop_eigenvalues_blocks(const vehicle7dof_active_d
 /* The instruction set isa = -1 runs: 2 (AVX-512F), 1 (AVX2) or 0 (the baseline). */
 int vehicle7dof_active_damper_lanes_isa(void);
 
+/* The scalar code's sine and cosine of x[n] (mg_sincos: the kernel's where it has them, libm's beyond). */
+void vehicle7dof_active_damper_sincos(const double *x, double *s, double *c, int64_t n);
+
 /* The batch kernel's sine and cosine of x[n]; bad[i] = 1 where |x[i]| is beyond their range. */
 void vehicle7dof_active_damper_lanes_sincos(const double *x, double *s, double *c, int32_t *bad, int64_t n);
 /* cdef end */

@@ -16,6 +16,81 @@
 
 #include "vehicle7dof_active_damper.h"
 
+#define MG_TRIG_LIMIT 823549.6
+
+static inline double mg_reduce(double x, double *y0, double *y1)
+{
+    const double invpio2 = 6.36619772367581382433e-01, shift = 6755399441055744.0;   /* 1.5 * 2^52 */
+    const double pio2_1 = 1.57079632673412561417e+00;
+    const double pio2_2 = 6.07710050630396597660e-11, pio2_2t = 2.02226624879595063154e-21;
+    const double pio2_3 = 2.02226624871116645580e-21, pio2_3t = 8.47842766036889956997e-32;
+    const double fn = (x * invpio2 + shift) - shift;   /* the nearest integer to x 2/pi */
+    double r, w, t, q;
+    r = x - fn * pio2_1;
+    t = r; w = fn * pio2_2; r = t - w; w = fn * pio2_2t - ((t - r) - w);
+    t = r; w = fn * pio2_3; r = t - w; w = fn * pio2_3t - ((t - r) - w);
+    *y0 = r - w;
+    *y1 = (r - *y0) - w;
+    q = (fn * 0.25 - 0.375 + shift) - shift;          /* floor(fn / 4) */
+    return fn - 4.0 * q;                              /* the quadrant, 0, 1, 2 or 3 */
+}
+
+static inline double mg_ksin(double x, double y)
+{
+    const double S1 = -1.66666666666666324348e-01, S2 = 8.33333333332248946124e-03,
+                 S3 = -1.98412698298579493134e-04, S4 = 2.75573137070700676789e-06,
+                 S5 = -2.50507602534068634195e-08, S6 = 1.58969099521155010221e-10;
+    const double z = x * x, w = z * z, r = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6), v = z * x;
+    return x - ((z * (0.5 * y - v * r) - y) - v * S1);
+}
+
+static inline double mg_kcos(double x, double y)
+{
+    const double C1 = 4.16666666666666019037e-02, C2 = -1.38888888888741095749e-03,
+                 C3 = 2.48015872894767294178e-05, C4 = -2.75573143513906633035e-07,
+                 C5 = 2.08757232129817482790e-09, C6 = -1.13596475577881948265e-11;
+    const double z = x * x, w = z * z, r = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
+    const double hz = 0.5 * z, one_hz = 1.0 - hz;
+    return one_hz + (((1.0 - one_hz) - hz) + (z * r - x * y));
+}
+
+
+static inline void mg_sincos(double x, double *s, double *c)
+{
+    double y0, y1, n, sv, cv;
+    if (fabs(x) < 0.78) {
+        *s = mg_ksin(x, 0.0);
+        *c = mg_kcos(x, 0.0);
+        return;
+    }
+    if (!(fabs(x) <= MG_TRIG_LIMIT)) {
+        *s = sin(x);
+        *c = cos(x);
+        return;
+    }
+    n = mg_reduce(x, &y0, &y1);
+    sv = mg_ksin(y0, y1);
+    cv = mg_kcos(y0, y1);
+    *s = ((n == 1.0) | (n == 3.0)) ? cv : sv;
+    *s = n >= 2.0 ? -*s : *s;
+    *c = ((n == 1.0) | (n == 3.0)) ? sv : cv;
+    *c = ((n == 1.0) | (n == 2.0)) ? -*c : *c;
+}
+
+static inline double mg_sin(double x)
+{
+    double s, c;
+    mg_sincos(x, &s, &c);
+    return s;
+}
+
+static inline double mg_cos(double x)
+{
+    double s, c;
+    mg_sincos(x, &s, &c);
+    return c;
+}
+
 #define NX VEHICLE7DOF_ACTIVE_DAMPER_N_X
 #define NU VEHICLE7DOF_ACTIVE_DAMPER_N_U
 #define NW VEHICLE7DOF_ACTIVE_DAMPER_N_W
@@ -55,8 +130,8 @@ void vehicle7dof_active_damper_road(const vehicle7dof_active_damper_system *sys,
         for (j = 0; j < NW; j++) {
             const double tau = t - q[2 + j];
             const int inside = tau >= 0.0 && tau <= duration;
-            h[j] = inside ? height * sin(M_PI * tau / duration) : 0.0;
-            r[j] = inside ? height * omega * cos(omega * tau) : 0.0;
+            h[j] = inside ? height * mg_sin(M_PI * tau / duration) : 0.0;
+            r[j] = inside ? height * omega * mg_cos(omega * tau) : 0.0;
         }
         break;
     }
@@ -139,15 +214,11 @@ static void matvec_add(const double *A, int64_t rows, int64_t cols, const double
 }
 
 /* u = -(Cc xc + Dc y) and xc' = Ac xc + Bc y with y = M x. */
-static void control(const vehicle7dof_active_damper_system *s, const double *x, const double *xc, double *u, double *dxc)
+static void control_products(const vehicle7dof_active_damper_system *s, const double *x, const double *xc, double *u, double *dxc)
 {
     const int64_t ny = s->ny, nc = s->nc;
     double y[ny > 0 ? ny : 1];
     int64_t i;
-    if (ny == 0 && nc == 0) {           /* no controller: u = -(0), what the products below give */
-        for (i = 0; i < NU; i++) u[i] = -0.0;
-        return;
-    }
     for (i = 0; i < ny; i++) y[i] = 0.0;
     matvec_add(s->M, ny, NX, x, y);
     for (i = 0; i < NU; i++) u[i] = 0.0;
@@ -159,6 +230,16 @@ static void control(const vehicle7dof_active_damper_system *s, const double *x, 
         matvec_add(s->Ac, nc, nc, xc, dxc);
         matvec_add(s->Bc, nc, ny, y, dxc);
     }
+}
+
+/* The control, inline where there is no controller: u = -(0), what the products give. */
+static inline void control(const vehicle7dof_active_damper_system *s, const double *x, const double *xc, double *u, double *dxc)
+{
+    int64_t i;
+    if (s->ny == 0 && s->nc == 0)
+        for (i = 0; i < NU; i++) u[i] = -0.0;
+    else
+        control_products(s, x, xc, u, dxc);
 }
 
 /* The road at one time: the heights h and rates r of every road input. Evaluated once per distinct
@@ -174,12 +255,18 @@ static void road_at(const vehicle7dof_active_damper_system *s, double t, road_po
     vehicle7dof_active_damper_road(s, t, w->h, w->r);
 }
 
-/* w evaluated at t, reusing `have` when it was evaluated at exactly t. */
-static const road_point *road_cached(const vehicle7dof_active_damper_system *s, double t, const road_point *have, road_point *w)
+/* After a step to t: *cur becomes the road at t, the step's last stage when that was at exactly t. The
+ * pointers swap; no road_point is copied (a copy read back at an offset of one double defeats the
+ * processor's store-to-load forwarding). */
+static void road_advance(const vehicle7dof_active_damper_system *s, double t, road_point **cur, road_point **last)
 {
-    if (have != NULL && have->t == t) return have;
-    road_at(s, t, w);
-    return w;
+    road_point *old = *cur;
+    if ((*last)->t == t) {
+        *cur = *last;
+        *last = old;
+    } else {
+        road_at(s, t, old);
+    }
 }
 
 /* The model state: y's vehicle part with the road heights of w put in. */
@@ -191,13 +278,14 @@ static void model_state(const road_point *w, const double *y, double *x)
         if (road_state[j] >= 0) x[road_state[j]] = w->h[j];
 }
 
-/* The closed-loop right-hand side at w->t with the road w; the control u is kept when u_out is given. */
-static void stage(const vehicle7dof_active_damper_system *s, const road_point *w, const double *y, double *dy, double *u_out)
+/* The closed-loop right-hand side at w->t with the road w, from the model state x (road heights
+ * included) and the controller's states xc; the control u is kept when u_out is given. */
+static void closed_loop(const vehicle7dof_active_damper_system *s, const road_point *w, const double *x, const double *xc,
+                        double *dy, double *u_out)
 {
-    double x[NX1], u[NU1];
+    double u[NU1];
     int j;
-    model_state(w, y, x);
-    control(s, x, y + NX, u, dy + NX);
+    control(s, x, xc, u, dy + NX);
     vehicle7dof_active_damper_rhs(w->t, x, u, w->r, s->p, dy);
     for (j = 0; j < NW; j++)
         if (road_state[j] >= 0) dy[road_state[j]] = 0.0;
@@ -205,11 +293,29 @@ static void stage(const vehicle7dof_active_damper_system *s, const road_point *w
         for (j = 0; j < NU; j++) u_out[j] = u[j];
 }
 
+static void set_road(const road_point *w, double *y);
+
+/* closed_loop from y, whose road heights are set to w's in place first: y is a step's state, which has
+ * them already, or a stage's work vector, which is written again before it is next read. */
+static void stage(const vehicle7dof_active_damper_system *s, const road_point *w, double *y, double *dy, double *u_out)
+{
+    set_road(w, y);
+    closed_loop(s, w, y, y + NX, dy, u_out);
+}
+
+void vehicle7dof_active_damper_sincos(const double *x, double *s, double *c, int64_t n)
+{
+    int64_t i;
+    for (i = 0; i < n; i++) mg_sincos(x[i], &s[i], &c[i]);
+}
+
 void vehicle7dof_active_damper_system_rhs(const vehicle7dof_active_damper_system *s, double t, const double *y, double *dy)
 {
     road_point w;
+    double x[NX1];
     road_at(s, t, &w);
-    stage(s, &w, y, dy, NULL);
+    model_state(&w, y, x);
+    closed_loop(s, &w, x, y + NX, dy, NULL);
 }
 
 /* After a step: road heights of w exact in y. */
@@ -222,7 +328,7 @@ static void set_road(const road_point *w, double *y)
 
 /* Classical fourth-order Runge-Kutta from (w0->t, y). k: 4 work vectors, k1 already evaluated when
  * have_k1; tmp: 1; w1 receives the road at the last stage's time t + h. */
-static void rk4_step(const vehicle7dof_active_damper_system *s, int64_t n, double h, const double *y, double *ynew,
+static void rk4_step(const vehicle7dof_active_damper_system *s, int64_t n, double h, double *y, double *ynew,
                      double *k, double *tmp, const road_point *w0, int have_k1, road_point *w1)
 {
     double *k1 = k, *k2 = k + n, *k3 = k + 2 * n, *k4 = k + 3 * n;
@@ -244,7 +350,7 @@ static void rk4_step(const vehicle7dof_active_damper_system *s, int64_t n, doubl
 /* Kutta-Merson, fourth order with a five-stage error estimate (the thesis's method, section 4.2), from
  * (w0->t, y). k: 5 work vectors, k1 already evaluated when have_k1; tmp: 1; err (may be NULL): the
  * local error estimate; w1 receives the road at the last stage's time t + h. */
-static void km_step(const vehicle7dof_active_damper_system *s, int64_t n, double h, const double *y, double *ynew,
+static void km_step(const vehicle7dof_active_damper_system *s, int64_t n, double h, double *y, double *ynew,
                     double *err, double *k, double *tmp, const road_point *w0, int have_k1, road_point *w1)
 {
     double *k1 = k, *k2 = k + n, *k3 = k + 2 * n, *k4 = k + 3 * n, *k5 = k + 4 * n;
@@ -389,9 +495,10 @@ int vehicle7dof_active_damper_simulate(const vehicle7dof_active_damper_system *s
     double *buf, *y, *ynew, *err, *tmp, *k;
     int64_t step, row = 0;
     double h = o->dt;                   /* adaptive: the next step to try */
-    road_point cur, last_stage, fresh;  /* the road at the time y is at; at a step's last stage; a spare */
-    double u_cur[NU1];                  /* the control at (cur.t, y) when have_k1 */
-    int have_k1 = 0;                    /* k1, the first stage from (cur.t, y), is in k already */
+    road_point roads[2];                /* the road at the time y is at, and at a step's last stage */
+    road_point *cur = &roads[0], *last_stage = &roads[1];
+    double u_cur[NU1];                  /* the control at (cur->t, y) when have_k1 */
+    int have_k1 = 0;                    /* k1, the first stage from (cur->t, y), is in k already */
 
     memset(st, 0, sizeof *st);
     st->bad_index = -1;
@@ -405,9 +512,9 @@ int vehicle7dof_active_damper_simulate(const vehicle7dof_active_damper_system *s
     }
     y = buf; ynew = buf + n; err = buf + 2 * n; tmp = buf + 3 * n; k = buf + 4 * n;
     memcpy(y, y0, n * sizeof(double));
-    road_at(s, 0.0, &cur);
-    set_road(&cur, y);
-    record(s, rec, row++, n, &cur, y, NULL);
+    road_at(s, 0.0, cur);
+    set_road(cur, y);
+    record(s, rec, row++, n, cur, y, NULL);
 
     for (step = 0; step < o->n_steps; step++) {
         const double t0 = grid_time(o, step), t1 = grid_time(o, step + 1);
@@ -418,20 +525,20 @@ int vehicle7dof_active_damper_simulate(const vehicle7dof_active_damper_system *s
         }
         if (o->method == VEHICLE7DOF_ACTIVE_DAMPER_RK4 || o->method == VEHICLE7DOF_ACTIVE_DAMPER_KUTTA_MERSON) {
             if (o->method == VEHICLE7DOF_ACTIVE_DAMPER_RK4) {
-                rk4_step(s, n, t1 - t0, y, ynew, k, tmp, &cur, have_k1, &last_stage);
+                rk4_step(s, n, t1 - t0, y, ynew, k, tmp, cur, have_k1, last_stage);
                 st->rhs_evals += 4;
             } else {
-                km_step(s, n, t1 - t0, y, ynew, NULL, k, tmp, &cur, have_k1, &last_stage);
+                km_step(s, n, t1 - t0, y, ynew, NULL, k, tmp, cur, have_k1, last_stage);
                 st->rhs_evals += 5;
             }
             memcpy(y, ynew, n * sizeof(double));
-            cur = *road_cached(s, t1, &last_stage, &fresh);
-            set_road(&cur, y);
+            road_advance(s, t1, &cur, &last_stage);
+            set_road(cur, y);
             st->steps++;
             have_k1 = 0;
             if (check_state(y, n, t1, o->blowup, st)) break;
             if (step + 1 < o->n_steps) {      /* the next step's first stage, whose control a record reuses */
-                stage(s, &cur, y, k, u_cur);
+                stage(s, cur, y, k, u_cur);
                 have_k1 = 1;
             }
         } else {
@@ -445,7 +552,7 @@ int vehicle7dof_active_damper_simulate(const vehicle7dof_active_damper_system *s
                     hs = t1 - t;
                     last = 1;
                 }
-                km_step(s, n, hs, y, ynew, err, k, tmp, &cur, have_k1, &last_stage);
+                km_step(s, n, hs, y, ynew, err, k, tmp, cur, have_k1, last_stage);
                 st->rhs_evals += 5;
                 for (i = 0; i < n; i++) {
                     double scale, e;
@@ -458,8 +565,8 @@ int vehicle7dof_active_damper_simulate(const vehicle7dof_active_damper_system *s
                     fac = norm == 0.0 ? 4.0 : fmin(4.0, fmax(0.2, 0.9 * pow(norm, -0.2)));
                     t = last ? t1 : t + hs;
                     memcpy(y, ynew, n * sizeof(double));
-                    cur = *road_cached(s, t, &last_stage, &fresh);
-                    set_road(&cur, y);
+                    road_advance(s, t, &cur, &last_stage);
+                    set_road(cur, y);
                     st->steps++;
                     if (check_state(y, n, t, o->blowup, st)) { failed = 1; break; }
                     if (!(last && hs < h && fac >= 1.0)) h = hs * fac;
@@ -498,7 +605,7 @@ int vehicle7dof_active_damper_simulate(const vehicle7dof_active_damper_system *s
             if (failed) break;
         }
         if ((step + 1) % o->record_every == 0 || step + 1 == o->n_steps)
-            record(s, rec, row++, n, &cur, y, have_k1 ? u_cur : NULL);
+            record(s, rec, row++, n, cur, y, have_k1 ? u_cur : NULL);
     }
     st->n_recorded = row;
     free(buf);

@@ -109,7 +109,9 @@ class CPrinter(C99CodePrinter):
       its floating-point operations can be counted;
     * ``Piecewise`` becomes a nested conditional expression, with ``NAN``
       where no condition holds (what numpy's ``lambdify`` gives too);
-    * ``sign``, ``Abs``, ``sqrt``, ``Max`` and ``Min`` use ``math.h``.
+    * ``sign``, ``Abs``, ``sqrt``, ``Max`` and ``Min`` use ``math.h``;
+    * ``sin`` and ``cos`` are the generated files' own ``mg_sin`` and ``mg_cos``
+      (``templates/_macros.j2``), which the batch kernel vectorises bit for bit.
     """
 
     def __init__(self, names: dict):
@@ -149,6 +151,12 @@ class CPrinter(C99CodePrinter):
         a = self._print(expr.args[0])
         return f"((double)(({a} > 0) - ({a} < 0)))"
 
+    def _print_sin(self, expr):
+        return f"mg_sin({self._print(expr.args[0])})"
+
+    def _print_cos(self, expr):
+        return f"mg_cos({self._print(expr.args[0])})"
+
     def _print_Rational(self, expr):
         return f"({expr.p}.0/{expr.q}.0)"
 
@@ -157,18 +165,24 @@ class CPrinter(C99CodePrinter):
 class CodeBlock:
     """C statements computing ``target[i]`` for a list of expressions, after CSE.
 
-    ``temporaries`` are ``(name, C expression)`` in evaluation order;
-    ``assignments`` are ``(index, C expression)`` for the non-zero entries
-    (the target is zeroed first when ``zero_fill`` is set).
+    ``sincos`` are ``(C argument, sine name, cosine name)``: each angle whose
+    sine and cosine both occur, computed together by one ``mg_sincos`` call
+    ahead of the rest; ``temporaries`` are ``(name, C expression)`` in
+    evaluation order; ``assignments`` are ``(index, C expression)`` for the
+    non-zero entries (the target is zeroed first when ``zero_fill`` is set).
     """
 
     temporaries: tuple
     assignments: tuple
     size: int
     zero_fill: bool = False
+    sincos: tuple = ()
 
     def lines(self, target: str) -> list[str]:
-        out = [f"const double {name} = {code};" for name, code in self.temporaries]
+        out = []
+        for arg, sin_name, cos_name in self.sincos:
+            out += [f"double {sin_name}, {cos_name};", f"mg_sincos({arg}, &{sin_name}, &{cos_name});"]
+        out += [f"const double {name} = {code};" for name, code in self.temporaries]
         if self.zero_fill:
             out.append(f"memset({target}, 0, {self.size} * sizeof(double));")
         out += [f"{target}[{i}] = {code};" for i, code in self.assignments]
@@ -198,14 +212,35 @@ def cse_block(exprs, names: dict, *, skip_zeros=False, prefix="tmp") -> CodeBloc
     if missing:
         raise ValueError(f"symbols without a C slot: {sorted(map(str, missing))}")
     keep = [i for i, e in enumerate(exprs) if not (skip_zeros and e == 0)]
-    temps, reduced = sp.cse([exprs[i] for i in keep], symbols=sp.numbered_symbols(prefix, real=True),
-                            order="canonical")
+    kept, pairs = _paired_sincos([exprs[i] for i in keep], prefix)
+    temps, reduced = sp.cse(kept, symbols=sp.numbered_symbols(prefix, real=True), order="canonical")
     slots = dict(names)
     slots.update({sym: str(sym) for sym, _ in temps})
+    slots.update({sym: str(sym) for _, sin_sym, cos_sym in pairs for sym in (sin_sym, cos_sym)})
     printer = CPrinter(slots)
+    sincos = tuple((printer.doprint(arg), str(sin_sym), str(cos_sym)) for arg, sin_sym, cos_sym in pairs)
     temporaries = tuple((str(sym), printer.doprint(value)) for sym, value in temps)
     assignments = tuple((i, printer.doprint(e)) for i, e in zip(keep, reduced))
-    return CodeBlock(temporaries, assignments, len(exprs), zero_fill=skip_zeros)
+    return CodeBlock(temporaries, assignments, len(exprs), zero_fill=skip_zeros, sincos=sincos)
+
+
+def _paired_sincos(exprs, prefix):
+    """``exprs`` with ``sin(a)`` and ``cos(a)`` replaced by symbols wherever both occur, and the pairs.
+
+    Returns ``(expressions, [(a, sine symbol, cosine symbol), ...])`` in a
+    canonical order. An angle that itself holds a sine or cosine keeps its
+    own ``mg_sin``/``mg_cos`` calls (its argument is printed ahead of the
+    temporaries, so it must need none of them).
+    """
+    trig = set().union(set(), *(e.atoms(sp.sin, sp.cos) for e in exprs))
+    sines = {f.args[0] for f in trig if isinstance(f, sp.sin)}
+    angles = sorted((a for a in sines if sp.cos(a) in trig and not a.has(sp.sin, sp.cos)), key=sp.default_sort_key)
+    pairs, swap = [], {}
+    for j, a in enumerate(angles):
+        sin_sym, cos_sym = sp.Symbol(f"{prefix}_sin{j}", real=True), sp.Symbol(f"{prefix}_cos{j}", real=True)
+        pairs.append((a, sin_sym, cos_sym))
+        swap.update({sp.sin(a): sin_sym, sp.cos(a): cos_sym})
+    return ([e.xreplace(swap) for e in exprs] if swap else list(exprs)), pairs
 
 
 def state_jacobian(model: Model) -> sp.Matrix:
@@ -351,7 +386,7 @@ def constants_context() -> dict:
 
 _ARRAY_SLOT = re.compile(r"(?<![\w\]])(x|u|w|p)\[(\d+)\]")
 _ASSIGNMENT = re.compile(r"^(dx|out)\[(\d+)\] = ")
-_TRIG_CALL = re.compile(r"(?<![\w.])(sin|cos)\(")
+_TRIG_CALL = re.compile(r"(?<![\w.])mg_(sin|cos|sincos)\(")
 
 
 def lane_form(lines) -> list[str]:
@@ -360,9 +395,10 @@ def lane_form(lines) -> list[str]:
     Every array element read (``x[3]``, ``p[12]``) is loaded once into a local (``const double x_3 =
     x[3 * NL + l];``, entry 3 of lane ``l``) ahead of the statements, so that the conditional
     expressions of a switching law hold no memory access and the compiler can turn them into vector
-    selects; every assignment ``dx[3] = ...`` stores to ``dx[3 * NL + l]``; and ``sin(``/``cos(`` become the
+    selects; every assignment ``dx[3] = ...`` stores to ``dx[3 * NL + l]``; and ``mg_sin(``/``mg_cos(``/``mg_sincos(`` become the
     kernel's vectorisable ``K(mg_sin)(&bad, ``/``K(mg_cos)(&bad, `` (``K`` names the instruction set's copy), which flag an argument beyond their
-    range. The rest of each statement is unchanged, so every lane computes what the scalar code does.
+    range (where the scalar ``mg_sin`` takes libm's). The rest of each statement is unchanged, so every lane
+    computes what the scalar code does, bit for bit.
     """
     used, body = {}, []
     for line in lines:
@@ -422,7 +458,7 @@ def function_body(source: str, function: str) -> str:
 
 _TOKEN = re.compile(r"\d+\.?\d*(?:[eE][+-]?\d+)?|\.\d+(?:[eE][+-]?\d+)?|[A-Za-z_]\w*|==|!=|<=|>=|&&|\|\||\S")
 _MATH = {"sin", "cos", "tan", "exp", "log", "sqrt", "pow", "fabs", "fmax", "fmin", "atan2", "asin", "acos",
-         "atan", "sinh", "cosh", "tanh"}
+         "atan", "sinh", "cosh", "tanh", "mg_sin", "mg_cos", "mg_sincos"}
 
 
 def count_flops(c_code: str) -> dict:
@@ -431,7 +467,8 @@ def count_flops(c_code: str) -> dict:
     Returns ``{"add": ..., "mul": ..., "div": ..., "flops": add+mul+div,
     "calls": {name: n}, "compare": n}``; a subtraction counts as an add, a
     unary minus is not counted (it is a sign flip), and calls of ``math.h``
-    functions are listed apart rather than weighted.
+    functions are listed apart rather than weighted (the generated ``mg_sin``,
+    ``mg_cos`` and ``mg_sincos`` as ``sin``, ``cos`` and ``sincos``).
     """
     code = re.sub(r"/\*.*?\*/", " ", c_code, flags=re.S)
     code = re.sub(r"//[^\n]*", " ", code)
@@ -450,7 +487,8 @@ def count_flops(c_code: str) -> dict:
         elif tok in ("<", ">", "<=", ">=", "==", "!="):
             compare += 1
         elif tok in _MATH and i + 1 < len(tokens) and tokens[i + 1] == "(":
-            calls[tok] = calls.get(tok, 0) + 1
+            name = tok.removeprefix("mg_")
+            calls[name] = calls.get(name, 0) + 1
         operand_end = bool(re.match(r"[\w.]", tok)) or tok in (")", "]")
         if tok in _MATH or tok in ("double", "const", "return", "sizeof"):
             operand_end = False

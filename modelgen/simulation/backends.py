@@ -220,7 +220,7 @@ class CompiledModel(Backend):
         self._lib = extension.lib
         self._f = {k: getattr(self._lib, f"{self.name}_{k}")
                    for k in ("rhs", "jacobian", "outputs", "simulate", "system_rhs", "road", "system_sizes_ok",
-                             "loop_matrix", "loop_eigenvalues", "simulate_lanes", "lanes_sizes_ok", "lanes_sincos",
+                             "loop_matrix", "loop_eigenvalues", "simulate_lanes", "lanes_sizes_ok", "sincos", "lanes_sincos",
                              "lanes_isa", "loop_eigenvalues_lanes", "simulate_blocks", "loop_eigenvalues_blocks")}
 
     @cached_property
