@@ -201,6 +201,13 @@ MG_TARGET static inline void K(mg_sincos)(double *bad, double x, double *s, doub
     *c = ((n == 1.0) | (n == 2.0)) ? -*c : *c;
 }
 
+/* mg_sincos of an angle below pi/4 (|x| < 0.78), where the reduction gives y0 = x and y1 = 0 exactly. */
+MG_TARGET static inline void K(mg_sincos_small)(double x, double *s, double *c)
+{
+    *s = K(mg_ksin)(x, 0.0);
+    *c = K(mg_kcos)(x, 0.0);
+}
+
 MG_TARGET static inline double K(mg_sin)(double *bad, double x)
 {
     double s, c;
@@ -219,8 +226,127 @@ MG_TARGET static inline double K(mg_cos)(double *bad, double x)
 MG_TARGET static void K(rhs_lanes)(double t, const double *restrict x, const double *restrict u, const double *restrict w,
                       const double *restrict p, double *restrict dx, double *restrict bad_arg)
 {
-    int l;
     (void)t; (void)x; (void)u; (void)w; (void)p;
+    int l;
+    int small = 1;
+    for (l = 0; l < NL; l++) {
+        const double x_2 = x[2 * NL + l];
+        const double x_3 = x[3 * NL + l];
+        const double angle_0 = x_2;
+        const double angle_1 = x_3;
+        small &= fabs(angle_0) < 0.78;
+        small &= fabs(angle_1) < 0.78;
+    }
+    if (small) {
+        for (l = 0; l < NL; l++) {
+            double bad = 0.0;
+            const double p_0 = p[0 * NL + l];
+            const double p_1 = p[1 * NL + l];
+            const double p_2 = p[2 * NL + l];
+            const double p_3 = p[3 * NL + l];
+            const double p_4 = p[4 * NL + l];
+            const double p_5 = p[5 * NL + l];
+            const double p_6 = p[6 * NL + l];
+            const double p_7 = p[7 * NL + l];
+            const double p_8 = p[8 * NL + l];
+            const double p_9 = p[9 * NL + l];
+            const double p_10 = p[10 * NL + l];
+            const double p_11 = p[11 * NL + l];
+            const double p_12 = p[12 * NL + l];
+            const double p_13 = p[13 * NL + l];
+            const double p_14 = p[14 * NL + l];
+            const double p_15 = p[15 * NL + l];
+            const double p_25 = p[25 * NL + l];
+            const double p_26 = p[26 * NL + l];
+            const double u_0 = u[0 * NL + l];
+            const double u_1 = u[1 * NL + l];
+            const double u_2 = u[2 * NL + l];
+            const double u_3 = u[3 * NL + l];
+            const double w_0 = w[0 * NL + l];
+            const double w_1 = w[1 * NL + l];
+            const double w_2 = w[2 * NL + l];
+            const double w_3 = w[3 * NL + l];
+            const double x_0 = x[0 * NL + l];
+            const double x_1 = x[1 * NL + l];
+            const double x_2 = x[2 * NL + l];
+            const double x_3 = x[3 * NL + l];
+            const double x_4 = x[4 * NL + l];
+            const double x_5 = x[5 * NL + l];
+            const double x_6 = x[6 * NL + l];
+            const double x_7 = x[7 * NL + l];
+            const double x_8 = x[8 * NL + l];
+            const double x_9 = x[9 * NL + l];
+            const double x_10 = x[10 * NL + l];
+            const double x_11 = x[11 * NL + l];
+            const double x_12 = x[12 * NL + l];
+            const double x_13 = x[13 * NL + l];
+            const double x_14 = x[14 * NL + l];
+            const double x_15 = x[15 * NL + l];
+            const double x_16 = x[16 * NL + l];
+            const double x_17 = x[17 * NL + l];
+            double tmp_sin0, tmp_cos0;
+            K(mg_sincos_small)(x_2, &tmp_sin0, &tmp_cos0);
+            double tmp_sin1, tmp_cos1;
+            K(mg_sincos_small)(x_3, &tmp_sin1, &tmp_cos1);
+            const double tmp0 = ((1.0/2.0))*tmp_sin0;
+            const double tmp1 = p_15*tmp0;
+            const double tmp2 = tmp1*tmp_cos1;
+            const double tmp3 = p_1*tmp_sin1 + x_4;
+            const double tmp4 = ((1.0/2.0))*tmp_cos0*tmp_cos1;
+            const double tmp5 = p_15*tmp4;
+            const double tmp6 = x_0*tmp5;
+            const double tmp7 = p_1*tmp_cos1;
+            const double tmp8 = tmp1*tmp_sin1;
+            const double tmp9 = tmp7 - tmp8;
+            const double tmp10 = -x_1*tmp9 - tmp6 + x_9 - x_5;
+            const double tmp11 = p_3*tmp10;
+            const double tmp12 = u_1 + p_26*tmp11;
+            const double tmp13 = p_25*tmp11 + p_7*(-tmp2 - tmp3 + x_8) + ((tmp10*tmp12 > 0) ? (tmp12) : (0));
+            const double tmp14 = -x_5;
+            const double tmp15 = tmp7 + tmp8;
+            const double tmp16 = -x_1*tmp15 + tmp14 + tmp6 + x_13;
+            const double tmp17 = p_3*tmp16;
+            const double tmp18 = u_3 + p_26*tmp17;
+            const double tmp19 = p_25*tmp17 + p_7*(tmp2 - tmp3 + x_12) + ((tmp16*tmp18 > 0) ? (tmp18) : (0));
+            const double tmp20 = p_14*tmp0;
+            const double tmp21 = tmp20*tmp_cos1;
+            const double tmp22 = p_0*tmp_sin1 - x_4;
+            const double tmp23 = p_14*tmp4;
+            const double tmp24 = x_0*tmp23;
+            const double tmp25 = p_0*tmp_cos1;
+            const double tmp26 = tmp20*tmp_sin1;
+            const double tmp27 = -tmp25 - tmp26;
+            const double tmp28 = -x_1*tmp27 - tmp24 + x_7 - x_5;
+            const double tmp29 = p_2*tmp28;
+            const double tmp30 = u_0 + p_26*tmp29;
+            const double tmp31 = p_25*tmp29 + p_6*(-tmp21 + tmp22 + x_6) + ((tmp28*tmp30 > 0) ? (tmp30) : (0));
+            const double tmp32 = -tmp25 + tmp26;
+            const double tmp33 = -x_1*tmp32 + tmp14 + tmp24 + x_11;
+            const double tmp34 = p_2*tmp33;
+            const double tmp35 = u_2 + p_26*tmp34;
+            const double tmp36 = p_25*tmp34 + p_6*(tmp21 + tmp22 + x_10) + ((tmp33*tmp35 > 0) ? (tmp35) : (0));
+            dx[0 * NL + l] = (tmp13*tmp5 - tmp19*tmp5 + tmp23*tmp31 - tmp23*tmp36)/p_4;
+            dx[1 * NL + l] = (tmp13*tmp9 + tmp15*tmp19 + tmp27*tmp31 + tmp32*tmp36)/p_5;
+            dx[2 * NL + l] = x_0;
+            dx[3 * NL + l] = x_1;
+            dx[4 * NL + l] = x_5;
+            dx[5 * NL + l] = (tmp13 + tmp19 + tmp31 + tmp36)/p_9;
+            dx[6 * NL + l] = x_7;
+            dx[7 * NL + l] = (p_8*(-x_6 + x_14) - tmp31)/p_10;
+            dx[8 * NL + l] = x_9;
+            dx[9 * NL + l] = (p_8*(-x_8 + x_15) - tmp13)/p_11;
+            dx[10 * NL + l] = x_11;
+            dx[11 * NL + l] = (p_8*(-x_10 + x_16) - tmp36)/p_12;
+            dx[12 * NL + l] = x_13;
+            dx[13 * NL + l] = (p_8*(-x_12 + x_17) - tmp19)/p_13;
+            dx[14 * NL + l] = w_0;
+            dx[15 * NL + l] = w_1;
+            dx[16 * NL + l] = w_2;
+            dx[17 * NL + l] = w_3;
+            bad_arg[l] = bad > bad_arg[l] ? bad : bad_arg[l];
+        }
+        return;
+    }
     for (l = 0; l < NL; l++) {
         double bad = 0.0;
         const double p_0 = p[0 * NL + l];
@@ -334,8 +460,178 @@ MG_TARGET static void K(rhs_lanes)(double t, const double *restrict x, const dou
 MG_TARGET static void K(outputs_lanes)(double t, const double *restrict x, const double *restrict u, const double *restrict w,
                           const double *restrict p, double *restrict out, double *restrict bad_arg)
 {
-    int l;
     (void)t; (void)x; (void)u; (void)w; (void)p;
+    int l;
+    int small = 1;
+    for (l = 0; l < NL; l++) {
+        const double x_2 = x[2 * NL + l];
+        const double x_3 = x[3 * NL + l];
+        const double angle_0 = x_2;
+        const double angle_1 = x_3;
+        small &= fabs(angle_0) < 0.78;
+        small &= fabs(angle_1) < 0.78;
+    }
+    if (small) {
+        for (l = 0; l < NL; l++) {
+            double bad = 0.0;
+            const double p_0 = p[0 * NL + l];
+            const double p_1 = p[1 * NL + l];
+            const double p_2 = p[2 * NL + l];
+            const double p_3 = p[3 * NL + l];
+            const double p_6 = p[6 * NL + l];
+            const double p_7 = p[7 * NL + l];
+            const double p_8 = p[8 * NL + l];
+            const double p_14 = p[14 * NL + l];
+            const double p_15 = p[15 * NL + l];
+            const double p_25 = p[25 * NL + l];
+            const double p_26 = p[26 * NL + l];
+            const double u_0 = u[0 * NL + l];
+            const double u_1 = u[1 * NL + l];
+            const double u_2 = u[2 * NL + l];
+            const double u_3 = u[3 * NL + l];
+            const double x_0 = x[0 * NL + l];
+            const double x_1 = x[1 * NL + l];
+            const double x_2 = x[2 * NL + l];
+            const double x_3 = x[3 * NL + l];
+            const double x_4 = x[4 * NL + l];
+            const double x_5 = x[5 * NL + l];
+            const double x_6 = x[6 * NL + l];
+            const double x_7 = x[7 * NL + l];
+            const double x_8 = x[8 * NL + l];
+            const double x_9 = x[9 * NL + l];
+            const double x_10 = x[10 * NL + l];
+            const double x_11 = x[11 * NL + l];
+            const double x_12 = x[12 * NL + l];
+            const double x_13 = x[13 * NL + l];
+            const double x_14 = x[14 * NL + l];
+            const double x_15 = x[15 * NL + l];
+            const double x_16 = x[16 * NL + l];
+            const double x_17 = x[17 * NL + l];
+            double tmp_sin0, tmp_cos0;
+            K(mg_sincos_small)(x_2, &tmp_sin0, &tmp_cos0);
+            double tmp_sin1, tmp_cos1;
+            K(mg_sincos_small)(x_3, &tmp_sin1, &tmp_cos1);
+            const double tmp0 = ((1.0/2.0))*tmp_sin0;
+            const double tmp1 = p_14*tmp0;
+            const double tmp2 = tmp1*tmp_cos1;
+            const double tmp3 = -x_4;
+            const double tmp4 = p_0*tmp_sin1;
+            const double tmp5 = tmp3 + tmp4;
+            const double tmp6 = -tmp2 + tmp5 + x_6;
+            const double tmp7 = p_6*tmp6;
+            const double tmp8 = ((1.0/2.0))*x_0*tmp_cos0*tmp_cos1;
+            const double tmp9 = p_14*tmp8;
+            const double tmp10 = p_0*tmp_cos1;
+            const double tmp11 = tmp1*tmp_sin1;
+            const double tmp12 = x_1*(-tmp10 - tmp11) + tmp9 + x_5;
+            const double tmp13 = tmp12 - x_7;
+            const double tmp14 = -tmp13;
+            const double tmp15 = p_2*tmp14;
+            const double tmp16 = p_25*tmp15;
+            const double tmp17 = u_0 + p_26*tmp15;
+            const double tmp18 = ((tmp14*tmp17 > 0) ? (tmp17) : (0));
+            const double tmp19 = x_6 - x_14;
+            const double tmp20 = -tmp19;
+            const double tmp21 = p_15*tmp0;
+            const double tmp22 = tmp21*tmp_cos1;
+            const double tmp23 = p_1*tmp_sin1 + x_4;
+            const double tmp24 = tmp22 + tmp23;
+            const double tmp25 = tmp24 - x_8;
+            const double tmp26 = -p_7*tmp25;
+            const double tmp27 = p_15*tmp8;
+            const double tmp28 = p_1*tmp_cos1;
+            const double tmp29 = tmp21*tmp_sin1;
+            const double tmp30 = x_1*(tmp28 - tmp29) + tmp27 + x_5;
+            const double tmp31 = tmp30 - x_9;
+            const double tmp32 = -tmp31;
+            const double tmp33 = p_3*tmp32;
+            const double tmp34 = p_25*tmp33;
+            const double tmp35 = u_1 + p_26*tmp33;
+            const double tmp36 = ((tmp32*tmp35 > 0) ? (tmp35) : (0));
+            const double tmp37 = -x_15;
+            const double tmp38 = tmp37 + x_8;
+            const double tmp39 = -tmp38;
+            const double tmp40 = tmp2 + tmp5;
+            const double tmp41 = tmp40 + x_10;
+            const double tmp42 = p_6*tmp41;
+            const double tmp43 = -x_5;
+            const double tmp44 = x_1*(-tmp10 + tmp11);
+            const double tmp45 = tmp43 - tmp44 + tmp9 + x_11;
+            const double tmp46 = p_2*tmp45;
+            const double tmp47 = p_25*tmp46;
+            const double tmp48 = u_2 + p_26*tmp46;
+            const double tmp49 = ((tmp45*tmp48 > 0) ? (tmp48) : (0));
+            const double tmp50 = -x_16;
+            const double tmp51 = tmp50 + x_10;
+            const double tmp52 = -tmp51;
+            const double tmp53 = -tmp22 + tmp23;
+            const double tmp54 = tmp53 - x_12;
+            const double tmp55 = -p_7*tmp54;
+            const double tmp56 = x_1*(tmp28 + tmp29);
+            const double tmp57 = tmp27 + tmp43 - tmp56 + x_13;
+            const double tmp58 = p_3*tmp57;
+            const double tmp59 = p_25*tmp58;
+            const double tmp60 = u_3 + p_26*tmp58;
+            const double tmp61 = ((tmp57*tmp60 > 0) ? (tmp60) : (0));
+            const double tmp62 = -x_17;
+            const double tmp63 = tmp62 + x_12;
+            const double tmp64 = -tmp63;
+            const double tmp65 = ((1.0/2.0))/(p_0 + p_1);
+            out[0 * NL + l] = tmp16 + tmp18 + tmp7;
+            out[1 * NL + l] = tmp7;
+            out[2 * NL + l] = tmp16;
+            out[3 * NL + l] = tmp18;
+            out[4 * NL + l] = p_8*tmp20;
+            out[5 * NL + l] = tmp2 - tmp4 + x_4;
+            out[6 * NL + l] = tmp12;
+            out[7 * NL + l] = -tmp6;
+            out[8 * NL + l] = tmp13;
+            out[9 * NL + l] = tmp20;
+            out[10 * NL + l] = tmp26 + tmp34 + tmp36;
+            out[11 * NL + l] = tmp26;
+            out[12 * NL + l] = tmp34;
+            out[13 * NL + l] = tmp36;
+            out[14 * NL + l] = p_8*tmp39;
+            out[15 * NL + l] = tmp24;
+            out[16 * NL + l] = tmp30;
+            out[17 * NL + l] = tmp25;
+            out[18 * NL + l] = tmp31;
+            out[19 * NL + l] = tmp39;
+            out[20 * NL + l] = tmp42 + tmp47 + tmp49;
+            out[21 * NL + l] = tmp42;
+            out[22 * NL + l] = tmp47;
+            out[23 * NL + l] = tmp49;
+            out[24 * NL + l] = p_8*tmp52;
+            out[25 * NL + l] = -tmp40;
+            out[26 * NL + l] = tmp44 - tmp9 + x_5;
+            out[27 * NL + l] = -tmp41;
+            out[28 * NL + l] = -tmp45;
+            out[29 * NL + l] = tmp52;
+            out[30 * NL + l] = tmp55 + tmp59 + tmp61;
+            out[31 * NL + l] = tmp55;
+            out[32 * NL + l] = tmp59;
+            out[33 * NL + l] = tmp61;
+            out[34 * NL + l] = p_8*tmp64;
+            out[35 * NL + l] = tmp53;
+            out[36 * NL + l] = -tmp27 + tmp56 + x_5;
+            out[37 * NL + l] = tmp54;
+            out[38 * NL + l] = -tmp57;
+            out[39 * NL + l] = tmp64;
+            out[40 * NL + l] = x_2 - (1.0/2.0)*(tmp62 + x_15)/p_15 - (1.0/2.0)*(tmp50 + x_14)/p_14;
+            out[41 * NL + l] = x_3 - tmp65*(tmp37 + x_14) - tmp65*(tmp62 + x_16);
+            out[42 * NL + l] = -p_0*tmp65*(x_15 + x_17) - p_1*tmp65*(x_14 + x_16) - tmp3;
+            out[43 * NL + l] = tmp19;
+            out[44 * NL + l] = tmp38;
+            out[45 * NL + l] = tmp51;
+            out[46 * NL + l] = tmp63;
+            out[47 * NL + l] = u_0;
+            out[48 * NL + l] = u_1;
+            out[49 * NL + l] = u_2;
+            out[50 * NL + l] = u_3;
+            bad_arg[l] = bad > bad_arg[l] ? bad : bad_arg[l];
+        }
+        return;
+    }
     for (l = 0; l < NL; l++) {
         double bad = 0.0;
         const double p_0 = p[0 * NL + l];
@@ -941,6 +1237,13 @@ MG_TARGET static inline void K(mg_sincos)(double *bad, double x, double *s, doub
     *c = ((n == 1.0) | (n == 2.0)) ? -*c : *c;
 }
 
+/* mg_sincos of an angle below pi/4 (|x| < 0.78), where the reduction gives y0 = x and y1 = 0 exactly. */
+MG_TARGET static inline void K(mg_sincos_small)(double x, double *s, double *c)
+{
+    *s = K(mg_ksin)(x, 0.0);
+    *c = K(mg_kcos)(x, 0.0);
+}
+
 MG_TARGET static inline double K(mg_sin)(double *bad, double x)
 {
     double s, c;
@@ -959,8 +1262,127 @@ MG_TARGET static inline double K(mg_cos)(double *bad, double x)
 MG_TARGET static void K(rhs_lanes)(double t, const double *restrict x, const double *restrict u, const double *restrict w,
                       const double *restrict p, double *restrict dx, double *restrict bad_arg)
 {
-    int l;
     (void)t; (void)x; (void)u; (void)w; (void)p;
+    int l;
+    int small = 1;
+    for (l = 0; l < NL; l++) {
+        const double x_2 = x[2 * NL + l];
+        const double x_3 = x[3 * NL + l];
+        const double angle_0 = x_2;
+        const double angle_1 = x_3;
+        small &= fabs(angle_0) < 0.78;
+        small &= fabs(angle_1) < 0.78;
+    }
+    if (small) {
+        for (l = 0; l < NL; l++) {
+            double bad = 0.0;
+            const double p_0 = p[0 * NL + l];
+            const double p_1 = p[1 * NL + l];
+            const double p_2 = p[2 * NL + l];
+            const double p_3 = p[3 * NL + l];
+            const double p_4 = p[4 * NL + l];
+            const double p_5 = p[5 * NL + l];
+            const double p_6 = p[6 * NL + l];
+            const double p_7 = p[7 * NL + l];
+            const double p_8 = p[8 * NL + l];
+            const double p_9 = p[9 * NL + l];
+            const double p_10 = p[10 * NL + l];
+            const double p_11 = p[11 * NL + l];
+            const double p_12 = p[12 * NL + l];
+            const double p_13 = p[13 * NL + l];
+            const double p_14 = p[14 * NL + l];
+            const double p_15 = p[15 * NL + l];
+            const double p_25 = p[25 * NL + l];
+            const double p_26 = p[26 * NL + l];
+            const double u_0 = u[0 * NL + l];
+            const double u_1 = u[1 * NL + l];
+            const double u_2 = u[2 * NL + l];
+            const double u_3 = u[3 * NL + l];
+            const double w_0 = w[0 * NL + l];
+            const double w_1 = w[1 * NL + l];
+            const double w_2 = w[2 * NL + l];
+            const double w_3 = w[3 * NL + l];
+            const double x_0 = x[0 * NL + l];
+            const double x_1 = x[1 * NL + l];
+            const double x_2 = x[2 * NL + l];
+            const double x_3 = x[3 * NL + l];
+            const double x_4 = x[4 * NL + l];
+            const double x_5 = x[5 * NL + l];
+            const double x_6 = x[6 * NL + l];
+            const double x_7 = x[7 * NL + l];
+            const double x_8 = x[8 * NL + l];
+            const double x_9 = x[9 * NL + l];
+            const double x_10 = x[10 * NL + l];
+            const double x_11 = x[11 * NL + l];
+            const double x_12 = x[12 * NL + l];
+            const double x_13 = x[13 * NL + l];
+            const double x_14 = x[14 * NL + l];
+            const double x_15 = x[15 * NL + l];
+            const double x_16 = x[16 * NL + l];
+            const double x_17 = x[17 * NL + l];
+            double tmp_sin0, tmp_cos0;
+            K(mg_sincos_small)(x_2, &tmp_sin0, &tmp_cos0);
+            double tmp_sin1, tmp_cos1;
+            K(mg_sincos_small)(x_3, &tmp_sin1, &tmp_cos1);
+            const double tmp0 = ((1.0/2.0))*tmp_sin0;
+            const double tmp1 = p_15*tmp0;
+            const double tmp2 = tmp1*tmp_cos1;
+            const double tmp3 = p_1*tmp_sin1 + x_4;
+            const double tmp4 = ((1.0/2.0))*tmp_cos0*tmp_cos1;
+            const double tmp5 = p_15*tmp4;
+            const double tmp6 = x_0*tmp5;
+            const double tmp7 = p_1*tmp_cos1;
+            const double tmp8 = tmp1*tmp_sin1;
+            const double tmp9 = tmp7 - tmp8;
+            const double tmp10 = -x_1*tmp9 - tmp6 + x_9 - x_5;
+            const double tmp11 = p_3*tmp10;
+            const double tmp12 = u_1 + p_26*tmp11;
+            const double tmp13 = p_25*tmp11 + p_7*(-tmp2 - tmp3 + x_8) + ((tmp10*tmp12 > 0) ? (tmp12) : (0));
+            const double tmp14 = -x_5;
+            const double tmp15 = tmp7 + tmp8;
+            const double tmp16 = -x_1*tmp15 + tmp14 + tmp6 + x_13;
+            const double tmp17 = p_3*tmp16;
+            const double tmp18 = u_3 + p_26*tmp17;
+            const double tmp19 = p_25*tmp17 + p_7*(tmp2 - tmp3 + x_12) + ((tmp16*tmp18 > 0) ? (tmp18) : (0));
+            const double tmp20 = p_14*tmp0;
+            const double tmp21 = tmp20*tmp_cos1;
+            const double tmp22 = p_0*tmp_sin1 - x_4;
+            const double tmp23 = p_14*tmp4;
+            const double tmp24 = x_0*tmp23;
+            const double tmp25 = p_0*tmp_cos1;
+            const double tmp26 = tmp20*tmp_sin1;
+            const double tmp27 = -tmp25 - tmp26;
+            const double tmp28 = -x_1*tmp27 - tmp24 + x_7 - x_5;
+            const double tmp29 = p_2*tmp28;
+            const double tmp30 = u_0 + p_26*tmp29;
+            const double tmp31 = p_25*tmp29 + p_6*(-tmp21 + tmp22 + x_6) + ((tmp28*tmp30 > 0) ? (tmp30) : (0));
+            const double tmp32 = -tmp25 + tmp26;
+            const double tmp33 = -x_1*tmp32 + tmp14 + tmp24 + x_11;
+            const double tmp34 = p_2*tmp33;
+            const double tmp35 = u_2 + p_26*tmp34;
+            const double tmp36 = p_25*tmp34 + p_6*(tmp21 + tmp22 + x_10) + ((tmp33*tmp35 > 0) ? (tmp35) : (0));
+            dx[0 * NL + l] = (tmp13*tmp5 - tmp19*tmp5 + tmp23*tmp31 - tmp23*tmp36)/p_4;
+            dx[1 * NL + l] = (tmp13*tmp9 + tmp15*tmp19 + tmp27*tmp31 + tmp32*tmp36)/p_5;
+            dx[2 * NL + l] = x_0;
+            dx[3 * NL + l] = x_1;
+            dx[4 * NL + l] = x_5;
+            dx[5 * NL + l] = (tmp13 + tmp19 + tmp31 + tmp36)/p_9;
+            dx[6 * NL + l] = x_7;
+            dx[7 * NL + l] = (p_8*(-x_6 + x_14) - tmp31)/p_10;
+            dx[8 * NL + l] = x_9;
+            dx[9 * NL + l] = (p_8*(-x_8 + x_15) - tmp13)/p_11;
+            dx[10 * NL + l] = x_11;
+            dx[11 * NL + l] = (p_8*(-x_10 + x_16) - tmp36)/p_12;
+            dx[12 * NL + l] = x_13;
+            dx[13 * NL + l] = (p_8*(-x_12 + x_17) - tmp19)/p_13;
+            dx[14 * NL + l] = w_0;
+            dx[15 * NL + l] = w_1;
+            dx[16 * NL + l] = w_2;
+            dx[17 * NL + l] = w_3;
+            bad_arg[l] = bad > bad_arg[l] ? bad : bad_arg[l];
+        }
+        return;
+    }
     for (l = 0; l < NL; l++) {
         double bad = 0.0;
         const double p_0 = p[0 * NL + l];
@@ -1074,8 +1496,178 @@ MG_TARGET static void K(rhs_lanes)(double t, const double *restrict x, const dou
 MG_TARGET static void K(outputs_lanes)(double t, const double *restrict x, const double *restrict u, const double *restrict w,
                           const double *restrict p, double *restrict out, double *restrict bad_arg)
 {
-    int l;
     (void)t; (void)x; (void)u; (void)w; (void)p;
+    int l;
+    int small = 1;
+    for (l = 0; l < NL; l++) {
+        const double x_2 = x[2 * NL + l];
+        const double x_3 = x[3 * NL + l];
+        const double angle_0 = x_2;
+        const double angle_1 = x_3;
+        small &= fabs(angle_0) < 0.78;
+        small &= fabs(angle_1) < 0.78;
+    }
+    if (small) {
+        for (l = 0; l < NL; l++) {
+            double bad = 0.0;
+            const double p_0 = p[0 * NL + l];
+            const double p_1 = p[1 * NL + l];
+            const double p_2 = p[2 * NL + l];
+            const double p_3 = p[3 * NL + l];
+            const double p_6 = p[6 * NL + l];
+            const double p_7 = p[7 * NL + l];
+            const double p_8 = p[8 * NL + l];
+            const double p_14 = p[14 * NL + l];
+            const double p_15 = p[15 * NL + l];
+            const double p_25 = p[25 * NL + l];
+            const double p_26 = p[26 * NL + l];
+            const double u_0 = u[0 * NL + l];
+            const double u_1 = u[1 * NL + l];
+            const double u_2 = u[2 * NL + l];
+            const double u_3 = u[3 * NL + l];
+            const double x_0 = x[0 * NL + l];
+            const double x_1 = x[1 * NL + l];
+            const double x_2 = x[2 * NL + l];
+            const double x_3 = x[3 * NL + l];
+            const double x_4 = x[4 * NL + l];
+            const double x_5 = x[5 * NL + l];
+            const double x_6 = x[6 * NL + l];
+            const double x_7 = x[7 * NL + l];
+            const double x_8 = x[8 * NL + l];
+            const double x_9 = x[9 * NL + l];
+            const double x_10 = x[10 * NL + l];
+            const double x_11 = x[11 * NL + l];
+            const double x_12 = x[12 * NL + l];
+            const double x_13 = x[13 * NL + l];
+            const double x_14 = x[14 * NL + l];
+            const double x_15 = x[15 * NL + l];
+            const double x_16 = x[16 * NL + l];
+            const double x_17 = x[17 * NL + l];
+            double tmp_sin0, tmp_cos0;
+            K(mg_sincos_small)(x_2, &tmp_sin0, &tmp_cos0);
+            double tmp_sin1, tmp_cos1;
+            K(mg_sincos_small)(x_3, &tmp_sin1, &tmp_cos1);
+            const double tmp0 = ((1.0/2.0))*tmp_sin0;
+            const double tmp1 = p_14*tmp0;
+            const double tmp2 = tmp1*tmp_cos1;
+            const double tmp3 = -x_4;
+            const double tmp4 = p_0*tmp_sin1;
+            const double tmp5 = tmp3 + tmp4;
+            const double tmp6 = -tmp2 + tmp5 + x_6;
+            const double tmp7 = p_6*tmp6;
+            const double tmp8 = ((1.0/2.0))*x_0*tmp_cos0*tmp_cos1;
+            const double tmp9 = p_14*tmp8;
+            const double tmp10 = p_0*tmp_cos1;
+            const double tmp11 = tmp1*tmp_sin1;
+            const double tmp12 = x_1*(-tmp10 - tmp11) + tmp9 + x_5;
+            const double tmp13 = tmp12 - x_7;
+            const double tmp14 = -tmp13;
+            const double tmp15 = p_2*tmp14;
+            const double tmp16 = p_25*tmp15;
+            const double tmp17 = u_0 + p_26*tmp15;
+            const double tmp18 = ((tmp14*tmp17 > 0) ? (tmp17) : (0));
+            const double tmp19 = x_6 - x_14;
+            const double tmp20 = -tmp19;
+            const double tmp21 = p_15*tmp0;
+            const double tmp22 = tmp21*tmp_cos1;
+            const double tmp23 = p_1*tmp_sin1 + x_4;
+            const double tmp24 = tmp22 + tmp23;
+            const double tmp25 = tmp24 - x_8;
+            const double tmp26 = -p_7*tmp25;
+            const double tmp27 = p_15*tmp8;
+            const double tmp28 = p_1*tmp_cos1;
+            const double tmp29 = tmp21*tmp_sin1;
+            const double tmp30 = x_1*(tmp28 - tmp29) + tmp27 + x_5;
+            const double tmp31 = tmp30 - x_9;
+            const double tmp32 = -tmp31;
+            const double tmp33 = p_3*tmp32;
+            const double tmp34 = p_25*tmp33;
+            const double tmp35 = u_1 + p_26*tmp33;
+            const double tmp36 = ((tmp32*tmp35 > 0) ? (tmp35) : (0));
+            const double tmp37 = -x_15;
+            const double tmp38 = tmp37 + x_8;
+            const double tmp39 = -tmp38;
+            const double tmp40 = tmp2 + tmp5;
+            const double tmp41 = tmp40 + x_10;
+            const double tmp42 = p_6*tmp41;
+            const double tmp43 = -x_5;
+            const double tmp44 = x_1*(-tmp10 + tmp11);
+            const double tmp45 = tmp43 - tmp44 + tmp9 + x_11;
+            const double tmp46 = p_2*tmp45;
+            const double tmp47 = p_25*tmp46;
+            const double tmp48 = u_2 + p_26*tmp46;
+            const double tmp49 = ((tmp45*tmp48 > 0) ? (tmp48) : (0));
+            const double tmp50 = -x_16;
+            const double tmp51 = tmp50 + x_10;
+            const double tmp52 = -tmp51;
+            const double tmp53 = -tmp22 + tmp23;
+            const double tmp54 = tmp53 - x_12;
+            const double tmp55 = -p_7*tmp54;
+            const double tmp56 = x_1*(tmp28 + tmp29);
+            const double tmp57 = tmp27 + tmp43 - tmp56 + x_13;
+            const double tmp58 = p_3*tmp57;
+            const double tmp59 = p_25*tmp58;
+            const double tmp60 = u_3 + p_26*tmp58;
+            const double tmp61 = ((tmp57*tmp60 > 0) ? (tmp60) : (0));
+            const double tmp62 = -x_17;
+            const double tmp63 = tmp62 + x_12;
+            const double tmp64 = -tmp63;
+            const double tmp65 = ((1.0/2.0))/(p_0 + p_1);
+            out[0 * NL + l] = tmp16 + tmp18 + tmp7;
+            out[1 * NL + l] = tmp7;
+            out[2 * NL + l] = tmp16;
+            out[3 * NL + l] = tmp18;
+            out[4 * NL + l] = p_8*tmp20;
+            out[5 * NL + l] = tmp2 - tmp4 + x_4;
+            out[6 * NL + l] = tmp12;
+            out[7 * NL + l] = -tmp6;
+            out[8 * NL + l] = tmp13;
+            out[9 * NL + l] = tmp20;
+            out[10 * NL + l] = tmp26 + tmp34 + tmp36;
+            out[11 * NL + l] = tmp26;
+            out[12 * NL + l] = tmp34;
+            out[13 * NL + l] = tmp36;
+            out[14 * NL + l] = p_8*tmp39;
+            out[15 * NL + l] = tmp24;
+            out[16 * NL + l] = tmp30;
+            out[17 * NL + l] = tmp25;
+            out[18 * NL + l] = tmp31;
+            out[19 * NL + l] = tmp39;
+            out[20 * NL + l] = tmp42 + tmp47 + tmp49;
+            out[21 * NL + l] = tmp42;
+            out[22 * NL + l] = tmp47;
+            out[23 * NL + l] = tmp49;
+            out[24 * NL + l] = p_8*tmp52;
+            out[25 * NL + l] = -tmp40;
+            out[26 * NL + l] = tmp44 - tmp9 + x_5;
+            out[27 * NL + l] = -tmp41;
+            out[28 * NL + l] = -tmp45;
+            out[29 * NL + l] = tmp52;
+            out[30 * NL + l] = tmp55 + tmp59 + tmp61;
+            out[31 * NL + l] = tmp55;
+            out[32 * NL + l] = tmp59;
+            out[33 * NL + l] = tmp61;
+            out[34 * NL + l] = p_8*tmp64;
+            out[35 * NL + l] = tmp53;
+            out[36 * NL + l] = -tmp27 + tmp56 + x_5;
+            out[37 * NL + l] = tmp54;
+            out[38 * NL + l] = -tmp57;
+            out[39 * NL + l] = tmp64;
+            out[40 * NL + l] = x_2 - (1.0/2.0)*(tmp62 + x_15)/p_15 - (1.0/2.0)*(tmp50 + x_14)/p_14;
+            out[41 * NL + l] = x_3 - tmp65*(tmp37 + x_14) - tmp65*(tmp62 + x_16);
+            out[42 * NL + l] = -p_0*tmp65*(x_15 + x_17) - p_1*tmp65*(x_14 + x_16) - tmp3;
+            out[43 * NL + l] = tmp19;
+            out[44 * NL + l] = tmp38;
+            out[45 * NL + l] = tmp51;
+            out[46 * NL + l] = tmp63;
+            out[47 * NL + l] = u_0;
+            out[48 * NL + l] = u_1;
+            out[49 * NL + l] = u_2;
+            out[50 * NL + l] = u_3;
+            bad_arg[l] = bad > bad_arg[l] ? bad : bad_arg[l];
+        }
+        return;
+    }
     for (l = 0; l < NL; l++) {
         double bad = 0.0;
         const double p_0 = p[0 * NL + l];
@@ -1684,6 +2276,13 @@ MG_TARGET static inline void K(mg_sincos)(double *bad, double x, double *s, doub
     *c = ((n == 1.0) | (n == 2.0)) ? -*c : *c;
 }
 
+/* mg_sincos of an angle below pi/4 (|x| < 0.78), where the reduction gives y0 = x and y1 = 0 exactly. */
+MG_TARGET static inline void K(mg_sincos_small)(double x, double *s, double *c)
+{
+    *s = K(mg_ksin)(x, 0.0);
+    *c = K(mg_kcos)(x, 0.0);
+}
+
 MG_TARGET static inline double K(mg_sin)(double *bad, double x)
 {
     double s, c;
@@ -1702,8 +2301,127 @@ MG_TARGET static inline double K(mg_cos)(double *bad, double x)
 MG_TARGET static void K(rhs_lanes)(double t, const double *restrict x, const double *restrict u, const double *restrict w,
                       const double *restrict p, double *restrict dx, double *restrict bad_arg)
 {
-    int l;
     (void)t; (void)x; (void)u; (void)w; (void)p;
+    int l;
+    int small = 1;
+    for (l = 0; l < NL; l++) {
+        const double x_2 = x[2 * NL + l];
+        const double x_3 = x[3 * NL + l];
+        const double angle_0 = x_2;
+        const double angle_1 = x_3;
+        small &= fabs(angle_0) < 0.78;
+        small &= fabs(angle_1) < 0.78;
+    }
+    if (small) {
+        for (l = 0; l < NL; l++) {
+            double bad = 0.0;
+            const double p_0 = p[0 * NL + l];
+            const double p_1 = p[1 * NL + l];
+            const double p_2 = p[2 * NL + l];
+            const double p_3 = p[3 * NL + l];
+            const double p_4 = p[4 * NL + l];
+            const double p_5 = p[5 * NL + l];
+            const double p_6 = p[6 * NL + l];
+            const double p_7 = p[7 * NL + l];
+            const double p_8 = p[8 * NL + l];
+            const double p_9 = p[9 * NL + l];
+            const double p_10 = p[10 * NL + l];
+            const double p_11 = p[11 * NL + l];
+            const double p_12 = p[12 * NL + l];
+            const double p_13 = p[13 * NL + l];
+            const double p_14 = p[14 * NL + l];
+            const double p_15 = p[15 * NL + l];
+            const double p_25 = p[25 * NL + l];
+            const double p_26 = p[26 * NL + l];
+            const double u_0 = u[0 * NL + l];
+            const double u_1 = u[1 * NL + l];
+            const double u_2 = u[2 * NL + l];
+            const double u_3 = u[3 * NL + l];
+            const double w_0 = w[0 * NL + l];
+            const double w_1 = w[1 * NL + l];
+            const double w_2 = w[2 * NL + l];
+            const double w_3 = w[3 * NL + l];
+            const double x_0 = x[0 * NL + l];
+            const double x_1 = x[1 * NL + l];
+            const double x_2 = x[2 * NL + l];
+            const double x_3 = x[3 * NL + l];
+            const double x_4 = x[4 * NL + l];
+            const double x_5 = x[5 * NL + l];
+            const double x_6 = x[6 * NL + l];
+            const double x_7 = x[7 * NL + l];
+            const double x_8 = x[8 * NL + l];
+            const double x_9 = x[9 * NL + l];
+            const double x_10 = x[10 * NL + l];
+            const double x_11 = x[11 * NL + l];
+            const double x_12 = x[12 * NL + l];
+            const double x_13 = x[13 * NL + l];
+            const double x_14 = x[14 * NL + l];
+            const double x_15 = x[15 * NL + l];
+            const double x_16 = x[16 * NL + l];
+            const double x_17 = x[17 * NL + l];
+            double tmp_sin0, tmp_cos0;
+            K(mg_sincos_small)(x_2, &tmp_sin0, &tmp_cos0);
+            double tmp_sin1, tmp_cos1;
+            K(mg_sincos_small)(x_3, &tmp_sin1, &tmp_cos1);
+            const double tmp0 = ((1.0/2.0))*tmp_sin0;
+            const double tmp1 = p_15*tmp0;
+            const double tmp2 = tmp1*tmp_cos1;
+            const double tmp3 = p_1*tmp_sin1 + x_4;
+            const double tmp4 = ((1.0/2.0))*tmp_cos0*tmp_cos1;
+            const double tmp5 = p_15*tmp4;
+            const double tmp6 = x_0*tmp5;
+            const double tmp7 = p_1*tmp_cos1;
+            const double tmp8 = tmp1*tmp_sin1;
+            const double tmp9 = tmp7 - tmp8;
+            const double tmp10 = -x_1*tmp9 - tmp6 + x_9 - x_5;
+            const double tmp11 = p_3*tmp10;
+            const double tmp12 = u_1 + p_26*tmp11;
+            const double tmp13 = p_25*tmp11 + p_7*(-tmp2 - tmp3 + x_8) + ((tmp10*tmp12 > 0) ? (tmp12) : (0));
+            const double tmp14 = -x_5;
+            const double tmp15 = tmp7 + tmp8;
+            const double tmp16 = -x_1*tmp15 + tmp14 + tmp6 + x_13;
+            const double tmp17 = p_3*tmp16;
+            const double tmp18 = u_3 + p_26*tmp17;
+            const double tmp19 = p_25*tmp17 + p_7*(tmp2 - tmp3 + x_12) + ((tmp16*tmp18 > 0) ? (tmp18) : (0));
+            const double tmp20 = p_14*tmp0;
+            const double tmp21 = tmp20*tmp_cos1;
+            const double tmp22 = p_0*tmp_sin1 - x_4;
+            const double tmp23 = p_14*tmp4;
+            const double tmp24 = x_0*tmp23;
+            const double tmp25 = p_0*tmp_cos1;
+            const double tmp26 = tmp20*tmp_sin1;
+            const double tmp27 = -tmp25 - tmp26;
+            const double tmp28 = -x_1*tmp27 - tmp24 + x_7 - x_5;
+            const double tmp29 = p_2*tmp28;
+            const double tmp30 = u_0 + p_26*tmp29;
+            const double tmp31 = p_25*tmp29 + p_6*(-tmp21 + tmp22 + x_6) + ((tmp28*tmp30 > 0) ? (tmp30) : (0));
+            const double tmp32 = -tmp25 + tmp26;
+            const double tmp33 = -x_1*tmp32 + tmp14 + tmp24 + x_11;
+            const double tmp34 = p_2*tmp33;
+            const double tmp35 = u_2 + p_26*tmp34;
+            const double tmp36 = p_25*tmp34 + p_6*(tmp21 + tmp22 + x_10) + ((tmp33*tmp35 > 0) ? (tmp35) : (0));
+            dx[0 * NL + l] = (tmp13*tmp5 - tmp19*tmp5 + tmp23*tmp31 - tmp23*tmp36)/p_4;
+            dx[1 * NL + l] = (tmp13*tmp9 + tmp15*tmp19 + tmp27*tmp31 + tmp32*tmp36)/p_5;
+            dx[2 * NL + l] = x_0;
+            dx[3 * NL + l] = x_1;
+            dx[4 * NL + l] = x_5;
+            dx[5 * NL + l] = (tmp13 + tmp19 + tmp31 + tmp36)/p_9;
+            dx[6 * NL + l] = x_7;
+            dx[7 * NL + l] = (p_8*(-x_6 + x_14) - tmp31)/p_10;
+            dx[8 * NL + l] = x_9;
+            dx[9 * NL + l] = (p_8*(-x_8 + x_15) - tmp13)/p_11;
+            dx[10 * NL + l] = x_11;
+            dx[11 * NL + l] = (p_8*(-x_10 + x_16) - tmp36)/p_12;
+            dx[12 * NL + l] = x_13;
+            dx[13 * NL + l] = (p_8*(-x_12 + x_17) - tmp19)/p_13;
+            dx[14 * NL + l] = w_0;
+            dx[15 * NL + l] = w_1;
+            dx[16 * NL + l] = w_2;
+            dx[17 * NL + l] = w_3;
+            bad_arg[l] = bad > bad_arg[l] ? bad : bad_arg[l];
+        }
+        return;
+    }
     for (l = 0; l < NL; l++) {
         double bad = 0.0;
         const double p_0 = p[0 * NL + l];
@@ -1817,8 +2535,178 @@ MG_TARGET static void K(rhs_lanes)(double t, const double *restrict x, const dou
 MG_TARGET static void K(outputs_lanes)(double t, const double *restrict x, const double *restrict u, const double *restrict w,
                           const double *restrict p, double *restrict out, double *restrict bad_arg)
 {
-    int l;
     (void)t; (void)x; (void)u; (void)w; (void)p;
+    int l;
+    int small = 1;
+    for (l = 0; l < NL; l++) {
+        const double x_2 = x[2 * NL + l];
+        const double x_3 = x[3 * NL + l];
+        const double angle_0 = x_2;
+        const double angle_1 = x_3;
+        small &= fabs(angle_0) < 0.78;
+        small &= fabs(angle_1) < 0.78;
+    }
+    if (small) {
+        for (l = 0; l < NL; l++) {
+            double bad = 0.0;
+            const double p_0 = p[0 * NL + l];
+            const double p_1 = p[1 * NL + l];
+            const double p_2 = p[2 * NL + l];
+            const double p_3 = p[3 * NL + l];
+            const double p_6 = p[6 * NL + l];
+            const double p_7 = p[7 * NL + l];
+            const double p_8 = p[8 * NL + l];
+            const double p_14 = p[14 * NL + l];
+            const double p_15 = p[15 * NL + l];
+            const double p_25 = p[25 * NL + l];
+            const double p_26 = p[26 * NL + l];
+            const double u_0 = u[0 * NL + l];
+            const double u_1 = u[1 * NL + l];
+            const double u_2 = u[2 * NL + l];
+            const double u_3 = u[3 * NL + l];
+            const double x_0 = x[0 * NL + l];
+            const double x_1 = x[1 * NL + l];
+            const double x_2 = x[2 * NL + l];
+            const double x_3 = x[3 * NL + l];
+            const double x_4 = x[4 * NL + l];
+            const double x_5 = x[5 * NL + l];
+            const double x_6 = x[6 * NL + l];
+            const double x_7 = x[7 * NL + l];
+            const double x_8 = x[8 * NL + l];
+            const double x_9 = x[9 * NL + l];
+            const double x_10 = x[10 * NL + l];
+            const double x_11 = x[11 * NL + l];
+            const double x_12 = x[12 * NL + l];
+            const double x_13 = x[13 * NL + l];
+            const double x_14 = x[14 * NL + l];
+            const double x_15 = x[15 * NL + l];
+            const double x_16 = x[16 * NL + l];
+            const double x_17 = x[17 * NL + l];
+            double tmp_sin0, tmp_cos0;
+            K(mg_sincos_small)(x_2, &tmp_sin0, &tmp_cos0);
+            double tmp_sin1, tmp_cos1;
+            K(mg_sincos_small)(x_3, &tmp_sin1, &tmp_cos1);
+            const double tmp0 = ((1.0/2.0))*tmp_sin0;
+            const double tmp1 = p_14*tmp0;
+            const double tmp2 = tmp1*tmp_cos1;
+            const double tmp3 = -x_4;
+            const double tmp4 = p_0*tmp_sin1;
+            const double tmp5 = tmp3 + tmp4;
+            const double tmp6 = -tmp2 + tmp5 + x_6;
+            const double tmp7 = p_6*tmp6;
+            const double tmp8 = ((1.0/2.0))*x_0*tmp_cos0*tmp_cos1;
+            const double tmp9 = p_14*tmp8;
+            const double tmp10 = p_0*tmp_cos1;
+            const double tmp11 = tmp1*tmp_sin1;
+            const double tmp12 = x_1*(-tmp10 - tmp11) + tmp9 + x_5;
+            const double tmp13 = tmp12 - x_7;
+            const double tmp14 = -tmp13;
+            const double tmp15 = p_2*tmp14;
+            const double tmp16 = p_25*tmp15;
+            const double tmp17 = u_0 + p_26*tmp15;
+            const double tmp18 = ((tmp14*tmp17 > 0) ? (tmp17) : (0));
+            const double tmp19 = x_6 - x_14;
+            const double tmp20 = -tmp19;
+            const double tmp21 = p_15*tmp0;
+            const double tmp22 = tmp21*tmp_cos1;
+            const double tmp23 = p_1*tmp_sin1 + x_4;
+            const double tmp24 = tmp22 + tmp23;
+            const double tmp25 = tmp24 - x_8;
+            const double tmp26 = -p_7*tmp25;
+            const double tmp27 = p_15*tmp8;
+            const double tmp28 = p_1*tmp_cos1;
+            const double tmp29 = tmp21*tmp_sin1;
+            const double tmp30 = x_1*(tmp28 - tmp29) + tmp27 + x_5;
+            const double tmp31 = tmp30 - x_9;
+            const double tmp32 = -tmp31;
+            const double tmp33 = p_3*tmp32;
+            const double tmp34 = p_25*tmp33;
+            const double tmp35 = u_1 + p_26*tmp33;
+            const double tmp36 = ((tmp32*tmp35 > 0) ? (tmp35) : (0));
+            const double tmp37 = -x_15;
+            const double tmp38 = tmp37 + x_8;
+            const double tmp39 = -tmp38;
+            const double tmp40 = tmp2 + tmp5;
+            const double tmp41 = tmp40 + x_10;
+            const double tmp42 = p_6*tmp41;
+            const double tmp43 = -x_5;
+            const double tmp44 = x_1*(-tmp10 + tmp11);
+            const double tmp45 = tmp43 - tmp44 + tmp9 + x_11;
+            const double tmp46 = p_2*tmp45;
+            const double tmp47 = p_25*tmp46;
+            const double tmp48 = u_2 + p_26*tmp46;
+            const double tmp49 = ((tmp45*tmp48 > 0) ? (tmp48) : (0));
+            const double tmp50 = -x_16;
+            const double tmp51 = tmp50 + x_10;
+            const double tmp52 = -tmp51;
+            const double tmp53 = -tmp22 + tmp23;
+            const double tmp54 = tmp53 - x_12;
+            const double tmp55 = -p_7*tmp54;
+            const double tmp56 = x_1*(tmp28 + tmp29);
+            const double tmp57 = tmp27 + tmp43 - tmp56 + x_13;
+            const double tmp58 = p_3*tmp57;
+            const double tmp59 = p_25*tmp58;
+            const double tmp60 = u_3 + p_26*tmp58;
+            const double tmp61 = ((tmp57*tmp60 > 0) ? (tmp60) : (0));
+            const double tmp62 = -x_17;
+            const double tmp63 = tmp62 + x_12;
+            const double tmp64 = -tmp63;
+            const double tmp65 = ((1.0/2.0))/(p_0 + p_1);
+            out[0 * NL + l] = tmp16 + tmp18 + tmp7;
+            out[1 * NL + l] = tmp7;
+            out[2 * NL + l] = tmp16;
+            out[3 * NL + l] = tmp18;
+            out[4 * NL + l] = p_8*tmp20;
+            out[5 * NL + l] = tmp2 - tmp4 + x_4;
+            out[6 * NL + l] = tmp12;
+            out[7 * NL + l] = -tmp6;
+            out[8 * NL + l] = tmp13;
+            out[9 * NL + l] = tmp20;
+            out[10 * NL + l] = tmp26 + tmp34 + tmp36;
+            out[11 * NL + l] = tmp26;
+            out[12 * NL + l] = tmp34;
+            out[13 * NL + l] = tmp36;
+            out[14 * NL + l] = p_8*tmp39;
+            out[15 * NL + l] = tmp24;
+            out[16 * NL + l] = tmp30;
+            out[17 * NL + l] = tmp25;
+            out[18 * NL + l] = tmp31;
+            out[19 * NL + l] = tmp39;
+            out[20 * NL + l] = tmp42 + tmp47 + tmp49;
+            out[21 * NL + l] = tmp42;
+            out[22 * NL + l] = tmp47;
+            out[23 * NL + l] = tmp49;
+            out[24 * NL + l] = p_8*tmp52;
+            out[25 * NL + l] = -tmp40;
+            out[26 * NL + l] = tmp44 - tmp9 + x_5;
+            out[27 * NL + l] = -tmp41;
+            out[28 * NL + l] = -tmp45;
+            out[29 * NL + l] = tmp52;
+            out[30 * NL + l] = tmp55 + tmp59 + tmp61;
+            out[31 * NL + l] = tmp55;
+            out[32 * NL + l] = tmp59;
+            out[33 * NL + l] = tmp61;
+            out[34 * NL + l] = p_8*tmp64;
+            out[35 * NL + l] = tmp53;
+            out[36 * NL + l] = -tmp27 + tmp56 + x_5;
+            out[37 * NL + l] = tmp54;
+            out[38 * NL + l] = -tmp57;
+            out[39 * NL + l] = tmp64;
+            out[40 * NL + l] = x_2 - (1.0/2.0)*(tmp62 + x_15)/p_15 - (1.0/2.0)*(tmp50 + x_14)/p_14;
+            out[41 * NL + l] = x_3 - tmp65*(tmp37 + x_14) - tmp65*(tmp62 + x_16);
+            out[42 * NL + l] = -p_0*tmp65*(x_15 + x_17) - p_1*tmp65*(x_14 + x_16) - tmp3;
+            out[43 * NL + l] = tmp19;
+            out[44 * NL + l] = tmp38;
+            out[45 * NL + l] = tmp51;
+            out[46 * NL + l] = tmp63;
+            out[47 * NL + l] = u_0;
+            out[48 * NL + l] = u_1;
+            out[49 * NL + l] = u_2;
+            out[50 * NL + l] = u_3;
+            bad_arg[l] = bad > bad_arg[l] ? bad : bad_arg[l];
+        }
+        return;
+    }
     for (l = 0; l < NL; l++) {
         double bad = 0.0;
         const double p_0 = p[0 * NL + l];

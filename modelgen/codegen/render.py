@@ -389,16 +389,18 @@ _ASSIGNMENT = re.compile(r"^(dx|out)\[(\d+)\] = ")
 _TRIG_CALL = re.compile(r"(?<![\w.])mg_(sin|cos|sincos)\(")
 
 
-def lane_form(lines) -> list[str]:
+def lane_form(lines, small_angles=False) -> list[str]:
     """Generated C statements rewritten for the batch kernel's lane loop (``templates/lanes.c.j2``).
 
     Every array element read (``x[3]``, ``p[12]``) is loaded once into a local (``const double x_3 =
     x[3 * NL + l];``, entry 3 of lane ``l``) ahead of the statements, so that the conditional
     expressions of a switching law hold no memory access and the compiler can turn them into vector
-    selects; every assignment ``dx[3] = ...`` stores to ``dx[3 * NL + l]``; and ``mg_sin(``/``mg_cos(``/``mg_sincos(`` become the
-    kernel's vectorisable ``K(mg_sin)(&bad, ``/``K(mg_cos)(&bad, `` (``K`` names the instruction set's copy), which flag an argument beyond their
-    range (where the scalar ``mg_sin`` takes libm's). The rest of each statement is unchanged, so every lane
-    computes what the scalar code does, bit for bit.
+    selects; every assignment ``dx[3] = ...`` stores to ``dx[3 * NL + l]``; and ``mg_sin(``,
+    ``mg_cos(`` and ``mg_sincos(`` become the kernel's vectorisable ``K(mg_sin)(&bad, `` and so on
+    (``K`` names the instruction set's copy), which flag an argument beyond their range (where the
+    scalar functions take libm's). With ``small_angles`` the ``mg_sincos`` calls become
+    ``K(mg_sincos_small)(`` instead, for a loop whose angles are all below pi/4 (:func:`small_angle_test`).
+    The rest of each statement is unchanged, so every lane computes what the scalar code does, bit for bit.
     """
     used, body = {}, []
     for line in lines:
@@ -407,10 +409,22 @@ def lane_form(lines) -> list[str]:
         if m:                                   # an output slot: stored, never read
             target, line = f"{m.group(1)}[{m.group(2)} * NL + l] = ", line[m.end():]
         line = _ARRAY_SLOT.sub(lambda mt: used.setdefault(mt.group(0), f"{mt.group(1)}_{mt.group(2)}"), line)
+        if small_angles:
+            line = line.replace("mg_sincos(", "K(mg_sincos_small)(")
         body.append(target + _TRIG_CALL.sub(lambda mt: f"K(mg_{mt.group(1)})(&bad, ", line))
     loads = [f"const double {local} = {slot[:slot.index('[')]}[{slot[slot.index('[') + 1:-1]} * NL + l];"
              for slot, local in sorted(used.items(), key=lambda kv: (kv[0][0], int(kv[0][kv[0].index('[') + 1:-1])))]
     return loads + body
+
+
+def small_angle_test(block: CodeBlock) -> list[str]:
+    """Lane-loop statements that clear ``small`` unless every ``mg_sincos`` angle of ``block`` is below 0.78.
+
+    Below pi/4 the kernel's reduction by pi/2 gives the angle itself and a zero tail exactly, so a
+    block whose lanes' angles are all small may skip it (``K(mg_sincos_small)``) and get the same bits.
+    """
+    angles = [f"const double angle_{j} = {arg};" for j, (arg, _, _) in enumerate(block.sincos)]
+    return lane_form(angles) + [f"small &= fabs(angle_{j}) < 0.78;" for j in range(len(angles))]
 
 
 def template_environment(templates: Path | str = TEMPLATES) -> jinja2.Environment:
@@ -427,6 +441,7 @@ def template_environment(templates: Path | str = TEMPLATES) -> jinja2.Environmen
     env.filters["cdouble"] = lambda v: repr(float(v))
     env.filters["cmacro"] = _c_macro
     env.filters["lanes"] = lane_form
+    env.filters["small_angle_test"] = small_angle_test
     return env
 
 
