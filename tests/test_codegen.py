@@ -58,6 +58,26 @@ def test_cse_shares_subexpressions():
     assert text.count("sin(") == 1
 
 
+def test_each_angle_whose_sine_and_cosine_both_occur_is_one_sincos_call():
+    block = cse_block([sp.sin(x) * y + sp.cos(x), sp.sin(y), sp.cos(x + y) * sp.sin(x + y),
+                       sp.sin(sp.sin(x)) + sp.cos(sp.sin(x))], SLOTS)
+    lines = block.lines("out")
+    text = "\n".join(lines)
+    assert lines[:4] == ["double tmp_sin0, tmp_cos0;", "mg_sincos(x[0], &tmp_sin0, &tmp_cos0);",   # ahead of all
+                         "double tmp_sin1, tmp_cos1;", "mg_sincos(x[0] + x[1], &tmp_sin1, &tmp_cos1);"]
+    assert text.count("mg_sincos(") == 2
+    assert text.count("mg_sin(x[1])") == 1 and "mg_cos(x[1])" not in text     # a lone sine stays alone
+    # an angle holding a sine is the pair's own sine, computed ahead: its own calls read it
+    assert "mg_sin(tmp_sin0)" in text and "mg_cos(tmp_sin0)" in text
+    assert "sin(x[0])" not in text.replace("mg_sincos(x[0]", "")
+
+
+def test_the_generated_sine_and_cosine_count_as_calls():
+    counts = count_flops("double s0, c0;\nmg_sincos(x[2], &s0, &c0);\nout[0] = mg_sin(x[1]) * s0 + c0;")
+    assert counts["calls"] == {"sin": 1, "sincos": 1}
+    assert (counts["mul"], counts["add"]) == (1, 1)
+
+
 def test_count_flops():
     counts = count_flops("const double tmp0 = -x[0]*x[1] + 2.5e-3/x[2] - (x[3] - -x[4]);\n"
                          "out[0] = sin(tmp0) + fmax(tmp0, 1.0);")

@@ -311,6 +311,39 @@ def test_a_lane_whose_sine_argument_leaves_the_range_is_run_by_the_scalar_loop(t
             _agree(scalar, r)
 
 
+def _pendulum(name="pendulum"):
+    """theta'' = -(g/l) sin(theta) - c theta' + w cos(theta): angles far beyond pi/4, outputs of both."""
+    cat = Catalogue(name, [ParameterSpec("g_l", 9.81, "1/s2", "positive", "gravity over length"),
+                           ParameterSpec("c", 0.3, "1/s", "nonnegative", "damping")])
+    th, om, w = sp.symbols("theta omega w", real=True)
+    g_l, c = cat.symbol("g_l"), cat.symbol("c")
+    return Model(name, (th, om), (), (w,), [om, -g_l * sp.sin(th) - c * om + w * sp.cos(th)], cat,
+                 outputs={"height": -sp.cos(th), "across": sp.sin(th), "drive": w * sp.cos(2 * th)})
+
+
+def test_lanes_whose_angles_cross_pi_over_4_are_their_scalar_runs_bit_for_bit(tmp_path, monkeypatch):
+    """Blocks that go between the kernel's small-angle loop and its general one as the pendulums swing."""
+    monkeypatch.setenv("MODELGEN_CACHE", str(tmp_path / "cache"))
+    m = modelgen.load(_pendulum(), verbose=False)
+    from modelgen.simulation.roads import SampledInput
+    road = SampledInput([0.0, 0.5, 1.0, 3.0], [[0.0, 8.0, -6.0, 0.0]])
+    amplitudes = (0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7) + (0.79, 1.2, 2.0, 2.8, 3.1, -0.5, -3.0)
+    x0 = [np.array([a, 0.0]) for a in amplitudes]
+    params = [{"g_l": g, "c": 0.02 * k} for k, g in enumerate(np.linspace(4.0, 20.0, len(x0)))]
+    kw = dict(dt=1e-3, params=params, x0=x0, outputs=list(m.output_names), blowup=1e7)   # one limit: one kernel call
+    scalar = simulate_batch(m, road, 3.0, vectorise=False, **kw)
+    lanes = simulate_batch(m, road, 3.0, **kw)
+    assert [r.info.get("lanes") for r in lanes] == [8] * 8 + [7] * 7
+    # the first block is all below pi/4 at some steps and not at others; the second mostly beyond
+    small = np.all([np.abs(r.states["theta"]) < 0.78 for r in scalar[:8]], axis=0)
+    assert small.any() and not small.all()
+    assert max(np.max(np.abs(r.states["theta"])) for r in scalar[8:]) > np.pi / 2
+    for a, b in zip(scalar, lanes):
+        for table in ("states", "outputs"):
+            for key, v in getattr(a, table).items():
+                assert np.asarray(v).tobytes() == np.asarray(getattr(b, table)[key]).tobytes(), (table, key)
+
+
 def test_a_stop_request_interrupts_every_lane(passive):
     problems = _problems(passive, [SlantedBump(height=0.05)] * 3, 1.0, 1e-3, [None] * 3)
     results = run_lanes(problems, stop=np.ones(1, dtype=np.int32))
