@@ -17,7 +17,8 @@ from modelgen.codegen import build
 from modelgen.codegen import constants
 from modelgen.codegen import render as codegen
 from modelgen.codegen.paths import SOURCE_TREE
-from modelgen.codegen.render import CPrinter, count_flops, cse_block, describe, function_body, render
+from modelgen.codegen.render import (CPrinter, count_flops, cse_block, describe, function_body, lane_form, render,
+                                     small_angle_test)
 from modelgen.symbolic.semiactive import onoff_vehicle
 from modelgen.symbolic.vehicle7dof import TRACKING_STATES, vehicle7dof
 
@@ -70,6 +71,28 @@ def test_each_angle_whose_sine_and_cosine_both_occur_is_one_sincos_call():
     # an angle holding a sine is the pair's own sine, computed ahead: its own calls read it
     assert "mg_sin(tmp_sin0)" in text and "mg_cos(tmp_sin0)" in text
     assert "sin(x[0])" not in text.replace("mg_sincos(x[0]", "")
+
+
+def test_a_model_symbol_named_like_a_pair_s_sine_keeps_its_slot():
+    clash = sp.Symbol("tmp_sin0", real=True)
+    lines = cse_block([sp.sin(x) * clash + sp.cos(x)], {x: "x[0]", clash: "x[1]"}).lines("out")
+    assert lines[1] == "mg_sincos(x[0], &tmp_sin1, &tmp_cos0);"
+    assert lines[-1] == "out[0] = tmp_cos0 + x[1]*tmp_sin1;"
+
+
+def test_the_kernel_s_small_angle_loop_tests_every_pair_s_angle_and_skips_the_reduction():
+    block = cse_block([sp.sin(x) * y + sp.cos(x), sp.cos(x + y) * sp.sin(x + y) + sp.sin(y)], SLOTS)
+    assert small_angle_test(block) == ["const double x_0 = x[0 * NL + l];", "const double x_1 = x[1 * NL + l];",
+                                       "const double angle_0 = x_0;", "const double angle_1 = x_0 + x_1;",
+                                       "small &= fabs(angle_0) < 0.78;", "small &= fabs(angle_1) < 0.78;"]
+    general, small = lane_form(block.lines("out")), lane_form(block.lines("out"), small_angles=True)
+    assert sum("K(mg_sincos)(&bad, " in line for line in general) == 2
+    assert sum("K(mg_sincos_small)(x_0, " in line or "K(mg_sincos_small)(x_0 + x_1, " in line for line in small) == 2
+    assert not any("K(mg_sincos)(" in line for line in small)
+    assert sum("K(mg_sin)(&bad, x_1)" in line for line in small) == 1     # a lone sine keeps its range check
+    # the generated kernel of the vehicle takes the small loop for its model and its outputs
+    kernel = render(describe(vehicle7dof()))["vehicle7dof_lanes.c"]
+    assert kernel.count("    if (small) {") == 2 * 3          # rhs and outputs, in each instruction set's copy
 
 
 def test_the_generated_sine_and_cosine_count_as_calls():

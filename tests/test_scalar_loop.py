@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from modelgen.codegen.build import CFLAGS, find_compiler
+from modelgen.codegen.render import function_body
 
 GENERATED = Path(__file__).resolve().parents[1] / "generated"
 TEMPLATE = Path(__file__).resolve().parents[1] / "templates" / "simulate.c.j2"
@@ -29,7 +30,13 @@ def _called(tmp_path, model) -> list:
 
 @pytest.mark.parametrize("model", ["vehicle7dof", "vehicle7dof_onoff", "vehicle7dof_hydraulic"])
 def test_each_angle_has_one_sincos_call(tmp_path, model):
-    """Roll and pitch: their sine and cosine come from one sincos per function (rhs, jacobian, outputs), never apart."""
+    """Roll and pitch: their sine and cosine come from one mg_sincos per function (rhs, jacobian, outputs), never
+    apart; libm is called only by its fallback beyond 2^19 pi/2, where gcc makes the pair one sincos."""
+    source = (GENERATED / model / f"{model}_model.c").read_text()
+    for function in ("rhs", "jacobian", "outputs"):
+        body = function_body(source, f"{model}_{function}")
+        assert body.count("mg_sincos(x[2], ") == 1 and body.count("mg_sincos(x[3], ") == 1, function
+        assert "mg_sin(" not in body and "mg_cos(" not in body, function
     calls = _called(tmp_path, model)
     if not calls:
         pytest.skip("no PLT relocations to read on this platform")

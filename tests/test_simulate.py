@@ -342,9 +342,8 @@ def test_batch_equals_single_runs(v7):
     for p, road, res, res_scalar in zip(P, roads, batch, scalar):
         single = simulate(cm, road, 0.5, dt=0.002, params=p, outputs=("F_a",))
         np.testing.assert_array_equal(_matrix(res_scalar), _matrix(single))      # the scalar loop, bit for bit
-        # the batch kernel: the same operations but its own sine and cosine (tests/test_lanes.py)
-        scale = np.max(np.abs(_matrix(single)), axis=0)
-        assert np.all(np.abs(_matrix(res) - _matrix(single)) <= 1e-12 * scale)
+        # the batch kernel: the same operations and the same sine and cosine (tests/test_lanes.py)
+        np.testing.assert_array_equal(_matrix(res), _matrix(single))
     gains = [LinearController.state_feedback(np.full((4, 18), g)) for g in (0.0, 100.0, 200.0)]
     reduced = simulate_batch(cm, BUMP, 0.5, dt=0.002, controllers=gains, reduce=summary(["z", "F_a"]))
     assert [r["peak"]["z"] for r in reduced] == pytest.approx([

@@ -140,8 +140,8 @@ def test_each_row_is_its_simulation_measured_by_the_thesis_metrics():
     for run, row in frame.iterrows():
         params = APPENDIX_A.defaults().replace(k_f=row["k_f"], M_s=row["M_s"])
         ref = table_entries(simulate("vehicle7dof", CASE.road, CASE.t_end, dt=DT, params=params), params)
-        # the sweep runs its chunks through the batch kernel: the scalar loop's numbers to rounding (its own sine)
-        assert [row[q] for q in QUANTITIES] == pytest.approx([ref[q] for q in QUANTITIES], rel=1e-12, abs=0)
+        # the sweep runs its chunks through the batch kernel: the scalar loop's numbers, bit for bit
+        assert [row[q] for q in QUANTITIES] == [ref[q] for q in QUANTITIES]
     assert frame.attrs["design"] == "grid" and frame.attrs["units"]["k_f"] == "N/m"
     assert frame.attrs["units"]["peak_force"] == "N" and frame.attrs["where"] == "embedded"
 

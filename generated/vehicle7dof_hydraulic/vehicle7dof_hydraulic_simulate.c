@@ -54,10 +54,19 @@ static inline double mg_kcos(double x, double y)
     return one_hz + (((1.0 - one_hz) - hz) + (z * r - x * y));
 }
 
+/* sin and cos of x from its quadrant n (0 to 3) and the polynomials' sv and cv of its reduced angle. */
+static inline void mg_quadrant(double n, double sv, double cv, double *s, double *c)
+{
+    *s = ((n == 1.0) | (n == 3.0)) ? cv : sv;
+    *s = n >= 2.0 ? -*s : *s;
+    *c = ((n == 1.0) | (n == 3.0)) ? sv : cv;
+    *c = ((n == 1.0) | (n == 2.0)) ? -*c : *c;
+}
+
 
 static inline void mg_sincos(double x, double *s, double *c)
 {
-    double y0, y1, n, sv, cv;
+    double y0, y1, n;
     if (fabs(x) < 0.78) {
         *s = mg_ksin(x, 0.0);
         *c = mg_kcos(x, 0.0);
@@ -69,12 +78,7 @@ static inline void mg_sincos(double x, double *s, double *c)
         return;
     }
     n = mg_reduce(x, &y0, &y1);
-    sv = mg_ksin(y0, y1);
-    cv = mg_kcos(y0, y1);
-    *s = ((n == 1.0) | (n == 3.0)) ? cv : sv;
-    *s = n >= 2.0 ? -*s : *s;
-    *c = ((n == 1.0) | (n == 3.0)) ? sv : cv;
-    *c = ((n == 1.0) | (n == 2.0)) ? -*c : *c;
+    mg_quadrant(n, mg_ksin(y0, y1), mg_kcos(y0, y1), s, c);
 }
 
 static inline double mg_sin(double x)

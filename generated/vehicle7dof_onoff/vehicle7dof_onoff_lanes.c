@@ -10,10 +10,10 @@
  * The batch kernel of vehicle7dof_onoff: 8 simulations ("lanes") integrated in lock-step, every
  * quantity stored lane-innermost (a[i * NL + l]) so that the compiler vectorises each operation across
  * the lanes. The arithmetic of every lane is that of vehicle7dof_onoff_simulate.c, operation for operation
- * (no contraction into fused multiply-adds: -ffp-contract=off), except that sin and cos are the
- * vector-friendly mg_sin/mg_cos below instead of libm's (within 2 ulp of the exact value). A lane whose
- * sine or cosine argument leaves their range stops with status VECTOR_RANGE, and the caller runs it
- * with the scalar loop.
+ * (no contraction into fused multiply-adds: -ffp-contract=off), with the same sin and cos (the
+ * generated code's own mg_sincos, within 2 ulp of the exact value), so a lane's numbers are its scalar
+ * run's bit for bit. A lane whose sine or cosine argument leaves their range (where the scalar code
+ * takes libm's) stops with status VECTOR_RANGE, and the caller runs it with the scalar loop.
  *
  * The kernel is compiled for AVX-512F, AVX2 and the baseline instruction set, and each call runs the
  * best the processor has (on x86-64; elsewhere the baseline alone).
@@ -188,17 +188,21 @@ MG_TARGET static inline double K(mg_kcos)(double x, double y)
     return one_hz + (((1.0 - one_hz) - hz) + (z * r - x * y));
 }
 
-MG_TARGET static inline void K(mg_sincos)(double *bad, double x, double *s, double *c)
+/* sin and cos of x from its quadrant n (0 to 3) and the polynomials' sv and cv of its reduced angle. */
+MG_TARGET static inline void K(mg_quadrant)(double n, double sv, double cv, double *s, double *c)
 {
-    double y0, y1, sv, cv;
-    const double n = K(mg_reduce)(x, &y0, &y1);
-    sv = K(mg_ksin)(y0, y1);
-    cv = K(mg_kcos)(y0, y1);
-    *bad = fabs(x) > MG_TRIG_LIMIT ? 1.0 : *bad;
     *s = ((n == 1.0) | (n == 3.0)) ? cv : sv;
     *s = n >= 2.0 ? -*s : *s;
     *c = ((n == 1.0) | (n == 3.0)) ? sv : cv;
     *c = ((n == 1.0) | (n == 2.0)) ? -*c : *c;
+}
+
+MG_TARGET static inline void K(mg_sincos)(double *bad, double x, double *s, double *c)
+{
+    double y0, y1;
+    const double n = K(mg_reduce)(x, &y0, &y1);
+    *bad = fabs(x) > MG_TRIG_LIMIT ? 1.0 : *bad;
+    K(mg_quadrant)(n, K(mg_ksin)(y0, y1), K(mg_kcos)(y0, y1), s, c);
 }
 
 /* mg_sincos of an angle below pi/4 (|x| < 0.78), where the reduction gives y0 = x and y1 = 0 exactly. */
@@ -1184,17 +1188,21 @@ MG_TARGET static inline double K(mg_kcos)(double x, double y)
     return one_hz + (((1.0 - one_hz) - hz) + (z * r - x * y));
 }
 
-MG_TARGET static inline void K(mg_sincos)(double *bad, double x, double *s, double *c)
+/* sin and cos of x from its quadrant n (0 to 3) and the polynomials' sv and cv of its reduced angle. */
+MG_TARGET static inline void K(mg_quadrant)(double n, double sv, double cv, double *s, double *c)
 {
-    double y0, y1, sv, cv;
-    const double n = K(mg_reduce)(x, &y0, &y1);
-    sv = K(mg_ksin)(y0, y1);
-    cv = K(mg_kcos)(y0, y1);
-    *bad = fabs(x) > MG_TRIG_LIMIT ? 1.0 : *bad;
     *s = ((n == 1.0) | (n == 3.0)) ? cv : sv;
     *s = n >= 2.0 ? -*s : *s;
     *c = ((n == 1.0) | (n == 3.0)) ? sv : cv;
     *c = ((n == 1.0) | (n == 2.0)) ? -*c : *c;
+}
+
+MG_TARGET static inline void K(mg_sincos)(double *bad, double x, double *s, double *c)
+{
+    double y0, y1;
+    const double n = K(mg_reduce)(x, &y0, &y1);
+    *bad = fabs(x) > MG_TRIG_LIMIT ? 1.0 : *bad;
+    K(mg_quadrant)(n, K(mg_ksin)(y0, y1), K(mg_kcos)(y0, y1), s, c);
 }
 
 /* mg_sincos of an angle below pi/4 (|x| < 0.78), where the reduction gives y0 = x and y1 = 0 exactly. */
@@ -2183,17 +2191,21 @@ MG_TARGET static inline double K(mg_kcos)(double x, double y)
     return one_hz + (((1.0 - one_hz) - hz) + (z * r - x * y));
 }
 
-MG_TARGET static inline void K(mg_sincos)(double *bad, double x, double *s, double *c)
+/* sin and cos of x from its quadrant n (0 to 3) and the polynomials' sv and cv of its reduced angle. */
+MG_TARGET static inline void K(mg_quadrant)(double n, double sv, double cv, double *s, double *c)
 {
-    double y0, y1, sv, cv;
-    const double n = K(mg_reduce)(x, &y0, &y1);
-    sv = K(mg_ksin)(y0, y1);
-    cv = K(mg_kcos)(y0, y1);
-    *bad = fabs(x) > MG_TRIG_LIMIT ? 1.0 : *bad;
     *s = ((n == 1.0) | (n == 3.0)) ? cv : sv;
     *s = n >= 2.0 ? -*s : *s;
     *c = ((n == 1.0) | (n == 3.0)) ? sv : cv;
     *c = ((n == 1.0) | (n == 2.0)) ? -*c : *c;
+}
+
+MG_TARGET static inline void K(mg_sincos)(double *bad, double x, double *s, double *c)
+{
+    double y0, y1;
+    const double n = K(mg_reduce)(x, &y0, &y1);
+    *bad = fabs(x) > MG_TRIG_LIMIT ? 1.0 : *bad;
+    K(mg_quadrant)(n, K(mg_ksin)(y0, y1), K(mg_kcos)(y0, y1), s, c);
 }
 
 /* mg_sincos of an angle below pi/4 (|x| < 0.78), where the reduction gives y0 = x and y1 = 0 exactly. */

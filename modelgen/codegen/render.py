@@ -32,6 +32,7 @@ __all__ = [
     "count_flops",
     "function_body",
     "lane_form",
+    "small_angle_test",
     "road_state_indices",
     "state_jacobian",
 ]
@@ -235,9 +236,12 @@ def _paired_sincos(exprs, prefix):
     trig = set().union(set(), *(e.atoms(sp.sin, sp.cos) for e in exprs))
     sines = {f.args[0] for f in trig if isinstance(f, sp.sin)}
     angles = sorted((a for a in sines if sp.cos(a) in trig and not a.has(sp.sin, sp.cos)), key=sp.default_sort_key)
+    taken = set().union(set(), *(e.free_symbols for e in exprs))     # never a model symbol of the same name
+    sin_syms = sp.numbered_symbols(f"{prefix}_sin", real=True, exclude=taken)
+    cos_syms = sp.numbered_symbols(f"{prefix}_cos", real=True, exclude=taken)
     pairs, swap = [], {}
-    for j, a in enumerate(angles):
-        sin_sym, cos_sym = sp.Symbol(f"{prefix}_sin{j}", real=True), sp.Symbol(f"{prefix}_cos{j}", real=True)
+    for a in angles:
+        sin_sym, cos_sym = next(sin_syms), next(cos_syms)
         pairs.append((a, sin_sym, cos_sym))
         swap.update({sp.sin(a): sin_sym, sp.cos(a): cos_sym})
     return ([e.xreplace(swap) for e in exprs] if swap else list(exprs)), pairs

@@ -3,9 +3,10 @@
 ``<model>_simulate_lanes`` (``templates/lanes.c.j2``) integrates :data:`LANES` closed-loop systems with
 one operation per step for all of them, vectorised across the lanes (AVX-512, AVX2 or the baseline,
 whichever the machine has). Each lane computes what the scalar loop computes for that run, operation
-for operation, except for the sine and cosine (the kernel's own, within 2 ulp of the exact value):
-lane by lane the results agree with :meth:`CompiledModel.run_loop` to rounding. A lane whose sine or
-cosine argument leaves the kernel's range is run again by the scalar loop.
+for operation, with the same sine and cosine (the generated code's own, within 2 ulp of the exact
+value): lane by lane the results are :meth:`CompiledModel.run_loop`'s, bit for bit. A lane whose sine
+or cosine argument leaves the kernel's range (where the scalar code takes libm's) is run again by the
+scalar loop.
 
 One Python call (:func:`run_lanes`) takes up to :data:`MAX_BLOCKS` such blocks: ``<model>_simulate_blocks``
 runs them one after the other without the GIL, so that packing the lanes, the step check and the call

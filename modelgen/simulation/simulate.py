@@ -257,8 +257,8 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
         the time grid, recording, road kind and controller sizes;
         :func:`~modelgen.simulation.lanes.lane_groups`), up to ``MAX_BLOCKS`` such blocks a
         call, the calls smaller towards the batch's end so that the threads end together
-        (:func:`~modelgen.simulation.lanes.call_sizes`). Its results agree with
-        the scalar loop's to rounding. ``False`` runs every simulation with the scalar loop.
+        (:func:`~modelgen.simulation.lanes.call_sizes`). Its results are the
+        scalar loop's, bit for bit. ``False`` runs every simulation with the scalar loop.
         The runs of one block share their record's arrays (each result's are views of its
         lane), which the record pool (:mod:`~modelgen.simulation.records`) reuses once every
         view of them is gone.
