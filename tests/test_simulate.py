@@ -490,3 +490,16 @@ def test_the_step_check_uses_closed_loops_matrix(v7):
     assert np.allclose(ours, ref, rtol=1e-13, atol=1e-13 * np.abs(ref).max())
     with pytest.raises(ParameterError, match="outside the stability region"):
         METHODS["rk4"].check_step(dataclasses.replace(q, dt=0.05))
+
+
+def test_the_c_system_of_a_problem_with_misshapen_controller_matrices_is_refused_by_name(v7):
+    """What reaches the generated C is checked first: a 1-D matrix by Python, a wrong size by the C's own check."""
+    v7 = v7[0]
+    q = prepare(v7, METHODS["rk4"], SlantedBump(height=0.05), 0.01, dt=1e-3, controller=None, params=None,
+                outputs=())
+    with pytest.raises(ShapeError, match=r"^`Dc` must be 2-dimensional \(found shape \(4,\)\)$"):
+        v7.run_loop(dataclasses.replace(q, Dc=np.zeros(4)))
+    with pytest.raises(ShapeError, match=r"controller's matrices do not fit the model \(M \(1, 17\)"):
+        v7.run_loop(dataclasses.replace(q, M=np.zeros((1, 17))))
+    ran = v7.run_loop(q)                                    # the problem itself still runs
+    assert ran.stats.steps == 10

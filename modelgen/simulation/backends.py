@@ -259,24 +259,22 @@ class CompiledModel(Backend):
         return dict(zip(self.output_names, out))
 
     def _system(self, problem, keep):
-        ffi = self._ffi
-        sys_ = ffi.new(f"{self.name}_system *")
-        arrays = {k: _nonempty(getattr(problem, k)) for k in ("p", "road_params", "M", "Dc", "Ac", "Bc", "Cc")}
-        keep.append(arrays)
-        sys_.p = self._ptr(arrays["p"])
-        sys_.road_kind = problem.road_kind
-        sys_.n_road = problem.road_params.size
-        sys_.road = self._ptr(arrays["road_params"])
-        sys_.ny = problem.M.shape[0]
-        sys_.nc = problem.Ac.shape[0]
-        sys_.n_p = problem.p.size
-        for k in ("M", "Dc", "Ac", "Bc", "Cc"):
-            a = getattr(problem, k)
+        mats = (problem.M, problem.Dc, problem.Ac, problem.Bc, problem.Cc)
+        for k, a in zip(("M", "Dc", "Ac", "Bc", "Cc"), mats):
             if a.ndim != 2:
                 raise ShapeError(f"`{k}` must be 2-dimensional (found shape {a.shape})")
-            setattr(sys_, k, self._ptr(arrays[k]))
-            setattr(sys_, f"{k}_rows", a.shape[0])
-            setattr(sys_, f"{k}_cols", a.shape[1])
+        held = [_nonempty(a) for a in (problem.p, problem.road_params, *mats)]
+        keep.append(held)
+        ffi = self._ffi
+        ptr = lambda a: ffi.from_buffer("double[]", a, require_writable=False)
+        sys_ = ffi.new(f"{self.name}_system *")
+        (M, Dc, Ac, Bc, Cc), (ny, nx), nc = mats, problem.M.shape, problem.Ac.shape[0]
+        sys_.p, sys_.road, sys_.M, sys_.Dc, sys_.Ac, sys_.Bc, sys_.Cc = map(ptr, held)
+        sys_.road_kind, sys_.n_road, sys_.ny, sys_.nc, sys_.n_p = (problem.road_kind, problem.road_params.size, ny,
+                                                                  nc, problem.p.size)
+        sys_.M_rows, sys_.M_cols, sys_.Dc_rows, sys_.Dc_cols = ny, nx, *Dc.shape
+        sys_.Ac_rows, sys_.Ac_cols, sys_.Bc_rows, sys_.Bc_cols, sys_.Cc_rows, sys_.Cc_cols = (*Ac.shape, *Bc.shape,
+                                                                                              *Cc.shape)
         if not self._f["system_sizes_ok"](sys_):
             raise ShapeError(f"{self.name}: the controller's matrices do not fit the model "
                              f"(M {problem.M.shape}, Dc {problem.Dc.shape}, Ac {problem.Ac.shape}, "
