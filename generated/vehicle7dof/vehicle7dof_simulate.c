@@ -297,7 +297,13 @@ static void closed_loop(const vehicle7dof_system *s, const road_point *w, const 
         for (j = 0; j < NU; j++) u_out[j] = u[j];
 }
 
-static void set_road(const road_point *w, double *y);
+/* After a step: road heights of w exact in y. */
+static void set_road(const road_point *w, double *y)
+{
+    int j;
+    for (j = 0; j < NW; j++)
+        if (road_state[j] >= 0) y[road_state[j]] = w->h[j];
+}
 
 /* closed_loop from y, whose road heights are set to w's in place first: y is a step's state, which has
  * them already, or a stage's work vector, which is written again before it is next read. */
@@ -320,14 +326,6 @@ void vehicle7dof_system_rhs(const vehicle7dof_system *s, double t, const double 
     road_at(s, t, &w);
     model_state(&w, y, x);
     closed_loop(s, &w, x, y + NX, dy, NULL);
-}
-
-/* After a step: road heights of w exact in y. */
-static void set_road(const road_point *w, double *y)
-{
-    int j;
-    for (j = 0; j < NW; j++)
-        if (road_state[j] >= 0) y[road_state[j]] = w->h[j];
 }
 
 /* Classical fourth-order Runge-Kutta from (w0->t, y). k: 4 work vectors, k1 already evaluated when

@@ -421,14 +421,20 @@ def lane_form(lines, small_angles=False) -> list[str]:
     return loads + body
 
 
+#: Below this angle the generated sine and cosine skip their reduction by pi/2, which gives the angle itself
+#: and a zero tail there exactly (any bound under pi/4 would do; the scalar code and the kernel share this one).
+SMALL_ANGLE = "0.78"
+
+
 def small_angle_test(block: CodeBlock) -> list[str]:
-    """Lane-loop statements that clear ``small`` unless every ``mg_sincos`` angle of ``block`` is below 0.78.
+    """Lane-loop statements that clear ``small`` unless every ``mg_sincos`` angle of ``block`` is below
+    :data:`SMALL_ANGLE`.
 
     Below pi/4 the kernel's reduction by pi/2 gives the angle itself and a zero tail exactly, so a
     block whose lanes' angles are all small may skip it (``K(mg_sincos_small)``) and get the same bits.
     """
     angles = [f"const double angle_{j} = {arg};" for j, (arg, _, _) in enumerate(block.sincos)]
-    return lane_form(angles) + [f"small &= fabs(angle_{j}) < 0.78;" for j in range(len(angles))]
+    return lane_form(angles) + [f"small &= fabs(angle_{j}) < {SMALL_ANGLE};" for j in range(len(angles))]
 
 
 def template_environment(templates: Path | str = TEMPLATES) -> jinja2.Environment:
@@ -446,6 +452,7 @@ def template_environment(templates: Path | str = TEMPLATES) -> jinja2.Environmen
     env.filters["cmacro"] = _c_macro
     env.filters["lanes"] = lane_form
     env.filters["small_angle_test"] = small_angle_test
+    env.globals["small_angle"] = SMALL_ANGLE     # the macros read it (imported templates see the globals)
     return env
 
 

@@ -265,16 +265,13 @@ class CompiledModel(Backend):
                 raise ShapeError(f"`{k}` must be 2-dimensional (found shape {a.shape})")
         held = [_nonempty(a) for a in (problem.p, problem.road_params, *mats)]
         keep.append(held)
-        ffi = self._ffi
-        ptr = lambda a: ffi.from_buffer("double[]", a, require_writable=False)
-        sys_ = ffi.new(f"{self.name}_system *")
-        (M, Dc, Ac, Bc, Cc), (ny, nx), nc = mats, problem.M.shape, problem.Ac.shape[0]
-        sys_.p, sys_.road, sys_.M, sys_.Dc, sys_.Ac, sys_.Bc, sys_.Cc = map(ptr, held)
-        sys_.road_kind, sys_.n_road, sys_.ny, sys_.nc, sys_.n_p = (problem.road_kind, problem.road_params.size, ny,
-                                                                  nc, problem.p.size)
-        sys_.M_rows, sys_.M_cols, sys_.Dc_rows, sys_.Dc_cols = ny, nx, *Dc.shape
-        sys_.Ac_rows, sys_.Ac_cols, sys_.Bc_rows, sys_.Bc_cols, sys_.Cc_rows, sys_.Cc_cols = (*Ac.shape, *Bc.shape,
-                                                                                              *Cc.shape)
+        M, Dc, Ac, Bc, Cc = mats
+        sys_ = self._ffi.new(f"{self.name}_system *")
+        sys_.p, sys_.road, sys_.M, sys_.Dc, sys_.Ac, sys_.Bc, sys_.Cc = map(self._ptr, held)
+        sys_.road_kind, sys_.n_road, sys_.n_p = problem.road_kind, problem.road_params.size, problem.p.size
+        sys_.ny, sys_.nc = M.shape[0], Ac.shape[0]
+        sys_.M_rows, sys_.M_cols, sys_.Dc_rows, sys_.Dc_cols = *M.shape, *Dc.shape
+        sys_.Ac_rows, sys_.Ac_cols, sys_.Bc_rows, sys_.Bc_cols, sys_.Cc_rows, sys_.Cc_cols = *Ac.shape, *Bc.shape, *Cc.shape
         if not self._f["system_sizes_ok"](sys_):
             raise ShapeError(f"{self.name}: the controller's matrices do not fit the model "
                              f"(M {problem.M.shape}, Dc {problem.Dc.shape}, Ac {problem.Ac.shape}, "

@@ -84,12 +84,10 @@ class _Prepared:
             if checked:
                 return hit[0] if shared else hit[0].with_vector(params)
             return hit[0].with_params(params)
-        if checked:                     # the vector is checked already: the rest is prepared with the defaults
-            q = make(None)
-            self._made[key] = (q, road, controller, x0, xc0)
-            return q if shared else q.with_vector(params)
-        q = make(params)
+        q = make(None if checked else params)   # a checked vector: the rest is prepared with the defaults
         self._made[key] = (q, road, controller, x0, xc0)
+        if checked:
+            return q if shared else q.with_vector(params)
         return q
 
 
