@@ -29,7 +29,6 @@
 #define NU VEHICLE7DOF_ACTIVE_DAMPER_N_U
 #define NW VEHICLE7DOF_ACTIVE_DAMPER_N_W
 #define NOUT VEHICLE7DOF_ACTIVE_DAMPER_N_OUT
-#define NX1 (NX > 0 ? NX : 1)
 #define NU1 (NU > 0 ? NU : 1)
 #define NW1 (NW > 0 ? NW : 1)
 #define NOUT1 (NOUT > 0 ? NOUT : 1)
@@ -50,7 +49,7 @@ static const int64_t road_state[NW1] = { 14, 15, 16, 17 };
 
 /* The work arrays of one batch call, in one allocation. */
 typedef struct {
-    double *y, *ynew, *tmp, *k, *x, *u, *u_cur, *meas, *out;
+    double *y, *ynew, *tmp, *k, *u, *u_cur, *meas, *out;
     double *bad;      /* bad[NL]: 1 where a sine or cosine argument was out of range in the lane, else 0 */
 } work;
 
@@ -838,6 +837,20 @@ MG_TARGET static void K(control_lanes)(const vehicle7dof_active_damper_lanes *s,
     }
 }
 
+/* Whether any lane's wheel is on its bump at t (met: the times the lanes' wheel meets it; lasting: how long it
+ * takes), the test of K(road_at) without a branch. Not inlined: inside road_at's loop over the wheels gcc unrolls
+ * this loop first and then does not vectorise it. */
+MG_TARGET static __attribute__((noinline)) int K(on_bump)(double t, const double *met, const double *lasting)
+{
+    int64_t on = 0;
+    int l;
+    for (l = 0; l < NL; l++) {
+        const double tau = t - met[l];
+        on |= (int64_t)((tau >= 0.0) & (tau <= lasting[l]));
+    }
+    return on != 0;
+}
+
 /* The formulas of vehicle7dof_active_damper_road, lane by lane (road[k * NL + l] is entry k of lane l's road). */
 MG_TARGET static void K(road_at)(const vehicle7dof_active_damper_lanes *s, double t, road_lanes *w, double *restrict bad_arg)
 {
@@ -847,12 +860,7 @@ MG_TARGET static void K(road_at)(const vehicle7dof_active_damper_lanes *s, doubl
     switch (s->road_kind) {
     case VEHICLE7DOF_ACTIVE_DAMPER_ROAD_BUMP:
         for (j = 0; j < NW; j++) {
-            int on = 0;
-            for (l = 0; l < NL; l++) {
-                const double tau = t - q[(2 + j) * NL + l];
-                on |= tau >= 0.0 && tau <= q[NL + l];
-            }
-            if (!on) {          /* no lane's wheel on its bump: the zeros the formulas give, without their sines */
+            if (!K(on_bump)(t, q + (2 + j) * NL, q + NL)) {          /* no lane's wheel on its bump: the zeros the formulas give, without their sines */
                 for (l = 0; l < NL; l++) w->h[j * NL + l] = w->r[j * NL + l] = 0.0;
                 continue;
             }
@@ -922,13 +930,6 @@ MG_TARGET static void K(set_road)(const road_lanes *w, double *y)
     for (j = 0; j < NW; j++)
         if (road_state[j] >= 0)
             for (l = 0; l < NL; l++) y[road_state[j] * NL + l] = w->h[j * NL + l];
-}
-
-/* The model state of every lane: y's vehicle part with the road heights of w put in. */
-MG_TARGET static void K(model_state)(const road_lanes *w, const double *y, double *x)
-{
-    memcpy(x, y, NX * NL * sizeof(double));
-    K(set_road)(w, x);
 }
 
 /* The closed-loop right-hand side of every lane at w->t; the control is kept in u_out when given. The
@@ -1042,21 +1043,21 @@ MG_TARGET static inline void K(record_copy)(double *restrict dst, const double *
 #endif
 }
 
-/* One row of the record at (w->t, y); u: the control there when known, else NULL. The record is lane-innermost as
- * the kernel's own arrays are (rec->y[n_rec][n_y][n_live]), so that a row is a copy, not a transpose into n_live
- * places. A stopped lane's entries after its last counted row are those of its zeroed state (its outputs there
- * computed from it); nothing reads them. */
+/* One row of the record at (w->t, y), y's road states holding w's heights (K(set_road)); u: the control there when
+ * known, else NULL. The record is lane-innermost as the kernel's own arrays are (rec->y[n_rec][n_y][n_live]), so
+ * that a row is a copy, not a transpose into n_live places. A stopped lane's entries after its last counted row
+ * are those of its zeroed state (its outputs there computed from it); nothing reads them. */
 MG_TARGET static void K(record)(const vehicle7dof_active_damper_lanes *s, const work *wk, vehicle7dof_active_damper_record *rec, int64_t row,
                    int64_t n, const road_lanes *w, const double *y, const double *u_known)
 {
-    double *x = wk->x, *u = wk->u, *out = wk->out;
+    const double *x = y;                /* the model state: y's first NX entries, the road already in */
+    double *u = wk->u, *out = wk->out;
     const int64_t nl = s->n_live, n_out = rec->n_out;
     double *restrict ry = rec->y + row * n * nl, *restrict ru = rec->u + row * NU * nl;
     double *restrict ro = rec->out + row * n_out * nl;
     int64_t i;
     int l;
     rec->t[row] = w->t;
-    K(model_state)(w, y, x);
     if (u_known != NULL) K(copy)(u, u_known, NU * NL);
     else K(control_lanes)(s, wk, x, y + NX * NL, u, NULL);
     if (n_out > 0) K(outputs_lanes)(w->t, x, u, w->r, s->p, out, wk->bad);
@@ -1075,15 +1076,17 @@ MG_TARGET static void K(record)(const vehicle7dof_active_damper_lanes *s, const 
 }
 
 /* Lanes whose trigonometric argument went out of range stop (VECTOR_RANGE); the rest are checked for
- * blow-up as the scalar loop checks them. A stopped lane's state is zeroed so that it costs nothing. */
-MG_TARGET static void K(check_lanes)(const work *wk, double *y, int64_t n, double t, double limit, int *live,
+ * blow-up as the scalar loop checks them where values is nonzero (zero: y has been checked and is unchanged
+ * since, and only the arguments are). A stopped lane's state is zeroed so that it costs nothing. */
+MG_TARGET static void K(check_lanes)(const work *wk, double *y, int64_t n, double t, double limit, int values, int *live,
                         vehicle7dof_active_damper_status *st)
 {
     int64_t i;
     int l, ok[NL];
     for (l = 0; l < NL; l++) ok[l] = wk->bad[l] == 0.0;
-    for (i = 0; i < n; i++)             /* every entry of every lane at once; the offender is found below */
-        for (l = 0; l < NL; l++) ok[l] &= fabs(y[i * NL + l]) <= limit;   /* false for NaN too */
+    if (values)
+        for (i = 0; i < n; i++)         /* every entry of every lane at once; the offender is found below */
+            for (l = 0; l < NL; l++) ok[l] &= fabs(y[i * NL + l]) <= limit;   /* false for NaN too */
     for (l = 0; l < NL; l++) {
         if (!live[l] || ok[l]) continue;
         if (wk->bad[l] != 0.0) {
@@ -1115,11 +1118,12 @@ MG_TARGET static void K(run)(const vehicle7dof_active_damper_lanes *s, const veh
     road_lanes *cur = &roads[0], *last_stage = &roads[1], *old;
     int64_t step, row = 0;
     int have_k1 = 0, l, any;
+    double *y = wk->y, *ynew = wk->ynew, *swap;   /* the state, and the step's result: swapped after each step */
 
     K(road_at)(s, 0.0, cur, wk->bad);
-    K(set_road)(cur, wk->y);
-    K(record)(s, wk, rec, row++, n, cur, wk->y, NULL);
-    K(check_lanes)(wk, wk->y, n, 0.0, INFINITY, live, st);   /* an out-of-range argument at t = 0 */
+    K(set_road)(cur, y);
+    K(record)(s, wk, rec, row++, n, cur, y, NULL);
+    K(check_lanes)(wk, y, n, 0.0, INFINITY, 1, live, st);   /* an out-of-range argument at t = 0 */
     for (l = 0; l < NL; l++)
         if (live[l]) st[l].n_recorded = 1;
 
@@ -1134,9 +1138,11 @@ MG_TARGET static void K(run)(const vehicle7dof_active_damper_lanes *s, const veh
                 }
             break;
         }
-        if (o->method == VEHICLE7DOF_ACTIVE_DAMPER_RK4) K(rk4_step)(s, wk, m, t1 - t0, wk->y, wk->ynew, cur, have_k1, last_stage);
-        else K(km_step)(s, wk, m, t1 - t0, wk->y, wk->ynew, cur, have_k1, last_stage);
-        memcpy(wk->y, wk->ynew, m * sizeof(double));
+        if (o->method == VEHICLE7DOF_ACTIVE_DAMPER_RK4) K(rk4_step)(s, wk, m, t1 - t0, y, ynew, cur, have_k1, last_stage);
+        else K(km_step)(s, wk, m, t1 - t0, y, ynew, cur, have_k1, last_stage);
+        swap = y;
+        y = ynew;
+        ynew = swap;
         if (last_stage->t == t1) {        /* the last stage's road, as the scalar road_advance reuses it */
             old = cur;
             cur = last_stage;
@@ -1144,25 +1150,25 @@ MG_TARGET static void K(run)(const vehicle7dof_active_damper_lanes *s, const veh
         } else {
             K(road_at)(s, t1, cur, wk->bad);
         }
-        K(set_road)(cur, wk->y);
+        K(set_road)(cur, y);
         for (l = 0; l < NL; l++)
             if (live[l]) {
                 st[l].steps++;
                 st[l].rhs_evals += o->method == VEHICLE7DOF_ACTIVE_DAMPER_RK4 ? 4 : 5;
             }
-        K(check_lanes)(wk, wk->y, n, t1, o->blowup, live, st);
+        K(check_lanes)(wk, y, n, t1, o->blowup, 1, live, st);
         have_k1 = 0;
         if (step + 1 < o->n_steps) {      /* the next step's first stage, whose control a record reuses */
-            K(stage)(s, wk, cur, wk->y, wk->k, wk->u_cur);
+            K(stage)(s, wk, cur, y, wk->k, wk->u_cur);
             have_k1 = 1;
         }
         any = 0;
         for (l = 0; l < NL; l++) any |= live[l];
         if (!any) break;
         if ((step + 1) % o->record_every == 0 || step + 1 == o->n_steps) {
-            K(record)(s, wk, rec, row, n, cur, wk->y, have_k1 ? wk->u_cur : NULL);
+            K(record)(s, wk, rec, row, n, cur, y, have_k1 ? wk->u_cur : NULL);
             /* a record's out-of-range argument (an output's sine) stops the lane before the row counts */
-            K(check_lanes)(wk, wk->y, n, t1, INFINITY, live, st);
+            K(check_lanes)(wk, y, n, t1, INFINITY, 0, live, st);
             for (l = 0; l < NL; l++)
                 if (live[l]) st[l].n_recorded = row + 1;
             row++;
@@ -1878,6 +1884,20 @@ MG_TARGET static void K(control_lanes)(const vehicle7dof_active_damper_lanes *s,
     }
 }
 
+/* Whether any lane's wheel is on its bump at t (met: the times the lanes' wheel meets it; lasting: how long it
+ * takes), the test of K(road_at) without a branch. Not inlined: inside road_at's loop over the wheels gcc unrolls
+ * this loop first and then does not vectorise it. */
+MG_TARGET static __attribute__((noinline)) int K(on_bump)(double t, const double *met, const double *lasting)
+{
+    int64_t on = 0;
+    int l;
+    for (l = 0; l < NL; l++) {
+        const double tau = t - met[l];
+        on |= (int64_t)((tau >= 0.0) & (tau <= lasting[l]));
+    }
+    return on != 0;
+}
+
 /* The formulas of vehicle7dof_active_damper_road, lane by lane (road[k * NL + l] is entry k of lane l's road). */
 MG_TARGET static void K(road_at)(const vehicle7dof_active_damper_lanes *s, double t, road_lanes *w, double *restrict bad_arg)
 {
@@ -1887,12 +1907,7 @@ MG_TARGET static void K(road_at)(const vehicle7dof_active_damper_lanes *s, doubl
     switch (s->road_kind) {
     case VEHICLE7DOF_ACTIVE_DAMPER_ROAD_BUMP:
         for (j = 0; j < NW; j++) {
-            int on = 0;
-            for (l = 0; l < NL; l++) {
-                const double tau = t - q[(2 + j) * NL + l];
-                on |= tau >= 0.0 && tau <= q[NL + l];
-            }
-            if (!on) {          /* no lane's wheel on its bump: the zeros the formulas give, without their sines */
+            if (!K(on_bump)(t, q + (2 + j) * NL, q + NL)) {          /* no lane's wheel on its bump: the zeros the formulas give, without their sines */
                 for (l = 0; l < NL; l++) w->h[j * NL + l] = w->r[j * NL + l] = 0.0;
                 continue;
             }
@@ -1962,13 +1977,6 @@ MG_TARGET static void K(set_road)(const road_lanes *w, double *y)
     for (j = 0; j < NW; j++)
         if (road_state[j] >= 0)
             for (l = 0; l < NL; l++) y[road_state[j] * NL + l] = w->h[j * NL + l];
-}
-
-/* The model state of every lane: y's vehicle part with the road heights of w put in. */
-MG_TARGET static void K(model_state)(const road_lanes *w, const double *y, double *x)
-{
-    memcpy(x, y, NX * NL * sizeof(double));
-    K(set_road)(w, x);
 }
 
 /* The closed-loop right-hand side of every lane at w->t; the control is kept in u_out when given. The
@@ -2082,21 +2090,21 @@ MG_TARGET static inline void K(record_copy)(double *restrict dst, const double *
 #endif
 }
 
-/* One row of the record at (w->t, y); u: the control there when known, else NULL. The record is lane-innermost as
- * the kernel's own arrays are (rec->y[n_rec][n_y][n_live]), so that a row is a copy, not a transpose into n_live
- * places. A stopped lane's entries after its last counted row are those of its zeroed state (its outputs there
- * computed from it); nothing reads them. */
+/* One row of the record at (w->t, y), y's road states holding w's heights (K(set_road)); u: the control there when
+ * known, else NULL. The record is lane-innermost as the kernel's own arrays are (rec->y[n_rec][n_y][n_live]), so
+ * that a row is a copy, not a transpose into n_live places. A stopped lane's entries after its last counted row
+ * are those of its zeroed state (its outputs there computed from it); nothing reads them. */
 MG_TARGET static void K(record)(const vehicle7dof_active_damper_lanes *s, const work *wk, vehicle7dof_active_damper_record *rec, int64_t row,
                    int64_t n, const road_lanes *w, const double *y, const double *u_known)
 {
-    double *x = wk->x, *u = wk->u, *out = wk->out;
+    const double *x = y;                /* the model state: y's first NX entries, the road already in */
+    double *u = wk->u, *out = wk->out;
     const int64_t nl = s->n_live, n_out = rec->n_out;
     double *restrict ry = rec->y + row * n * nl, *restrict ru = rec->u + row * NU * nl;
     double *restrict ro = rec->out + row * n_out * nl;
     int64_t i;
     int l;
     rec->t[row] = w->t;
-    K(model_state)(w, y, x);
     if (u_known != NULL) K(copy)(u, u_known, NU * NL);
     else K(control_lanes)(s, wk, x, y + NX * NL, u, NULL);
     if (n_out > 0) K(outputs_lanes)(w->t, x, u, w->r, s->p, out, wk->bad);
@@ -2115,15 +2123,17 @@ MG_TARGET static void K(record)(const vehicle7dof_active_damper_lanes *s, const 
 }
 
 /* Lanes whose trigonometric argument went out of range stop (VECTOR_RANGE); the rest are checked for
- * blow-up as the scalar loop checks them. A stopped lane's state is zeroed so that it costs nothing. */
-MG_TARGET static void K(check_lanes)(const work *wk, double *y, int64_t n, double t, double limit, int *live,
+ * blow-up as the scalar loop checks them where values is nonzero (zero: y has been checked and is unchanged
+ * since, and only the arguments are). A stopped lane's state is zeroed so that it costs nothing. */
+MG_TARGET static void K(check_lanes)(const work *wk, double *y, int64_t n, double t, double limit, int values, int *live,
                         vehicle7dof_active_damper_status *st)
 {
     int64_t i;
     int l, ok[NL];
     for (l = 0; l < NL; l++) ok[l] = wk->bad[l] == 0.0;
-    for (i = 0; i < n; i++)             /* every entry of every lane at once; the offender is found below */
-        for (l = 0; l < NL; l++) ok[l] &= fabs(y[i * NL + l]) <= limit;   /* false for NaN too */
+    if (values)
+        for (i = 0; i < n; i++)         /* every entry of every lane at once; the offender is found below */
+            for (l = 0; l < NL; l++) ok[l] &= fabs(y[i * NL + l]) <= limit;   /* false for NaN too */
     for (l = 0; l < NL; l++) {
         if (!live[l] || ok[l]) continue;
         if (wk->bad[l] != 0.0) {
@@ -2155,11 +2165,12 @@ MG_TARGET static void K(run)(const vehicle7dof_active_damper_lanes *s, const veh
     road_lanes *cur = &roads[0], *last_stage = &roads[1], *old;
     int64_t step, row = 0;
     int have_k1 = 0, l, any;
+    double *y = wk->y, *ynew = wk->ynew, *swap;   /* the state, and the step's result: swapped after each step */
 
     K(road_at)(s, 0.0, cur, wk->bad);
-    K(set_road)(cur, wk->y);
-    K(record)(s, wk, rec, row++, n, cur, wk->y, NULL);
-    K(check_lanes)(wk, wk->y, n, 0.0, INFINITY, live, st);   /* an out-of-range argument at t = 0 */
+    K(set_road)(cur, y);
+    K(record)(s, wk, rec, row++, n, cur, y, NULL);
+    K(check_lanes)(wk, y, n, 0.0, INFINITY, 1, live, st);   /* an out-of-range argument at t = 0 */
     for (l = 0; l < NL; l++)
         if (live[l]) st[l].n_recorded = 1;
 
@@ -2174,9 +2185,11 @@ MG_TARGET static void K(run)(const vehicle7dof_active_damper_lanes *s, const veh
                 }
             break;
         }
-        if (o->method == VEHICLE7DOF_ACTIVE_DAMPER_RK4) K(rk4_step)(s, wk, m, t1 - t0, wk->y, wk->ynew, cur, have_k1, last_stage);
-        else K(km_step)(s, wk, m, t1 - t0, wk->y, wk->ynew, cur, have_k1, last_stage);
-        memcpy(wk->y, wk->ynew, m * sizeof(double));
+        if (o->method == VEHICLE7DOF_ACTIVE_DAMPER_RK4) K(rk4_step)(s, wk, m, t1 - t0, y, ynew, cur, have_k1, last_stage);
+        else K(km_step)(s, wk, m, t1 - t0, y, ynew, cur, have_k1, last_stage);
+        swap = y;
+        y = ynew;
+        ynew = swap;
         if (last_stage->t == t1) {        /* the last stage's road, as the scalar road_advance reuses it */
             old = cur;
             cur = last_stage;
@@ -2184,25 +2197,25 @@ MG_TARGET static void K(run)(const vehicle7dof_active_damper_lanes *s, const veh
         } else {
             K(road_at)(s, t1, cur, wk->bad);
         }
-        K(set_road)(cur, wk->y);
+        K(set_road)(cur, y);
         for (l = 0; l < NL; l++)
             if (live[l]) {
                 st[l].steps++;
                 st[l].rhs_evals += o->method == VEHICLE7DOF_ACTIVE_DAMPER_RK4 ? 4 : 5;
             }
-        K(check_lanes)(wk, wk->y, n, t1, o->blowup, live, st);
+        K(check_lanes)(wk, y, n, t1, o->blowup, 1, live, st);
         have_k1 = 0;
         if (step + 1 < o->n_steps) {      /* the next step's first stage, whose control a record reuses */
-            K(stage)(s, wk, cur, wk->y, wk->k, wk->u_cur);
+            K(stage)(s, wk, cur, y, wk->k, wk->u_cur);
             have_k1 = 1;
         }
         any = 0;
         for (l = 0; l < NL; l++) any |= live[l];
         if (!any) break;
         if ((step + 1) % o->record_every == 0 || step + 1 == o->n_steps) {
-            K(record)(s, wk, rec, row, n, cur, wk->y, have_k1 ? wk->u_cur : NULL);
+            K(record)(s, wk, rec, row, n, cur, y, have_k1 ? wk->u_cur : NULL);
             /* a record's out-of-range argument (an output's sine) stops the lane before the row counts */
-            K(check_lanes)(wk, wk->y, n, t1, INFINITY, live, st);
+            K(check_lanes)(wk, y, n, t1, INFINITY, 0, live, st);
             for (l = 0; l < NL; l++)
                 if (live[l]) st[l].n_recorded = row + 1;
             row++;
@@ -2921,6 +2934,20 @@ MG_TARGET static void K(control_lanes)(const vehicle7dof_active_damper_lanes *s,
     }
 }
 
+/* Whether any lane's wheel is on its bump at t (met: the times the lanes' wheel meets it; lasting: how long it
+ * takes), the test of K(road_at) without a branch. Not inlined: inside road_at's loop over the wheels gcc unrolls
+ * this loop first and then does not vectorise it. */
+MG_TARGET static __attribute__((noinline)) int K(on_bump)(double t, const double *met, const double *lasting)
+{
+    int64_t on = 0;
+    int l;
+    for (l = 0; l < NL; l++) {
+        const double tau = t - met[l];
+        on |= (int64_t)((tau >= 0.0) & (tau <= lasting[l]));
+    }
+    return on != 0;
+}
+
 /* The formulas of vehicle7dof_active_damper_road, lane by lane (road[k * NL + l] is entry k of lane l's road). */
 MG_TARGET static void K(road_at)(const vehicle7dof_active_damper_lanes *s, double t, road_lanes *w, double *restrict bad_arg)
 {
@@ -2930,12 +2957,7 @@ MG_TARGET static void K(road_at)(const vehicle7dof_active_damper_lanes *s, doubl
     switch (s->road_kind) {
     case VEHICLE7DOF_ACTIVE_DAMPER_ROAD_BUMP:
         for (j = 0; j < NW; j++) {
-            int on = 0;
-            for (l = 0; l < NL; l++) {
-                const double tau = t - q[(2 + j) * NL + l];
-                on |= tau >= 0.0 && tau <= q[NL + l];
-            }
-            if (!on) {          /* no lane's wheel on its bump: the zeros the formulas give, without their sines */
+            if (!K(on_bump)(t, q + (2 + j) * NL, q + NL)) {          /* no lane's wheel on its bump: the zeros the formulas give, without their sines */
                 for (l = 0; l < NL; l++) w->h[j * NL + l] = w->r[j * NL + l] = 0.0;
                 continue;
             }
@@ -3005,13 +3027,6 @@ MG_TARGET static void K(set_road)(const road_lanes *w, double *y)
     for (j = 0; j < NW; j++)
         if (road_state[j] >= 0)
             for (l = 0; l < NL; l++) y[road_state[j] * NL + l] = w->h[j * NL + l];
-}
-
-/* The model state of every lane: y's vehicle part with the road heights of w put in. */
-MG_TARGET static void K(model_state)(const road_lanes *w, const double *y, double *x)
-{
-    memcpy(x, y, NX * NL * sizeof(double));
-    K(set_road)(w, x);
 }
 
 /* The closed-loop right-hand side of every lane at w->t; the control is kept in u_out when given. The
@@ -3125,21 +3140,21 @@ MG_TARGET static inline void K(record_copy)(double *restrict dst, const double *
 #endif
 }
 
-/* One row of the record at (w->t, y); u: the control there when known, else NULL. The record is lane-innermost as
- * the kernel's own arrays are (rec->y[n_rec][n_y][n_live]), so that a row is a copy, not a transpose into n_live
- * places. A stopped lane's entries after its last counted row are those of its zeroed state (its outputs there
- * computed from it); nothing reads them. */
+/* One row of the record at (w->t, y), y's road states holding w's heights (K(set_road)); u: the control there when
+ * known, else NULL. The record is lane-innermost as the kernel's own arrays are (rec->y[n_rec][n_y][n_live]), so
+ * that a row is a copy, not a transpose into n_live places. A stopped lane's entries after its last counted row
+ * are those of its zeroed state (its outputs there computed from it); nothing reads them. */
 MG_TARGET static void K(record)(const vehicle7dof_active_damper_lanes *s, const work *wk, vehicle7dof_active_damper_record *rec, int64_t row,
                    int64_t n, const road_lanes *w, const double *y, const double *u_known)
 {
-    double *x = wk->x, *u = wk->u, *out = wk->out;
+    const double *x = y;                /* the model state: y's first NX entries, the road already in */
+    double *u = wk->u, *out = wk->out;
     const int64_t nl = s->n_live, n_out = rec->n_out;
     double *restrict ry = rec->y + row * n * nl, *restrict ru = rec->u + row * NU * nl;
     double *restrict ro = rec->out + row * n_out * nl;
     int64_t i;
     int l;
     rec->t[row] = w->t;
-    K(model_state)(w, y, x);
     if (u_known != NULL) K(copy)(u, u_known, NU * NL);
     else K(control_lanes)(s, wk, x, y + NX * NL, u, NULL);
     if (n_out > 0) K(outputs_lanes)(w->t, x, u, w->r, s->p, out, wk->bad);
@@ -3158,15 +3173,17 @@ MG_TARGET static void K(record)(const vehicle7dof_active_damper_lanes *s, const 
 }
 
 /* Lanes whose trigonometric argument went out of range stop (VECTOR_RANGE); the rest are checked for
- * blow-up as the scalar loop checks them. A stopped lane's state is zeroed so that it costs nothing. */
-MG_TARGET static void K(check_lanes)(const work *wk, double *y, int64_t n, double t, double limit, int *live,
+ * blow-up as the scalar loop checks them where values is nonzero (zero: y has been checked and is unchanged
+ * since, and only the arguments are). A stopped lane's state is zeroed so that it costs nothing. */
+MG_TARGET static void K(check_lanes)(const work *wk, double *y, int64_t n, double t, double limit, int values, int *live,
                         vehicle7dof_active_damper_status *st)
 {
     int64_t i;
     int l, ok[NL];
     for (l = 0; l < NL; l++) ok[l] = wk->bad[l] == 0.0;
-    for (i = 0; i < n; i++)             /* every entry of every lane at once; the offender is found below */
-        for (l = 0; l < NL; l++) ok[l] &= fabs(y[i * NL + l]) <= limit;   /* false for NaN too */
+    if (values)
+        for (i = 0; i < n; i++)         /* every entry of every lane at once; the offender is found below */
+            for (l = 0; l < NL; l++) ok[l] &= fabs(y[i * NL + l]) <= limit;   /* false for NaN too */
     for (l = 0; l < NL; l++) {
         if (!live[l] || ok[l]) continue;
         if (wk->bad[l] != 0.0) {
@@ -3198,11 +3215,12 @@ MG_TARGET static void K(run)(const vehicle7dof_active_damper_lanes *s, const veh
     road_lanes *cur = &roads[0], *last_stage = &roads[1], *old;
     int64_t step, row = 0;
     int have_k1 = 0, l, any;
+    double *y = wk->y, *ynew = wk->ynew, *swap;   /* the state, and the step's result: swapped after each step */
 
     K(road_at)(s, 0.0, cur, wk->bad);
-    K(set_road)(cur, wk->y);
-    K(record)(s, wk, rec, row++, n, cur, wk->y, NULL);
-    K(check_lanes)(wk, wk->y, n, 0.0, INFINITY, live, st);   /* an out-of-range argument at t = 0 */
+    K(set_road)(cur, y);
+    K(record)(s, wk, rec, row++, n, cur, y, NULL);
+    K(check_lanes)(wk, y, n, 0.0, INFINITY, 1, live, st);   /* an out-of-range argument at t = 0 */
     for (l = 0; l < NL; l++)
         if (live[l]) st[l].n_recorded = 1;
 
@@ -3217,9 +3235,11 @@ MG_TARGET static void K(run)(const vehicle7dof_active_damper_lanes *s, const veh
                 }
             break;
         }
-        if (o->method == VEHICLE7DOF_ACTIVE_DAMPER_RK4) K(rk4_step)(s, wk, m, t1 - t0, wk->y, wk->ynew, cur, have_k1, last_stage);
-        else K(km_step)(s, wk, m, t1 - t0, wk->y, wk->ynew, cur, have_k1, last_stage);
-        memcpy(wk->y, wk->ynew, m * sizeof(double));
+        if (o->method == VEHICLE7DOF_ACTIVE_DAMPER_RK4) K(rk4_step)(s, wk, m, t1 - t0, y, ynew, cur, have_k1, last_stage);
+        else K(km_step)(s, wk, m, t1 - t0, y, ynew, cur, have_k1, last_stage);
+        swap = y;
+        y = ynew;
+        ynew = swap;
         if (last_stage->t == t1) {        /* the last stage's road, as the scalar road_advance reuses it */
             old = cur;
             cur = last_stage;
@@ -3227,25 +3247,25 @@ MG_TARGET static void K(run)(const vehicle7dof_active_damper_lanes *s, const veh
         } else {
             K(road_at)(s, t1, cur, wk->bad);
         }
-        K(set_road)(cur, wk->y);
+        K(set_road)(cur, y);
         for (l = 0; l < NL; l++)
             if (live[l]) {
                 st[l].steps++;
                 st[l].rhs_evals += o->method == VEHICLE7DOF_ACTIVE_DAMPER_RK4 ? 4 : 5;
             }
-        K(check_lanes)(wk, wk->y, n, t1, o->blowup, live, st);
+        K(check_lanes)(wk, y, n, t1, o->blowup, 1, live, st);
         have_k1 = 0;
         if (step + 1 < o->n_steps) {      /* the next step's first stage, whose control a record reuses */
-            K(stage)(s, wk, cur, wk->y, wk->k, wk->u_cur);
+            K(stage)(s, wk, cur, y, wk->k, wk->u_cur);
             have_k1 = 1;
         }
         any = 0;
         for (l = 0; l < NL; l++) any |= live[l];
         if (!any) break;
         if ((step + 1) % o->record_every == 0 || step + 1 == o->n_steps) {
-            K(record)(s, wk, rec, row, n, cur, wk->y, have_k1 ? wk->u_cur : NULL);
+            K(record)(s, wk, rec, row, n, cur, y, have_k1 ? wk->u_cur : NULL);
             /* a record's out-of-range argument (an output's sine) stops the lane before the row counts */
-            K(check_lanes)(wk, wk->y, n, t1, INFINITY, live, st);
+            K(check_lanes)(wk, y, n, t1, INFINITY, 0, live, st);
             for (l = 0; l < NL; l++)
                 if (live[l]) st[l].n_recorded = row + 1;
             row++;
@@ -3309,13 +3329,13 @@ int vehicle7dof_active_damper_simulate_lanes(const vehicle7dof_active_damper_lan
         for (l = 0; l < NL; l++) st[l].code = code;
         return code;
     }
-    buf = malloc((size_t)(8 * m + (NX1 + 2 * NU1 + n_meas + NOUT1 + 1) * NL) * sizeof(double));
+    buf = malloc((size_t)(8 * m + (2 * NU1 + n_meas + NOUT1 + 1) * NL) * sizeof(double));
     if (!buf) {
         for (l = 0; l < NL; l++) st[l].code = VEHICLE7DOF_ACTIVE_DAMPER_NO_MEMORY;
         return VEHICLE7DOF_ACTIVE_DAMPER_NO_MEMORY;
     }
     wk.y = buf; wk.ynew = buf + m; wk.tmp = buf + 2 * m; wk.k = buf + 3 * m;
-    wk.x = buf + 8 * m; wk.u = wk.x + NX1 * NL; wk.u_cur = wk.u + NU1 * NL; wk.meas = wk.u_cur + NU1 * NL;
+    wk.u = buf + 8 * m; wk.u_cur = wk.u + NU1 * NL; wk.meas = wk.u_cur + NU1 * NL;
     wk.out = wk.meas + n_meas * NL;
     wk.bad = wk.out + NOUT1 * NL;
     for (l = 0; l < NL; l++) wk.bad[l] = 0.0;

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import os
-from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
-
 import numpy as np
 
 from ..errors import ParameterError, ShapeError, SimulationError
@@ -17,6 +15,7 @@ from .lanes import LANES, MAX_BLOCKS, MIN_LANES, lane_groups, run_lanes
 from .linear import Linear, LinearModel
 from .methods import AdaptiveKuttaMerson, FixedStep
 from .problem import Problem, prepare
+from .threads import run_tasks
 from ..results import SimulationResult
 from ..validation import positive_int
 
@@ -355,28 +354,9 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
     if b.backend != "c":
         return [v for idx in tasks for _, v in task(idx)]
     # compiled runs go to worker threads even when there is one task: this thread waits in slices, so Ctrl-C reaches it
-    pool = ThreadPoolExecutor(max_workers=threads)
-    futures = [pool.submit(task, idx) for idx in tasks]
-    failed = False
-    try:
-        pending = set(futures)
-        while pending and not failed:           # waited for in slices, so that Ctrl-C reaches this thread
-            done, pending = wait(pending, timeout=0.05, return_when=FIRST_EXCEPTION)
-            failed = any(f.exception() is not None for f in done)
-    except KeyboardInterrupt:
-        stop[0] = 1
-        raise
-    finally:
-        if failed:
-            stop[0] = 1                           # the other runs stop too: the batch has failed
-        pool.shutdown(wait=True, cancel_futures=True)
-    if failed:
-        first = next(f for f in futures if not f.cancelled() and f.done() and f.exception() is not None
-                     and not isinstance(f.exception(), KeyboardInterrupt))
-        raise first.exception()
     results = [None] * n
-    for f in futures:
-        for i, value in f.result():
+    for out in run_tasks(tasks, task, threads, stop):
+        for i, value in out:
             results[i] = value
     return results
 
