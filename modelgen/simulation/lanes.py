@@ -176,6 +176,14 @@ def run_lanes(problems, stop=None, isa=None) -> list:
             raise ParameterError(f"`isa` must be one of {', '.join(map(repr, ISAS))} (got {isa!r})")
         if ISAS[isa] > ISAS[best_isa(b)]:
             raise ParameterError(f"`isa` = {isa!r}: this processor runs {best_isa(b)!r} at most")
+    return _run_grouped(problems, stop, isa)
+
+
+def _run_grouped(problems, stop=None, isa=None) -> list:
+    """:func:`run_lanes` without its checks, for a task of :func:`lane_groups` (1 to ``LANES * MAX_BLOCKS``
+    problems of one :func:`lane_key`, ``isa`` None or one the processor runs): a batch's and a sweep's calls,
+    whose runs were grouped by their keys just before (computing them again was 1 us a run)."""
+    k = len(problems)
     # the step's stability, as the scalar path checks it (the lanes' loop matrices from one C call): a refused
     # run gets its error, the rest run
     keep = []
@@ -266,12 +274,15 @@ def _system(problems, isa, keep):
     bases = []
     for name, field in (("p", "p"), ("road", "road_params"), ("M", "M"), ("Dc", "Dc"), ("Ac", "Ac"), ("Bc", "Bc"),
                         ("Cc", "Cc")):
-        packed = _lane_major([getattr(q, field) for q in padded], n_blocks)
-        base = _pointer(ffi, keep, packed.reshape(-1))
+        a = getattr(first, field)
+        if a.size:
+            packed = _lane_major([getattr(q, field) for q in padded], n_blocks)
+            base, size = _pointer(ffi, keep, packed.reshape(-1)), packed[0].size
+        else:                                   # empty in every run (one lane_key): a valid pointer, nothing packed
+            base, size = _pointer(ffi, keep, a), 0
         setattr(s, name, base)
-        bases.append((name, base, packed[0].size))
+        bases.append((name, base, size))
         if name not in ("p", "road"):
-            a = getattr(first, name)
             setattr(s, f"{name}_rows", a.shape[0])
             setattr(s, f"{name}_cols", a.shape[1])
     if not f["lanes_sizes_ok"](sys_):

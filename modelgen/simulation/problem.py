@@ -106,14 +106,15 @@ class Problem:
         prepare a run once and only its parameters for the others: nothing else :func:`prepare` checks depends on them)."""
         return self.with_vector(self.model.parameter_vector(params))
 
-    def with_vector(self, p) -> "Problem":
+    def with_vector(self, p, copy=True) -> "Problem":
         """The same problem with the parameter vector ``p``, which the parameter check has accepted already.
 
         A copy of the fields with ``p`` replaced (``dataclasses.replace`` without its ``__init__``, a fifth of
-        a batch's preparation: a Problem has no ``__post_init__`` to run)."""
+        a batch's preparation: a Problem has no ``__post_init__`` to run). ``copy=False``: ``p`` is a read-only
+        float64 vector whose memory nothing writes (a row of a batch's checked table), taken as it is."""
         new = object.__new__(type(self))
         new.__dict__.update(self.__dict__)
-        new.__dict__["p"] = _frozen(p)
+        new.__dict__["p"] = _frozen(p) if copy else p
         return new
 
     def with_options(self, **changes) -> "Problem":

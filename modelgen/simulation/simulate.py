@@ -11,7 +11,7 @@ from ..linear.system import LinearSystem
 from ..parameters import ParameterSet, accepted_rows
 from .backends import as_backend
 from .implicit import Implicit
-from .lanes import LANES, MAX_BLOCKS, MIN_LANES, lane_groups, run_lanes
+from .lanes import LANES, MAX_BLOCKS, MIN_LANES, lane_groups, _run_grouped
 from .linear import Linear, LinearModel
 from .methods import AdaptiveKuttaMerson, FixedStep
 from .problem import Problem, prepare
@@ -202,6 +202,7 @@ def _checked_table(backend, ps):
             return None
         if not accepted_rows(catalogue, backend.parameter_names, table).all():
             return None
+    table.setflags(write=False)         # its rows are the runs' vectors as they are (Problem.with_vector(copy=False))
     return list(table)
 
 
@@ -312,7 +313,7 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
         # its shared one with its own vector, made where it runs, not here before the first run can start
         problems = [prepared.problem(p, c, r, x, xc, checked=True, shared=True)
                     for p, c, r, x, xc in zip(vectors, cs, rs, x0s, xc0s)]
-        problem_of = lambda i: problems[i].with_vector(vectors[i])
+        problem_of = lambda i: problems[i].with_vector(vectors[i], copy=False)
     else:
         problems = [prepared.problem(p, c, r, x, xc) for p, c, r, x, xc in zip(ps, cs, rs, x0s, xc0s)]
         problem_of = problems.__getitem__
@@ -329,7 +330,7 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
 
     def task(idx):
         if len(idx) >= MIN_LANES:
-            values = run_lanes([problem_of(i) for i in idx], stop)
+            values = _run_grouped([problem_of(i) for i in idx], stop)
         else:
             try:
                 values = [run(idx[0])]

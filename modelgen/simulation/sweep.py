@@ -31,7 +31,7 @@ from .backends import as_backend
 from .designs import run_table
 from .linear import LinearModel
 from .problem import prepare
-from .lanes import LANES, MAX_BLOCKS, MIN_LANES, lane_groups, run_lanes
+from .lanes import LANES, MAX_BLOCKS, MIN_LANES, lane_groups, _run_grouped
 from .simulate import METHODS, _Prepared, simulate
 
 __all__ = ["Reduction", "METRICS", "DEFAULT_METRICS", "register_metrics", "sweep", "STATUS_OK", "MAX_CHUNK",
@@ -243,7 +243,7 @@ def _run_chunk(job, idx, pool=None, threads=1) -> list:
             return [(ks[0], job.run(model, int(idx[ks[0]])))]
         try:
             if len(ks) >= MIN_LANES:
-                results = run_lanes([problems[k] for k in ks])
+                results = _run_grouped([problems[k] for k in ks])
             else:
                 results = [problems[ks[0]].method.run(problems[ks[0]])]
         except Exception as exc:               # the task's failure (a run's, or the call's): its runs' rows
