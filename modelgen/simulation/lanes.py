@@ -78,15 +78,16 @@ def lane_groups(problems, per_call=LANES, threads=None) -> list:
     each, so that threads taking the calls in order end together.
     """
     per_call = max(1, min(int(per_call), LANES * MAX_BLOCKS))
-    groups, tasks, keys = {}, [], {}
+    groups, tasks, where = {}, [], {}
     for i, q in enumerate(problems):
-        key = keys.get(id(q), keys)               # runs that share one Problem object (a batch's) share its key
-        if key is keys:
-            key = keys[id(q)] = lane_key(q)
-        if key is None:
+        group = where.get(id(q), where)           # runs that share one Problem object (a batch's) share its group
+        if group is where:
+            key = lane_key(q)
+            group = where[id(q)] = None if key is None else groups.setdefault(key, [])
+        if group is None:
             tasks.append([i])
         else:
-            groups.setdefault(key, []).append(i)
+            group.append(i)
     for idx in groups.values():
         size = max(1, min(per_call, MAX_RECORD_BYTES // max(1, problems[idx[0]].record_bytes)))
         j = 0

@@ -308,11 +308,15 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
                                  f"'kutta-merson'), not by {m.name!r}")
     prepared = _Prepared(b, t_end, dt=dt, method=method, outputs=outputs, options=options)
     vectors = _checked_table(b, ps)
-    if vectors is not None and not any(isinstance(c, ControllerDesign) for c in cs):
+    alike = n > 0 and all(all(v is seq[0] for v in seq) for seq in (cs, rs, x0s, xc0s))   # the same objects
+    if vectors is not None and not any(isinstance(c, ControllerDesign) for c in (cs[:1] if alike else cs)):
         # every input checked now (the table at once, each road, controller and state once): a run's Problem is
         # its shared one with its own vector, made where it runs, not here before the first run can start
-        problems = [prepared.problem(p, c, r, x, xc, checked=True, shared=True)
-                    for p, c, r, x, xc in zip(vectors, cs, rs, x0s, xc0s)]
+        if alike:                                   # one road, controller and initial state for every run
+            problems = [prepared.problem(vectors[0], cs[0], rs[0], x0s[0], xc0s[0], checked=True, shared=True)] * n
+        else:
+            problems = [prepared.problem(p, c, r, x, xc, checked=True, shared=True)
+                        for p, c, r, x, xc in zip(vectors, cs, rs, x0s, xc0s)]
         problem_of = lambda i: problems[i].with_vector(vectors[i], copy=False)
     else:
         problems = [prepared.problem(p, c, r, x, xc) for p, c, r, x, xc in zip(ps, cs, rs, x0s, xc0s)]
