@@ -16,7 +16,7 @@ and reports, as medians of the rounds' own ratios with their interquartile range
 (2 workers / 1 worker), the machine's own (2 processes / 1 worker), and the batch's share of it
 (2 workers / 2 processes: 1.0 when the batch loses nothing to running in one process).
 
-Usage: ``python benchmarks/bench_two_cores.py [--rounds 7] [--runs 128] [--window 3] [--vehicles 1 5]``.
+Usage: ``python benchmarks/bench_two_cores.py [--rounds 7] [--runs 128 512] [--window 3] [--vehicles 1 5]``.
 """
 
 from __future__ import annotations
@@ -90,12 +90,13 @@ def bench(vehicle: int, runs: int, rounds: int, window: float) -> None:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=7)
-    ap.add_argument("--runs", type=int, default=128)
+    ap.add_argument("--runs", type=int, nargs="+", default=[128])
     ap.add_argument("--window", type=float, default=3.0)
     ap.add_argument("--vehicles", type=int, nargs="+", default=[1, 5])
     args = ap.parse_args(argv)
     for vehicle in args.vehicles:
-        bench(vehicle, args.runs, args.rounds, args.window)
+        for runs in args.runs:
+            bench(vehicle, runs, args.rounds, args.window)
     return 0
 
 
