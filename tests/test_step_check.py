@@ -292,6 +292,21 @@ def test_a_problem_copied_with_new_parameters_has_nothing_to_recompute():
     assert not any(isinstance(v, cached_property) for v in vars(Problem).values())
 
 
+def test_a_batch_s_runs_take_their_rows_of_its_read_only_table_and_nothing_writable(passive):
+    """A batch's runs keep the rows of its checked table as they are (no copy), and nothing a caller can write."""
+    from modelgen.simulation.simulate import _checked_table
+    params = [passive.parameter_vector() * s for s in (1.0, 1.01, 1.02)]
+    rows = _checked_table(passive, params)
+    q = _problem(passive, SlantedBump(height=0.05), 0.1, dt=1e-3, method="rk4", controller=None, params=None,
+                 x0=None, xc0=None, outputs=None, backend=None, options={})
+    got = q.with_vector(rows[1], copy=False)
+    assert got.p is rows[1] and not got.p.flags.writeable and np.array_equal(got.p, params[1])
+    params[1][0] = 123.0                          # the caller's vector is not the run's
+    assert got.p[0] != 123.0
+    with pytest.raises(ValueError, match="read-only"):
+        q.with_vector(params[1], copy=False)      # a vector the caller still holds is copied, or refused
+
+
 def test_prepared_runs_share_a_controller_and_a_start_and_design_each_their_own(passive):
     from modelgen.linear.controllers import ControllerDesign, LinearController
     from modelgen.thesis.vehicles import vehicle

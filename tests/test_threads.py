@@ -12,18 +12,38 @@ from modelgen.simulation import threads
 from modelgen.simulation.threads import run_tasks
 
 
+@pytest.fixture(autouse=True)
+def fresh_pool(monkeypatch):
+    """Each test starts without a kept pool (an earlier test's may have more threads, or be in use)."""
+    monkeypatch.setattr(threads, "_SHARED", None)
+    monkeypatch.setattr(threads, "_BUSY", False)
+
+
+def _flag():
+    return np.zeros(1, dtype=np.int32)
+
+
 def _in_thread(f, timeout=60.0):
-    """f() in a daemon thread: its value, or a failure if it has not returned within ``timeout`` (a hang)."""
+    """f() in a daemon thread: its value (or its exception, raised here); a failure if it has not returned
+    within ``timeout`` (a hang)."""
     box = {}
-    t = threading.Thread(target=lambda: box.setdefault("value", f()), daemon=True)
+
+    def target():
+        try:
+            box["value"] = f()
+        except BaseException as exc:
+            box["error"] = exc
+
+    t = threading.Thread(target=target, daemon=True)
     t.start()
     t.join(timeout)
-    assert not t.is_alive(), "run_tasks did not return: a batch waiting for itself"
+    assert not t.is_alive(), "run_tasks did not return: a batch waiting for itself or for another"
+    if "error" in box:
+        raise box["error"]
     return box["value"]
 
 
 def test_the_tasks_values_come_back_in_order_and_a_second_call_reuses_the_threads():
-    stop = np.zeros(1, dtype=np.int32)
     both = threading.Barrier(2, timeout=30)          # the first two tasks hold both threads at once
 
     def work(k):
@@ -31,47 +51,90 @@ def test_the_tasks_values_come_back_in_order_and_a_second_call_reuses_the_thread
             both.wait()
         return k * k, threading.current_thread()
 
-    first = _in_thread(lambda: run_tasks(list(range(20)), work, 2, stop))
+    first = _in_thread(lambda: run_tasks(list(range(20)), work, 2, _flag()))
     assert [v for v, _ in first] == [k * k for k in range(20)]
-    second = run_tasks(list(range(20)), lambda k: (k, threading.current_thread()), 2, stop)
+    second = run_tasks(list(range(20)), lambda k: (k, threading.current_thread()), 2, _flag())
     kept = {t for _, t in first}
     assert len(kept) == 2 and threading.current_thread() not in kept
     assert {t for _, t in second} <= kept, "the second call started new threads"
 
 
 def test_a_batch_inside_a_batch_s_task_does_not_wait_for_itself():
-    stop = np.zeros(1, dtype=np.int32)
-
     def outer(k):                 # every kept thread busy with a task that starts a batch of its own
-        inner = np.zeros(1, dtype=np.int32)
-        return sum(run_tasks(list(range(4)), lambda j: j + k, 2, inner))
+        return sum(run_tasks(list(range(4)), lambda j: j + k, 2, _flag()))
 
-    assert _in_thread(lambda: run_tasks([0, 1, 2], outer, 2, stop)) == [6, 10, 14]
+    assert _in_thread(lambda: run_tasks([0, 1, 2], outer, 2, _flag())) == [6, 10, 14]
 
 
-def test_the_first_task_s_error_is_raised_and_the_others_stop():
-    stop = np.zeros(1, dtype=np.int32)
-    ran = []
+def test_a_batch_a_task_hands_to_another_thread_does_not_wait_for_the_busy_pool():
+    def outer(k):                 # a reduce that runs a batch on a thread of its own and waits for it
+        box = {}
+        t = threading.Thread(target=lambda: box.setdefault("v", run_tasks([1, 2], lambda j: j * k, 2, _flag())))
+        t.start()
+        t.join()
+        return box["v"]
+
+    assert _in_thread(lambda: run_tasks([1, 2], outer, 2, _flag())) == [[1, 2], [2, 4]]
+
+
+def test_two_batches_at_once_run_side_by_side():
+    meet = threading.Barrier(2, timeout=30)          # a task of each batch must run at the same time
+    a = threading.Thread(target=lambda: run_tasks([0], lambda k: meet.wait(), 1, _flag()))
+    a.start()
+    try:
+        assert _in_thread(lambda: run_tasks([0], lambda k: meet.wait() >= 0, 1, _flag())) == [True]
+    finally:
+        a.join(30)
+
+
+def test_a_batch_asking_for_more_threads_while_the_pool_is_in_use_gets_its_own():
+    release, running = threading.Event(), threading.Event()
+
+    def hold(k):
+        running.set()
+        return release.wait(30)
+
+    a = threading.Thread(target=lambda: run_tasks([0], hold, 1, _flag()))
+    a.start()
+    try:
+        assert running.wait(30)
+        four = threading.Barrier(4, timeout=30)
+        assert _in_thread(lambda: run_tasks([0, 1, 2, 3], lambda k: four.wait() >= 0, 4, _flag())) == [True] * 4
+    finally:
+        release.set()
+        a.join(30)
+    assert not threads._BUSY
+    assert run_tasks([0, 1, 2, 3], lambda k: k, 4, _flag()) == [0, 1, 2, 3]   # grown now that it is idle
+    assert threads._SHARED[1] >= 4
+
+
+def test_the_first_task_s_error_in_order_is_raised_and_no_task_starts_after_it():
+    stop, started = _flag(), []
+    three = threading.Barrier(3, timeout=30)          # tasks 0, 1 and 2 run at once
 
     def work(k):
-        ran.append(k)
-        if k == 1:
+        started.append(k)
+        if k < 3:
+            three.wait()
+        if k == 0:
             time.sleep(0.2)
-            raise ValueError("task 1")
-        if k == 3:
-            raise KeyError("task 3")
-        while not stop[0]:        # a compiled run: ends when the flag is set, as a stopped run
-            time.sleep(0.001)
-        raise KeyboardInterrupt("stopped")
+            raise ValueError("task 0")
+        if k == 1:
+            raise KeyError("task 1")          # first in time, second in order
+        if k == 2:
+            while not stop[0]:                # a compiled run: ends when the flag is set
+                time.sleep(0.001)
+            raise KeyboardInterrupt("stopped")
+        return k
 
-    with pytest.raises(ValueError, match="task 1"):
-        run_tasks([0, 1, 2, 3, 4, 5, 6, 7], work, 2, stop)
+    with pytest.raises(ValueError, match="task 0"):
+        run_tasks(list(range(10)), work, 3, stop)
     assert stop[0] == 1
-    assert 7 not in ran, "tasks started after the batch had failed"
+    assert sorted(started) == [0, 1, 2], f"tasks started after the batch had failed: {sorted(started)}"
 
 
 def test_a_stopped_run_s_interrupt_does_not_hide_the_error_that_stopped_it():
-    stop = np.zeros(1, dtype=np.int32)
+    stop = _flag()
 
     def work(k):
         if k == 1:
@@ -85,23 +148,45 @@ def test_a_stopped_run_s_interrupt_does_not_hide_the_error_that_stopped_it():
         run_tasks([0, 1], work, 2, stop)
 
 
-def test_more_threads_than_the_kept_pool_has_get_a_larger_pool():
-    stop = np.zeros(1, dtype=np.int32)
-    run_tasks([0, 1], lambda k: k, 2, stop)
-    four = threading.Barrier(4, timeout=30)
-    assert _in_thread(lambda: run_tasks([0, 1, 2, 3], lambda k: four.wait() >= 0, 4, stop)) == [True] * 4
-    assert threads._SHARED[1] >= 4
+def test_a_flag_set_before_the_call_stops_it_with_an_interrupt_not_missing_values():
+    with pytest.raises(KeyboardInterrupt, match="3 of its 3 tasks"):
+        run_tasks([1, 2, 3], lambda k: k, 2, np.ones(1, dtype=np.int32))
+
+
+def test_a_failed_batch_s_error_does_not_keep_the_other_tasks_values_alive():
+    import gc
+    import weakref
+
+    class Value:
+        pass
+
+    kept = []
+
+    def work(k):
+        if k == 1:
+            time.sleep(0.05)
+            raise RuntimeError("no")
+        v = Value()
+        kept.append(weakref.ref(v))
+        return v
+
+    gc.disable()
+    try:
+        with pytest.raises(RuntimeError) as info:
+            run_tasks([0, 1], work, 2, _flag())
+        assert kept and all(r() is None for r in kept), "the error's frames hold the batch's results"
+        del info
+    finally:
+        gc.enable()
 
 
 def _child(queue):
-    stop = np.zeros(1, dtype=np.int32)
-    queue.put(run_tasks([1, 2, 3], lambda k: k + 1, 2, stop))
+    queue.put(run_tasks([1, 2, 3], lambda k: k + 1, 2, np.zeros(1, dtype=np.int32)))
 
 
 @pytest.mark.skipif(not hasattr(os, "fork"), reason="no fork here")
 def test_a_forked_child_makes_its_own_threads():
-    stop = np.zeros(1, dtype=np.int32)
-    run_tasks([0, 1], lambda k: k, 2, stop)          # the parent's kept pool exists
+    run_tasks([0, 1], lambda k: k, 2, _flag())          # the parent's kept pool exists
     ctx = multiprocessing.get_context("fork")
     queue = ctx.Queue()
     child = ctx.Process(target=_child, args=(queue,))

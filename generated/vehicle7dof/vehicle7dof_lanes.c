@@ -792,7 +792,7 @@ MG_TARGET static void K(road_at)(const vehicle7dof_lanes *s, double t, road_lane
     switch (s->road_kind) {
     case VEHICLE7DOF_ROAD_BUMP:
         for (j = 0; j < NW; j++) {
-            if (!K(on_bump)(t, q + (2 + j) * NL, q + NL)) {          /* no lane's wheel on its bump: the zeros the formulas give, without their sines */
+            if (!K(on_bump)(t, q + (2 + j) * NL, q + NL)) {   /* no lane's wheel on it: the formulas' zeros, no sines */
                 for (l = 0; l < NL; l++) w->h[j * NL + l] = w->r[j * NL + l] = 0.0;
                 continue;
             }
@@ -1010,8 +1010,8 @@ MG_TARGET static void K(record)(const vehicle7dof_lanes *s, const work *wk, vehi
 /* Lanes whose trigonometric argument went out of range stop (VECTOR_RANGE); the rest are checked for
  * blow-up as the scalar loop checks them where values is nonzero (zero: y has been checked and is unchanged
  * since, and only the arguments are). A stopped lane's state is zeroed so that it costs nothing. */
-MG_TARGET static void K(check_lanes)(const work *wk, double *y, int64_t n, double t, double limit, int values, int *live,
-                        vehicle7dof_status *st)
+MG_TARGET static void K(check_lanes)(const work *wk, double *y, int64_t n, double t, double limit, int values,
+                        int *live, vehicle7dof_status *st)
 {
     int64_t i;
     int l, ok[NL];
@@ -1771,7 +1771,7 @@ MG_TARGET static void K(road_at)(const vehicle7dof_lanes *s, double t, road_lane
     switch (s->road_kind) {
     case VEHICLE7DOF_ROAD_BUMP:
         for (j = 0; j < NW; j++) {
-            if (!K(on_bump)(t, q + (2 + j) * NL, q + NL)) {          /* no lane's wheel on its bump: the zeros the formulas give, without their sines */
+            if (!K(on_bump)(t, q + (2 + j) * NL, q + NL)) {   /* no lane's wheel on it: the formulas' zeros, no sines */
                 for (l = 0; l < NL; l++) w->h[j * NL + l] = w->r[j * NL + l] = 0.0;
                 continue;
             }
@@ -1989,8 +1989,8 @@ MG_TARGET static void K(record)(const vehicle7dof_lanes *s, const work *wk, vehi
 /* Lanes whose trigonometric argument went out of range stop (VECTOR_RANGE); the rest are checked for
  * blow-up as the scalar loop checks them where values is nonzero (zero: y has been checked and is unchanged
  * since, and only the arguments are). A stopped lane's state is zeroed so that it costs nothing. */
-MG_TARGET static void K(check_lanes)(const work *wk, double *y, int64_t n, double t, double limit, int values, int *live,
-                        vehicle7dof_status *st)
+MG_TARGET static void K(check_lanes)(const work *wk, double *y, int64_t n, double t, double limit, int values,
+                        int *live, vehicle7dof_status *st)
 {
     int64_t i;
     int l, ok[NL];
@@ -2753,7 +2753,7 @@ MG_TARGET static void K(road_at)(const vehicle7dof_lanes *s, double t, road_lane
     switch (s->road_kind) {
     case VEHICLE7DOF_ROAD_BUMP:
         for (j = 0; j < NW; j++) {
-            if (!K(on_bump)(t, q + (2 + j) * NL, q + NL)) {          /* no lane's wheel on its bump: the zeros the formulas give, without their sines */
+            if (!K(on_bump)(t, q + (2 + j) * NL, q + NL)) {   /* no lane's wheel on it: the formulas' zeros, no sines */
                 for (l = 0; l < NL; l++) w->h[j * NL + l] = w->r[j * NL + l] = 0.0;
                 continue;
             }
@@ -2971,8 +2971,8 @@ MG_TARGET static void K(record)(const vehicle7dof_lanes *s, const work *wk, vehi
 /* Lanes whose trigonometric argument went out of range stop (VECTOR_RANGE); the rest are checked for
  * blow-up as the scalar loop checks them where values is nonzero (zero: y has been checked and is unchanged
  * since, and only the arguments are). A stopped lane's state is zeroed so that it costs nothing. */
-MG_TARGET static void K(check_lanes)(const work *wk, double *y, int64_t n, double t, double limit, int values, int *live,
-                        vehicle7dof_status *st)
+MG_TARGET static void K(check_lanes)(const work *wk, double *y, int64_t n, double t, double limit, int values,
+                        int *live, vehicle7dof_status *st)
 {
     int64_t i;
     int l, ok[NL];

@@ -1206,7 +1206,7 @@ MG_TARGET static void K(road_at)(const vehicle7dof_hydraulic_lanes *s, double t,
     switch (s->road_kind) {
     case VEHICLE7DOF_HYDRAULIC_ROAD_BUMP:
         for (j = 0; j < NW; j++) {
-            if (!K(on_bump)(t, q + (2 + j) * NL, q + NL)) {          /* no lane's wheel on its bump: the zeros the formulas give, without their sines */
+            if (!K(on_bump)(t, q + (2 + j) * NL, q + NL)) {   /* no lane's wheel on it: the formulas' zeros, no sines */
                 for (l = 0; l < NL; l++) w->h[j * NL + l] = w->r[j * NL + l] = 0.0;
                 continue;
             }
@@ -1424,8 +1424,8 @@ MG_TARGET static void K(record)(const vehicle7dof_hydraulic_lanes *s, const work
 /* Lanes whose trigonometric argument went out of range stop (VECTOR_RANGE); the rest are checked for
  * blow-up as the scalar loop checks them where values is nonzero (zero: y has been checked and is unchanged
  * since, and only the arguments are). A stopped lane's state is zeroed so that it costs nothing. */
-MG_TARGET static void K(check_lanes)(const work *wk, double *y, int64_t n, double t, double limit, int values, int *live,
-                        vehicle7dof_hydraulic_status *st)
+MG_TARGET static void K(check_lanes)(const work *wk, double *y, int64_t n, double t, double limit, int values,
+                        int *live, vehicle7dof_hydraulic_status *st)
 {
     int64_t i;
     int l, ok[NL];
@@ -2599,7 +2599,7 @@ MG_TARGET static void K(road_at)(const vehicle7dof_hydraulic_lanes *s, double t,
     switch (s->road_kind) {
     case VEHICLE7DOF_HYDRAULIC_ROAD_BUMP:
         for (j = 0; j < NW; j++) {
-            if (!K(on_bump)(t, q + (2 + j) * NL, q + NL)) {          /* no lane's wheel on its bump: the zeros the formulas give, without their sines */
+            if (!K(on_bump)(t, q + (2 + j) * NL, q + NL)) {   /* no lane's wheel on it: the formulas' zeros, no sines */
                 for (l = 0; l < NL; l++) w->h[j * NL + l] = w->r[j * NL + l] = 0.0;
                 continue;
             }
@@ -2817,8 +2817,8 @@ MG_TARGET static void K(record)(const vehicle7dof_hydraulic_lanes *s, const work
 /* Lanes whose trigonometric argument went out of range stop (VECTOR_RANGE); the rest are checked for
  * blow-up as the scalar loop checks them where values is nonzero (zero: y has been checked and is unchanged
  * since, and only the arguments are). A stopped lane's state is zeroed so that it costs nothing. */
-MG_TARGET static void K(check_lanes)(const work *wk, double *y, int64_t n, double t, double limit, int values, int *live,
-                        vehicle7dof_hydraulic_status *st)
+MG_TARGET static void K(check_lanes)(const work *wk, double *y, int64_t n, double t, double limit, int values,
+                        int *live, vehicle7dof_hydraulic_status *st)
 {
     int64_t i;
     int l, ok[NL];
@@ -3995,7 +3995,7 @@ MG_TARGET static void K(road_at)(const vehicle7dof_hydraulic_lanes *s, double t,
     switch (s->road_kind) {
     case VEHICLE7DOF_HYDRAULIC_ROAD_BUMP:
         for (j = 0; j < NW; j++) {
-            if (!K(on_bump)(t, q + (2 + j) * NL, q + NL)) {          /* no lane's wheel on its bump: the zeros the formulas give, without their sines */
+            if (!K(on_bump)(t, q + (2 + j) * NL, q + NL)) {   /* no lane's wheel on it: the formulas' zeros, no sines */
                 for (l = 0; l < NL; l++) w->h[j * NL + l] = w->r[j * NL + l] = 0.0;
                 continue;
             }
@@ -4213,8 +4213,8 @@ MG_TARGET static void K(record)(const vehicle7dof_hydraulic_lanes *s, const work
 /* Lanes whose trigonometric argument went out of range stop (VECTOR_RANGE); the rest are checked for
  * blow-up as the scalar loop checks them where values is nonzero (zero: y has been checked and is unchanged
  * since, and only the arguments are). A stopped lane's state is zeroed so that it costs nothing. */
-MG_TARGET static void K(check_lanes)(const work *wk, double *y, int64_t n, double t, double limit, int values, int *live,
-                        vehicle7dof_hydraulic_status *st)
+MG_TARGET static void K(check_lanes)(const work *wk, double *y, int64_t n, double t, double limit, int values,
+                        int *live, vehicle7dof_hydraulic_status *st)
 {
     int64_t i;
     int l, ok[NL];

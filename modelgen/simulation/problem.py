@@ -112,6 +112,8 @@ class Problem:
         A copy of the fields with ``p`` replaced (``dataclasses.replace`` without its ``__init__``, a fifth of
         a batch's preparation: a Problem has no ``__post_init__`` to run). ``copy=False``: ``p`` is a read-only
         float64 vector whose memory nothing writes (a row of a batch's checked table), taken as it is."""
+        if not copy and (p.flags.writeable or p.dtype != np.float64 or not p.flags.c_contiguous):
+            raise ValueError("with_vector(copy=False) takes a read-only, C-contiguous float64 vector")
         new = object.__new__(type(self))
         new.__dict__.update(self.__dict__)
         new.__dict__["p"] = _frozen(p) if copy else p

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+
 import numpy as np
 
 from ..errors import ParameterError, ShapeError, SimulationError
@@ -243,7 +244,8 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
         ends (so only what it returns is kept); :func:`summary` makes one.
     workers : int, optional
         Threads (default: the number of CPUs). The compiled loop releases
-        the GIL, so the threads run on all cores.
+        the GIL, so the threads run on all cores. They are kept from one
+        batch to the next (:func:`~modelgen.simulation.threads.run_tasks`).
     sensitivities : sequence of str, optional
         As for :func:`simulate`: every run carries the sensitivities to these parameters.
     x0, xc0 : array_like, optional

@@ -1,10 +1,13 @@
 """The threads that run a batch's compiled runs, kept from one batch to the next.
 
-A new thread pool for every batch started its threads again each time: about half a millisecond of a
-batch, 2 % of a 128-run batch on two cores (benchmarks/README.md). :func:`run_tasks` takes its threads
-from one pool kept by the process instead (made again in a forked child, and larger when a batch asks
-for more threads than it has). A batch started from inside a batch's run (a ``reduce`` that simulates)
-gets threads of its own, so that it never waits for threads that are waiting for it.
+A new thread pool for every batch starts its threads again each time: 0.76 ms against 0.26 ms for
+six tasks on threads kept from before (measured side by side on the 2-core AMD host), about 2 % of a
+128-run batch on two cores. :func:`run_tasks` takes its threads from one pool the process keeps
+(grown when a batch asks for more threads than it has, made again in a forked child). The kept pool
+serves one batch at a time: a batch that starts while it is in use (from another thread of the
+program, or from inside a running batch, a ``reduce`` that simulates) gets threads of its own, as
+every batch did before, so that batches never queue behind one another or wait for threads that are
+waiting for them.
 """
 
 from __future__ import annotations
@@ -17,27 +20,48 @@ __all__ = ["run_tasks"]
 
 _LOCK = threading.Lock()
 _SHARED = None                  # (pid, threads, executor): the pool this process keeps
-_HERE = threading.local()       # .worker is True in a pool's threads
+_BUSY = False                   # a batch is running on it
 
 
-def _mark() -> None:
-    _HERE.worker = True
+def _reset_after_fork() -> None:
+    """In a forked child: the parent's threads do not exist here, and its lock may have been held."""
+    global _LOCK, _SHARED, _BUSY
+    _LOCK, _SHARED, _BUSY = threading.Lock(), None, False
 
 
-def _executor(threads: int):
-    """``(executor, own)``: the kept pool, with at least ``threads`` threads, or (``own``) a pool for this call alone."""
-    global _SHARED
-    if getattr(_HERE, "worker", False):
-        return ThreadPoolExecutor(max_workers=threads, initializer=_mark), True
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_reset_after_fork)
+
+
+def _new_pool(threads: int) -> ThreadPoolExecutor:
+    return ThreadPoolExecutor(max_workers=threads, thread_name_prefix="modelgen-batch")
+
+
+def _acquire(threads: int):
+    """``(executor, own)``: the kept pool with at least ``threads`` threads, now this batch's until
+    :func:`_release`; or, when it is in use, a pool of this batch's own (``own``)."""
+    global _SHARED, _BUSY
     with _LOCK:
-        pid = os.getpid()
-        if _SHARED is None or _SHARED[0] != pid or _SHARED[1] < threads:
-            old = _SHARED
-            _SHARED = (pid, threads, ThreadPoolExecutor(max_workers=threads, thread_name_prefix="modelgen-batch",
-                                                       initializer=_mark))
-            if old is not None and old[0] == pid:
-                old[2].shutdown(wait=False)     # its threads end once the work they were given is done
+        if _SHARED is not None and _SHARED[0] != os.getpid():   # a child forked without the hook
+            _SHARED, _BUSY = None, False
+        if _BUSY:
+            return _new_pool(threads), True
+        if _SHARED is None or _SHARED[1] < threads:
+            if _SHARED is not None:
+                _SHARED[2].shutdown(wait=False)  # idle: its threads end now
+            _SHARED = (os.getpid(), threads, _new_pool(threads))
+        _BUSY = True
         return _SHARED[2], False
+
+
+def _release(pool, own: bool) -> None:
+    global _BUSY
+    if own:
+        pool.shutdown(wait=True)
+        return
+    with _LOCK:
+        if _SHARED is not None and _SHARED[2] is pool:
+            _BUSY = False
 
 
 def run_tasks(tasks, work, threads: int, stop) -> list:
@@ -54,26 +78,34 @@ def run_tasks(tasks, work, threads: int, stop) -> list:
         The batch's stop flag, which the compiled loops poll: set here when a task raises or this thread
         is interrupted (Ctrl-C), so that the running tasks end early and no further task starts.
 
+    Returns
+    -------
+    list
+        ``work(task)`` of every task, in the tasks' order.
+
     Raises
     ------
     Exception
         The first task's (in order) that raised, other than the KeyboardInterrupt of a stopped run; only
         when every running task has ended.
     KeyboardInterrupt
-        If this thread is interrupted, once the running tasks have ended.
+        If this thread is interrupted, once the running tasks have ended; or if ``stop`` was set (by the
+        caller) before every task had run.
     """
     n = len(tasks)
     values, errors = [None] * n, {}
     if n == 0:
         return values
-    order, lock = iter(range(n)), threading.Lock()
+    order, lock, started = iter(range(n)), threading.Lock(), [0]
+    threads = max(1, min(int(threads), n))
 
     def runner():
         while not stop[0]:
             with lock:
                 k = next(order, None)
-            if k is None:
-                return
+                if k is None:
+                    return
+                started[0] += 1
             try:
                 values[k] = work(tasks[k])
             except BaseException as exc:     # recorded for the caller, and the other tasks stop
@@ -81,20 +113,28 @@ def run_tasks(tasks, work, threads: int, stop) -> list:
                 stop[0] = 1
                 return
 
-    pool, own = _executor(max(1, min(int(threads), n)))
-    futures = [pool.submit(runner) for _ in range(max(1, min(int(threads), n)))]
+    pool, futures = None, []
     try:
-        pending = set(futures)
-        while pending:                           # waited for in slices, so that Ctrl-C reaches this thread
-            _, pending = wait(pending, timeout=0.05)
-    except KeyboardInterrupt:
-        stop[0] = 1
-        raise
+        pool, own = _acquire(threads)
+        try:
+            futures = [pool.submit(runner) for _ in range(threads)]
+            pending = set(futures)
+            while pending:                       # waited for in slices, so that Ctrl-C reaches this thread
+                _, pending = wait(pending, timeout=0.05)
+        except KeyboardInterrupt:
+            stop[0] = 1
+            raise
+        finally:
+            wait(futures)                        # the running tasks end (the flag stops their loops)
     finally:
-        wait(futures)                            # the running tasks end (the flag stops their loops)
-        if own:
-            pool.shutdown(wait=True)
+        if pool is not None:
+            _release(pool, own)
     if errors:
         real = [k for k in sorted(errors) if not isinstance(errors[k], KeyboardInterrupt)]
-        raise errors[real[0] if real else min(errors)]
+        error = errors[real[0] if real else min(errors)]
+        values.clear()                           # the error's frames hold these lists: not the results too
+        errors.clear()
+        raise error
+    if started[0] < n:
+        raise KeyboardInterrupt(f"the batch was stopped before {n - started[0]} of its {n} tasks ran")
     return values
