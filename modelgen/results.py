@@ -145,6 +145,16 @@ class SimulationResult:
     info: dict = field(default_factory=dict)
     sensitivities: dict = field(default_factory=dict)
 
+    @classmethod
+    def from_fields(cls, t, states, outputs, stats, info) -> "SimulationResult":
+        """A result of these fields without the frozen dataclass's ``__init__`` (a field set at a time through
+        ``object.__setattr__``: a third of a batch run's result), for the compiled loops, which make one per
+        run; ``sensitivities`` empty."""
+        new = object.__new__(cls)
+        object.__getattribute__(new, "__dict__").update(t=t, states=states, outputs=outputs, stats=stats, info=info,
+                                                        sensitivities={})
+        return new
+
     def __getattribute__(self, name):
         value = object.__getattribute__(self, name)
         if name in _LAZY and type(value) is Columns:    # first read of a compiled run's columns: a plain dict

@@ -127,6 +127,29 @@ def test_columns_read_like_a_mapping_and_pickle_as_a_dict():
     assert type(back) is dict and np.array_equal(back["u"], inputs[:, 1])
 
 
+def test_a_result_made_from_its_fields_is_the_one_the_dataclass_makes():
+    """``SimulationResult.from_fields`` (the compiled loops' way, without the frozen ``__init__``) gives the same result."""
+    import dataclasses
+    from modelgen.results import SimulationResult, SimulationStats
+    t, stats = np.arange(3.0), SimulationStats("rk4", "c", 2)
+    made = SimulationResult.from_fields(t, {"x": t}, {"y": 2 * t}, stats, {"model": "m"})
+    init = SimulationResult(t=t, states={"x": t}, outputs={"y": 2 * t}, stats=stats, info={"model": "m"})
+    assert [f.name for f in dataclasses.fields(made)] == [f.name for f in dataclasses.fields(init)]
+    assert set(vars(made)) == set(vars(init))
+    for f in dataclasses.fields(init):
+        a, b = getattr(made, f.name), getattr(init, f.name)
+        assert type(a) is type(b), f.name
+        if f.name not in ("t", "states", "outputs"):
+            assert a == b, f.name
+    assert made.t is t and np.array_equal(made["y"], init["y"])
+    assert made.sensitivities == {} and made.sensitivities is not SimulationResult.from_fields(t, {}, {}, stats, {}).sensitivities
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        made.t = t
+    again = pickle.loads(pickle.dumps(made))
+    assert np.array_equal(again.t, t) and again.info == {"model": "m"} and again.stats == stats
+    assert dataclasses.replace(made, info={}).info == {} and made.info == {"model": "m"}
+
+
 def test_a_compiled_result_reads_one_column_lazily_and_hands_out_plain_dicts():
     pandas = pytest.importorskip("pandas")
     r = simulate_batch("vehicle7dof", ROAD, 0.1, dt=1e-3, params=[None] * 4)[1]

@@ -142,9 +142,9 @@ class Backend:
         counts = (problem.method.name, int(steps), int(rejected), int(nfev), int(njev), float(seconds))
         if counts not in memo:
             memo[counts] = SimulationStats(counts[0], self.backend, *counts[1:])
-        return SimulationResult(t=t, states=Columns(s_index, (y,)), outputs=Columns(o_index, (out, u)),
-                                stats=memo[counts],       # the columns: views of y, out and u when read
-                                info={"model": self.name, "dt": problem.dt, "t_end": problem.t_end, **info})
+        # the columns: views of y, out and u when read
+        return SimulationResult.from_fields(t, Columns(s_index, (y,)), Columns(o_index, (out, u)), memo[counts],
+                                            {"model": self.name, "dt": problem.dt, "t_end": problem.t_end, **info})
 
     def failure(self, problem, code, t, index, value):
         """Raise the :class:`SimulationError` for status ``code`` of a run stopped at ``t`` by state ``index``."""

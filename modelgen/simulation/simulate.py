@@ -294,6 +294,8 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
         if not single(value) and not isinstance(value, (list, tuple)):
             raise ParameterError(f"`{name}` must be one value or a list of them (got {type(value).__name__})")
     sizes = [len(v) for _, v, single in inputs if not single(v)]
+    # one road, controller and initial state for every run (a value, or a list of one)
+    alike = all(single(v) or len(v) == 1 for name, v, single in inputs if name != "params")
     n = max(sizes) if sizes else 1
     ps = _broadcast("params", params, n, is_params)
     cs = _broadcast("controllers", controllers, n, is_ctrl)
@@ -310,11 +312,10 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
                                  f"'kutta-merson'), not by {m.name!r}")
     prepared = _Prepared(b, t_end, dt=dt, method=method, outputs=outputs, options=options)
     vectors = _checked_table(b, ps)
-    alike = n > 0 and all(all(v is seq[0] for v in seq) for seq in (cs, rs, x0s, xc0s))   # the same objects
     if vectors is not None and not any(isinstance(c, ControllerDesign) for c in (cs[:1] if alike else cs)):
         # every input checked now (the table at once, each road, controller and state once): a run's Problem is
         # its shared one with its own vector, made where it runs, not here before the first run can start
-        if alike:                                   # one road, controller and initial state for every run
+        if alike:
             problems = [prepared.problem(vectors[0], cs[0], rs[0], x0s[0], xc0s[0], checked=True, shared=True)] * n
         else:
             problems = [prepared.problem(p, c, r, x, xc, checked=True, shared=True)
