@@ -6,7 +6,10 @@ ends, in which thread. For each batch (``bench_batch.setup``: the 3 s bump at 1 
 recorded, each run its own k_f, k_r, c_f and c_r, new vectors every call) it prints the whole call, when
 the first C call started (the work before any run: the inputs checked, the problems made, the threads
 started), each thread's time in C, and when each thread's last C call ended. The time in C divided by the
-number of threads against the whole call is what the Python between the calls and the waits cost.
+number of threads against the whole call is what the time outside C costs: the work before the first
+call, the Python between the calls, the waits for the GIL and, at the end, for the other thread. Runs the
+scalar loop takes (a group's last one or two) are not wrapped and count as outside C; at 128 runs there
+are none. "C per thread" is the mean over the threads that made a C call.
 
 Usage: ``python benchmarks/bench_timeline.py [--runs 128] [--batches 16] [--workers 1 2] [--vehicles 1 5]``.
 """

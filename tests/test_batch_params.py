@@ -74,6 +74,34 @@ def test_runs_from_the_table_are_the_runs_checked_one_by_one(passive):
         assert all(np.array_equal(a.states[n], b.states[n]) for n in a.states)
 
 
+def test_runs_sharing_one_problem_are_the_runs_simulated_one_by_one(passive):
+    """The batch shares one Problem where every run has the same road, controller and start (a value or a list of
+    one); each run is then bit for bit its own simulate(), and so are runs given the same things as lists of N."""
+    from modelgen.simulation.simulate import simulate
+    from modelgen.thesis.vehicles import vehicle
+    rng = np.random.default_rng(11)
+    v4 = vehicle(4)
+    base = passive.parameter_vector(v4.params)
+    ps = [base * rng.uniform(0.95, 1.05, base.size) for _ in range(6)]
+    road = SlantedBump(height=0.05)
+    x0 = np.zeros(passive.n_x)
+    x0[passive.state_names.index("zd")] = 0.1
+    runs = {
+        "one of each": dict(roads=road, controllers=v4.controller, x0=x0),
+        "lists of one": dict(roads=(road,), controllers=[v4.controller], x0=x0[None, :]),
+        "lists of N": dict(roads=[road] * 6, controllers=[v4.controller] * 6, x0=np.tile(x0, (6, 1))),
+    }
+    for label, kw in runs.items():
+        got = simulate_batch(passive, kw["roads"], 0.2, dt=1e-3, params=ps, controllers=kw["controllers"], x0=kw["x0"],
+                             workers=2)
+        for p, r in zip(ps, got):
+            alone = simulate(passive, road, 0.2, dt=1e-3, params=p, controller=v4.controller, x0=x0)
+            assert np.array_equal(r.t, alone.t), label
+            for part in ("states", "outputs"):
+                a, b = getattr(r, part), getattr(alone, part)
+                assert list(a) == list(b) and all(a[n].tobytes() == b[n].tobytes() for n in a), (label, part)
+
+
 def test_other_inputs_go_run_by_run(passive):
     p = passive.parameter_vector()
     assert _checked_table(passive, [p]) is None                           # a single run: nothing to gain

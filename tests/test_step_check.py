@@ -305,6 +305,10 @@ def test_a_batch_s_runs_take_their_rows_of_its_read_only_table_and_nothing_writa
     assert got.p[0] != 123.0
     with pytest.raises(ValueError, match="read-only"):
         q.with_vector(params[1], copy=False)      # a vector the caller still holds is copied, or refused
+    view = params[2].view()
+    view.setflags(write=False)
+    with pytest.raises(ValueError, match="no writable array shares"):
+        q.with_vector(view, copy=False)           # read-only, but the caller can write its base
 
 
 def test_prepared_runs_share_a_controller_and_a_start_and_design_each_their_own(passive):

@@ -16,7 +16,7 @@ from modelgen.simulation.threads import run_tasks
 def fresh_pool(monkeypatch):
     """Each test starts without a kept pool (an earlier test's may have more threads, or be in use)."""
     monkeypatch.setattr(threads, "_SHARED", None)
-    monkeypatch.setattr(threads, "_BUSY", False)
+    monkeypatch.setattr(threads, "_BUSY", None)
 
 
 def _flag():
@@ -103,7 +103,7 @@ def test_a_batch_asking_for_more_threads_while_the_pool_is_in_use_gets_its_own()
     finally:
         release.set()
         a.join(30)
-    assert not threads._BUSY
+    assert threads._BUSY is None
     assert run_tasks([0, 1, 2, 3], lambda k: k, 4, _flag()) == [0, 1, 2, 3]   # grown now that it is idle
     assert threads._SHARED[1] >= 4
 
@@ -160,14 +160,15 @@ def test_a_failed_batch_s_error_does_not_keep_the_other_tasks_values_alive():
     class Value:
         pass
 
-    kept = []
+    kept, made = [], threading.Event()
 
     def work(k):
         if k == 1:
-            time.sleep(0.05)
+            made.wait(30)                 # task 0's value exists before the batch fails
             raise RuntimeError("no")
         v = Value()
         kept.append(weakref.ref(v))
+        made.set()
         return v
 
     gc.disable()
@@ -184,16 +185,52 @@ def _child(queue):
     queue.put(run_tasks([1, 2, 3], lambda k: k + 1, 2, np.zeros(1, dtype=np.int32)))
 
 
-@pytest.mark.skipif(not hasattr(os, "fork"), reason="no fork here")
-def test_a_forked_child_makes_its_own_threads():
-    run_tasks([0, 1], lambda k: k, 2, _flag())          # the parent's kept pool exists
+def _fork_and_run(timeout=60.0):
     ctx = multiprocessing.get_context("fork")
     queue = ctx.Queue()
     child = ctx.Process(target=_child, args=(queue,))
     child.start()
-    child.join(60)
+    child.join(timeout)
     alive = child.is_alive()
     if alive:
         child.kill()
-    assert not alive, "the forked child hung on its parent's threads"
+    assert not alive, "the forked child hung on its parent's threads or lock"
     assert queue.get(timeout=5) == [2, 3, 4]
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="no fork here")
+def test_a_forked_child_makes_its_own_threads():
+    run_tasks([0, 1], lambda k: k, 2, _flag())          # the parent's kept pool exists
+    _fork_and_run()
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="no fork here")
+def test_a_child_forked_while_another_thread_holds_the_lock_has_a_lock_of_its_own():
+    held, done = threading.Event(), threading.Event()
+
+    def hold():
+        with threads._LOCK:
+            held.set()
+            done.wait(30)
+
+    t = threading.Thread(target=hold)
+    t.start()
+    try:
+        assert held.wait(30)
+        _fork_and_run(timeout=20)
+    finally:
+        done.set()
+        t.join(30)
+
+
+def test_a_batch_interrupted_while_it_takes_the_pool_leaves_it_free(monkeypatch):
+    real = threads._acquire
+
+    def interrupted(n, token):
+        real(n, token)                    # the pool marked as this batch's, then Ctrl-C before the call returns
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(threads, "_acquire", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run_tasks([0, 1], lambda k: k, 2, _flag())
+    assert threads._BUSY is None

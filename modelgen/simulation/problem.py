@@ -112,8 +112,9 @@ class Problem:
         A copy of the fields with ``p`` replaced (``dataclasses.replace`` without its ``__init__``, a fifth of
         a batch's preparation: a Problem has no ``__post_init__`` to run). ``copy=False``: ``p`` is a read-only
         float64 vector whose memory nothing writes (a row of a batch's checked table), taken as it is."""
-        if not copy and (p.flags.writeable or p.dtype != np.float64 or not p.flags.c_contiguous):
-            raise ValueError("with_vector(copy=False) takes a read-only, C-contiguous float64 vector")
+        if not copy and not _read_only_float_vector(p):
+            raise ValueError("with_vector(copy=False) takes a read-only, C-contiguous float64 vector whose memory "
+                             "no writable array shares")
         new = object.__new__(type(self))
         new.__dict__.update(self.__dict__)
         new.__dict__["p"] = _frozen(p) if copy else p
@@ -132,6 +133,18 @@ def _output_positions(names: tuple) -> dict:
     for i, n in enumerate(names):
         where.setdefault(n, i)
     return where
+
+
+def _read_only_float_vector(p) -> bool:
+    """Whether ``p`` is a C-contiguous float64 vector that neither it nor any array it views can write."""
+    if not isinstance(p, np.ndarray) or p.ndim != 1 or p.dtype != np.float64 or not p.flags.c_contiguous:
+        return False
+    a = p
+    while isinstance(a, np.ndarray):
+        if a.flags.writeable:
+            return False
+        a = a.base
+    return a is None                    # the chain ends in an array that owns its memory
 
 
 def _frozen(arr) -> np.ndarray:

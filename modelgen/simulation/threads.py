@@ -20,13 +20,13 @@ __all__ = ["run_tasks"]
 
 _LOCK = threading.Lock()
 _SHARED = None                  # (pid, threads, executor): the pool this process keeps
-_BUSY = False                   # a batch is running on it
+_BUSY = None                    # the token of the batch running on it, if one is
 
 
 def _reset_after_fork() -> None:
     """In a forked child: the parent's threads do not exist here, and its lock may have been held."""
     global _LOCK, _SHARED, _BUSY
-    _LOCK, _SHARED, _BUSY = threading.Lock(), None, False
+    _LOCK, _SHARED, _BUSY = threading.Lock(), None, None
 
 
 if hasattr(os, "register_at_fork"):
@@ -37,31 +37,29 @@ def _new_pool(threads: int) -> ThreadPoolExecutor:
     return ThreadPoolExecutor(max_workers=threads, thread_name_prefix="modelgen-batch")
 
 
-def _acquire(threads: int):
-    """``(executor, own)``: the kept pool with at least ``threads`` threads, now this batch's until
+def _acquire(threads: int, token):
+    """``(executor, own)``: the kept pool with at least ``threads`` threads, now the batch of ``token``'s until
     :func:`_release`; or, when it is in use, a pool of this batch's own (``own``)."""
     global _SHARED, _BUSY
     with _LOCK:
         if _SHARED is not None and _SHARED[0] != os.getpid():   # a child forked without the hook
-            _SHARED, _BUSY = None, False
-        if _BUSY:
+            _SHARED, _BUSY = None, None
+        if _BUSY is not None:
             return _new_pool(threads), True
         if _SHARED is None or _SHARED[1] < threads:
             if _SHARED is not None:
                 _SHARED[2].shutdown(wait=False)  # idle: its threads end now
             _SHARED = (os.getpid(), threads, _new_pool(threads))
-        _BUSY = True
+        _BUSY = token
         return _SHARED[2], False
 
 
-def _release(pool, own: bool) -> None:
+def _release(token) -> None:
+    """The kept pool free again, if the batch of ``token`` had it (also when it was interrupted before it knew)."""
     global _BUSY
-    if own:
-        pool.shutdown(wait=True)
-        return
     with _LOCK:
-        if _SHARED is not None and _SHARED[2] is pool:
-            _BUSY = False
+        if _BUSY is token:
+            _BUSY = None
 
 
 def run_tasks(tasks, work, threads: int, stop) -> list:
@@ -100,9 +98,9 @@ def run_tasks(tasks, work, threads: int, stop) -> list:
     threads = max(1, min(int(threads), n))
 
     def runner():
-        while not stop[0]:
-            with lock:
-                k = next(order, None)
+        while True:
+            with lock:                           # the flag read here too: no task starts once one has failed
+                k = None if stop[0] else next(order, None)
                 if k is None:
                     return
                 started[0] += 1
@@ -113,11 +111,12 @@ def run_tasks(tasks, work, threads: int, stop) -> list:
                 stop[0] = 1
                 return
 
-    pool, futures = None, []
+    token, pool, own, futures = object(), None, False, []
     try:
-        pool, own = _acquire(threads)
+        pool, own = _acquire(threads, token)
         try:
-            futures = [pool.submit(runner) for _ in range(threads)]
+            for _ in range(threads):
+                futures.append(pool.submit(runner))
             pending = set(futures)
             while pending:                       # waited for in slices, so that Ctrl-C reaches this thread
                 _, pending = wait(pending, timeout=0.05)
@@ -127,8 +126,9 @@ def run_tasks(tasks, work, threads: int, stop) -> list:
         finally:
             wait(futures)                        # the running tasks end (the flag stops their loops)
     finally:
-        if pool is not None:
-            _release(pool, own)
+        if own:
+            pool.shutdown(wait=True)
+        _release(token)
     if errors:
         real = [k for k in sorted(errors) if not isinstance(errors[k], KeyboardInterrupt)]
         error = errors[real[0] if real else min(errors)]
