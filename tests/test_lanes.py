@@ -585,7 +585,7 @@ def test_the_block_calls_refuse_counts_and_sizes_they_were_not_given(passive):
         codes = np.full(MAX_BLOCKS + 2, 99, dtype=np.int32)
         lane_codes = np.zeros(LANES, dtype=np.int32)
         code = f["loop_eigenvalues_blocks"](sys_, y0, q.y0.size, ffi.from_buffer("double[]", re),
-                                            ffi.from_buffer("double[]", re.copy()), size,
+                                            ffi.from_buffer("double[]", re.copy()), size, -1.0,
                                             ffi.from_buffer("int32_t[]", lane_codes), count,
                                             ffi.from_buffer("int32_t[]", codes))
         assert code == 7 and np.all(codes == 99) and np.all(re == 7.0), (count, size)

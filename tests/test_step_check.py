@@ -203,6 +203,61 @@ def test_the_c_loop_eigenvalues_are_the_numpy_ones(passive):
         _same_spectrum(loop_eigenvalues_c(q), np.linalg.eigvals(loop_matrix_numpy(q)))
 
 
+def test_the_half_disks_lie_in_the_stability_regions():
+    """Every z with |z| <= HALF_DISK[method] and Re z <= 0 has |R(z)| <= 1 (the maximum of |R| over the half-disk is
+    on its boundary: the imaginary segment and the semicircle); and the radius is not far below the largest."""
+    from modelgen.simulation.methods import HALF_DISK, stability_function
+
+    def worst(method, r):
+        theta = np.linspace(np.pi / 2, 3 * np.pi / 2, 40001)
+        z = np.concatenate([r * np.exp(1j * theta), 1j * np.linspace(-r, r, 40001)])
+        return np.abs(stability_function(method, z)).max()
+
+    for method, r in HALF_DISK.items():
+        assert worst(method, r) <= 1.0 + 1e-14, method
+        assert worst(method, 1.1 * r) > 1.0, method        # within 10 % of the largest such radius
+
+
+def test_the_spectral_bound_bounds_the_spectrum_and_the_verdicts_are_the_eigenvalues(passive):
+    """The C skips the eigenvalues only where its bound sqrt(||A^2||_inf) >= rho(A) is within the half-disk, and
+    the step check then decides for every step as the eigenvalues alone decide."""
+    from modelgen.simulation.methods import WITHIN, largest_stable_step
+    for name, q in _cases(passive):
+        A = loop_matrix_numpy(q)
+        rho = np.abs(np.linalg.eigvals(A)).max()
+        bound = np.sqrt(np.abs(A @ A).sum(axis=1).max())
+        assert bound >= rho
+        assert loop_eigenvalues_c(q, 0.999 * rho) is not WITHIN, name       # the C's bound is no smaller than rho
+        assert loop_eigenvalues_c(q, 1.001 * bound) is WITHIN, name
+        assert loop_eigenvalues_c(q, 0.999 * bound) is not WITHIN, name
+        assert loop_eigenvalues_c(q, -1.0) is not WITHIN, name
+        lam, skipped = np.linalg.eigvals(A), 0
+        for dt in np.geomspace(1e-5, 0.05, 25):
+            step = dataclasses.replace(q, dt=float(dt))
+            skipped += loop_eigenvalues_c(step, q.method.spectral_bound(step)) is WITHIN
+            refused = largest_stable_step("rk4", lam, float(dt)) < dt
+            try:
+                q.method.check_step(step)
+                got = False
+            except ParameterError:
+                got = True
+            assert got == refused, (name, dt)
+        assert 0 < skipped < 25, (name, skipped)          # both ways of deciding were taken
+
+
+def test_a_batch_of_a_slow_loop_skips_the_eigenvalues_and_runs(passive):
+    from modelgen.simulation.methods import WITHIN
+    problems = [_q(passive, SlantedBump(height=h)) for h in (0.03, 0.04, 0.05)]
+    keep = []
+    sys_, y0, n_blocks = _system(problems, None, keep)
+    lams = _loop_eigenvalues(problems, sys_, y0, n_blocks)
+    assert all(lam is WITHIN for lam in lams)
+    assert problems[0].method.check_steps(problems, lams) == [None] * 3
+    results = simulate_batch(passive, SlantedBump(height=0.05), 0.1, dt=1e-3,
+                             params=[passive.parameter_vector() * f for f in (1.0, 1.01, 1.02)], workers=1)
+    assert len(results) == 3 and all(r.t[-1] == pytest.approx(0.1) for r in results)
+
+
 def test_the_lanes_eigenvalues_are_each_runs(passive):
     from modelgen.thesis.vehicles import vehicle
     v4 = vehicle(4)
@@ -238,7 +293,8 @@ def test_the_c_refuses_matrix_sizes_it_was_not_given_and_writes_nothing(passive)
         re, im = np.full(3 * (n + 1), 7.0), np.full(3 * (n + 1), 7.0)
         codes = np.zeros(LANES, dtype=np.int32)
         code = f["loop_eigenvalues_lanes"](lanes, y0, n_y0, ffi.from_buffer("double[]", re),
-                                           ffi.from_buffer("double[]", im), size, ffi.from_buffer("int32_t[]", codes))
+                                           ffi.from_buffer("double[]", im), size, -1.0,
+                                           ffi.from_buffer("int32_t[]", codes))
         assert (code == 7 and np.all(re == 7.0) and np.all(im == 7.0)) or (code == 0 and np.all(codes[:3] == 7)
                                                                             and np.all(re == 7.0)), (n_y0, size)
 
@@ -344,7 +400,7 @@ def test_the_lanes_eigenvalues_refuse_a_road_longer_than_its_kind_before_reading
     re, im = np.full(3 * n, 7.0), np.full(3 * n, 7.0)
     codes = np.zeros(LANES, dtype=np.int32)
     code = f["loop_eigenvalues_lanes"](lanes, y0, q.y0.size, ffi.from_buffer("double[]", re),
-                                       ffi.from_buffer("double[]", im), n, ffi.from_buffer("int32_t[]", codes))
+                                       ffi.from_buffer("double[]", im), n, -1.0, ffi.from_buffer("int32_t[]", codes))
     assert code == 7 and np.all(re == 7.0) and np.all(codes == 0)
 
 

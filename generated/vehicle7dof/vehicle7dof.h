@@ -46,6 +46,7 @@
 #define VEHICLE7DOF_INTERRUPTED 6
 #define VEHICLE7DOF_BAD_SIZE 7
 #define VEHICLE7DOF_VECTOR_RANGE 8
+#define VEHICLE7DOF_WITHIN 9
 
 /* The closed-loop system the simulator integrates: the model, its road and a
  * linear controller (modelgen.controllers.LinearController):
@@ -164,10 +165,12 @@ int vehicle7dof_loop_matrix(const vehicle7dof_system *sys, const double *y0, int
 int vehicle7dof_eigenvalues(double *a, int64_t n_a, int64_t n, double *wr, double *wi, int64_t n_w);
 
 /* The eigenvalues of that matrix (n = n_keep): re[n] + i im[n], a complex pair as consecutive entries (EISPACK's
- * balanc, elmhes and hqr). Returns OK; BAD_INPUT when an entry is not finite or the QR iteration did not
- * converge (compute them another way); BAD_SIZE, NO_MEMORY as loop_matrix. */
+ * balanc, elmhes and hqr). Returns OK; WITHIN, without computing them, when sqrt(||A^2||_inf), a bound on their
+ * moduli, is at most bound (the caller's radius of the method's stable half-disk over the step; a negative
+ * bound: always computed); BAD_INPUT when an entry is not finite or the QR iteration did not converge (compute
+ * them another way); BAD_SIZE, NO_MEMORY as loop_matrix. */
 int vehicle7dof_loop_eigenvalues(const vehicle7dof_system *sys, const double *y0, int64_t n_y0, double *re,
-                             double *im, int64_t n);
+                             double *im, int64_t n, double bound);
 
 /* A whole simulation: y0[N_X + nc] in; results into rec; returns status->code. */
 int vehicle7dof_simulate(const vehicle7dof_system *sys, const vehicle7dof_options *opt,
@@ -209,11 +212,11 @@ int vehicle7dof_lanes_sizes_ok(const vehicle7dof_lanes *sys);
 int vehicle7dof_simulate_lanes(const vehicle7dof_lanes *sys, const vehicle7dof_options *opt,
                           const double *y0, vehicle7dof_record *rec, vehicle7dof_status *status);
 
-/* The loop_eigenvalues of each live lane: y0[LANES][n_y0] as for simulate_lanes, re[n_live][n], im[n_live][n],
- * code[n_live] each lane's return code. Returns OK, or BAD_SIZE / BAD_INPUT (sys or its road) / NO_MEMORY
- * before any lane is computed. */
+/* The loop_eigenvalues of each live lane (the same bound for all): y0[LANES][n_y0] as for simulate_lanes,
+ * re[n_live][n], im[n_live][n], code[n_live] each lane's return code (WITHIN, OK, ...). Returns OK, or BAD_SIZE /
+ * BAD_INPUT (sys or its road) / NO_MEMORY before any lane is computed. */
 int vehicle7dof_loop_eigenvalues_lanes(const vehicle7dof_lanes *sys, const double *y0, int64_t n_y0, double *re,
-                                   double *im, int64_t n, int32_t *code);
+                                   double *im, int64_t n, double bound, int32_t *code);
 
 /* n_blocks calls of simulate_lanes in one (1 <= n_blocks <= MAX_BLOCKS): block b's system sys[b], start
  * y0[b][LANES][n_y0] (n_y0 = opt->n_y0), record rec[b] and statuses status[b][LANES]; code[b] its return.
@@ -226,8 +229,8 @@ int vehicle7dof_simulate_blocks(const vehicle7dof_lanes *sys, const vehicle7dof_
  * b * LANES + l ([n] each), lane_code[b][LANES]; code[b] its return. Returns OK, or BAD_SIZE (n_blocks, n)
  * before any block is computed. */
 int vehicle7dof_loop_eigenvalues_blocks(const vehicle7dof_lanes *sys, const double *y0, int64_t n_y0,
-                                    double *re, double *im, int64_t n, int32_t *lane_code, int64_t n_blocks,
-                                    int32_t *code);
+                                    double *re, double *im, int64_t n, double bound, int32_t *lane_code,
+                                    int64_t n_blocks, int32_t *code);
 
 /* The instruction set isa = -1 runs: 2 (AVX-512F), 1 (AVX2) or 0 (the baseline). */
 int vehicle7dof_lanes_isa(void);

@@ -904,8 +904,27 @@ int vehicle7dof_hydraulic_eigenvalues(double *a, int64_t n_a, int64_t n, double 
 }
 #undef EA
 
+/* sqrt(||A^2||_inf) of a[n][n], a bound on its spectral radius (rho(A)^2 = rho(A^2) <= ||A^2||); INFINITY when a
+ * row sum is not finite. */
+static double spectral_bound(const double *a, int64_t n)
+{
+    double worst = 0.0;
+    int64_t i, j, k;
+    for (i = 0; i < n; i++) {
+        double row = 0.0;
+        for (j = 0; j < n; j++) {
+            double sum = 0.0;
+            for (k = 0; k < n; k++) sum += a[i * n + k] * a[k * n + j];
+            row += fabs(sum);
+        }
+        if (!isfinite(row)) return INFINITY;
+        if (row > worst) worst = row;
+    }
+    return sqrt(worst);
+}
+
 int vehicle7dof_hydraulic_loop_eigenvalues(const vehicle7dof_hydraulic_system *s, const double *y0, int64_t n_y0, double *re, double *im,
-                             int64_t n)
+                             int64_t n, double bound)
 {
     double *A;
     int code;
@@ -913,7 +932,8 @@ int vehicle7dof_hydraulic_loop_eigenvalues(const vehicle7dof_hydraulic_system *s
     A = malloc((size_t)(n > 0 ? n * n : 1) * sizeof(double));
     if (!A) return VEHICLE7DOF_HYDRAULIC_NO_MEMORY;
     code = vehicle7dof_hydraulic_loop_matrix(s, y0, n_y0, A, n * n);
-    if (code == VEHICLE7DOF_HYDRAULIC_OK) code = vehicle7dof_hydraulic_eigenvalues(A, n * n, n, re, im, n);   /* OK, BAD_INPUT, BAD_SIZE */
+    if (code == VEHICLE7DOF_HYDRAULIC_OK && spectral_bound(A, n) <= bound) code = VEHICLE7DOF_HYDRAULIC_WITHIN;
+    else if (code == VEHICLE7DOF_HYDRAULIC_OK) code = vehicle7dof_hydraulic_eigenvalues(A, n * n, n, re, im, n);   /* OK, BAD_INPUT, BAD_SIZE */
     free(A);
     return code;
 }

@@ -3244,7 +3244,7 @@ static double *lane_of(const double *a, int64_t count, int l, double *out)
 }
 
 int vehicle7dof_onoff_loop_eigenvalues_lanes(const vehicle7dof_onoff_lanes *s, const double *y0, int64_t n_y0, double *re,
-                                   double *im, int64_t n, int32_t *lane_code)
+                                   double *im, int64_t n, double bound, int32_t *lane_code)
 {
     const int64_t ny = s->ny, nc = s->nc;
     int64_t sizes[7], total = 0, i;
@@ -3274,7 +3274,7 @@ int vehicle7dof_onoff_loop_eigenvalues_lanes(const vehicle7dof_onoff_lanes *s, c
         one.Ac = lane_of(s->Ac, sizes[4], l, part[4]);
         one.Bc = lane_of(s->Bc, sizes[5], l, part[5]);
         one.Cc = lane_of(s->Cc, sizes[6], l, part[6]);
-        lane_code[l] = vehicle7dof_onoff_loop_eigenvalues(&one, y0 + l * n_y0, n_y0, re + l * n, im + l * n, n);
+        lane_code[l] = vehicle7dof_onoff_loop_eigenvalues(&one, y0 + l * n_y0, n_y0, re + l * n, im + l * n, n, bound);
     }
     free(buf);
     return VEHICLE7DOF_ONOFF_OK;
@@ -3292,13 +3292,13 @@ int vehicle7dof_onoff_simulate_blocks(const vehicle7dof_onoff_lanes *s, const ve
 }
 
 int vehicle7dof_onoff_loop_eigenvalues_blocks(const vehicle7dof_onoff_lanes *s, const double *y0, int64_t n_y0,
-                                    double *re, double *im, int64_t n, int32_t *lane_code, int64_t n_blocks,
-                                    int32_t *code)
+                                    double *re, double *im, int64_t n, double bound, int32_t *lane_code,
+                                    int64_t n_blocks, int32_t *code)
 {
     int64_t b;
     if (n_blocks < 1 || n_blocks > VEHICLE7DOF_ONOFF_MAX_BLOCKS || n < 0) return VEHICLE7DOF_ONOFF_BAD_SIZE;
     for (b = 0; b < n_blocks; b++)
         code[b] = vehicle7dof_onoff_loop_eigenvalues_lanes(&s[b], y0 + b * NL * n_y0, n_y0, re + b * NL * n,
-                                                       im + b * NL * n, n, lane_code + b * NL);
+                                                       im + b * NL * n, n, bound, lane_code + b * NL);
     return VEHICLE7DOF_ONOFF_OK;
 }

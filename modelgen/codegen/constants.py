@@ -8,7 +8,7 @@ METHOD_CODES = {"rk4": 0, "kutta-merson": 1, "kutta-merson-adaptive": 2}
 ROAD_KINDS = {"bump": 0, "step": 1, "sampled": 2, "input": 3}
 #: Status codes the generated loop returns.
 STATUS = {"ok": 0, "bad_input": 1, "blowup": 2, "step_underflow": 3, "too_many_steps": 4, "no_memory": 5,
-          "interrupted": 6, "bad_size": 7, "vector_range": 8}
+          "interrupted": 6, "bad_size": 7, "vector_range": 8, "within": 9}
 #: How many steps the generated loop takes between two looks at its stop flag (Ctrl-C within milliseconds).
 STOP_POLL_STEPS = 1024
 #: Largest controller (states and measurements): the C keeps its work arrays on the stack.

@@ -24,13 +24,13 @@ from ..codegen.constants import LANES, MAX_BLOCKS, STATUS
 from ..errors import ParameterError, ShapeError
 from .backends import _nonempty
 from .interrupt import interruptible
-from .methods import AdaptiveKuttaMerson, FixedStep, n_loop
+from .methods import WITHIN, AdaptiveKuttaMerson, FixedStep, n_loop
 from .problem import MAX_RECORD_BYTES
 from .records import record_array
 
 __all__ = ["LANES", "MAX_BLOCKS", "MIN_LANES", "call_sizes", "kernel_share", "ISAS", "best_isa", "lane_key", "lane_groups", "run_lanes"]
 
-_OK, _RANGE, _GAVE_UP = STATUS["ok"], STATUS["vector_range"], STATUS["bad_input"]
+_OK, _RANGE, _GAVE_UP, _WITHIN = STATUS["ok"], STATUS["vector_range"], STATUS["bad_input"], STATUS["within"]
 #: The fewest runs a kernel call is made for: every call computes all LANES lanes, at about a third of the
 #: time of LANES scalar runs (benchmarks/README.md), so fewer runs than this are faster one by one.
 MIN_LANES = 3
@@ -209,9 +209,10 @@ def _run_grouped(problems, stop=None, isa=None) -> list:
 
 def _loop_eigenvalues(problems, sys_, y0, n_blocks) -> list:
     """The eigenvalues of each run's loop matrix (``FixedStep._eigenvalues``), all from one C call that holds no
-    GIL: one complex array, a row per run, when every run's was computed; else a list whose entry is ``None``
-    where the C's QR iteration gave up (numpy's are taken for that run), and the run's exception where its C
-    call failed otherwise."""
+    GIL: one complex array, a row per run, when every run's was computed; else a list whose entry is
+    :data:`~modelgen.simulation.methods.WITHIN` where the run's spectral bound put every mode in the method's
+    stable half-disk (nothing computed), ``None`` where the C's QR iteration gave up (numpy's are taken for
+    that run), and the run's exception where its C call failed otherwise."""
     first = problems[0]
     b = first.model
     n, k = n_loop(first), len(problems)
@@ -221,7 +222,7 @@ def _loop_eigenvalues(problems, sys_, y0, n_blocks) -> list:
     block_codes = np.zeros(n_blocks, dtype=np.int32)
     ffi = b._ffi
     code = b._f["loop_eigenvalues_blocks"](sys_, y0, first.y0.size, ffi.from_buffer("double[]", re),
-                                           ffi.from_buffer("double[]", im), n,
+                                           ffi.from_buffer("double[]", im), n, first.method.spectral_bound(first),
                                            ffi.from_buffer("int32_t[]", lane_codes), n_blocks,
                                            ffi.from_buffer("int32_t[]", block_codes))
     if code != _OK:
@@ -234,6 +235,8 @@ def _loop_eigenvalues(problems, sys_, y0, n_blocks) -> list:
     for i in range(k):
         if codes[i] == _OK:
             out.append(lam[i])
+        elif codes[i] == _WITHIN:
+            out.append(WITHIN)
         elif codes[i] == _GAVE_UP and block_codes[i // LANES] == _OK:
             out.append(None)
         else:

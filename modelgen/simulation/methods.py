@@ -12,7 +12,8 @@ from ..validation import finite_float, positive_int
 from .problem import MAX_STEPS
 
 __all__ = ["Method", "FixedStep", "AdaptiveKuttaMerson", "stability_function", "largest_stable_step",
-           "n_loop", "loop_matrix_c", "loop_eigenvalues_c", "loop_matrix_numpy", "positive_option", "integer_option"]
+           "n_loop", "loop_matrix_c", "loop_eigenvalues_c", "loop_matrix_numpy", "positive_option", "integer_option",
+           "HALF_DISK", "WITHIN"]
 
 
 def positive_option(name, value):
@@ -193,12 +194,35 @@ def loop_matrix_c(problem) -> np.ndarray:
     return A
 
 
-def loop_eigenvalues_c(problem):
-    """The eigenvalues of :func:`loop_matrix_c`, computed in the generated C (EISPACK's QR; no GIL held), or
-    ``None`` when its QR iteration gave up (the caller then takes numpy's)."""
+class _Within:
+    """The step check's verdict where no eigenvalue was needed: every mode of the loop lies in the method's
+    stable half-disk (:data:`HALF_DISK`)."""
+
+    def __repr__(self):
+        return "WITHIN"
+
+
+#: :func:`loop_eigenvalues_c`'s answer when the loop's spectral bound puts every mode within the half-disk.
+WITHIN = _Within()
+
+#: The radius r of a closed half-disk ``{|z| <= r, Re z <= 0}`` inside each explicit method's stability region
+#: ``|R(z)| <= 1``: the largest such radii are 2.6156 (rk4) and 3.0355 (kutta-merson), found by bisection on
+#: the half-disk's boundary (the maximum of ``|R|`` over it, an analytic function's); a margin below them.
+#: A loop matrix A whose bound ``sqrt(||A^2||_inf) >= rho(A)`` times the step is at most r has no decaying
+#: mode a step amplifies, and its eigenvalues are not computed (the bound costs n^3 multiplications, the QR
+#: iteration some ten times that).
+HALF_DISK = {"rk4": 2.5, "kutta-merson": 2.9}
+
+
+def loop_eigenvalues_c(problem, bound=-1.0):
+    """The eigenvalues of :func:`loop_matrix_c`, computed in the generated C (EISPACK's QR; no GIL held);
+    ``None`` when its QR iteration gave up (the caller then takes numpy's); :data:`WITHIN`, without computing
+    them, when the matrix's spectral bound ``sqrt(||A^2||_inf)`` is at most ``bound`` (negative: never)."""
     b, n = problem.model, n_loop(problem)
     re, im = np.empty(max(n, 1)), np.empty(max(n, 1))
-    code = _loop_call(problem, "loop_eigenvalues", b._out(re), b._out(im), n)
+    code = _loop_call(problem, "loop_eigenvalues", b._out(re), b._out(im), n, float(bound))
+    if code == STATUS["within"]:
+        return WITHIN
     if code == STATUS["bad_input"]:
         return None
     if code != STATUS["ok"]:
@@ -256,6 +280,7 @@ class FixedStep(Method):
         self.name = name
         self.code = METHOD_CODES[name]
         self.stages = stages
+        self.half_disk = HALF_DISK.get(name, -1.0)    # -1: every run's eigenvalues computed
 
     def _loop_matrix(self, problem) -> np.ndarray:
         """The closed loop linearised at the run's start, road heights left out: the matrix whose modes the step must resolve.
@@ -268,10 +293,15 @@ class FixedStep(Method):
             return loop_matrix_c(problem)
         return loop_matrix_numpy(problem)
 
-    def _eigenvalues(self, problem) -> np.ndarray:
-        """The eigenvalues of :meth:`_loop_matrix`: from the generated C for a compiled run, else numpy's."""
+    def spectral_bound(self, problem) -> float:
+        """The bound the generated C compares a run's spectral bound with (:data:`HALF_DISK` over the step)."""
+        return self.half_disk / problem.dt if self.half_disk > 0 else -1.0
+
+    def _eigenvalues(self, problem, within=False):
+        """The eigenvalues of :meth:`_loop_matrix`: from the generated C for a compiled run, else numpy's.
+        ``within``: :data:`WITHIN` instead where the C finds every mode in the method's stable half-disk."""
         if problem.road_kind is not None and "loop_eigenvalues" in getattr(problem.model, "_f", {}):
-            lam = loop_eigenvalues_c(problem)
+            lam = loop_eigenvalues_c(problem, self.spectral_bound(problem) if within else -1.0)
             if lam is not None:
                 return lam
         A = self._loop_matrix(problem)
@@ -285,7 +315,9 @@ class FixedStep(Method):
         ParameterError
             Naming the fastest mode, ``|lambda| dt`` and the largest stable step.
         """
-        lam = self._eigenvalues(problem)
+        lam = self._eigenvalues(problem, within=True)
+        if lam is WITHIN:                         # every mode in the stable half-disk: nothing to refuse
+            return
         h = largest_stable_step(self.name, lam, problem.dt)
         if h < problem.dt:
             fast = lam[np.argmax(np.abs(lam) * (lam.real < 0))]
@@ -297,8 +329,9 @@ class FixedStep(Method):
         """:meth:`check_step` of many runs at once: each run's error or ``None``.
 
         ``eigenvalues``: the runs' loop eigenvalues when the caller has them already (the batch kernel computes
-        its lanes' in one C call; an entry ``None`` where that gave up, an exception where that run failed; or
-        one complex array, a row per run, when every run's was computed), else each is computed here.
+        its lanes' in one C call; an entry ``None`` where that gave up, an exception where that run failed,
+        :data:`WITHIN` where every mode is in the stable half-disk; or one complex array, a row per run, when every
+        run's was computed), else each is computed here.
         """
         out = [None] * len(problems)
         if isinstance(eigenvalues, np.ndarray):       # a row per run, all computed: one verdict for them all
@@ -311,7 +344,9 @@ class FixedStep(Method):
                 got = None if eigenvalues is None else eigenvalues[i]
                 if isinstance(got, BaseException):
                     raise got
-                lams[i] = self._eigenvalues(q) if got is None else got
+                lam = self._eigenvalues(q, within=True) if got is None else got
+                if lam is not WITHIN:             # WITHIN: nothing to refuse
+                    lams[i] = lam
             except Exception as exc:              # that run's error alone
                 out[i] = exc
         alike = {}                                # one stability verdict for all runs of one size
