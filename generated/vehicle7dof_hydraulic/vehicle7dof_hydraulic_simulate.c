@@ -494,7 +494,7 @@ int vehicle7dof_hydraulic_simulate(const vehicle7dof_hydraulic_system *s, const 
                     const double *y0, vehicle7dof_hydraulic_record *rec, vehicle7dof_hydraulic_status *st)
 {
     const int64_t n = NX + s->nc;
-    double *buf, *y, *ynew, *err, *tmp, *k, *swap;   /* y and ynew are swapped once a step is taken */
+    double *buf, *y, *ynew, *err, *tmp, *k;
     int64_t step, row = 0;
     double h = o->dt;                   /* adaptive: the next step to try */
     road_point roads[2];                /* the road at the time y is at, and at a step's last stage */
@@ -533,9 +533,8 @@ int vehicle7dof_hydraulic_simulate(const vehicle7dof_hydraulic_system *s, const 
                 km_step(s, n, t1 - t0, y, ynew, NULL, k, tmp, cur, have_k1, last_stage);
                 st->rhs_evals += 5;
             }
-            swap = y;
-            y = ynew;
-            ynew = swap;
+            /* copied, not swapped: swapping the two pointers made the on/off loop 7 % slower (benchmarks/README.md) */
+            memcpy(y, ynew, n * sizeof(double));
             road_advance(s, t1, &cur, &last_stage);
             set_road(cur, y);
             st->steps++;
@@ -568,9 +567,7 @@ int vehicle7dof_hydraulic_simulate(const vehicle7dof_hydraulic_system *s, const 
                 if (norm <= 1.0) {
                     fac = norm == 0.0 ? 4.0 : fmin(4.0, fmax(0.2, 0.9 * pow(norm, -0.2)));
                     t = last ? t1 : t + hs;
-                    swap = y;
-                    y = ynew;
-                    ynew = swap;
+                    memcpy(y, ynew, n * sizeof(double));
                     road_advance(s, t, &cur, &last_stage);
                     set_road(cur, y);
                     st->steps++;
