@@ -218,11 +218,15 @@ def test_the_half_disks_lie_in_the_stability_regions():
         assert worst(method, 1.1 * r) > 1.0, method        # within 10 % of the largest such radius
 
 
-def test_the_spectral_bound_bounds_the_spectrum_and_the_verdicts_are_the_eigenvalues(passive):
+@pytest.mark.parametrize("method", ["rk4", "kutta-merson"])
+def test_the_spectral_bound_bounds_the_spectrum_and_the_verdicts_are_the_eigenvalues(passive, method):
     """The C skips the eigenvalues only where its bound sqrt(||A^2||_inf) >= rho(A) is within the half-disk, and
     the step check then decides for every step as the eigenvalues alone decide."""
-    from modelgen.simulation.methods import WITHIN, largest_stable_step
+    from modelgen.simulation.methods import HALF_DISK, WITHIN, largest_stable_step
+    from modelgen.simulation.simulate import METHODS
     for name, q in _cases(passive):
+        q = dataclasses.replace(q, method=METHODS[method])
+        assert q.method.spectral_bound(q) == HALF_DISK[method] / q.dt
         A = loop_matrix_numpy(q)
         rho = np.abs(np.linalg.eigvals(A)).max()
         bound = np.sqrt(np.abs(A @ A).sum(axis=1).max())
@@ -235,7 +239,7 @@ def test_the_spectral_bound_bounds_the_spectrum_and_the_verdicts_are_the_eigenva
         for dt in np.geomspace(1e-5, 0.05, 25):
             step = dataclasses.replace(q, dt=float(dt))
             skipped += loop_eigenvalues_c(step, q.method.spectral_bound(step)) is WITHIN
-            refused = largest_stable_step("rk4", lam, float(dt)) < dt
+            refused = largest_stable_step(method, lam, float(dt)) < dt
             try:
                 q.method.check_step(step)
                 got = False
@@ -243,6 +247,37 @@ def test_the_spectral_bound_bounds_the_spectrum_and_the_verdicts_are_the_eigenva
                 got = True
             assert got == refused, (name, dt)
         assert 0 < skipped < 25, (name, skipped)          # both ways of deciding were taken
+
+
+def test_a_subnormal_step_or_an_overflowing_loop_is_never_within(passive):
+    from modelgen.simulation.methods import WITHIN
+    q = _q(passive, SlantedBump(height=0.05))
+    tiny = dataclasses.replace(q, dt=1e-310)
+    assert np.isfinite(q.method.spectral_bound(tiny))
+    p = q.p.copy()
+    p[[passive.parameter_names.index(n) for n in ("c_f", "c_r")]] = 1e300     # (c / m)^2 overflows in A^2
+    huge = dataclasses.replace(q, p=p)
+    A = loop_matrix_c(huge)                                        # the C's own (no parameter check there)
+    assert np.isfinite(A).all()
+    with np.errstate(over="ignore", invalid="ignore"):
+        assert not np.isfinite(np.abs(A @ A).sum(axis=1)).all()
+    assert loop_eigenvalues_c(huge, np.inf) is not WITHIN        # rows that overflow: the eigenvalues' way
+    assert loop_eigenvalues_c(q, np.inf) is WITHIN
+
+
+def test_a_block_of_runs_within_and_not_refuses_the_stiff_ones_by_their_eigenvalues(passive):
+    from modelgen.simulation.methods import WITHIN
+    base = passive.parameter_vector()
+    stiff = base.copy()
+    stiff[passive.parameter_names.index("k_t")] *= 2000.0
+    problems = [_q(passive, SlantedBump(height=0.05), params=p, dt=2e-3) for p in (base, stiff, base * 1.01, stiff)]
+    keep = []
+    lams = _loop_eigenvalues(problems, *_system(problems, None, keep))
+    assert [lam is WITHIN for lam in lams] == [True, False, True, False]
+    verdicts = problems[0].method.check_steps(problems, lams)
+    assert verdicts[0] is None and verdicts[2] is None
+    for v in (verdicts[1], verdicts[3]):
+        assert isinstance(v, ParameterError) and "largest stable step" in str(v) and "mode at" in str(v)
 
 
 def test_a_batch_of_a_slow_loop_skips_the_eigenvalues_and_runs(passive):

@@ -295,7 +295,9 @@ class FixedStep(Method):
 
     def spectral_bound(self, problem) -> float:
         """The bound the generated C compares a run's spectral bound with (:data:`HALF_DISK` over the step)."""
-        return self.half_disk / problem.dt if self.half_disk > 0 else -1.0
+        if self.half_disk <= 0:
+            return -1.0
+        return min(self.half_disk / problem.dt, np.finfo(float).max)    # a subnormal dt: a finite bound still
 
     def _eigenvalues(self, problem, within=False):
         """The eigenvalues of :meth:`_loop_matrix`: from the generated C for a compiled run, else numpy's.
