@@ -923,15 +923,15 @@ static double spectral_bound(const double *a, int64_t n)
 int vehicle7dof_active_damper_loop_eigenvalues(const vehicle7dof_active_damper_system *s, const double *y0, int64_t n_y0, double *re, double *im,
                              int64_t n, double bound)
 {
-    double *A, rho;
+    double *A, modulus_bound;
     int code;
     if (n < 0 || n > NX + MAX_CONTROLLER) return VEHICLE7DOF_ACTIVE_DAMPER_BAD_SIZE;
     A = malloc((size_t)(n > 0 ? n * n : 1) * sizeof(double));
     if (!A) return VEHICLE7DOF_ACTIVE_DAMPER_NO_MEMORY;
     code = vehicle7dof_active_damper_loop_matrix(s, y0, n_y0, A, n * n);
     if (code == VEHICLE7DOF_ACTIVE_DAMPER_OK) {
-        rho = spectral_bound(A, n);     /* a matrix with entries that overflow: never WITHIN, whatever the bound */
-        if (isfinite(rho) && rho <= bound) code = VEHICLE7DOF_ACTIVE_DAMPER_WITHIN;
+        modulus_bound = spectral_bound(A, n);   /* entries whose squares overflow: never WITHIN, whatever the bound */
+        if (isfinite(modulus_bound) && modulus_bound <= bound) code = VEHICLE7DOF_ACTIVE_DAMPER_WITHIN;
         else code = vehicle7dof_active_damper_eigenvalues(A, n * n, n, re, im, n);   /* OK, BAD_INPUT, BAD_SIZE */
     }
     free(A);

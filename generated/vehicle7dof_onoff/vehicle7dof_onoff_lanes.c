@@ -1069,13 +1069,27 @@ MG_TARGET static void K(check_lanes)(const work *wk, double *y, int64_t n, doubl
     }
 }
 
+/* After a step to t: *cur becomes the road at t, the step's last stage when that was at exactly t (the pointers
+ * swap), as the scalar loop's road_advance does. */
+MG_TARGET static void K(road_advance)(const vehicle7dof_onoff_lanes *s, double t, road_lanes **cur, road_lanes **last,
+                                      double *restrict bad_arg)
+{
+    road_lanes *old = *cur;
+    if ((*last)->t == t) {
+        *cur = *last;
+        *last = old;
+    } else {
+        K(road_at)(s, t, old, bad_arg);
+    }
+}
+
 /* The lock-step loop of simulate_lanes, whose arguments it has checked. */
 MG_TARGET static void K(run)(const vehicle7dof_onoff_lanes *s, const vehicle7dof_onoff_options *o, const work *wk,
                              vehicle7dof_onoff_record *rec, vehicle7dof_onoff_status *st, int *live)
 {
     const int64_t n = NX + s->nc, m = n * NL;
     road_lanes roads[2];              /* the road at the time y is at, and at a step's last stage */
-    road_lanes *cur = &roads[0], *last_stage = &roads[1], *old;
+    road_lanes *cur = &roads[0], *last_stage = &roads[1];
     int64_t step, row = 0;
     int have_k1 = 0, l, any;
     double *y = wk->y, *ynew = wk->ynew, *swap;   /* the state, and the step's result: swapped after each step */
@@ -1103,13 +1117,7 @@ MG_TARGET static void K(run)(const vehicle7dof_onoff_lanes *s, const vehicle7dof
         swap = y;
         y = ynew;
         ynew = swap;
-        if (last_stage->t == t1) {        /* the last stage's road, as the scalar road_advance reuses it */
-            old = cur;
-            cur = last_stage;
-            last_stage = old;
-        } else {
-            K(road_at)(s, t1, cur, wk->bad);
-        }
+        K(road_advance)(s, t1, &cur, &last_stage, wk->bad);
         K(set_road)(cur, y);
         for (l = 0; l < NL; l++)
             if (live[l]) {
@@ -2076,13 +2084,27 @@ MG_TARGET static void K(check_lanes)(const work *wk, double *y, int64_t n, doubl
     }
 }
 
+/* After a step to t: *cur becomes the road at t, the step's last stage when that was at exactly t (the pointers
+ * swap), as the scalar loop's road_advance does. */
+MG_TARGET static void K(road_advance)(const vehicle7dof_onoff_lanes *s, double t, road_lanes **cur, road_lanes **last,
+                                      double *restrict bad_arg)
+{
+    road_lanes *old = *cur;
+    if ((*last)->t == t) {
+        *cur = *last;
+        *last = old;
+    } else {
+        K(road_at)(s, t, old, bad_arg);
+    }
+}
+
 /* The lock-step loop of simulate_lanes, whose arguments it has checked. */
 MG_TARGET static void K(run)(const vehicle7dof_onoff_lanes *s, const vehicle7dof_onoff_options *o, const work *wk,
                              vehicle7dof_onoff_record *rec, vehicle7dof_onoff_status *st, int *live)
 {
     const int64_t n = NX + s->nc, m = n * NL;
     road_lanes roads[2];              /* the road at the time y is at, and at a step's last stage */
-    road_lanes *cur = &roads[0], *last_stage = &roads[1], *old;
+    road_lanes *cur = &roads[0], *last_stage = &roads[1];
     int64_t step, row = 0;
     int have_k1 = 0, l, any;
     double *y = wk->y, *ynew = wk->ynew, *swap;   /* the state, and the step's result: swapped after each step */
@@ -2110,13 +2132,7 @@ MG_TARGET static void K(run)(const vehicle7dof_onoff_lanes *s, const vehicle7dof
         swap = y;
         y = ynew;
         ynew = swap;
-        if (last_stage->t == t1) {        /* the last stage's road, as the scalar road_advance reuses it */
-            old = cur;
-            cur = last_stage;
-            last_stage = old;
-        } else {
-            K(road_at)(s, t1, cur, wk->bad);
-        }
+        K(road_advance)(s, t1, &cur, &last_stage, wk->bad);
         K(set_road)(cur, y);
         for (l = 0; l < NL; l++)
             if (live[l]) {
@@ -3086,13 +3102,27 @@ MG_TARGET static void K(check_lanes)(const work *wk, double *y, int64_t n, doubl
     }
 }
 
+/* After a step to t: *cur becomes the road at t, the step's last stage when that was at exactly t (the pointers
+ * swap), as the scalar loop's road_advance does. */
+MG_TARGET static void K(road_advance)(const vehicle7dof_onoff_lanes *s, double t, road_lanes **cur, road_lanes **last,
+                                      double *restrict bad_arg)
+{
+    road_lanes *old = *cur;
+    if ((*last)->t == t) {
+        *cur = *last;
+        *last = old;
+    } else {
+        K(road_at)(s, t, old, bad_arg);
+    }
+}
+
 /* The lock-step loop of simulate_lanes, whose arguments it has checked. */
 MG_TARGET static void K(run)(const vehicle7dof_onoff_lanes *s, const vehicle7dof_onoff_options *o, const work *wk,
                              vehicle7dof_onoff_record *rec, vehicle7dof_onoff_status *st, int *live)
 {
     const int64_t n = NX + s->nc, m = n * NL;
     road_lanes roads[2];              /* the road at the time y is at, and at a step's last stage */
-    road_lanes *cur = &roads[0], *last_stage = &roads[1], *old;
+    road_lanes *cur = &roads[0], *last_stage = &roads[1];
     int64_t step, row = 0;
     int have_k1 = 0, l, any;
     double *y = wk->y, *ynew = wk->ynew, *swap;   /* the state, and the step's result: swapped after each step */
@@ -3120,13 +3150,7 @@ MG_TARGET static void K(run)(const vehicle7dof_onoff_lanes *s, const vehicle7dof
         swap = y;
         y = ynew;
         ynew = swap;
-        if (last_stage->t == t1) {        /* the last stage's road, as the scalar road_advance reuses it */
-            old = cur;
-            cur = last_stage;
-            last_stage = old;
-        } else {
-            K(road_at)(s, t1, cur, wk->bad);
-        }
+        K(road_advance)(s, t1, &cur, &last_stage, wk->bad);
         K(set_road)(cur, y);
         for (l = 0; l < NL; l++)
             if (live[l]) {
