@@ -168,3 +168,12 @@ def test_computed_K_r_differs_from_appendix_B(d):
     assert cmp["K_r"]["thesis"][th, 0] == -10900.107
     assert abs(cmp["K_r"]["relative"][th, 0]) > 0.4
     assert cmp["K_r"]["max_absolute"] > 1000
+
+
+def test_a_riccati_equation_scipy_cannot_solve_is_refused_by_name():
+    """Parameters whose filter Hamiltonian has eigenvalues on the imaginary axis (a fuzz case of `modelgen tables`:
+    a front spring of 1e-12 N/m) give a ParameterError naming the equation, not scipy's LinAlgError."""
+    params = APPENDIX_A.defaults().replace(I_y=4041.1517770786704, q_4=2.7494663866280767e-07, q_3=100.0,
+                                           k_t=176190.43001496693, k_f=1e-12)
+    with pytest.raises(ParameterError, match="filter Riccati equation could not be solved"):
+        design(params)

@@ -12,7 +12,7 @@ import sympy as sp
 from ..errors import ParameterError
 from ..validation import check_shape
 from ..parameters import APPENDIX_A, ParameterSet
-from .design import riccati_residual
+from .design import riccati_residual, solve_riccati
 from ..symbolic.vehicle7dof import CORNERS, INPUTS, N_VEHICLE_STATES, P, REGULATOR_STATES, VEHICLE_STATES, vehicle7dof
 
 __all__ = [
@@ -160,8 +160,7 @@ def lqr(A, B, Q, R):
     bad = _controllable(A, B)
     if bad:
         raise ParameterError(f"(A, B) has {bad} uncontrollable mode(s): the Riccati equation is ill-posed")
-    Psol = sla.solve_continuous_are(A, B, Q, R)
-    Psol = (Psol + Psol.T) / 2
+    Psol = solve_riccati(A, B, Q, R, "control")
     return np.linalg.solve(R, B.T @ Psol), Psol
 
 
@@ -312,8 +311,7 @@ def kalman_bucy(A, C, V11, V22):
     n = A.shape[0]
     A = check_shape("A", A, (n, n))
     C = check_shape("C", C, (None, n))
-    Psol = sla.solve_continuous_are(A.T, C.T, V11, V22)
-    Psol = (Psol + Psol.T) / 2
+    Psol = solve_riccati(A.T, C.T, V11, V22, "filter")
     return Psol @ C.T @ np.linalg.inv(V22), Psol
 
 

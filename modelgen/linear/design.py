@@ -11,7 +11,7 @@ from ..errors import ParameterError, ShapeError
 from ..validation import check_shape
 from .controllers import LinearController
 
-__all__ = ["LQRDesign", "KalmanDesign", "lqr", "kalman_bucy", "riccati_residual"]
+__all__ = ["LQRDesign", "KalmanDesign", "lqr", "kalman_bucy", "riccati_residual", "solve_riccati"]
 
 #: A Riccati solution whose relative residual is above this is refused as ill-conditioned.
 RESIDUAL_LIMIT = 1e-8
@@ -142,7 +142,9 @@ def riccati_residual(A, B, Q, R, P) -> float:
     return float(np.linalg.norm(sum(terms)) / scale)
 
 
-def _solve(A, B, Q, R, what):
+def solve_riccati(A, B, Q, R, what):
+    """The symmetrised solution of ``A^T P + P A - P B R^-1 B^T P + Q = 0`` from scipy, or a ParameterError naming
+    the ``what`` equation where scipy finds none (a Hamiltonian with eigenvalues on the imaginary axis, ...)."""
     try:
         P = sla.solve_continuous_are(A, B, Q, R)
     except (np.linalg.LinAlgError, ValueError) as exc:
@@ -261,7 +263,7 @@ def lqr(system, Q, R, *, params=None) -> LQRDesign:
     R = _weights("R", R, plant.input_names, definite=True)
     _modes_missed(A, B, plant.state_names, what="that are not stable are not controllable", stable_ok=True)
     _imaginary_axis_unseen(A, _root(Q), plant.state_names, "Q")
-    P = _solve(A, B, Q, R, "control")
+    P = solve_riccati(A, B, Q, R, "control")
     K = np.linalg.solve(R, B.T @ P)
     poles = np.linalg.eigvals(A - B @ K)
     residual = riccati_residual(A, B, Q, R, P)
@@ -393,7 +395,7 @@ def kalman_bucy(system, C, V11, V22, *, params=None) -> KalmanDesign:
     V22 = _weights("V22", V22, measured, definite=True)
     _modes_missed(A.T, C.T, names, what="that are not stable are not observable from `C`", stable_ok=True)
     _imaginary_axis_unseen(A.T, _root(V11), names, "V11")
-    P = _solve(A.T, C.T, V11, V22, "filter")
+    P = solve_riccati(A.T, C.T, V11, V22, "filter")
     K_e = P @ C.T @ np.linalg.inv(V22)
     poles = np.linalg.eigvals(A - K_e @ C)
     residual = riccati_residual(A.T, C.T, V11, V22, P)
