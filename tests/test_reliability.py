@@ -90,23 +90,30 @@ def test_diverging_observer_at_2_ms_is_refused_not_returned():
 
 
 @needs_compiler
-@pytest.mark.parametrize("batch", ["single", "batch", "lanes"])
+@pytest.mark.parametrize("batch", ["single", "batch", "lanes", "sweep"])
 def test_ctrl_c_stops_a_long_compiled_run(batch):
     """Reproducer 3: a run of 1e9 steps used to ignore Ctrl-C; now it stops, promptly, with KeyboardInterrupt.
 
-    "lanes": a batch-kernel call made in the main thread (a sweep's chunk on one worker).
+    "lanes": a batch-kernel call made in the main thread. "sweep": a sweep on two threads, whose chunk's
+    runs went on after Ctrl-C until the chunk had ended (its thread pool waited for every queued run).
     """
     call = {"batch": "simulate_batch(cm, [SlantedBump(height=0.05)] * 4, 1e4, dt=1e-5",
             "single": "simulate(cm, SlantedBump(height=0.05), 1e4, dt=1e-5",
             "lanes": "run_lanes([_problem(cm, SlantedBump(height=0.05), 1e4, dt=1e-5, method='rk4', controller=None, "
                      "params=None, x0=None, xc0=None, outputs=(), backend=None, "
-                     "options=dict(max_steps=10**9, record_every=10**5))] * 4"}[batch]
-    tail = ")" if batch == "lanes" else ", max_steps=10**9, record_every=10**5, outputs=())"
+                     "options=dict(max_steps=10**9, record_every=10**5))] * 4",
+            "sweep": "sweep(cm, SlantedBump(height=0.05), 1e4, dt=1e-5, params={'k_f': np.linspace(1.5e4, 2.5e4, 16)}, "
+                     "workers=2"}[batch]
+    tail = {"lanes": ")", "sweep": ", max_steps=10**9, record_every=10**5)"}.get(
+        batch, ", max_steps=10**9, record_every=10**5, outputs=())")
     proc = subprocess.Popen([sys.executable, "-c", textwrap.dedent(f"""
         import sys
         from modelgen.simulation import SlantedBump, load, simulate, simulate_batch
         from modelgen.simulation.lanes import run_lanes
         from modelgen.simulation.simulate import _problem
+        from modelgen.simulation.sweep import sweep
+        import numpy as np
+        import modelgen.thesis.sweep_metrics
         cm = load("vehicle7dof", verbose=False)
         print("ready", flush=True)
         try:

@@ -14,7 +14,6 @@ import sys
 import tempfile
 import time
 from collections.abc import Mapping
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -33,6 +32,7 @@ from .linear import LinearModel
 from .problem import prepare
 from .lanes import LANES, MAX_BLOCKS, MIN_LANES, lane_groups, _run_grouped
 from .simulate import METHODS, _Prepared, simulate
+from .threads import run_tasks
 
 __all__ = ["Reduction", "METRICS", "DEFAULT_METRICS", "register_metrics", "sweep", "STATUS_OK", "MAX_CHUNK",
            "CHUNKS_PER_THREAD"]
@@ -187,13 +187,19 @@ class _Job:
         p[self.positions] = self.columns[i % self.n_sets]
         return p
 
-    def run(self, model, i):
-        """Run ``i``: ``(metric values, status, message)``; a failure of any kind is reported, not raised."""
+    def run(self, model, i, stop=None):
+        """Run ``i``: ``(metric values, status, message)``; a failure of any kind is reported, not raised (an
+        interrupt is: ``stop``, the chunk's flag, set by Ctrl-C, stops a compiled run with KeyboardInterrupt)."""
         p = self.params(i)
         try:
-            result = simulate(model, self.roads[i // self.n_sets], self.t_end, dt=self.dt, method=self.method,
-                              controller=self.controller, params=p, outputs=self.outputs,
-                              sensitivities=self.sensitivities, **self.options)
+            if self.sensitivities is not None:
+                from .sensitivities import simulate_sensitivities
+                result = simulate_sensitivities(METHODS[self.method], model, self.roads[i // self.n_sets], self.t_end,
+                                                self.sensitivities, dt=self.dt, controller=self.controller, params=p,
+                                                outputs=self.outputs, options=self.options, stop=stop)
+            else:
+                result = simulate(model, self.roads[i // self.n_sets], self.t_end, dt=self.dt, method=self.method,
+                                  controller=self.controller, params=p, outputs=self.outputs, **self.options)
         except Exception as exc:            # a run's failure is its row: blow-up, refused input
             return None, type(exc).__name__, str(exc)
         return self.row(result, p)
@@ -234,24 +240,31 @@ class _Job:
         return tasks, problems, rows
 
 
-def _run_chunk(job, idx, pool=None, threads=1) -> list:
+def _run_chunk(job, idx, threads=None) -> list:
+    """The rows of the chunk's runs ``idx``: one after another in this thread, or (``threads``, compiled runs) on
+    that many threads of :func:`~modelgen.simulation.threads.run_tasks`, which a Ctrl-C stops within
+    milliseconds (every compiled run polls the chunk's stop flag) instead of after the chunk's queued runs."""
     model = job.backend()
-    tasks, problems, rows = job.lane_tasks(model, idx, threads)
+    tasks, problems, rows = job.lane_tasks(model, idx, threads or 1)
+    stop = np.zeros(1, dtype=np.int32)
 
     def task(ks):
-        if ks[0] not in problems:              # a run with sensitivities: simulate() as it is
-            return [(ks[0], job.run(model, int(idx[ks[0]])))]
+        if ks[0] not in problems:              # a run with sensitivities
+            return [(ks[0], job.run(model, int(idx[ks[0]]), stop))]
         try:
             if len(ks) >= MIN_LANES:
-                results = _run_grouped([problems[k] for k in ks])
+                results = _run_grouped([problems[k] for k in ks], stop)
             else:
-                results = [problems[ks[0]].method.run(problems[ks[0]])]
+                results = [problems[ks[0]].method.run(problems[ks[0]], stop)]
         except Exception as exc:               # the task's failure (a run's, or the call's): its runs' rows
             results = [exc] * len(ks)
+        for r in results:
+            if isinstance(r, KeyboardInterrupt):   # a run the flag stopped: the chunk's interrupt, not a row
+                raise r
         return [(k, (None, type(r).__name__, str(r)) if isinstance(r, BaseException)
                  else job.row(r, job.params(int(idx[k])))) for k, r in zip(ks, results)]
 
-    for got in (pool.map(task, tasks) if pool is not None else map(task, tasks)):
+    for got in (run_tasks(tasks, task, threads, stop) if threads else map(task, tasks)):
         rows.update(dict(got))
     return [rows[k] for k in range(len(idx))]
 
@@ -443,9 +456,8 @@ def sweep(model, roads, t_end, *, dt=None, params, base=None, controller=None, m
     start = time.perf_counter()
     try:
         if client is None:
-            with ThreadPoolExecutor(max_workers=threads) as pool:
-                for idx in chunks:
-                    done(idx, _run_chunk(job, idx, pool if threads > 1 else None, threads))
+            for idx in chunks:
+                done(idx, _run_chunk(job, idx, threads if b.backend == "c" else None))
         else:
             cluster.run_chunks(client, _chunk_task, job, chunks, done)
     finally:
