@@ -5,6 +5,7 @@ from __future__ import annotations
 import gc
 import pickle
 import threading
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -245,14 +246,17 @@ def test_records_written_with_streaming_stores_equal_those_written_plainly(pool,
     streamed = simulate_batch(m, ROAD, 1.0, dt=1e-3, params=params, workers=1)
     offsets = []
 
-    def off_the_line(shape):
-        shape = (shape,) if isinstance(shape, int) else tuple(shape)
-        nbytes = 8 * int(np.prod(shape))
-        a = pool.aligned_bytes(nbytes + 64)[8:8 + nbytes].view(np.float64).reshape(shape)
-        offsets.append(_address(a) % 64)
-        return a
+    def off_the_line(shapes):
+        out = []
+        for shape in shapes:
+            shape = (shape,) if isinstance(shape, int) else tuple(shape)
+            nbytes = 8 * int(np.prod(shape))
+            a = pool.aligned_bytes(nbytes + 64)[8:8 + nbytes].view(np.float64).reshape(shape)
+            offsets.append(_address(a) % 64)
+            out.append(a)
+        return out
 
-    monkeypatch.setattr(lanes, "record_array", off_the_line)
+    monkeypatch.setattr(lanes, "record_arrays", off_the_line)
     plain = simulate_batch(m, ROAD, 1.0, dt=1e-3, params=params, workers=1)
     assert offsets and set(offsets) == {8}
     assert [r.info.get("lanes") for r in streamed] == [8] * 8 + [5] * 5
@@ -262,3 +266,61 @@ def test_records_written_with_streaming_stores_equal_those_written_plainly(pool,
             assert np.array_equal(a.states[name], b.states[name]), name
         for name in a.outputs:
             assert np.array_equal(a.outputs[name], b.outputs[name]), name
+
+
+def _mapping_flags(address):
+    """The VmFlags of the mapping of this process that holds ``address`` (Linux's /proc/self/smaps)."""
+    inside = False
+    with open("/proc/self/smaps") as f:
+        for line in f:
+            head = line.split(maxsplit=1)[0]
+            if "-" in head and not head.endswith(":"):
+                lo, hi = (int(x, 16) for x in head.split("-"))
+                inside = lo <= address < hi
+            elif inside and head == "VmFlags:":
+                return line.split()[1:]
+    raise AssertionError(f"no mapping holds {address:#x}")
+
+
+@pytest.mark.skipif(not records._HUGE or not Path("/proc/self/smaps").exists(), reason="Linux's huge-page advice")
+def test_a_kernel_block_s_record_is_one_block_from_a_huge_page_advised_as_such(pool):
+    shapes = [3001, (3001, 18, 8), (3001, 4, 8), (3001, 47, 8)]      # a full block of the 3 s bump at 1 ms
+    arrays = pool.record_arrays(shapes)
+    assert [a.shape for a in arrays] == [(3001,), (3001, 18, 8), (3001, 4, 8), (3001, 47, 8)]
+    assert all(a.dtype == np.float64 and a.flags.c_contiguous and a.flags.writeable for a in arrays)
+    starts = [_address(a) for a in arrays]
+    assert starts[0] % records.HUGE_PAGE == 0 and all(s % records.ALIGNMENT == 0 for s in starts)
+    for a, b in zip(arrays, arrays[1:]):           # side by side: each from the first line after the one before
+        assert _address(a) + a.nbytes <= _address(b) < _address(a) + a.nbytes + records.ALIGNMENT
+    assert "hg" in _mapping_flags(starts[0])
+    for k, a in enumerate(arrays):
+        a[...] = k
+    assert [float(a.min()) for a in arrays] == [float(a.max()) for a in arrays] == [0.0, 1.0, 2.0, 3.0]
+    total = _address(arrays[-1]) + arrays[-1].nbytes - starts[0]
+    kept = arrays[1][:, 3]                        # a view of one array keeps the whole block out of the pool
+    del arrays, a, b
+    gc.collect()
+    assert pool.record_pool_bytes() == 0 and np.all(kept == 1.0)
+    del kept
+    gc.collect()
+    assert pool.record_pool_bytes() == total
+    again = pool.record_arrays(shapes)            # and it is handed out again, whole
+    assert _address(again[0]) == starts[0] and pool.record_pool_bytes() == 0
+
+
+def test_without_huge_pages_or_a_mapping_a_large_block_is_numpy_s_memory(pool, monkeypatch):
+    import mmap
+
+    def refused(*args, **kwargs):
+        raise OSError(12, "Cannot allocate memory")
+
+    for setting in ("no huge pages", "mapping refused"):
+        if setting == "no huge pages":
+            monkeypatch.setattr(records, "_HUGE", False)
+        else:
+            monkeypatch.setattr(records, "_HUGE", True)
+            monkeypatch.setattr(mmap, "mmap", refused)
+        raw = pool.aligned_bytes(3 * records.HUGE_PAGE + 8)
+        assert raw.nbytes == 3 * records.HUGE_PAGE + 8 and _address(raw) % records.ALIGNMENT == 0
+        raw[:] = 7
+        assert np.all(raw == 7)

@@ -26,7 +26,7 @@ from .backends import _nonempty
 from .interrupt import interruptible
 from .methods import WITHIN, AdaptiveKuttaMerson, FixedStep, n_loop
 from .problem import MAX_RECORD_BYTES
-from .records import record_array
+from .records import record_arrays
 
 __all__ = ["LANES", "MAX_BLOCKS", "MIN_LANES", "call_sizes", "kernel_share", "ISAS", "best_isa", "lane_key", "lane_groups", "run_lanes"]
 
@@ -331,8 +331,7 @@ def _kernel(problems, stop, isa, built=None) -> list:
     recs, blocks = ffi.new(f"{b.name}_record[]", n_blocks), []
     for j in range(n_blocks):
         live = min(LANES, k - j * LANES)
-        arrays = [record_array(shape) for shape in (n_rec, (n_rec, n, live), (n_rec, n_u, live),
-                                                    (n_rec, n_out, live))]
+        arrays = record_arrays([n_rec, (n_rec, n, live), (n_rec, n_u, live), (n_rec, n_out, live)])
         blocks.append(arrays)
         bufs = [_nonempty(a) for a in arrays]
         keep.append(bufs)

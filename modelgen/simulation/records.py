@@ -12,10 +12,21 @@ sixteenth of the memory the process may use), and hands them out again;
 A block is handed out as an ndarray whose memory the pool owns; the block returns to the pool when
 that array and every view of it are gone (cffi calls the pool when the last reference dies), never
 before. Its content is what the last run left: the loops write every row they report.
+
+A block of :data:`HUGE_PAGE` or more is a private mapping of its own, advised to Linux as huge-page
+memory and starting on a huge page (:func:`aligned_bytes`): the batch kernel writes a block of eight
+runs' records (13 MB for the run above) at a cache line a few nanoseconds, and on 4 KB pages it missed
+the TLB on a new page every step or two. On the 2-core AMD host, against the arrays of numpy's memory
+(which numpy advises as huge pages from 4 MB, so a block's largest array was in them in part), the
+kernel's C time for vehicles 1 and 5 was 6 % less (the median of ten paired sets; 0.91x-1.13x); the
+scalar loop, which writes its record at a third of the kernel's rate, gained nothing (benchmarks/README.md).
+:func:`record_arrays` puts a record's arrays side by side in one block, so that all of them are in huge
+pages.
 """
 
 from __future__ import annotations
 
+import mmap
 import os
 import threading
 
@@ -23,7 +34,7 @@ import numpy as np
 
 from ..errors import ParameterError
 
-__all__ = ["ALIGNMENT", "aligned_bytes", "record_array", "record_pool_limit", "set_record_pool_limit", "release_record_memory",
+__all__ = ["ALIGNMENT", "HUGE_PAGE", "aligned_bytes", "record_array", "record_arrays", "record_pool_limit", "set_record_pool_limit", "release_record_memory",
            "record_pool_bytes", "MIN_POOLED_BYTES"]
 
 #: Arrays smaller than this come from numpy directly (the allocator keeps such memory warm itself).
@@ -130,11 +141,66 @@ _POOL = _Pool(_default_limit())
 ALIGNMENT = 64
 
 
+#: The huge page of Linux's transparent huge pages on x86-64 (and arm64's with 4 KB pages), bytes: a block
+#: this large or larger is mapped on its own, advised as huge-page memory and starts on such a page.
+HUGE_PAGE = 2 * 1024 * 1024
+_HUGE = all(hasattr(mmap, name) for name in ("MADV_HUGEPAGE", "MAP_PRIVATE", "MAP_ANONYMOUS"))
+
+
+def _huge_bytes(nbytes: int):
+    """``nbytes`` of a private anonymous mapping advised as huge-page memory, from a :data:`HUGE_PAGE` boundary
+    (the pages before it are never touched, so they cost no memory); ``None`` where the mapping is refused."""
+    try:
+        region = mmap.mmap(-1, nbytes + HUGE_PAGE, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
+    except (OSError, ValueError, OverflowError):
+        return None
+    try:
+        region.madvise(mmap.MADV_HUGEPAGE)
+    except OSError:                     # a kernel without transparent huge pages: small pages, as numpy's
+        pass
+    raw = np.frombuffer(region, dtype=np.uint8)    # the mapping lives as long as a view of it does
+    start = -raw.ctypes.data % HUGE_PAGE
+    return raw[start:start + nbytes]
+
+
 def aligned_bytes(nbytes: int) -> np.ndarray:
-    """An uninitialised uint8 array of ``nbytes`` whose data starts on an :data:`ALIGNMENT`-byte boundary."""
+    """An uninitialised uint8 array of ``nbytes`` whose data starts on an :data:`ALIGNMENT`-byte boundary (on a
+    :data:`HUGE_PAGE` in memory advised as huge pages, where it is that large and the system has them)."""
+    if _HUGE and nbytes >= HUGE_PAGE:
+        raw = _huge_bytes(nbytes)
+        if raw is not None:
+            return raw
     raw = np.empty(nbytes + ALIGNMENT, dtype=np.uint8)
     start = -raw.ctypes.data % ALIGNMENT
     return raw[start:start + nbytes]
+
+
+def _shape(shape) -> tuple:
+    return (int(shape),) if isinstance(shape, (int, np.integer)) else tuple(int(n) for n in shape)
+
+
+def record_arrays(shapes) -> list:
+    """Uninitialised float64 arrays of ``shapes`` for one record, side by side in one block (each from an
+    :data:`ALIGNMENT` boundary), from the pool when they are large together.
+
+    The block returns to the pool when every one of the arrays and every view of them are gone.
+    """
+    shapes = [_shape(shape) for shape in shapes]
+    sizes = [8 * int(np.prod(shape, dtype=np.int64)) for shape in shapes]
+    offsets, nbytes = [], 0
+    for size in sizes:
+        start = -(-nbytes // ALIGNMENT) * ALIGNMENT
+        offsets.append(start)
+        nbytes = start + size
+    if nbytes < MIN_POOLED_BYTES or _POOL.limit <= 0:
+        return [np.empty(shape) for shape in shapes]
+    block = _POOL.take(nbytes)
+    ffi = _POOL.ffi()
+    owner = ffi.gc(ffi.from_buffer("char[]", block), lambda _, block=block, pool=_POOL: pool.give_back(block),
+                   nbytes)
+    whole = np.frombuffer(ffi.buffer(owner, nbytes), dtype=np.uint8)
+    return [whole[start:start + size].view(np.float64).reshape(shape)
+            for start, size, shape in zip(offsets, sizes, shapes)]
 
 
 def record_array(shape) -> np.ndarray:
@@ -142,17 +208,7 @@ def record_array(shape) -> np.ndarray:
 
     Its memory returns to the pool when it and every view of it are gone.
     """
-    shape = (int(shape),) if isinstance(shape, (int, np.integer)) else tuple(int(n) for n in shape)
-    nbytes = 8
-    for n in shape:
-        nbytes *= n
-    if nbytes < MIN_POOLED_BYTES or _POOL.limit <= 0:
-        return np.empty(shape)
-    block = _POOL.take(nbytes)
-    ffi = _POOL.ffi()
-    owner = ffi.gc(ffi.from_buffer("char[]", block), lambda _, block=block, pool=_POOL: pool.give_back(block),
-                   nbytes)
-    return np.frombuffer(ffi.buffer(owner, nbytes), dtype=np.float64).reshape(shape)
+    return record_arrays([shape])[0]
 
 
 def record_pool_limit() -> int:
