@@ -19,9 +19,9 @@ runs' records (13 MB for the run above) at a cache line a few nanoseconds, and o
 the TLB on a new page every step or two. On the 2-core AMD host, against the arrays of numpy's memory
 (which numpy advises as huge pages from 4 MB, so a block's largest array was in them in part), the
 kernel's C time for vehicles 1 and 5 was 6 % less (the median of ten paired sets; 0.91x-1.13x); the
-scalar loop, which writes its record at a third of the kernel's rate, gained nothing (benchmarks/README.md).
-:func:`record_arrays` puts a record's arrays side by side in one block, so that all of them are in huge
-pages.
+scalar loop, which writes its record at a third of the kernel's rate, gained nothing
+(benchmarks/README.md). :func:`record_arrays` puts a record's arrays side by side in one block, so that
+all of them are in huge pages.
 """
 
 from __future__ import annotations
@@ -34,8 +34,8 @@ import numpy as np
 
 from ..errors import ParameterError
 
-__all__ = ["ALIGNMENT", "HUGE_PAGE", "aligned_bytes", "record_array", "record_arrays", "record_pool_limit", "set_record_pool_limit", "release_record_memory",
-           "record_pool_bytes", "MIN_POOLED_BYTES"]
+__all__ = ["ALIGNMENT", "HUGE_PAGE", "aligned_bytes", "record_array", "record_arrays", "record_pool_limit",
+           "set_record_pool_limit", "release_record_memory", "record_pool_bytes", "MIN_POOLED_BYTES"]
 
 #: Arrays smaller than this come from numpy directly (the allocator keeps such memory warm itself).
 MIN_POOLED_BYTES = 64 * 1024
