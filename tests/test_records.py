@@ -324,3 +324,31 @@ def test_without_huge_pages_or_a_mapping_a_large_block_is_numpy_s_memory(pool, m
         assert raw.nbytes == 3 * records.HUGE_PAGE + 8 and _address(raw) % records.ALIGNMENT == 0
         raw[:] = 7
         assert np.all(raw == 7)
+
+
+def test_a_full_pool_lets_go_of_smaller_blocks_before_a_mapping_of_its_own(pool):
+    """Blocks below HUGE_PAGE go back to the allocator, which keeps them warm for any array; a mapping of its own
+    goes back to the system and would cost its page faults again: it is the last a full pool drops."""
+    huge, small = (records.HUGE_PAGE // 8,), BIG
+    s = 8 * BIG[0] * BIG[1]
+    pool.set_record_pool_limit(records.HUGE_PAGE + 2 * s)
+    big = pool.record_array(huge)
+    where = _address(big)
+    a, b = pool.record_array(small), pool.record_array(small)
+    del a, b, big
+    gc.collect()
+    assert pool.record_pool_bytes() == records.HUGE_PAGE + 2 * s          # all three fit
+    c = pool.record_array(small)                  # a third small block: the pool hands out one of the two ...
+    d = pool.record_array(small)                  # ... and the other, then fresh memory
+    e = pool.record_array(small)
+    del c, d, e
+    gc.collect()                                  # three small blocks back: one is let go, the mapping kept
+    assert pool.record_pool_bytes() == records.HUGE_PAGE + 2 * s
+    pool.set_record_pool_limit(records.HUGE_PAGE)  # lowering the limit drops the small ones first
+    assert pool.record_pool_bytes() == records.HUGE_PAGE
+    f = pool.record_array(small)
+    del f
+    gc.collect()                                  # a small block back to a pool holding only the mapping: dropped
+    assert pool.record_pool_bytes() == records.HUGE_PAGE
+    again = pool.record_array(huge)
+    assert _address(again) == where and pool.record_pool_bytes() == 0

@@ -15,13 +15,14 @@ before. Its content is what the last run left: the loops write every row they re
 
 A block of :data:`HUGE_PAGE` or more is a private mapping of its own, advised to Linux as huge-page
 memory and starting on a huge page (:func:`aligned_bytes`): the batch kernel writes a block of eight
-runs' records (13 MB for the run above) at a cache line a few nanoseconds, and on 4 KB pages it missed
+runs' records (13 MB for the run above), a cache line every few nanoseconds, and on 4 KB pages it missed
 the TLB on a new page every step or two. On the 2-core AMD host, against the arrays of numpy's memory
-(which numpy advises as huge pages from 4 MB, so a block's largest array was in them in part), the
-kernel's C time for vehicles 1 and 5 was 6 % less (the median of ten paired sets; 0.91x-1.13x); the
-scalar loop, which writes its record at a third of the kernel's rate, gained nothing
-(benchmarks/README.md). :func:`record_arrays` puts a record's arrays side by side in one block, so that
-all of them are in huge pages.
+(which numpy advises as huge pages from 4 MB, so only a block's largest array was in them, in part), the
+kernel's C time for vehicles 1 and 5 was 5 % less: old over new 1.054, the median of 16 paired sets of
+batches from the pool (0.91x-1.13x). The scalar loop, which writes its record at a third of the kernel's
+rate, gained nothing. :func:`record_arrays` puts a record's arrays side by side in one block, so that all
+of them are in huge pages. A full pool lets go of its blocks below :data:`HUGE_PAGE` first: the allocator
+keeps those warm for any array, while a mapping of its own, once given back, costs its page faults again.
 """
 
 from __future__ import annotations
@@ -112,19 +113,26 @@ class _Pool:
                 self.busy = False
 
     def _file_pending(self) -> None:
-        """File the blocks given back, the oldest blocks of the fullest size dropped beyond the limit."""
+        """File the blocks given back, the oldest blocks of the fullest size dropped beyond the limit: blocks below
+        :data:`HUGE_PAGE` first (the one given back, if only larger ones are left), which the allocator keeps warm
+        for any array once they are freed, whereas a mapping of its own (:func:`aligned_bytes`) goes back to the
+        system and costs its page faults again."""
         while self.pending:
             block = self.pending.pop()
             if block.nbytes > self.limit:
                 continue
             while self.held + block.nbytes > self.limit:
-                size = max(self.free, key=lambda n: n * len(self.free[n]))
+                small = [n for n in self.free if n < HUGE_PAGE]
+                if not small and block.nbytes < HUGE_PAGE:
+                    break                        # the block itself is the one to let go
+                size = max(small or self.free, key=lambda n: n * len(self.free[n]))
                 self.free[size].pop(0)
                 if not self.free[size]:
                     del self.free[size]
                 self.held -= size
-            self.free.setdefault(block.nbytes, []).append(block)
-            self.held += block.nbytes
+            else:
+                self.free.setdefault(block.nbytes, []).append(block)
+                self.held += block.nbytes
 
     def clear(self) -> list:
         """Empty the pool; its former blocks."""
