@@ -13,17 +13,17 @@ A block is handed out as an ndarray whose memory the pool owns; the block return
 that array and every view of it are gone (cffi calls the pool when the last reference dies), never
 before. Its content is what the last run left: the loops write every row they report.
 
-A block of :data:`HUGE_PAGE` or more is a private mapping of its own, advised to Linux as huge-page
-memory and starting on a huge page (:func:`aligned_bytes`): the batch kernel writes a block of eight
-runs' records (13 MB for the run above), a cache line every few nanoseconds, and on 4 KB pages it enters
-a new page every step or two (the cost is the pages', not the stores': the same streaming stores into four
-rows' memory, over and over, took 7 % less time than into the record). On the 2-core AMD host, against the arrays of numpy's memory
-(which numpy advises as huge pages from 4 MB, so only a block's largest array was in them, in part), the
-kernel's C time for vehicles 1 and 5 was 5 % less: old over new 1.054, the median of 16 paired sets of
+A block of :data:`HUGE_PAGE` or more is a private mapping of its own, advised to Linux as huge-page memory
+and starting on a huge page (:func:`aligned_bytes`): the batch kernel writes a block of eight runs' records
+(13 MB for the run above), a cache line every few nanoseconds, and on 4 KB pages it enters a new page every
+step or two (the cost is the pages', not the stores': the same streaming stores into four rows' memory, over
+and over, took 7 % less time than into the record). On the 2-core AMD host, against the arrays of numpy's
+memory (which numpy advises as huge pages from 4 MB, so only a block's largest array was in them, in part),
+the kernel's C time for vehicles 1 and 5 was 5 % less: old over new 1.054, the median of 16 paired sets of
 batches from the pool (0.91x-1.13x). The scalar loop, which writes its record at a third of the kernel's
-rate, gained nothing. :func:`record_arrays` puts a record's arrays side by side in one block, so that all
-of them are in huge pages. A full pool lets go of its blocks below :data:`HUGE_PAGE` first: the allocator
-keeps those warm for any array, while a mapping of its own, once given back, costs its page faults again.
+rate, gained nothing. :func:`record_arrays` puts a record's arrays side by side in one block, so that all of
+them are in huge pages. A full pool lets go of its blocks below :data:`HUGE_PAGE` first: the allocator keeps
+those warm for any array, while a mapping of its own, once given back, costs its page faults again.
 """
 
 from __future__ import annotations
