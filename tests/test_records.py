@@ -282,10 +282,20 @@ def _mapping_flags(address):
     raise AssertionError(f"no mapping holds {address:#x}")
 
 
-@pytest.mark.skipif(not records._HUGE or not Path("/proc/self/smaps").exists(), reason="Linux's huge-page advice")
+def _has_huge_pages() -> bool:
+    try:
+        return "[never]" not in Path("/sys/kernel/mm/transparent_hugepage/enabled").read_text()
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not records._HUGE or not Path("/proc/self/smaps").exists() or not _has_huge_pages(),
+                    reason="Linux's transparent huge pages")
 def test_a_kernel_block_s_record_is_one_block_from_a_huge_page_advised_as_such(pool):
-    shapes = [3001, (3001, 18, 8), (3001, 4, 8), (3001, 47, 8)]      # a full block of the 3 s bump at 1 ms
-    arrays = pool.record_arrays(shapes)
+    shapes = [3001, (3001, 18, 8), (3001, 0, 8), (3001, 4, 8), (3001, 47, 8)]   # a full block of the 3 s bump
+    arrays = pool.record_arrays(shapes)                                       # at 1 ms, and an empty one
+    empty = arrays.pop(2)
+    assert empty.shape == (3001, 0, 8) and empty.size == 0
     assert [a.shape for a in arrays] == [(3001,), (3001, 18, 8), (3001, 4, 8), (3001, 47, 8)]
     assert all(a.dtype == np.float64 and a.flags.c_contiguous and a.flags.writeable for a in arrays)
     starts = [_address(a) for a in arrays]
@@ -298,7 +308,7 @@ def test_a_kernel_block_s_record_is_one_block_from_a_huge_page_advised_as_such(p
     assert [float(a.min()) for a in arrays] == [float(a.max()) for a in arrays] == [0.0, 1.0, 2.0, 3.0]
     total = _address(arrays[-1]) + arrays[-1].nbytes - starts[0]
     kept = arrays[1][:, 3]                        # a view of one array keeps the whole block out of the pool
-    del arrays, a, b
+    del arrays, a, b, empty
     gc.collect()
     assert pool.record_pool_bytes() == 0 and np.all(kept == 1.0)
     del kept
@@ -327,8 +337,9 @@ def test_without_huge_pages_or_a_mapping_a_large_block_is_numpy_s_memory(pool, m
 
 
 def test_a_full_pool_lets_go_of_smaller_blocks_before_a_mapping_of_its_own(pool):
-    """Blocks below HUGE_PAGE go back to the allocator, which keeps them warm for any array; a mapping of its own
-    goes back to the system and would cost its page faults again: it is the last a full pool drops."""
+    """Blocks below HUGE_PAGE are the allocator's again once dropped; a mapping of its own goes back to the system
+    and would cost its page faults again: a full pool drops the smaller first, and a smaller block that would fit
+    only if a mapping went is dropped itself."""
     huge, small = (records.HUGE_PAGE // 8,), BIG
     s = 8 * BIG[0] * BIG[1]
     pool.set_record_pool_limit(records.HUGE_PAGE + 2 * s)
@@ -338,17 +349,35 @@ def test_a_full_pool_lets_go_of_smaller_blocks_before_a_mapping_of_its_own(pool)
     del a, b, big
     gc.collect()
     assert pool.record_pool_bytes() == records.HUGE_PAGE + 2 * s          # all three fit
-    c = pool.record_array(small)                  # a third small block: the pool hands out one of the two ...
-    d = pool.record_array(small)                  # ... and the other, then fresh memory
-    e = pool.record_array(small)
+    c, d, e = (pool.record_array(small) for _ in range(3))                 # the two small blocks, and a fresh one
     del c, d, e
     gc.collect()                                  # three small blocks back: one is let go, the mapping kept
     assert pool.record_pool_bytes() == records.HUGE_PAGE + 2 * s
-    pool.set_record_pool_limit(records.HUGE_PAGE)  # lowering the limit drops the small ones first
-    assert pool.record_pool_bytes() == records.HUGE_PAGE
-    f = pool.record_array(small)
-    del f
-    gc.collect()                                  # a small block back to a pool holding only the mapping: dropped
-    assert pool.record_pool_bytes() == records.HUGE_PAGE
+    pool.set_record_pool_limit(records.HUGE_PAGE + s + s // 2)   # lowering the limit drops a small one
+    assert pool.record_pool_bytes() == records.HUGE_PAGE + s
+    larger = pool.record_array((BIG[0], 2 * BIG[1]))              # 2 s: fits only if the mapping went
+    del larger
+    gc.collect()
+    assert pool.record_pool_bytes() == records.HUGE_PAGE + s     # dropped itself; the small one kept too
     again = pool.record_array(huge)
-    assert _address(again) == where and pool.record_pool_bytes() == 0
+    assert _address(again) == where and pool.record_pool_bytes() == s
+
+
+def test_of_the_larger_sizes_a_full_pool_drops_the_one_asked_for_longest_ago(pool):
+    """A finished study's mapping goes before those of the study that is running, though the running study's size
+    holds more of the pool."""
+    H = records.HUGE_PAGE
+    old_size, new_size = (H // 8,), (H // 8 + 64,)                # H and H + 512 bytes
+    pool.set_record_pool_limit(4 * H + 2048)
+    stale = pool.record_array(old_size)                          # the finished study's block
+    del stale
+    gc.collect()
+    for _ in range(2):                                           # the running study's three, taken again
+        running = [pool.record_array(new_size) for _ in range(3)]
+        del running
+        gc.collect()
+    assert pool.record_pool_bytes() == H + 3 * (H + 512)
+    running = [pool.record_array(new_size) for _ in range(4)]    # a fourth block of its size
+    del running
+    gc.collect()                                                 # all back: the stale block is the one dropped
+    assert pool.record_pool_bytes() == 4 * (H + 512)

@@ -115,7 +115,12 @@ def test_ctrl_c_stops_a_long_compiled_run(batch):
         import numpy as np
         import modelgen.thesis.sweep_metrics
         cm = load("vehicle7dof", verbose=False)
-        print("ready", flush=True)
+        if {batch!r} == "sweep":           # ready once the sweep's runs have started, not while it sets up
+            chunks = sys.modules["modelgen.simulation.sweep"]
+            real = chunks.run_tasks
+            chunks.run_tasks = lambda *a: print("ready", flush=True) or real(*a)
+        else:
+            print("ready", flush=True)
         try:
             {call}{tail}
         except KeyboardInterrupt:
@@ -186,3 +191,36 @@ def test_an_interrupt_while_the_worker_starts_still_waits_for_it(monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         interruptible(call, flag)
     assert flag[0] == 1 and finished == [True]
+
+
+@needs_compiler
+@pytest.mark.parametrize("method", ["radau", "bdf"])
+def test_an_implicit_run_stops_at_its_batch_s_flag(method):
+    """The implicit methods poll the batch's stop flag at every step, as the compiled loops do: a Ctrl-C of a batch
+    or a sweep on worker threads (which sets the flag) stops them, not only the end of the run."""
+    from modelgen.simulation.simulate import _problem
+    problem = _problem(load(verbose=False), BUMP, 1.0, dt=1e-3, method=method, controller=None, params=None,
+                       x0=None, xc0=None, outputs=(), backend=None, options={})
+    with pytest.raises(KeyboardInterrupt, match="stopped at t = 0 s"):
+        problem.method.run(problem, np.ones(1, dtype=np.int32))
+    assert problem.method.run(problem, np.zeros(1, dtype=np.int32)).t[-1] == 1.0
+
+
+def test_a_sweep_in_this_thread_leaves_ctrl_c_to_its_runs(monkeypatch):
+    """A sweep whose runs are not the compiled backend's runs them in this thread, with no stop flag: there
+    Ctrl-C reaches the run itself (a flag nobody sets would leave a long compiled sensitivity run running)."""
+    import threading
+    from modelgen.simulation import sensitivities
+    from modelgen.simulation.sweep import sweep
+
+    seen = []
+
+    def stub(*args, stop=None, **kwargs):
+        seen.append((stop, threading.current_thread() is threading.main_thread()))
+        raise RuntimeError("stub")
+
+    monkeypatch.setattr(sensitivities, "simulate_sensitivities", stub)
+    frame = sweep("vehicle7dof", BUMP, 0.1, dt=1e-3, params={"k_f": [1.5e4, 2.5e4]}, backend="numpy",
+                  metrics={"one": lambda result: 1.0}, sensitivities=["k_f"], progress=False)
+    assert list(frame["status"]) == ["RuntimeError"] * 2
+    assert seen == [(None, True), (None, True)]

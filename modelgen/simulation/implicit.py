@@ -143,6 +143,8 @@ class Implicit(Method):
         for t0, t1 in zip(breaks[:-1], breaks[1:]):
             solver = solver_cls(fun, t0, y, t1, rtol=o["rtol"], atol=atol, jac=jacobian)
             while solver.status == "running":
+                if stop is not None and stop[0]:    # the batch's flag (Ctrl-C, or another run's failure)
+                    raise KeyboardInterrupt(f"{b.name}: stopped at t = {solver.t:.6g} s")
                 t_old = solver.t
                 try:
                     message = solver.step()

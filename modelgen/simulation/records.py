@@ -13,21 +13,24 @@ A block is handed out as an ndarray whose memory the pool owns; the block return
 that array and every view of it are gone (cffi calls the pool when the last reference dies), never
 before. Its content is what the last run left: the loops write every row they report.
 
-A block of :data:`HUGE_PAGE` or more is a private mapping of its own, advised to Linux as huge-page memory
-and starting on a huge page (:func:`aligned_bytes`): the batch kernel writes a block of eight runs' records
-(13 MB for the run above), a cache line every few nanoseconds, and on 4 KB pages it enters a new page every
-step or two (the cost is the pages', not the stores': the same streaming stores into four rows' memory, over
-and over, took 7 % less time than into the record). On the 2-core AMD host, against the arrays of numpy's
-memory (which numpy advises as huge pages from 4 MB, so only a block's largest array was in them, in part),
-the kernel's C time for vehicles 1 and 5 was 5 % less: old over new 1.054, the median of 16 paired sets of
-batches from the pool (0.91x-1.13x). The scalar loop, which writes its record at a third of the kernel's
-rate, gained nothing. :func:`record_arrays` puts a record's arrays side by side in one block, so that all of
-them are in huge pages. A full pool lets go of its blocks below :data:`HUGE_PAGE` first: the allocator keeps
-those warm for any array, while a mapping of its own, once given back, costs its page faults again.
+Where the system has huge pages (Linux), a block of :data:`HUGE_PAGE` or more is a private mapping of its
+own, advised to Linux as huge-page memory and starting on a huge page (:func:`aligned_bytes`): the batch
+kernel writes a block of eight runs' records (13 MB for the run above), a cache line every few nanoseconds,
+and on 4 KB pages it enters a new page every step or two (the cost is the pages', not the stores': the same
+streaming stores into four rows' memory, over and over, took 7 % less time than into the record). On the
+2-core AMD host, against the arrays of numpy's memory (which numpy advises as huge pages from 4 MB, so only
+a block's largest array was in them, in part), the kernel's C time for vehicles 1 and 5 was 5 % less: old
+over new 1.054, the median of 16 paired sets of batches from the pool (0.91x-1.13x). The scalar loop, which
+writes its record at a third of the kernel's rate, gained nothing. :func:`record_arrays` puts a record's
+arrays side by side in one block, so that all of them are in huge pages. A full pool lets go of its blocks
+below HUGE_PAGE first, then of the larger size asked for longest ago: a mapping of its own, once given back,
+costs its page faults again, while a smaller block is the allocator's again, which may keep it warm
+(paragraph one).
 """
 
 from __future__ import annotations
 
+import math
 import mmap
 import os
 import threading
@@ -76,6 +79,8 @@ class _Pool:
         self.lock = threading.RLock()  # re-entrant: a release may run inside take (a garbage collection)
         self.busy = False              # the lock's holder is changing the free lists
         self.pending = []              # blocks given back meanwhile
+        self.taken = {}                # nbytes -> when a block of that size was last asked for (a count of takes)
+        self.takes = 0
         self._ffi = None
 
     def ffi(self):
@@ -86,6 +91,8 @@ class _Pool:
 
     def take(self, nbytes: int) -> np.ndarray:
         with self.lock:
+            self.takes += 1
+            self.taken[nbytes] = self.takes
             if not self.busy:
                 self.busy = True
                 try:
@@ -114,26 +121,30 @@ class _Pool:
                 self.busy = False
 
     def _file_pending(self) -> None:
-        """File the blocks given back, the oldest blocks of the fullest size dropped beyond the limit: blocks below
-        :data:`HUGE_PAGE` first (the one given back, if only larger ones are left), which the allocator keeps warm
-        for any array once they are freed, whereas a mapping of its own (:func:`aligned_bytes`) goes back to the
-        system and costs its page faults again."""
+        """File the blocks given back, dropping blocks beyond the limit: of the sizes below :data:`HUGE_PAGE` first
+        (the oldest of the fullest size), then of the larger sizes the one asked for longest ago. A block below
+        HUGE_PAGE that fits only if larger ones go is dropped itself. A larger block is a mapping of its own
+        (:func:`aligned_bytes`), which a study reuses batch after batch and which costs its page faults again
+        once it has gone back to the system; a smaller one is the allocator's again, which may keep it."""
         while self.pending:
             block = self.pending.pop()
-            if block.nbytes > self.limit:
+            nbytes = block.nbytes
+            if nbytes > self.limit:
                 continue
-            while self.held + block.nbytes > self.limit:
+            if nbytes < HUGE_PAGE:
+                small = sum(n * len(blocks) for n, blocks in self.free.items() if n < HUGE_PAGE)
+                if self.held - small + nbytes > self.limit:
+                    continue
+            while self.held + nbytes > self.limit:
                 small = [n for n in self.free if n < HUGE_PAGE]
-                if not small and block.nbytes < HUGE_PAGE:
-                    break                        # the block itself is the one to let go
-                size = max(small or self.free, key=lambda n: n * len(self.free[n]))
+                size = (max(small, key=lambda n: n * len(self.free[n])) if small
+                        else min(self.free, key=lambda n: self.taken.get(n, 0)))
                 self.free[size].pop(0)
                 if not self.free[size]:
                     del self.free[size]
                 self.held -= size
-            else:
-                self.free.setdefault(block.nbytes, []).append(block)
-                self.held += block.nbytes
+            self.free.setdefault(nbytes, []).append(block)
+            self.held += nbytes
 
     def clear(self) -> list:
         """Empty the pool; its former blocks."""
@@ -150,25 +161,27 @@ _POOL = _Pool(_default_limit())
 ALIGNMENT = 64
 
 
-#: The huge page of Linux's transparent huge pages on x86-64 (and arm64's with 4 KB pages), bytes: a block
-#: this large or larger is mapped on its own, advised as huge-page memory and starts on such a page.
+#: The huge page of Linux's transparent huge pages on x86-64 (and arm64's with 4 KB pages), bytes: where the
+#: system has them, a block this large or larger is mapped on its own, advised as huge-page memory and starts
+#: on such a page.
 HUGE_PAGE = 2 * 1024 * 1024
 _HUGE = all(hasattr(mmap, name) for name in ("MADV_HUGEPAGE", "MAP_PRIVATE", "MAP_ANONYMOUS"))
 
 
 def _huge_bytes(nbytes: int):
-    """``nbytes`` of a private anonymous mapping advised as huge-page memory, from a :data:`HUGE_PAGE` boundary
-    (the pages before it are never touched, so they cost no memory); ``None`` where the mapping is refused."""
+    """``nbytes`` of a private anonymous mapping, from a :data:`HUGE_PAGE` boundary, its whole huge pages advised
+    as huge-page memory (the pages before the boundary are never touched, and the last part page stays small
+    pages, so that the memory used is what is written); ``None`` where the mapping is refused."""
     try:
         region = mmap.mmap(-1, nbytes + HUGE_PAGE, flags=mmap.MAP_PRIVATE | mmap.MAP_ANONYMOUS)
     except (OSError, ValueError, OverflowError):
         return None
-    try:
-        region.madvise(mmap.MADV_HUGEPAGE)
-    except OSError:                     # a kernel without transparent huge pages: small pages, as numpy's
-        pass
     raw = np.frombuffer(region, dtype=np.uint8)    # the mapping lives as long as a view of it does
     start = -raw.ctypes.data % HUGE_PAGE
+    try:
+        region.madvise(mmap.MADV_HUGEPAGE, start, nbytes - nbytes % HUGE_PAGE)
+    except (OSError, ValueError):      # a kernel without transparent huge pages: small pages, as numpy's
+        pass
     return raw[start:start + nbytes]
 
 
@@ -189,13 +202,23 @@ def _shape(shape) -> tuple:
 
 
 def record_arrays(shapes) -> list:
-    """Uninitialised float64 arrays of ``shapes`` for one record, side by side in one block (each from an
-    :data:`ALIGNMENT` boundary), from the pool when they are large together.
+    """Uninitialised float64 arrays of ``shapes`` for one record.
 
-    The block returns to the pool when every one of the arrays and every view of them are gone.
+    Parameters
+    ----------
+    shapes : sequence of int or tuple of int
+
+    Returns
+    -------
+    list of ndarray
+        C-contiguous, writable. Together at least :data:`MIN_POOLED_BYTES` (and the pool on): side by side in
+        one block of the pool, each from an :data:`ALIGNMENT` boundary, the first from a :data:`HUGE_PAGE` where
+        the block is that large and the system has huge pages (:func:`aligned_bytes`). The block returns to the
+        pool when every one of the arrays and every view of them are gone: a view of one keeps all of them.
+        Smaller, or with the pool off: numpy's arrays, one each.
     """
     shapes = [_shape(shape) for shape in shapes]
-    sizes = [8 * int(np.prod(shape, dtype=np.int64)) for shape in shapes]
+    sizes = [8 * math.prod(shape) for shape in shapes]
     offsets, nbytes = [], 0
     for size in sizes:
         start = -(-nbytes // ALIGNMENT) * ALIGNMENT

@@ -189,11 +189,13 @@ class _Job:
 
     def run(self, model, i, stop=None):
         """Run ``i``: ``(metric values, status, message)``; a failure of any kind is reported, not raised (an
-        interrupt is: ``stop``, the chunk's flag, set by Ctrl-C, stops a compiled run with KeyboardInterrupt)."""
+        interrupt is: ``stop``, the chunk's flag that Ctrl-C sets, stops the run with KeyboardInterrupt; without
+        it, in the main thread, Ctrl-C reaches the run itself)."""
         p = self.params(i)
+        if self.sensitivities is not None:
+            from .sensitivities import simulate_sensitivities      # sympy: only for a sweep that asks for them
         try:
             if self.sensitivities is not None:
-                from .sensitivities import simulate_sensitivities
                 result = simulate_sensitivities(METHODS[self.method], model, self.roads[i // self.n_sets], self.t_end,
                                                 self.sensitivities, dt=self.dt, controller=self.controller, params=p,
                                                 outputs=self.outputs, options=self.options, stop=stop)
@@ -241,12 +243,13 @@ class _Job:
 
 
 def _run_chunk(job, idx, threads=None) -> list:
-    """The rows of the chunk's runs ``idx``: one after another in this thread, or (``threads``, compiled runs) on
-    that many threads of :func:`~modelgen.simulation.threads.run_tasks`, which a Ctrl-C stops within
-    milliseconds (every compiled run polls the chunk's stop flag) instead of after the chunk's queued runs."""
+    """The rows of the chunk's runs ``idx``: one after another in this thread, or (``threads``: the compiled
+    backend's runs) on that many threads of :func:`~modelgen.simulation.threads.run_tasks`. There Ctrl-C sets
+    the chunk's stop flag, which the compiled loops poll every few milliseconds and the implicit methods at
+    every step, and no further run starts; before, the chunk's queued runs all ran first."""
     model = job.backend()
     tasks, problems, rows = job.lane_tasks(model, idx, threads or 1)
-    stop = np.zeros(1, dtype=np.int32)
+    stop = np.zeros(1, dtype=np.int32) if threads else None     # None: Ctrl-C reaches a run in this thread
 
     def task(ks):
         if ks[0] not in problems:              # a run with sensitivities
