@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gc
+import os
 import pickle
 import threading
 from pathlib import Path
@@ -381,3 +382,44 @@ def test_of_the_larger_sizes_a_full_pool_drops_the_one_asked_for_longest_ago(poo
     del running
     gc.collect()                                                 # all back: the stale block is the one dropped
     assert pool.record_pool_bytes() == 4 * (H + 512)
+
+
+def _forked_child(queue):
+    block = records.record_array(BIG)                # the lock the parent's thread holds is not this child's
+    where = _address(block)
+    del block
+    gc.collect()
+    queue.put((records.record_pool_bytes(), _address(records.record_array(BIG)) == where))
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="no fork here")
+def test_a_child_forked_while_another_thread_holds_the_pool_s_lock_has_a_pool_of_its_own(pool):
+    import multiprocessing
+    kept = pool.record_array(BIG)
+    del kept
+    gc.collect()                                      # the parent's pool holds a block
+    held, done = threading.Event(), threading.Event()
+
+    def hold():
+        with records._POOL.lock:
+            held.set()
+            done.wait(30)
+
+    t = threading.Thread(target=hold)
+    t.start()
+    try:
+        assert held.wait(30)
+        ctx = multiprocessing.get_context("fork")
+        queue = ctx.Queue()
+        child = ctx.Process(target=_forked_child, args=(queue,))
+        child.start()
+        child.join(20)
+        alive = child.is_alive()
+        if alive:
+            child.kill()
+        assert not alive, "the forked child hung on its parent's pool lock"
+        assert queue.get(timeout=5) == (8 * BIG[0] * BIG[1], True)   # its own pool: empty, then its own block
+    finally:
+        done.set()
+        t.join(30)
+    assert pool.record_pool_bytes() == 8 * BIG[0] * BIG[1]            # the parent's pool as it was

@@ -149,12 +149,27 @@ class _Pool:
     def clear(self) -> list:
         """Empty the pool; its former blocks."""
         with self.lock:
-            kept = [b for blocks in self.free.values() for b in blocks] + self.pending
-            self.free, self.held, self.pending = {}, 0, []
+            self.busy = True                # a block given back meanwhile (a garbage collection) waits in pending
+            try:
+                kept = [b for blocks in self.free.values() for b in blocks] + self.pending
+                self.free, self.held, self.pending = {}, 0, []
+            finally:
+                self.busy = False
             return kept
 
 
 _POOL = _Pool(_default_limit())
+
+
+def _reset_after_fork() -> None:
+    """In a forked child: another thread of the parent may have held the pool's lock, or been changing its lists.
+    The child's pool starts empty (the parent's free blocks are the child's copies, freed with the lists)."""
+    _POOL.lock, _POOL.busy = threading.RLock(), False
+    _POOL.free, _POOL.held, _POOL.pending = {}, 0, []
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_reset_after_fork)
 
 #: The alignment of a pooled block, bytes: a cache line, and the widest vector the batch kernel stores (it
 #: writes a record row with streaming stores where the row starts a cache line).
