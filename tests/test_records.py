@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _fork_support import forked_answer, held_by_another_thread
 
 import modelgen
 from modelgen.errors import ParameterError
@@ -394,32 +395,9 @@ def _forked_child(queue):
 
 @pytest.mark.skipif(not hasattr(os, "fork"), reason="no fork here")
 def test_a_child_forked_while_another_thread_holds_the_pool_s_lock_has_a_pool_of_its_own(pool):
-    import multiprocessing
     kept = pool.record_array(BIG)
     del kept
     gc.collect()                                      # the parent's pool holds a block
-    held, done = threading.Event(), threading.Event()
-
-    def hold():
-        with records._POOL.lock:
-            held.set()
-            done.wait(30)
-
-    t = threading.Thread(target=hold)
-    t.start()
-    try:
-        assert held.wait(30)
-        ctx = multiprocessing.get_context("fork")
-        queue = ctx.Queue()
-        child = ctx.Process(target=_forked_child, args=(queue,))
-        child.start()
-        child.join(20)
-        alive = child.is_alive()
-        if alive:
-            child.kill()
-        assert not alive, "the forked child hung on its parent's pool lock"
-        assert queue.get(timeout=5) == (8 * BIG[0] * BIG[1], True)   # its own pool: empty, then its own block
-    finally:
-        done.set()
-        t.join(30)
+    with held_by_another_thread(records._POOL.lock):
+        assert forked_answer(_forked_child, timeout=20) == (8 * BIG[0] * BIG[1], True)   # its own pool, its block
     assert pool.record_pool_bytes() == 8 * BIG[0] * BIG[1]            # the parent's pool as it was

@@ -1,12 +1,12 @@
 """The batch's kept threads (modelgen.simulation.threads): reused, never waiting for themselves, errors in order."""
 
-import multiprocessing
 import os
 import threading
 import time
 
 import numpy as np
 import pytest
+from _fork_support import forked_answer, held_by_another_thread
 
 from modelgen.simulation import threads
 from modelgen.simulation.threads import run_tasks
@@ -185,42 +185,16 @@ def _child(queue):
     queue.put(run_tasks([1, 2, 3], lambda k: k + 1, 2, np.zeros(1, dtype=np.int32)))
 
 
-def _fork_and_run(timeout=60.0):
-    ctx = multiprocessing.get_context("fork")
-    queue = ctx.Queue()
-    child = ctx.Process(target=_child, args=(queue,))
-    child.start()
-    child.join(timeout)
-    alive = child.is_alive()
-    if alive:
-        child.kill()
-    assert not alive, "the forked child hung on its parent's threads or lock"
-    assert queue.get(timeout=5) == [2, 3, 4]
-
-
 @pytest.mark.skipif(not hasattr(os, "fork"), reason="no fork here")
 def test_a_forked_child_makes_its_own_threads():
     run_tasks([0, 1], lambda k: k, 2, _flag())          # the parent's kept pool exists
-    _fork_and_run()
+    assert forked_answer(_child) == [2, 3, 4]
 
 
 @pytest.mark.skipif(not hasattr(os, "fork"), reason="no fork here")
 def test_a_child_forked_while_another_thread_holds_the_lock_has_a_lock_of_its_own():
-    held, done = threading.Event(), threading.Event()
-
-    def hold():
-        with threads._LOCK:
-            held.set()
-            done.wait(30)
-
-    t = threading.Thread(target=hold)
-    t.start()
-    try:
-        assert held.wait(30)
-        _fork_and_run(timeout=20)
-    finally:
-        done.set()
-        t.join(30)
+    with held_by_another_thread(threads._LOCK):
+        assert forked_answer(_child, timeout=20) == [2, 3, 4]
 
 
 def test_a_batch_interrupted_while_it_takes_the_pool_leaves_it_free(monkeypatch):

@@ -24,8 +24,8 @@ over new 1.054, the median of 16 paired sets of batches from the pool (0.91x-1.1
 writes its record at a third of the kernel's rate, gained nothing. :func:`record_arrays` puts a record's
 arrays side by side in one block, so that all of them are in huge pages. A full pool lets go of its blocks
 below HUGE_PAGE first, then of the larger size asked for longest ago: a mapping of its own, once given back,
-costs its page faults again, while a smaller block is the allocator's again, which may keep it warm
-(paragraph one).
+costs its page faults again, while a smaller block is the allocator's again, which may keep it warm by its
+own rules (above).
 """
 
 from __future__ import annotations
