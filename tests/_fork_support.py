@@ -39,4 +39,5 @@ def forked_answer(target, timeout=60.0):
     if alive:
         child.kill()
     assert not alive, "the forked child hung on its parent's threads or lock"
+    assert child.exitcode == 0, f"the forked child failed (exit code {child.exitcode}; its traceback is above)"
     return queue.get(timeout=5)

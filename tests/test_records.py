@@ -285,6 +285,7 @@ def _mapping_flags(address):
 
 
 def _has_huge_pages() -> bool:
+    """Whether the kernel gives transparent huge pages at all (its setting not "never")."""
     try:
         return "[never]" not in Path("/sys/kernel/mm/transparent_hugepage/enabled").read_text()
     except OSError:
@@ -305,6 +306,9 @@ def test_a_kernel_block_s_record_is_one_block_from_a_huge_page_advised_as_such(p
     for a, b in zip(arrays, arrays[1:]):           # side by side: each from the first line after the one before
         assert _address(a) + a.nbytes <= _address(b) < _address(a) + a.nbytes + records.ALIGNMENT
     assert "hg" in _mapping_flags(starts[0])
+    nbytes = _address(arrays[-1]) + arrays[-1].nbytes - starts[0]
+    tail = starts[0] + nbytes - nbytes % records.HUGE_PAGE
+    assert "hg" not in _mapping_flags(tail)           # the last part page stays small pages: no more memory used
     for k, a in enumerate(arrays):
         a[...] = k
     assert [float(a.min()) for a in arrays] == [float(a.max()) for a in arrays] == [0.0, 1.0, 2.0, 3.0]
@@ -401,3 +405,42 @@ def test_a_child_forked_while_another_thread_holds_the_pool_s_lock_has_a_pool_of
     with held_by_another_thread(records._POOL.lock):
         assert forked_answer(_forked_child, timeout=20) == (8 * BIG[0] * BIG[1], True)   # its own pool, its block
     assert pool.record_pool_bytes() == 8 * BIG[0] * BIG[1]            # the parent's pool as it was
+
+
+def test_a_larger_block_given_back_after_its_study_ended_goes_itself(pool):
+    """The recency rule holds for the block coming back too: a finished study's mapping, dropped by its user after
+    the running study's came back, does not push one of those out (nor does lowering the limit keep it)."""
+    H = records.HUGE_PAGE
+    old_size, new_size = (H // 8,), (H // 8 + 64,)
+    pool.set_record_pool_limit(2 * (H + 512) + 100)
+    stale = pool.record_array(old_size)                          # a result of the finished study, still held
+    for _ in range(3):
+        running = [pool.record_array(new_size) for _ in range(2)]
+        del running
+        gc.collect()
+    assert pool.record_pool_bytes() == 2 * (H + 512)
+    del stale
+    gc.collect()                                                 # back last, asked for first: it goes itself
+    assert pool.record_pool_bytes() == 2 * (H + 512)
+    pool.set_record_pool_limit(4 * H)
+    stale = pool.record_array(old_size)                          # the old size asked for once more, then the
+    running = [pool.record_array(new_size) for _ in range(2)]    # running study's since
+    del running
+    gc.collect()
+    del stale
+    gc.collect()                                                 # room for all three; the old size's last in order
+    assert pool.record_pool_bytes() == 2 * (H + 512) + H
+    pool.set_record_pool_limit(2 * (H + 512) + 100)              # lowering the limit drops it, whatever the order
+    assert pool.record_pool_bytes() == 2 * (H + 512)
+    running = [pool.record_array(new_size) for _ in range(2)]
+    assert pool.record_pool_bytes() == 0
+
+
+def test_the_pool_forgets_the_sizes_of_a_study_of_many(pool):
+    """A study whose record size changes run by run (a sweep over t_end) leaves the pool a bounded memory of sizes."""
+    pool.set_record_pool_limit(10 * (MIN + 16000))              # the pool keeps a dozen blocks or so
+    for k in range(2000):
+        block = pool.record_array((MIN // 8 + k,))
+        del block
+    assert len(records._POOL.free) < 20                          # so that the bound below means something
+    assert len(records._POOL.taken) <= 4 * len(records._POOL.free) + 256

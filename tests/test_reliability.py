@@ -118,7 +118,7 @@ def test_ctrl_c_stops_a_long_compiled_run(batch):
         if {batch!r} == "sweep":           # ready once the sweep's runs have started, not while it sets up
             chunks = sys.modules["modelgen.simulation.sweep"]
             real = chunks.run_tasks
-            chunks.run_tasks = lambda *a: print("ready", flush=True) or real(*a)
+            chunks.run_tasks = lambda *a, **k: print("ready", flush=True) or real(*a, **k)
         else:
             print("ready", flush=True)
         try:
@@ -213,10 +213,10 @@ def test_a_sweep_in_this_thread_leaves_ctrl_c_to_its_runs(monkeypatch):
     from modelgen.simulation import sensitivities
     from modelgen.simulation.sweep import sweep
 
-    seen = []
+    seen, here = [], threading.current_thread()
 
     def stub(*args, stop=None, **kwargs):
-        seen.append((stop, threading.current_thread() is threading.main_thread()))
+        seen.append((stop, threading.current_thread() is here))
         raise RuntimeError("stub")
 
     monkeypatch.setattr(sensitivities, "simulate_sensitivities", stub)

@@ -93,6 +93,9 @@ class _Pool:
         with self.lock:
             self.takes += 1
             self.taken[nbytes] = self.takes
+            if len(self.taken) > 4 * len(self.free) + 256:   # a study of many sizes: only the recent ones matter
+                recent = sorted(self.taken, key=self.taken.__getitem__)[-256:]
+                self.taken = {n: self.taken[n] for n in set(recent) | set(self.free)}
             if not self.busy:
                 self.busy = True
                 try:
@@ -122,19 +125,25 @@ class _Pool:
 
     def _file_pending(self) -> None:
         """File the blocks given back, dropping blocks beyond the limit: of the sizes below :data:`HUGE_PAGE` first
-        (the oldest of the fullest size), then of the larger sizes the one asked for longest ago. A block below
-        HUGE_PAGE that fits only if larger ones go is dropped itself. A larger block is a mapping of its own
-        (:func:`aligned_bytes`), which a study reuses batch after batch and which costs its page faults again
-        once it has gone back to the system; a smaller one is the allocator's again, which may keep it."""
+        (the oldest of the fullest size), then of the larger sizes the one asked for longest ago. A block given back
+        that fits only if blocks that go after it went (a smaller one, if larger ones; a larger one, if sizes asked
+        for since its own was) is dropped itself. Where the system has huge pages, a larger block is a mapping of
+        its own (:func:`aligned_bytes`), which a study reuses batch after batch and which costs its page faults
+        again once it has gone back to the system; a smaller one is the allocator's again, which may keep it."""
         while self.pending:
             block = self.pending.pop()
             nbytes = block.nbytes
             if nbytes > self.limit:
                 continue
+            # the room that letting go of the blocks that go before this one would make: it goes itself if not enough
             if nbytes < HUGE_PAGE:
-                small = sum(n * len(blocks) for n, blocks in self.free.items() if n < HUGE_PAGE)
-                if self.held - small + nbytes > self.limit:
-                    continue
+                spare = sum(n * len(blocks) for n, blocks in self.free.items() if n < HUGE_PAGE)
+            else:
+                mine = self.taken.get(nbytes, 0)
+                spare = sum(n * len(blocks) for n, blocks in self.free.items()
+                            if n < HUGE_PAGE or self.taken.get(n, 0) <= mine)
+            if self.held - spare + nbytes > self.limit:
+                continue
             while self.held + nbytes > self.limit:
                 small = [n for n in self.free if n < HUGE_PAGE]
                 size = (max(small, key=lambda n: n * len(self.free[n])) if small
@@ -151,8 +160,10 @@ class _Pool:
         with self.lock:
             self.busy = True                # a block given back meanwhile (a garbage collection) waits in pending
             try:
-                kept = [b for blocks in self.free.values() for b in blocks] + self.pending
-                self.free, self.held, self.pending = {}, 0, []
+                kept = [b for blocks in self.free.values() for b in blocks]
+                self.free, self.held = {}, 0
+                while self.pending:
+                    kept.append(self.pending.pop())
             finally:
                 self.busy = False
             return kept
