@@ -156,9 +156,9 @@ void vehicle7dof_hydraulic_rhs(
     const double tmp41 = p[26] + tmp0;
     const double tmp42 = sqrt(fabs(tmp41));
     const double tmp43 = p[26] + p[33] + tmp38;
-    const double tmp44 = (((1.0/4.0))*sqrt(2)*p[31]*p[32]*sqrt(-tmp43)/tmp43)*(1.0/p[30]);
+    const double tmp44 = ((1.0/4.0))*sqrt(2)*p[31]*p[32]*sqrt(-tmp43)/(p[30]*tmp43);
     const double tmp45 = tmp37 - tmp44*(u[0] - tmp1);
-    const double tmp46 = (2)*(1.0/p[31]);
+    const double tmp46 = 2/p[31];
     const double tmp47 = tmp45*tmp46;
     const double tmp48 = p[26] - x[18];
     const double tmp49 = sqrt(fabs(tmp48));
@@ -167,8 +167,8 @@ void vehicle7dof_hydraulic_rhs(
     const double tmp52 = ((tmp45 >= 0) ? (tmp47/(tmp40 + tmp42)) : (tmp47/(tmp49 + tmp51)));
     const double tmp53 = fmax(0, tmp52);
     const double tmp54 = p[31]*fmax(0, -tmp52);
-    const double tmp55 = (p[27])*(1.0/p[28]);
-    const double tmp56 = (p[27])*(1.0/p[29]);
+    const double tmp55 = p[27]/p[28];
+    const double tmp56 = p[27]/p[29];
     const double tmp57 = p[30]*tmp30;
     const double tmp58 = x[20] + tmp38;
     const double tmp59 = sqrt(fabs(tmp58));
@@ -421,7 +421,7 @@ void vehicle7dof_hydraulic_jacobian(double t, const double *x, const double *u, 
     const double tmp170 = tmp164*tmp169;
     const double tmp171 = -((double)((tmp154 > 0) - (tmp154 < 0)));
     const double tmp172 = tmp155*tmp171;
-    const double tmp173 = (p[27])*(1.0/p[28]);
+    const double tmp173 = p[27]/p[28];
     const double tmp174 = -tmp107;
     const double tmp175 = tmp107*tmp151;
     const double tmp176 = p[31]*((tmp153) ? (tmp145*tmp175) : (tmp159*tmp175));
@@ -462,7 +462,7 @@ void vehicle7dof_hydraulic_jacobian(double t, const double *x, const double *u, 
     const double tmp211 = tmp140*tmp210;
     const double tmp212 = -((double)((tmp156 > 0) - (tmp156 < 0)));
     const double tmp213 = tmp157*tmp212;
-    const double tmp214 = (p[27])*(1.0/p[29]);
+    const double tmp214 = p[27]/p[29];
     const double tmp215 = tmp161*tmp211;
     const double tmp216 = tmp169*tmp213;
     const double tmp217 = -tmp95;
@@ -923,9 +923,9 @@ void vehicle7dof_hydraulic_outputs(double t, const double *x, const double *u, c
     const double tmp65 = x[18] + tmp64;
     const double tmp66 = sqrt(fabs(tmp65));
     const double tmp67 = p[26] + p[33] + tmp64;
-    const double tmp68 = (((1.0/4.0))*sqrt(2)*p[31]*p[32]*sqrt(-tmp67)/tmp67)*(1.0/p[30]);
+    const double tmp68 = ((1.0/4.0))*sqrt(2)*p[31]*p[32]*sqrt(-tmp67)/(p[30]*tmp67);
     const double tmp69 = p[30]*tmp15 - tmp68*(u[0] - tmp1);
-    const double tmp70 = (2)*(1.0/p[31]);
+    const double tmp70 = 2/p[31];
     const double tmp71 = tmp69*tmp70;
     const double tmp72 = p[26] - x[18];
     const double tmp73 = sqrt(fabs(tmp72));

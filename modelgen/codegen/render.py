@@ -140,16 +140,22 @@ class CPrinter(C99CodePrinter):
         return f"pow({self._print(base)}, {self._print(sp.Float(exp))})"
 
     def _print_Mul(self, expr):
-        """A quotient by parameters (the masses and inertias of ``dx = F/m``) as a product with their reciprocals,
-        ``(F)*(1.0/p[9])``: the reciprocal depends on the parameters alone, so the division runs while F is
-        computed, off the integration's chain of dependent operations (on the AMD host the scalar loop of
-        vehicle 1 took 6 % less time; x*(1/m) may differ from x/m in the last bit)."""
+        """A quotient of a varying numerator by parameters alone (the masses and inertias of ``dx = F/m``) as a
+        product with their reciprocal, ``(F)*(1.0/p[9])``: the reciprocal depends on the parameters alone, so the
+        division runs while F is computed, off the integration's chain of dependent operations (on the AMD host
+        the scalar loop of vehicle 1 took 6 % less time; x*(1/m) may differ from x/m in the last bit). A
+        quotient of parameters only, or one whose denominator also holds a state, keeps its one division."""
         recips = [a for a in expr.args if a.is_Pow and a.exp == -1 and a.base.is_Symbol
                   and self._slot.get(a.base, "").startswith("p[")]
-        if not recips:
+        others = [a for a in expr.args if a not in recips]
+        # only a numerator that varies: a quotient of parameters alone gains nothing, and one that also divides
+        # by a state keeps that division on the chain anyway (one division, as before)
+        if (not recips or all(self._slot.get(s, "").startswith("p[") for s in expr.free_symbols)
+                or any(a.is_Pow and a.exp.is_negative for a in others)):
             return super()._print_Mul(expr)
-        rest = sp.Mul(*[a for a in expr.args if a not in recips], evaluate=False)
-        return "(" + self._print(rest) + ")*" + "*".join(f"(1.0/{self._slot[a.base]})" for a in recips)
+        rest = self._print(sp.Mul(*others, evaluate=False))
+        denominator = "*".join(self._slot[a.base] for a in recips)
+        return f"({rest})*(1.0/{denominator})" if len(recips) == 1 else f"({rest})*(1.0/({denominator}))"
 
     def _print_Piecewise(self, expr):
         text = "NAN"
