@@ -930,7 +930,9 @@ int vehicle7dof_active_damper_loop_eigenvalues(const vehicle7dof_active_damper_s
     if (!A) return VEHICLE7DOF_ACTIVE_DAMPER_NO_MEMORY;
     code = vehicle7dof_active_damper_loop_matrix(s, y0, n_y0, A, n * n);
     if (code == VEHICLE7DOF_ACTIVE_DAMPER_OK) {
-        modulus_bound = spectral_bound(A, n);   /* entries whose squares overflow: never WITHIN, whatever the bound */
+        /* a negative bound: no verdict without the eigenvalues, so no bound computed; entries whose squares
+         * overflow: never WITHIN, whatever the bound */
+        modulus_bound = bound >= 0.0 ? spectral_bound(A, n) : INFINITY;
         if (isfinite(modulus_bound) && modulus_bound <= bound) code = VEHICLE7DOF_ACTIVE_DAMPER_WITHIN;
         else code = vehicle7dof_active_damper_eigenvalues(A, n * n, n, re, im, n);   /* OK, BAD_INPUT, BAD_SIZE */
     }
