@@ -208,3 +208,32 @@ def test_a_batch_interrupted_while_it_takes_the_pool_leaves_it_free(monkeypatch)
     with pytest.raises(KeyboardInterrupt):
         run_tasks([0, 1], lambda k: k, 2, _flag())
     assert threads._BUSY is None
+
+
+def test_a_second_interrupt_while_the_tasks_stop_returns_and_the_next_batch_does_not_queue_behind_them(monkeypatch):
+    started, release = threading.Barrier(3, timeout=30), threading.Event()
+
+    def slow(k):                              # a task that does not poll the flag: it ends when released
+        started.wait()
+        release.wait(30)
+        return k
+
+    real_wait = threads.wait
+
+    def interrupted(futures, timeout=None):   # Ctrl-C once both tasks run, and again while they are waited for
+        if timeout is not None:
+            started.wait()
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(threads, "wait", interrupted)
+    flag = _flag()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            run_tasks([0, 1], slow, 2, flag)
+        assert flag[0] == 1, "the running tasks' flag was not set"
+        assert threads._BUSY is None and threads._SHARED is None, "the pool its tasks still run on was kept"
+        monkeypatch.setattr(threads, "wait", real_wait)
+        # both old threads are still held by their tasks: a batch on the old pool would wait for them
+        assert _in_thread(lambda: run_tasks([2, 3], lambda k: k * k, 2, _flag()), timeout=10) == [4, 9]
+    finally:
+        release.set()

@@ -301,10 +301,13 @@ def _system(problems, isa, keep):
     return sys_, _pointer(ffi, keep, np.stack([q.y0 for q in padded])), n_blocks
 
 
-def _kernel(problems, stop, isa, built=None) -> list:
-    """The kernel call for problems whose step is checked (results or exceptions, in order).
+def _prepared_call(problems, stop, isa, built=None):
+    """The kernel call of :func:`_kernel`, ready to make: ``(call, flag, blocks, status, codes)``.
 
-    ``built``: ``(structs, y0, n_blocks, keep)`` of :func:`_system` for these problems, when the caller made it.
+    ``call()`` runs every block of ``problems`` (checked, one :func:`lane_key`) without the GIL and returns the
+    call's code; ``flag`` is the stop flag it polls (``stop``, or one of its own); ``blocks`` each block's four
+    record arrays (:func:`~modelgen.simulation.records.record_arrays`), ``status`` the runs' status structs and
+    ``codes`` the blocks' codes, which it fills. ``call`` keeps alive every buffer its pointers point into.
     """
     k = len(problems)
     first = problems[0]
@@ -341,7 +344,23 @@ def _kernel(problems, stop, isa, built=None) -> list:
         rec.out_index = out_index
     st = ffi.new(f"{b.name}_status[]", n_blocks * LANES)
     codes = np.zeros(n_blocks, dtype=np.int32)
-    call = lambda: f["simulate_blocks"](sys_, opt, y0, n, recs, st, n_blocks, ffi.from_buffer("int32_t[]", codes))
+    codes_c = ffi.from_buffer("int32_t[]", codes)
+    simulate_blocks = f["simulate_blocks"]
+    call = lambda: simulate_blocks(sys_, opt, y0, n, recs, st, n_blocks, codes_c)
+    call.keep = (keep, opt, recs, sys_, y0)          # the structs and buffers its pointers point into
+    return call, flag, blocks, st, codes
+
+
+def _kernel(problems, stop, isa, built=None) -> list:
+    """The kernel call for problems whose step is checked (results or exceptions, in order).
+
+    ``built``: ``(structs, y0, n_blocks, keep)`` of :func:`_system` for these problems, when the caller made it.
+    """
+    k = len(problems)
+    first = problems[0]
+    b = first.model
+    call, flag, blocks, st, codes = _prepared_call(problems, stop, isa, built)
+    n_out = first.out_index.size
     start = time.perf_counter()
     if stop is None and threading.current_thread() is threading.main_thread():
         code = interruptible(call, flag)      # Ctrl-C sets the flag the C polls

@@ -62,6 +62,17 @@ def _release(token) -> None:
             _BUSY = None
 
 
+def _abandon(token) -> None:
+    """The kept pool, if the batch of ``token`` has it, left to the tasks still running on it: not kept any more (its
+    threads end once those tasks have), so that the next batch makes a pool of its own and does not queue behind
+    them."""
+    global _SHARED, _BUSY
+    with _LOCK:
+        if _BUSY is token:
+            _SHARED[2].shutdown(wait=False)
+            _SHARED, _BUSY = None, None
+
+
 def run_tasks(tasks, work, threads: int, stop) -> list:
     """``[work(task) for task in tasks]``, computed on ``threads`` threads that take the tasks in order.
 
@@ -111,7 +122,7 @@ def run_tasks(tasks, work, threads: int, stop) -> list:
                 stop[0] = 1
                 return
 
-    token, pool, own, futures = object(), None, False, []
+    token, pool, own, futures, left = object(), None, False, [], False
     try:
         pool, own = _acquire(threads, token)
         try:
@@ -124,9 +135,18 @@ def run_tasks(tasks, work, threads: int, stop) -> list:
             stop[0] = 1
             raise
         finally:
-            wait(futures)                        # the running tasks end (the flag stops their loops)
+            try:
+                wait(futures)                    # the running tasks end (the flag stops their loops)
+            except BaseException:                # interrupted again: they end without this thread waiting
+                stop[0] = 1
+                left = True
+                raise
     finally:
-        if own:
+        if left:
+            _abandon(token)
+            if own:
+                pool.shutdown(wait=False)
+        elif own:
             pool.shutdown(wait=True)
         _release(token)
     if errors:
