@@ -424,9 +424,12 @@ def test_kept_environment_gives_back_added_changed_and_removed_variables_and_lea
 def test_the_nanny_variables_are_dask_s_own():
     dask = pytest.importorskip("dask", reason="needs modelgen[distributed]")
     pytest.importorskip("distributed", reason="needs modelgen[distributed]")
-    configured = dask.config.get("distributed.nanny.pre-spawn-environ")
-    assert set(configured) <= set(cl.nanny_variables())
     assert {"OPENBLAS_NUM_THREADS", "PYTHONHASHSEED"} <= set(cl.nanny_variables())
+    # a variable the user's Dask configuration adds is one the nanny sets too: taken from there, not from a list
+    extra = dict(dask.config.get("distributed.nanny.pre-spawn-environ"), MODELGEN_TEST_NANNY_VARIABLE="1")
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": extra}):
+        assert "MODELGEN_TEST_NANNY_VARIABLE" in cl.nanny_variables()
+    assert "MODELGEN_TEST_NANNY_VARIABLE" not in cl.nanny_variables()
 
 
 @pytest.mark.slow
