@@ -146,6 +146,30 @@ def test_each_row_is_its_simulation_measured_by_the_thesis_metrics():
     assert frame.attrs["units"]["peak_force"] == "N" and frame.attrs["where"] == "embedded"
 
 
+@needs_compiler
+def test_an_initial_state_is_every_run_s_as_simulate_takes_it_and_a_wrong_one_is_refused_before_any_run():
+    from modelgen.errors import ShapeError
+    from modelgen.simulation import simulate
+
+    x0 = np.zeros(18)
+    x0[4], x0[0] = 0.02, 0.05                     # the body 2 cm up and rolling: released at t = 0
+    grid = {"k_f": [11000.0, 13000.0, 16000.0, 18000.0]}
+    frame = _sweep(grid, x0=x0)                    # four runs: one kernel call
+    at_rest = _sweep(grid)
+    assert (frame["status"] == "ok").all() and frame.attrs["x0"] == x0.tolist() and frame.attrs["xc0"] is None
+    for run, row in frame.iterrows():
+        params = APPENDIX_A.defaults().replace(k_f=row["k_f"])
+        ref = table_entries(simulate("vehicle7dof", CASE.road, CASE.t_end, dt=DT, params=params, x0=x0), params)
+        assert [row[q] for q in QUANTITIES] == [ref[q] for q in QUANTITIES]
+        assert row["peak_force"] != at_rest.loc[run, "peak_force"]
+    calls, peak = _counting()
+    with pytest.raises(ShapeError, match="x0"):
+        _sweep(grid, x0=np.zeros(3), metrics={"peak": peak})
+    with pytest.raises(ParameterError, match="x0"):
+        _sweep(grid, x0=np.full(18, np.nan), metrics={"peak": peak})
+    assert calls == []
+
+
 def _raises_on_soft_springs(result, params):
     if params["k_f"] < 11000:
         raise ZeroDivisionError("the metric divided by zero")

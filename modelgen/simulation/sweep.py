@@ -167,8 +167,9 @@ class _Job:
     """Everything a chunk needs, the same for every run; pickled once per sweep for a cluster."""
 
     def __init__(self, ref, live, method, roads, t_end, dt, controller, p0, names, positions, columns,
-                 outputs, options, groups, sensitivities=None, trusted=False):
+                 outputs, options, groups, sensitivities=None, trusted=False, x0=None, xc0=None):
         self.sensitivities = sensitivities
+        self.x0, self.xc0 = x0, xc0     # checked, the same array for every run (one prepared Problem a road)
         self.trusted = trusted          # the table's parameter sets checked at once: the runs' need no check
         self.ref, self._live, self.method, self.roads = ref, live, method, roads
         self.t_end, self.dt, self.controller, self.p0 = t_end, dt, controller, p0
@@ -198,10 +199,12 @@ class _Job:
             if self.sensitivities is not None:
                 result = simulate_sensitivities(METHODS[self.method], model, self.roads[i // self.n_sets], self.t_end,
                                                 self.sensitivities, dt=self.dt, controller=self.controller, params=p,
-                                                outputs=self.outputs, options=self.options, stop=stop)
+                                                x0=self.x0, xc0=self.xc0, outputs=self.outputs, options=self.options,
+                                                stop=stop)
             else:
                 result = simulate(model, self.roads[i // self.n_sets], self.t_end, dt=self.dt, method=self.method,
-                                  controller=self.controller, params=p, outputs=self.outputs, **self.options)
+                                  controller=self.controller, params=p, x0=self.x0, xc0=self.xc0,
+                                  outputs=self.outputs, **self.options)
         except Exception as exc:            # a run's failure is its row: blow-up, refused input
             return None, type(exc).__name__, str(exc)
         return self.row(result, p)
@@ -233,7 +236,7 @@ class _Job:
         for k, i in enumerate(idx):
             try:
                 problems[k] = prepared.problem(self.params(int(i)), self.controller, self.roads[int(i) // self.n_sets],
-                                               None, None, checked=self.trusted)
+                                               self.x0, self.xc0, checked=self.trusted)
             except Exception as exc:
                 rows[k] = (None, type(exc).__name__, str(exc))
         ks = sorted(problems)
@@ -275,6 +278,11 @@ def _run_chunk(job, idx, threads=None) -> list:
 def _chunk_task(job, idx) -> list:
     """A chunk on a worker: its runs one after another (the worker runs as many chunks as it has threads)."""
     return _run_chunk(job, idx)
+
+
+def _state(value):
+    """An initial state as the runs take it (checked already, by :func:`prepare`): a float array, or None."""
+    return None if value is None else np.array(value, dtype=float)
 
 
 def _refused(table, columns, catalogue) -> dict:
@@ -333,7 +341,8 @@ def _out_path(out):
 
 
 def sweep(model, roads, t_end, *, dt=None, params, base=None, controller=None, metrics=None, client=None,
-          chunk=None, method="rk4", backend=None, workers=None, out=None, progress=None, **options):
+          chunk=None, method="rk4", backend=None, workers=None, out=None, progress=None, x0=None, xc0=None,
+          **options):
     """Run ``model`` once per parameter set (and road) and measure each run: one row per run.
 
     Parameters
@@ -352,6 +361,9 @@ def sweep(model, roads, t_end, *, dt=None, params, base=None, controller=None, m
         ``LatinHypercube``).
     base : ParameterSet or dict, optional
         The values of the parameters that do not vary (the model's defaults).
+    x0, xc0 : array_like, optional
+        As for :func:`~modelgen.simulation.simulate`: the model's and the controller's initial
+        states, the same for every run (default: at rest, zero).
     metrics : dict of name to callable, list of names, or None
         ``{name: fn(result) -> float}``, names of :data:`METRICS`, or (None)
         :data:`DEFAULT_METRICS`.
@@ -408,7 +420,8 @@ def sweep(model, roads, t_end, *, dt=None, params, base=None, controller=None, m
         raise ParameterError("`roads` is an empty list")
     p0 = b.parameter_vector(base)
     for road in road_list:                          # every shared input checked before any run
-        prepare(b, m, road, t_end, dt=dt, controller=controller, params=p0, outputs=outputs, options=options)
+        prepare(b, m, road, t_end, dt=dt, controller=controller, params=p0, x0=x0, xc0=xc0, outputs=outputs,
+                options=options)
     if client is not None and not (hasattr(client, "submit") and hasattr(client, "nthreads")):
         raise ParameterError(f"`client` must be a distributed.Client (got {type(client).__name__})")
     if workers is not None:
@@ -428,7 +441,7 @@ def sweep(model, roads, t_end, *, dt=None, params, base=None, controller=None, m
     positions = np.array([b.parameter_names.index(name) for name in table.names], dtype=np.int64)
     job = _Job(cluster.model_ref(b) if client is not None else None, b, method, road_list, t_end, dt,
                controller, p0, b.parameter_names, positions, columns, outputs, dict(options), groups,
-               sensitivities, trusted=catalogue is not None)
+               sensitivities, trusted=catalogue is not None, x0=_state(x0), xc0=_state(xc0))
 
     values = np.full((n, len(metric_names)), np.nan)
     status = np.full(n, STATUS_OK, dtype=object)
@@ -481,7 +494,9 @@ def sweep(model, roads, t_end, *, dt=None, params, base=None, controller=None, m
     frame.attrs.update({"model": b.name, "method": method, "backend": b.backend, "parameters": list(table.names),
                         "metrics": list(metric_names), "design": table.kind, "description": table.description,
                         "grid": table.axes, "roads": [repr(r) for r in road_list], "t_end": float(t_end),
-                        "dt": None if dt is None else float(dt), "runs": n, "chunks": len(chunks),
+                        "dt": None if dt is None else float(dt),
+                        "x0": None if job.x0 is None else job.x0.tolist(),
+                        "xc0": None if job.xc0 is None else job.xc0.tolist(), "runs": n, "chunks": len(chunks),
                         "chunk": chunk, "threads": threads, "seconds": seconds,
                         "where": client.scheduler.address if client is not None else "embedded",
                         "units": {**({n: catalogue[n].unit for n in table.names} if catalogue else {}),
