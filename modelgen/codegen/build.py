@@ -31,6 +31,7 @@ __all__ = [
     "MODELS",
     "GENERATED",
     "CFLAGS",
+    "run_compiler",
     "model_factory",
     "generate",
     "check",
@@ -293,7 +294,9 @@ def _digest(name, sources, cc, cflags) -> str:
     return h.hexdigest()[:16]
 
 
-def _run_compiler(cmd, cc):
+def run_compiler(cmd, cc):
+    """``cmd`` (a compiler command of ``cc``, :func:`find_compiler`'s) run, its output captured; a BuildError
+    naming the compiler when it cannot be started."""
     try:
         return subprocess.run(cmd, capture_output=True, text=True, errors="replace")
     except OSError as exc:
@@ -325,9 +328,9 @@ def _compile(name, sources, root: Path, key: str, module_name: str, cc, cflags, 
                 print("modelgen: " + " ".join(cmd), file=sys.stderr)
         # the translation units side by side on the cores (the batch kernel's is as large as the model's), then the link
         with ThreadPoolExecutor(max_workers=min(len(steps), os.cpu_count() or 1)) as pool:
-            compiled = list(pool.map(lambda cmd: _run_compiler(cmd, cc), steps))
+            compiled = list(pool.map(lambda cmd: run_compiler(cmd, cc), steps))
         for cmd, proc in zip(steps + [link], compiled + [None]):
-            proc = proc if proc is not None else _run_compiler(link, cc)
+            proc = proc if proc is not None else run_compiler(link, cc)
             if proc.returncode != 0:
                 raise BuildError(f"compiling {name} failed (exit status {proc.returncode}):\n"
                                  f"$ {' '.join(cmd)}\n{proc.stdout}{proc.stderr}")

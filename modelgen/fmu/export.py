@@ -6,7 +6,6 @@ import importlib.util
 import json
 import os
 import platform
-import subprocess
 import sys
 import tempfile
 import time
@@ -15,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from xml.sax.saxutils import escape
 
-from ..codegen.build import CFLAGS, find_compiler, model_sources
+from ..codegen.build import CFLAGS, find_compiler, model_sources, run_compiler
 from ..codegen.paths import TEMPLATES
 from ..codegen.render import template_environment
 from ..codegen.rendercache import rendered
@@ -167,10 +166,7 @@ def _compile(name: str, files: dict, work: Path, verbose: bool) -> bytes:
                                str(src / f"{name}_fmi2.c"), "-o", str(library), "-lm"]
     if verbose:
         print("modelgen: " + " ".join(cmd), file=sys.stderr)
-    try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, errors="replace")
-    except OSError as exc:
-        raise BuildError(f"cannot run the C compiler {cc[0]}: {exc}") from None
+    proc = run_compiler(cmd, cc)
     if proc.returncode != 0 or not library.is_file():
         raise BuildError(f"compiling the FMU of {name} failed (exit status {proc.returncode}):\n"
                          f"$ {' '.join(cmd)}\n{proc.stdout}{proc.stderr}")
