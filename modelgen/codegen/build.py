@@ -285,8 +285,7 @@ def _sources(name: str, source_dir: Path) -> dict:
 
 def _digest(name, sources, cc, cflags) -> str:
     h = hashlib.sha256()
-    for key in sorted(sources):
-        h.update(key.encode() + b"\0" + sources[key] + b"\0")
+    cache.hash_sources(h, sources)
     import cffi
     for part in (" ".join(cc), _identity(tuple(cc)), " ".join(cflags), cffi.__version__, _EXT, sys.version,
                  platform.machine()):

@@ -35,7 +35,7 @@ try:
 except ImportError:          # not POSIX: builds still rename into place, without waiting for each other
     fcntl = None
 
-__all__ = ["MARKER", "STALE_AGE", "CacheError", "resolve", "writable", "unwritable", "sha256", "open_verified", "verify", "write_marker", "entry_lock", "clean_stale", "discard", "atomic_write", "read_recorded", "write_recorded", "read_regular"]
+__all__ = ["MARKER", "STALE_AGE", "CacheError", "resolve", "writable", "unwritable", "sha256", "hash_sources", "open_verified", "verify", "write_marker", "entry_lock", "clean_stale", "discard", "atomic_write", "read_recorded", "write_recorded", "read_regular"]
 
 #: The completion marker of an entry, written last.
 MARKER = "COMPLETE"
@@ -96,6 +96,12 @@ def _open(path: Path | str) -> int:
         os.close(fd)
         raise CacheError(f"{Path(path).name} is not a regular file")
     return fd
+
+
+def hash_sources(h, files: dict) -> None:
+    """Feed a model's sources ``{file name: bytes}`` to the hash ``h``, in name order: each name, NUL, its bytes, NUL."""
+    for name in sorted(files):
+        h.update(name.encode() + b"\0" + files[name] + b"\0")
 
 
 def _sha256_fd(fd: int) -> str:

@@ -19,6 +19,7 @@ import uuid
 from contextlib import contextmanager
 from pathlib import Path
 
+from ..codegen.cache import hash_sources
 from ..errors import BuildError, ParameterError
 from ..linear.system import LinearSystem
 from ..symbolic.registry import MODELS
@@ -118,8 +119,7 @@ def kept_environment(names=None):
 def sources_digest(files: dict) -> str:
     """SHA-256 of a model's generated sources ``{file name: bytes}``, in name order."""
     h = hashlib.sha256()
-    for name in sorted(files):
-        h.update(name.encode() + b"\0" + files[name] + b"\0")
+    hash_sources(h, files)
     return h.hexdigest()
 
 
