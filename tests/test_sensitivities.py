@@ -163,6 +163,14 @@ def test_a_sweep_can_ask_for_sensitivities():
         one = modelgen.simulate("vehicle7dof", BUMP, 1.0, dt=0.002, params={"c_f": c}, sensitivities=("c_f",),
                                 outputs=("F_a",))
         assert got == one.sensitivities["c_f"]["z"][-1]
+    x0 = np.zeros(18)
+    x0[4] = 0.02                                  # the body 2 cm up at t = 0: every run of the sweep
+    lifted = modelgen.sweep("vehicle7dof", BUMP, 1.0, dt=0.002, params=grid, sensitivities=("c_f",), x0=x0,
+                            metrics={"dz_dcf_end": metric}, progress=False)
+    for c, got, at_rest in zip(grid["c_f"], lifted["dz_dcf_end"], table["dz_dcf_end"]):
+        one = modelgen.simulate("vehicle7dof", BUMP, 1.0, dt=0.002, params={"c_f": c}, sensitivities=("c_f",),
+                                outputs=("F_a",), x0=x0)
+        assert got == one.sensitivities["c_f"]["z"][-1] and got != at_rest
     with pytest.raises(ParameterError, match="unknown parameter 'c_z'"):
         modelgen.sweep("vehicle7dof", BUMP, 1.0, dt=0.002, params=grid, sensitivities=("c_z",),
                        metrics={"x": lambda r: 0.0}, progress=False)

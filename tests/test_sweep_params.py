@@ -147,14 +147,19 @@ def test_each_row_is_its_simulation_measured_by_the_thesis_metrics():
 
 
 @needs_compiler
-def test_an_initial_state_is_every_run_s_as_simulate_takes_it_and_a_wrong_one_is_refused_before_any_run():
+def test_an_initial_state_is_every_run_s_as_simulate_takes_it_and_a_wrong_one_is_refused_before_any_run(
+        monkeypatch):
     from modelgen.errors import ShapeError
     from modelgen.simulation import simulate
 
     x0 = np.zeros(18)
     x0[4], x0[0] = 0.02, 0.05                     # the body 2 cm up and rolling: released at t = 0
     grid = {"k_f": [11000.0, 13000.0, 16000.0, 18000.0]}
-    frame = _sweep(grid, x0=x0)                    # four runs: one kernel call
+    calls, real = [], sw._run_grouped
+    monkeypatch.setattr(sw, "_run_grouped",
+                        lambda problems, stop=None: calls.append(len(problems)) or real(problems, stop))
+    frame = _sweep(grid, x0=x0)
+    assert calls == [4], "the four runs were not one kernel call"
     at_rest = _sweep(grid)
     assert (frame["status"] == "ok").all() and frame.attrs["x0"] == x0.tolist() and frame.attrs["xc0"] is None
     for run, row in frame.iterrows():

@@ -31,7 +31,7 @@ from .designs import run_table
 from .linear import LinearModel
 from .problem import prepare
 from .lanes import LANES, MAX_BLOCKS, MIN_LANES, lane_groups, _run_grouped
-from .simulate import METHODS, _Prepared, simulate
+from .simulate import METHODS, _Prepared
 from .threads import run_tasks
 
 __all__ = ["Reduction", "METRICS", "DEFAULT_METRICS", "register_metrics", "sweep", "STATUS_OK", "MAX_CHUNK",
@@ -189,22 +189,18 @@ class _Job:
         return p
 
     def run(self, model, i, stop=None):
-        """Run ``i``: ``(metric values, status, message)``; a failure of any kind is reported, not raised (an
-        interrupt is: ``stop``, the chunk's flag that Ctrl-C sets, stops the run with KeyboardInterrupt; without
-        it, in the main thread, Ctrl-C reaches the run itself)."""
+        """Run ``i`` with its sensitivities (the other runs are the kernel's and the scalar loop's, through
+        :meth:`lane_tasks`): ``(metric values, status, message)``; a failure of any kind is reported, not raised
+        (an interrupt is: ``stop``, the chunk's flag that Ctrl-C sets, stops the run with KeyboardInterrupt;
+        without it, in the main thread, Ctrl-C reaches the run itself)."""
+        from .sensitivities import simulate_sensitivities      # sympy: only for a sweep that asks for them
+
         p = self.params(i)
-        if self.sensitivities is not None:
-            from .sensitivities import simulate_sensitivities      # sympy: only for a sweep that asks for them
         try:
-            if self.sensitivities is not None:
-                result = simulate_sensitivities(METHODS[self.method], model, self.roads[i // self.n_sets], self.t_end,
-                                                self.sensitivities, dt=self.dt, controller=self.controller, params=p,
-                                                x0=self.x0, xc0=self.xc0, outputs=self.outputs, options=self.options,
-                                                stop=stop)
-            else:
-                result = simulate(model, self.roads[i // self.n_sets], self.t_end, dt=self.dt, method=self.method,
-                                  controller=self.controller, params=p, x0=self.x0, xc0=self.xc0,
-                                  outputs=self.outputs, **self.options)
+            result = simulate_sensitivities(METHODS[self.method], model, self.roads[i // self.n_sets], self.t_end,
+                                            self.sensitivities, dt=self.dt, controller=self.controller, params=p,
+                                            x0=self.x0, xc0=self.xc0, outputs=self.outputs, options=self.options,
+                                            stop=stop)
         except Exception as exc:            # a run's failure is its row: blow-up, refused input
             return None, type(exc).__name__, str(exc)
         return self.row(result, p)
@@ -281,8 +277,12 @@ def _chunk_task(job, idx) -> list:
 
 
 def _state(value):
-    """An initial state as the runs take it (checked already, by :func:`prepare`): a float array, or None."""
-    return None if value is None else np.array(value, dtype=float)
+    """An initial state as the runs take it (checked already, by :func:`prepare`): a read-only float copy, or None."""
+    if value is None:
+        return None
+    state = np.array(value, dtype=float)
+    state.setflags(write=False)
+    return state
 
 
 def _refused(table, columns, catalogue) -> dict:

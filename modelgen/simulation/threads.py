@@ -69,8 +69,8 @@ def _abandon(token) -> None:
     global _SHARED, _BUSY
     with _LOCK:
         if _BUSY is token:
-            _SHARED[2].shutdown(wait=False)
-            _SHARED, _BUSY = None, None
+            pool, (_SHARED, _BUSY) = _SHARED[2], (None, None)   # first: another Ctrl-C here leaves nothing busy
+            pool.shutdown(wait=False)
 
 
 def run_tasks(tasks, work, threads: int, stop) -> list:
@@ -98,8 +98,11 @@ def run_tasks(tasks, work, threads: int, stop) -> list:
         The first task's (in order) that raised, other than the KeyboardInterrupt of a stopped run; only
         when every running task has ended.
     KeyboardInterrupt
-        If this thread is interrupted, once the running tasks have ended; or if ``stop`` was set (by the
-        caller) before every task had run.
+        If this thread is interrupted: once the running tasks have ended, or, interrupted again while they
+        end (a second Ctrl-C), at once, while they still run. Those tasks, their flag set, then end in their
+        threads (a compiled run within milliseconds; Python a task runs, such as a ``reduce``, goes on to its
+        end, and the process exits only after it), and the pool is not kept for the next batch. Also if
+        ``stop`` was set (by the caller) before every task had run.
     """
     n = len(tasks)
     values, errors = [None] * n, {}
