@@ -493,6 +493,13 @@ def test_a_cluster_gives_the_embedded_table_and_each_worker_builds_its_own(clust
     np.testing.assert_allclose(remote[list(QUANTITIES)].to_numpy(), embedded[list(QUANTITIES)].to_numpy(),
                                rtol=1e-12, atol=0)
     assert set(remote["status"]) == {"ok", "ParameterError"}        # refused parameters and refused steps
+    x0 = np.zeros(18)
+    x0[4] = 0.02                                   # an initial state travels with the job to the workers
+    lifted = _sweep(GRID, chunk=3, client=client, x0=x0)
+    np.testing.assert_allclose(lifted[list(QUANTITIES)].to_numpy(), _sweep(GRID, chunk=3, x0=x0)[list(QUANTITIES)]
+                               .to_numpy(), rtol=1e-12, atol=0)
+    ok = (lifted["status"] == "ok").to_numpy()
+    assert ok.any() and not np.allclose(lifted["peak_force"].to_numpy()[ok], remote["peak_force"].to_numpy()[ok])
     for worker in ("0", "1"):                      # sources verified and compiled in each worker's own cache
         cache = root / worker
         assert list(cache.glob("sources/vehicle7dof-*/vehicle7dof/vehicle7dof_model.c"))
