@@ -327,6 +327,26 @@ def test_the_command_sweeps_a_grid_and_samples(capsys, tmp_path):
 
 
 @needs_compiler
+def test_the_command_s_initial_state_is_the_api_s_by_state_name(capsys):
+    from modelgen.simulation import load
+    from modelgen.thesis.vehicle_sweep import vehicle_case
+
+    code, out = _main(capsys, "--vehicle", "7", "--grid", "k_f=12000,14000,16000", "--x0", "z=0.02",
+                      "--x0", "phi=0.01", "--format", "json", "--no-progress")
+    assert code == 0, out.err
+    data = json.loads(out.out)
+    case = vehicle_case(7)
+    names = list(load(case.model).state_names)
+    x0 = np.zeros(len(names))
+    x0[names.index("z")], x0[names.index("phi")] = 0.02, 0.01
+    frame = case.sweep({"k_f": [12000.0, 14000.0, 16000.0]}, x0=x0, progress=False)
+    assert data["x0"] == x0.tolist()
+    assert [r["peak_force"] for r in data["records"]] == frame["peak_force"].tolist()
+    code, out = _main(capsys, "--vehicle", "7", "--grid", "k_f=12000", "--x0", "z=0.02", "--no-progress")
+    assert code == 0 and "initial state: z = 0.02" in out.out
+
+
+@needs_compiler
 @pytest.mark.parametrize("args, match", [
     (("--vehicle", "5"), "nothing to sweep"),
     (("--vehicle", "5", "--samples", "-3", "--vary", "k_f=10%"), "--samples must be a positive number"),
@@ -338,6 +358,11 @@ def test_the_command_sweeps_a_grid_and_samples(capsys, tmp_path):
     (("--vehicle", "5", "--samples", "3", "--vary", "k_f=1:2", "--design", "normal"), "normal design takes"),
     (("--vehicle", "5", "--grid", "k_f=1e4", "--metric", "J9"), "unknown metric 'J9'"),
     (("--vehicle", "9", "--grid", "k_f=1e4"), "unknown vehicle 9"),
+    (("--vehicle", "5", "--grid", "k_f=1e4", "--x0", "zz=0.01"), "no state 'zz'; did you mean 'z'?"),
+    (("--vehicle", "5", "--grid", "k_f=1e4", "--x0", "z=up"), "--x0 z: 'up' is not a number"),
+    (("--vehicle", "5", "--grid", "k_f=1e4", "--x0", "z=inf"), "--x0 z: 'inf' is not finite"),
+    (("--vehicle", "5", "--grid", "k_f=1e4", "--x0", "z=1", "--x0", "z=2"), "'z' is given twice"),
+    (("--vehicle", "5", "--grid", "k_f=1e4", "--x0", "z"), "expected NAME=SPEC"),
 ])
 def test_the_command_refuses_bad_input_in_one_line(capsys, args, match):
     code, out = _main(capsys, *args)

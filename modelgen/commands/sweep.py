@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import difflib
 import math
 import sys
 
@@ -13,7 +14,7 @@ from ..errors import ParameterError
 from ..thesis.names import DEFAULT_POINTS, SWEEPS
 from ._common import emit_json, wrap
 
-__all__ = ["NAME", "HELP", "add_arguments", "run", "parse_grid", "parse_vary"]
+__all__ = ["NAME", "HELP", "add_arguments", "run", "parse_grid", "parse_vary", "parse_state"]
 
 NAME = "sweep"
 HELP = ("sweep vehicle 4's actuator over the slanted bump: first-order tau_h 0.01-1 s ('tau') or second-order "
@@ -109,6 +110,33 @@ def parse_vary(specs, value, design: str) -> dict:
     return out
 
 
+def parse_state(specs, names) -> np.ndarray | None:
+    """``["z=0.02", "phi=0.01"]`` as an initial state over the model's state ``names``: those values, the other
+    states zero; ``None`` without specs.
+
+    Raises
+    ------
+    ParameterError
+        For a malformed spec, a name the model's states do not have, a value that is not a finite number, or a
+        state given twice.
+    """
+    if not specs:
+        return None
+    names = list(names)
+    x0, given = np.zeros(len(names)), set()
+    for text in specs:
+        name, spec = _split(text, "--x0")
+        if name not in names:
+            close = difflib.get_close_matches(name, names, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise ParameterError(f"--x0: the model has no state {name!r}{hint} (its states: {', '.join(names)})")
+        if name in given:
+            raise ParameterError(f"--x0: {name!r} is given twice")
+        given.add(name)
+        x0[names.index(name)] = _number(spec, f"--x0 {name}")
+    return x0
+
+
 def _actuator_arguments(p):
     p.add_argument("--points", type=_points, default=DEFAULT_POINTS, metavar="N",
                    help=f"number of log-spaced sweep points, at least 2 (default {DEFAULT_POINTS})")
@@ -134,6 +162,9 @@ def _params_arguments(p):
                    help="a sampled parameter: P%% about its base value, or NAME=LO:HI; repeat for more")
     p.add_argument("--design", choices=DESIGNS, default="lhs",
                    help="how --samples draws: Latin hypercube (default), uniform, or normal (P%% is the std)")
+    p.add_argument("--x0", action="append", default=[], metavar="STATE=VALUE",
+                   help="an initial state of every run, e.g. z=0.02 (the body 2 cm up); the others at rest; repeat "
+                        "for more")
     p.add_argument("--metric", action="append", default=None, metavar="NAME",
                    help="a metric to measure (default: peak_force, J1, J2, J3, J4); repeat for more")
     p.add_argument("--chunk", type=int, metavar="N", help="runs per task (default: 16 tasks per thread, at most 1000 runs each)")
@@ -205,11 +236,16 @@ def _design(args, case):
 
 
 def _run_params(args) -> int:
+    from ..simulation.backends import as_backend
+    from ..simulation.simulate import METHODS
     from ..simulation.cluster import connect, kept_environment, local_cluster
     from ..thesis.vehicle_sweep import vehicle_case
 
     case = vehicle_case(args.vehicle, args.road, args.gains)
     design = _design(args, case)
+    # the states by name, of the backend the sweep runs (the numpy model for the linear method)
+    states = lambda: as_backend(case.model, None, METHODS[case.method].default_backend).state_names
+    x0 = parse_state(args.x0, states()) if args.x0 else None
     cluster = client = None
     local = args.local_cluster is not None and not args.scheduler
     # a local cluster's nanny that restarts a worker sets its variables in this process again
@@ -220,7 +256,7 @@ def _run_params(args) -> int:
             elif local:
                 cluster, client = local_cluster(args.local_cluster)
             frame = case.sweep(design, metrics=args.metric, client=client, chunk=args.chunk, out=args.out,
-                               progress=False if args.no_progress else None)
+                               progress=False if args.no_progress else None, x0=x0)
         finally:
             if client is not None:
                 client.close()
@@ -237,12 +273,15 @@ def _run_params(args) -> int:
         emit_json({"vehicle": case.number, "description": case.description, "road": case.road, "gains": case.gains,
                    "controller": a["controller"], "method": a["method"], "dt": a["dt"], "t_end": a["t_end"],
                    "design": a["description"], "parameters": a["parameters"], "metrics": a["metrics"],
+                   "x0": a["x0"],
                    "runs": a["runs"], "failed": failed, "seconds": a["seconds"], "where": a["where"],
                    "out": args.out, "records": records})
         return 0
     controller = f"; controller ({case.gains} gains) {a['controller']}" if a["controller"] else ""
     print(f"Parameter sweep: vehicle {case.number} ({case.description}) on the {case.road}{controller}")
     print(f"method {a['method']}, dt = {1e3 * a['dt']:g} ms, t_end = {a['t_end']:g} s; {a['description']}")
+    if x0 is not None:
+        print("initial state: " + ", ".join(f"{n} = {v:g}" for n, v in zip(states(), x0) if v != 0.0))
     print(f"{a['runs']} runs in {a['seconds']:.2f} s ({a['where']}, {a['chunks']} chunks of up to {a['chunk']}); "
           f"{failed} failed" + (f"; written to {args.out}" if args.out else ""))
     shown = frame.drop(columns=["message"]) if failed == 0 else frame
