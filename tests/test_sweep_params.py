@@ -340,10 +340,18 @@ def test_the_command_s_initial_state_is_the_api_s_by_state_name(capsys):
     x0 = np.zeros(len(names))
     x0[names.index("z")], x0[names.index("phi")] = 0.02, 0.01
     frame = case.sweep({"k_f": [12000.0, 14000.0, 16000.0]}, x0=x0, progress=False)
-    assert data["x0"] == x0.tolist()
+    assert data["x0"] == dict(zip(names, x0.tolist()))
     assert [r["peak_force"] for r in data["records"]] == frame["peak_force"].tolist()
-    code, out = _main(capsys, "--vehicle", "7", "--grid", "k_f=12000", "--x0", "z=0.02", "--no-progress")
-    assert code == 0 and "initial state: z = 0.02" in out.out
+    code, out = _main(capsys, "--vehicle", "7", "--grid", "k_f=12000", "--x0", "z=0.02", "--x0", "phi=0",
+                      "--no-progress")
+    assert code == 0 and "initial state: z = 0.02, phi = 0.0; the others 0" in out.out
+    # vehicle 2 runs by the linear method, on the numpy model: its states by the same names
+    code, out = _main(capsys, "--vehicle", "2", "--grid", "k_f=12000", "--x0", "z=0.02", "--format", "json",
+                      "--no-progress")
+    assert code == 0, out.err
+    lifted = vehicle_case(2).sweep({"k_f": [12000.0]}, x0=x0 * (np.array(names) == "z"), progress=False)
+    at_rest = vehicle_case(2).sweep({"k_f": [12000.0]}, progress=False)
+    assert json.loads(out.out)["records"][0]["J1"] == lifted.loc[0, "J1"] != at_rest.loc[0, "J1"]
 
 
 @needs_compiler
@@ -523,8 +531,10 @@ def test_a_cluster_gives_the_embedded_table_and_each_worker_builds_its_own(clust
     lifted = _sweep(GRID, chunk=3, client=client, x0=x0)
     np.testing.assert_allclose(lifted[list(QUANTITIES)].to_numpy(), _sweep(GRID, chunk=3, x0=x0)[list(QUANTITIES)]
                                .to_numpy(), rtol=1e-12, atol=0)
+    assert (lifted["status"] == remote["status"]).all()
     ok = (lifted["status"] == "ok").to_numpy()
-    assert ok.any() and not np.allclose(lifted["peak_force"].to_numpy()[ok], remote["peak_force"].to_numpy()[ok])
+    assert ok.any() and not np.isclose(lifted["peak_force"].to_numpy()[ok], remote["peak_force"].to_numpy()[ok],
+                                       rtol=1e-9).any(), "a run on the workers started at rest"
     for worker in ("0", "1"):                      # sources verified and compiled in each worker's own cache
         cache = root / worker
         assert list(cache.glob("sources/vehicle7dof-*/vehicle7dof/vehicle7dof_model.c"))

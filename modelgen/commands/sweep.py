@@ -127,8 +127,9 @@ def parse_state(specs, names) -> np.ndarray | None:
     for text in specs:
         name, spec = _split(text, "--x0")
         if name not in names:
-            close = difflib.get_close_matches(name, names, n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else ""
+            lower = {n.lower(): n for n in names}
+            close = difflib.get_close_matches(name.lower(), list(lower), n=1)
+            hint = f"; did you mean {lower[close[0]]!r}?" if close else ""
             raise ParameterError(f"--x0: the model has no state {name!r}{hint} (its states: {', '.join(names)})")
         if name in given:
             raise ParameterError(f"--x0: {name!r} is given twice")
@@ -163,8 +164,9 @@ def _params_arguments(p):
     p.add_argument("--design", choices=DESIGNS, default="lhs",
                    help="how --samples draws: Latin hypercube (default), uniform, or normal (P%% is the std)")
     p.add_argument("--x0", action="append", default=[], metavar="STATE=VALUE",
-                   help="an initial state of every run, e.g. z=0.02 (the body 2 cm up); the others at rest; repeat "
-                        "for more")
+                   help="an initial state of every run, e.g. z=0.02 (the body 2 cm up), by the model's state names "
+                        "(the 7-DOF car's: phid thd phi theta z zd z1 z1d ... z4d, and the road heights z_lf z_lr "
+                        "z_rf z_rr); the others at rest; repeat for more")
     p.add_argument("--metric", action="append", default=None, metavar="NAME",
                    help="a metric to measure (default: peak_force, J1, J2, J3, J4); repeat for more")
     p.add_argument("--chunk", type=int, metavar="N", help="runs per task (default: 16 tasks per thread, at most 1000 runs each)")
@@ -243,9 +245,10 @@ def _run_params(args) -> int:
 
     case = vehicle_case(args.vehicle, args.road, args.gains)
     design = _design(args, case)
-    # the states by name, of the backend the sweep runs (the numpy model for the linear method)
-    states = lambda: as_backend(case.model, None, METHODS[case.method].default_backend).state_names
-    x0 = parse_state(args.x0, states()) if args.x0 else None
+    x0 = states = None
+    if args.x0:       # by the state names of the backend the sweep runs (the numpy model for the linear method)
+        states = as_backend(case.model, None, METHODS[case.method].default_backend).state_names
+        x0 = parse_state(args.x0, states)
     cluster = client = None
     local = args.local_cluster is not None and not args.scheduler
     # a local cluster's nanny that restarts a worker sets its variables in this process again
@@ -273,15 +276,16 @@ def _run_params(args) -> int:
         emit_json({"vehicle": case.number, "description": case.description, "road": case.road, "gains": case.gains,
                    "controller": a["controller"], "method": a["method"], "dt": a["dt"], "t_end": a["t_end"],
                    "design": a["description"], "parameters": a["parameters"], "metrics": a["metrics"],
-                   "x0": a["x0"],
+                   "x0": None if x0 is None else dict(zip(states, x0.tolist())),
                    "runs": a["runs"], "failed": failed, "seconds": a["seconds"], "where": a["where"],
                    "out": args.out, "records": records})
         return 0
     controller = f"; controller ({case.gains} gains) {a['controller']}" if a["controller"] else ""
     print(f"Parameter sweep: vehicle {case.number} ({case.description}) on the {case.road}{controller}")
     print(f"method {a['method']}, dt = {1e3 * a['dt']:g} ms, t_end = {a['t_end']:g} s; {a['description']}")
-    if x0 is not None:
-        print("initial state: " + ", ".join(f"{n} = {v:g}" for n, v in zip(states(), x0) if v != 0.0))
+    if x0 is not None:                 # the states given, in their order; the others at rest
+        given = [_split(text, "--x0")[0] for text in args.x0]
+        print("initial state: " + ", ".join(f"{n} = {float(x0[states.index(n)])!r}" for n in given) + "; the others 0")
     print(f"{a['runs']} runs in {a['seconds']:.2f} s ({a['where']}, {a['chunks']} chunks of up to {a['chunk']}); "
           f"{failed} failed" + (f"; written to {args.out}" if args.out else ""))
     shown = frame.drop(columns=["message"]) if failed == 0 else frame

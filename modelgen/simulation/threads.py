@@ -69,7 +69,7 @@ def _abandon(token) -> None:
     global _SHARED, _BUSY
     with _LOCK:
         if _BUSY is token:
-            pool, (_SHARED, _BUSY) = _SHARED[2], (None, None)   # first: another Ctrl-C here leaves nothing busy
+            pool, (_SHARED, _BUSY) = _SHARED[2], (None, None)   # cleared in the statement that reads it
             pool.shutdown(wait=False)
 
 
