@@ -287,7 +287,14 @@ def prepare(model, method, road, t_end, *, dt=None, controller=None, params=None
     method.check_controller(c)
     p = _frozen(model.parameter_vector(params))
     x0 = np.zeros(model.n_x) if x0 is None else finite_array("x0", x0, (model.n_x,))
-    xc0 = np.zeros(len(cnames)) if xc0 is None else finite_array("xc0", xc0, (len(cnames),))
+    try:
+        xc0 = np.zeros(len(cnames)) if xc0 is None else finite_array("xc0", xc0, (len(cnames),))
+    except ShapeError:
+        if cnames:
+            raise
+        whose = "no controller was given" if controller is None else "this controller has no states (a static gain)"
+        raise ShapeError(f"`xc0` is the controller's initial state, but {whose}: leave it out "
+                         f"(got {np.size(xc0)} values)") from None
     if outputs is None:
         names = model.output_names
     else:
