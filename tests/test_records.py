@@ -342,6 +342,25 @@ def test_without_huge_pages_or_a_mapping_a_large_block_is_numpy_s_memory(pool, m
         assert np.all(raw == 7)
 
 
+def test_a_mapping_whose_huge_page_advice_is_refused_is_used_with_small_pages(pool, monkeypatch):
+    import mmap
+
+    advised = []
+
+    class Unadvisable(mmap.mmap):             # a kernel that maps but does not take MADV_HUGEPAGE
+        def madvise(self, *args):
+            advised.append(args)
+            raise OSError(22, "Invalid argument")
+
+    monkeypatch.setattr(records, "_HUGE", True)
+    monkeypatch.setattr(mmap, "mmap", Unadvisable)
+    raw = pool.aligned_bytes(3 * records.HUGE_PAGE + 8)
+    assert advised, "the advice was not asked for"
+    assert raw.nbytes == 3 * records.HUGE_PAGE + 8 and _address(raw) % records.HUGE_PAGE == 0
+    raw[:] = 7
+    assert np.all(raw == 7)
+
+
 def test_a_full_pool_lets_go_of_smaller_blocks_before_a_mapping_of_its_own(pool):
     """Blocks below HUGE_PAGE are the allocator's again once dropped; a mapping of its own goes back to the system
     and would cost its page faults again: a full pool drops the smaller first, and a smaller block that would fit
