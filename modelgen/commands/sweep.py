@@ -110,9 +110,9 @@ def parse_vary(specs, value, design: str) -> dict:
     return out
 
 
-def parse_state(specs, names) -> np.ndarray | None:
-    """``["z=0.02", "phi=0.01"]`` as an initial state over the model's state ``names``: those values, the other
-    states zero; ``None`` without specs.
+def parse_state(specs, names) -> dict:
+    """``["z=0.02", "phi=0.01"]`` as the initial states given, ``{state: value}`` in the order given, each a state of
+    the model's ``names`` (the states not given start at zero).
 
     Raises
     ------
@@ -120,10 +120,8 @@ def parse_state(specs, names) -> np.ndarray | None:
         For a malformed spec, a name the model's states do not have, a value that is not a finite number, or a
         state given twice.
     """
-    if not specs:
-        return None
     names = list(names)
-    x0, given = np.zeros(len(names)), set()
+    given = {}
     for text in specs:
         name, spec = _split(text, "--x0")
         if name not in names:
@@ -133,9 +131,8 @@ def parse_state(specs, names) -> np.ndarray | None:
             raise ParameterError(f"--x0: the model has no state {name!r}{hint} (its states: {', '.join(names)})")
         if name in given:
             raise ParameterError(f"--x0: {name!r} is given twice")
-        given.add(name)
-        x0[names.index(name)] = _number(spec, f"--x0 {name}")
-    return x0
+        given[name] = _number(spec, f"--x0 {name}")
+    return given
 
 
 def _actuator_arguments(p):
@@ -245,10 +242,11 @@ def _run_params(args) -> int:
 
     case = vehicle_case(args.vehicle, args.road, args.gains)
     design = _design(args, case)
-    x0 = states = None
+    x0 = states = given = None
     if args.x0:       # by the state names of the backend the sweep runs (the numpy model for the linear method)
         states = as_backend(case.model, None, METHODS[case.method].default_backend).state_names
-        x0 = parse_state(args.x0, states)
+        given = parse_state(args.x0, states)
+        x0 = np.array([given.get(name, 0.0) for name in states])
     cluster = client = None
     local = args.local_cluster is not None and not args.scheduler
     # a local cluster's nanny that restarts a worker sets its variables in this process again
@@ -283,9 +281,8 @@ def _run_params(args) -> int:
     controller = f"; controller ({case.gains} gains) {a['controller']}" if a["controller"] else ""
     print(f"Parameter sweep: vehicle {case.number} ({case.description}) on the {case.road}{controller}")
     print(f"method {a['method']}, dt = {1e3 * a['dt']:g} ms, t_end = {a['t_end']:g} s; {a['description']}")
-    if x0 is not None:                 # the states given, in their order; the others at rest
-        given = [_split(text, "--x0")[0] for text in args.x0]
-        print("initial state: " + ", ".join(f"{n} = {float(x0[states.index(n)])!r}" for n in given) + "; the others 0")
+    if given:                          # the states given, in their order; the others at rest
+        print("initial state: " + ", ".join(f"{n} = {v!r}" for n, v in given.items()) + "; the others 0")
     print(f"{a['runs']} runs in {a['seconds']:.2f} s ({a['where']}, {a['chunks']} chunks of up to {a['chunk']}); "
           f"{failed} failed" + (f"; written to {args.out}" if args.out else ""))
     shown = frame.drop(columns=["message"]) if failed == 0 else frame

@@ -347,7 +347,7 @@ def _prepared_call(problems, stop, isa, built=None):
     codes_c = ffi.from_buffer("int32_t[]", codes)
     simulate_blocks = f["simulate_blocks"]
     call = lambda: simulate_blocks(sys_, opt, y0, n, recs, st, n_blocks, codes_c)
-    call.keep = (keep, opt, recs, sys_, y0)          # the structs and buffers its pointers point into
+    call.keep = keep              # the arrays its structs point into (the structs are in its closure)
     return call, flag, blocks, st, codes
 
 
