@@ -18,7 +18,7 @@ from modelgen.codegen import constants
 from modelgen.codegen import render as codegen
 from modelgen.codegen.paths import SOURCE_TREE
 from modelgen.codegen.render import (CPrinter, count_flops, cse_block, describe, function_body, lane_form, render,
-                                     small_angle_test)
+                                     shared_cse, small_angle_test)
 from modelgen.symbolic.semiactive import onoff_vehicle
 from modelgen.symbolic.vehicle7dof import TRACKING_STATES, vehicle7dof
 
@@ -92,7 +92,35 @@ def test_the_kernel_s_small_angle_loop_tests_every_pair_s_angle_and_skips_the_re
     assert sum("K(mg_sin)(&bad, x_1)" in line for line in small) == 1     # a lone sine keeps its range check
     # the generated kernel of the vehicle takes the small loop for its model and its outputs
     kernel = render(describe(vehicle7dof()))["vehicle7dof_lanes.c"]
-    assert kernel.count("    if (small) {") == 2 * 3          # rhs and outputs, in each instruction set's copy
+    assert kernel.count("    if (small) {") == 3 * 3     # rhs, outputs and both in one, in each instruction set's copy
+
+
+def test_one_cse_of_two_lists_gives_each_its_own_block_and_the_same_statements():
+    z = sp.Symbol("z", real=True)
+    slots = {**SLOTS, z: "x[2]"}
+    shared = sp.exp(x) * y
+    first, second, both = shared_cse([[shared + sp.sqrt(z) * x, sp.sqrt(z) + x], [shared + sp.exp(x), sp.sin(y)]],
+                                     slots)
+    a, b, ab = first.lines("dx"), second.lines("out"), both.lines("dx", "out")
+    assert (first.parts, second.parts, both.parts) == ((), (), (2, 2))
+    assert ab[-4:] == [line for line in a if line.startswith("dx[")] + [line for line in b if line.startswith("out[")]
+    # a block holds the temporaries its entries need and no other; a temporary is one statement everywhere
+    temps = lambda lines: [line for line in lines if line.startswith("const double")]
+    assert "sqrt" in "".join(a) and "sqrt" not in "".join(b) and "sin" not in "".join(a)
+    assert set(temps(a)) | set(temps(b)) == set(temps(ab)) and set(temps(a)) & set(temps(b))
+    assert "".join(ab).count("exp(") == 1 and "".join(ab).count("sqrt(") == 1
+    with pytest.raises(ValueError, match="2 part"):
+        both.lines("dx")
+    with pytest.raises(ValueError, match="z_unknown"):
+        shared_cse([[x], [sp.Symbol("z_unknown")]], SLOTS)
+
+
+def test_a_pair_split_between_the_lists_is_one_sincos_in_each_block():
+    first, second, both = shared_cse([[sp.sin(x) * y], [sp.cos(x)]], SLOTS)
+    for block in (first, second, both):
+        assert block.sincos == (("x[0]", "tmp_sin0", "tmp_cos0"),)
+    assert second.lines("out") == ["double tmp_sin0, tmp_cos0;", "mg_sincos(x[0], &tmp_sin0, &tmp_cos0);",
+                                   "out[0] = tmp_cos0;"]
 
 
 def test_the_generated_sine_and_cosine_count_as_calls():
@@ -114,6 +142,13 @@ def test_meta_flops_are_the_generated_rhs_counted():
     meta = json.loads(files["vehicle7dof.json"])
     assert meta["rhs_flops"] == count_flops(body)
     assert meta["rhs_flops"]["flops"] > 50
+    both = count_flops(function_body(files["vehicle7dof_model.c"], "vehicle7dof_rhs_outputs"))
+    alone = count_flops(function_body(files["vehicle7dof_model.c"], "vehicle7dof_outputs"))
+    assert meta["rhs_outputs_flops"] == both
+    # the outputs' share with the right-hand side computed once: fewer than the two alone, more than either
+    flops = meta["rhs_flops"]["flops"]
+    assert max(alone["flops"], flops) < both["flops"] < alone["flops"] + flops
+    assert both["calls"]["sincos"] == 2 < alone["calls"]["sincos"] + meta["rhs_flops"]["calls"]["sincos"]
 
 
 def test_headers_and_argument_comments():
@@ -200,6 +235,33 @@ def test_generated_c_equals_lambdify_on_every_construct(toy_compiled):
         oc, on = cm.outputs(t, xs, u, w, p), nm.outputs(t, xs, u, w, p)
         np.testing.assert_allclose(list(oc.values()), list(on.values()), rtol=1e-13, atol=1e-13, equal_nan=True)
     assert np.isnan(cm.outputs(0.0, [-1.0, 0, 0])["positive_part"])
+
+
+def _fused(cm, t, x, u, w, p):
+    """``<model>_rhs_outputs`` at one point: (dx, out)."""
+    dx, out = np.empty(max(cm.n_x, 1)), np.empty(max(len(cm.output_names), 1))
+    getattr(cm._lib, f"{cm.name}_rhs_outputs")(t, cm._ptr(x), cm._ptr(u), cm._ptr(w), cm._ptr(p), cm._out(dx),
+                                                cm._out(out))
+    return dx[:cm.n_x], out[:len(cm.output_names)]
+
+
+@needs_compiler
+@pytest.mark.parametrize("name", ["toy", "vehicle7dof", "vehicle7dof_onoff", "vehicle7dof_hydraulic"])
+def test_the_derivatives_and_outputs_in_one_function_are_each_alone_s_bits(toy_compiled, name):
+    """The recorded steps' first stage computes both in one (shared_cse): any other bits would make a
+    trajectory depend on which steps are recorded."""
+    import modelgen
+    cm = toy_compiled[0] if name == "toy" else modelgen.load(name, verbose=False)
+    rng = np.random.default_rng(3)
+    for k in range(300):
+        scale = (0.01, 1.0, 30.0)[k % 3]                  # small angles, large ones (the reduction), wild values
+        x = rng.normal(scale=scale, size=cm.n_x)
+        u, w = rng.normal(scale=1000.0 * scale, size=cm.n_u), rng.normal(scale=scale, size=cm.n_w)
+        p = cm.defaults * rng.uniform(0.5, 2.0, size=cm.n_p)
+        t = rng.uniform(0, 5)
+        dx, out = _fused(cm, t, x, u, w, p)
+        assert dx.tobytes() == cm.rhs(t, x, u, w, p).tobytes()
+        assert out.tobytes() == np.array(list(cm.outputs(t, x, u, w, p).values())).tobytes()
 
 
 @needs_compiler

@@ -30,17 +30,19 @@ def _called(tmp_path, model) -> list:
 
 @pytest.mark.parametrize("model", ["vehicle7dof", "vehicle7dof_onoff", "vehicle7dof_hydraulic"])
 def test_each_angle_has_one_sincos_call(tmp_path, model):
-    """Roll and pitch: their sine and cosine come from one mg_sincos per function (rhs, jacobian, outputs), never
-    apart; libm is called only by its fallback beyond 2^19 pi/2, where gcc makes the pair one sincos."""
+    """Roll and pitch: their sine and cosine come from one mg_sincos per function (rhs, jacobian, outputs, and
+    rhs_outputs), never apart; libm is called only by its fallback beyond 2^19 pi/2, where gcc makes the pair one
+    sincos."""
     source = (GENERATED / model / f"{model}_model.c").read_text()
-    for function in ("rhs", "jacobian", "outputs"):
+    functions = ("rhs", "jacobian", "outputs", "rhs_outputs")
+    for function in functions:
         body = function_body(source, f"{model}_{function}")
         assert body.count("mg_sincos(x[2], ") == 1 and body.count("mg_sincos(x[3], ") == 1, function
         assert "mg_sin(" not in body and "mg_cos(" not in body, function
     calls = _called(tmp_path, model)
     if not calls:
         pytest.skip("no PLT relocations to read on this platform")
-    assert calls.count("sincos") == 6
+    assert calls.count("sincos") == 2 * len(functions)
     assert "sin" not in calls and "cos" not in calls
 
 

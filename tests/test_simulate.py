@@ -355,6 +355,34 @@ def test_batch_equals_single_runs(v7):
 
 
 @needs_compiler
+@pytest.mark.parametrize("name, method", [("vehicle7dof", "rk4"), ("vehicle7dof_onoff", "kutta-merson"),
+                                          ("vehicle7dof_hydraulic", "rk4")])
+@pytest.mark.parametrize("vectorise", [False, True])
+def test_the_trajectory_does_not_depend_on_what_is_recorded(name, method, vectorise):
+    """A recorded step computes its outputs with the next step's first stage; the states are the same bits
+    whichever steps are recorded and whether any output is."""
+    cm = load(name, verbose=False)
+    P = cm.defaults * np.random.default_rng(8).uniform(0.9, 1.1, size=(8, cm.n_p))
+    kw = dict(dt=1e-3, params=P, method=method, vectorise=vectorise)
+    if "hydraulic" in name:                 # from rest: the chambers' pressures of the default valves
+        from modelgen.symbolic.hydraulics import hydraulic_vehicle
+        model = hydraulic_vehicle()
+        P[:, list(cm.parameter_names).index("p_s"):] = cm.defaults[list(cm.parameter_names).index("p_s"):]
+        kw.update(dt=2e-4, x0=model.rest_state(model._checked(None)))
+    every = simulate_batch(cm, BUMP, 0.6, outputs=list(cm.output_names), **kw)
+    third = simulate_batch(cm, BUMP, 0.6, outputs=list(cm.output_names), record_every=3, **kw)
+    bare = simulate_batch(cm, BUMP, 0.6, outputs=(), record_every=3, **kw)
+    for a, b, c in zip(every, third, bare):
+        assert b.t.tobytes() == c.t.tobytes() and np.array_equal(b.t[:-1], a.t[:-1:3]) and b.t[-1] == a.t[-1]
+        for table, mine in (("states", c.states), ("outputs", None)):
+            for key, v in getattr(b, table).items():
+                full = getattr(a, table)[key]
+                assert np.concatenate([full[:-1:3], full[-1:]]).tobytes() == v.tobytes(), (table, key)
+                if mine is not None:
+                    assert mine[key].tobytes() == v.tobytes(), key
+
+
+@needs_compiler
 def test_batch_validates_every_run_first(v7):
     cm, _ = v7
     P = np.tile(cm.defaults, (3, 1))

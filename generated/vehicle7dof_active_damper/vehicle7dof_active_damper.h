@@ -142,6 +142,11 @@ void vehicle7dof_active_damper_outputs(double t, const double *x, const double *
     /*         phi', theta', z', z1', z2', z3', z4', F_des_a, F_des_b, F_des_c, F_des_d */
     double *out);
 
+/* vehicle7dof_active_damper_rhs and vehicle7dof_active_damper_outputs in one (same arguments): their common subexpressions computed once,
+ * dx and out bit for bit theirs. */
+void vehicle7dof_active_damper_rhs_outputs(double t, const double *x, const double *u, const double *w, const double *p,
+                    double *dx, double *out);
+
 /* Road heights h[N_W] and rates r[N_W] at time t. */
 void vehicle7dof_active_damper_road(const vehicle7dof_active_damper_system *sys, double t, double *h, double *r);
 

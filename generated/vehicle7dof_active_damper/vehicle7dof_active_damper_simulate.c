@@ -283,14 +283,18 @@ static void model_state(const road_point *w, const double *y, double *x)
 }
 
 /* The closed-loop right-hand side at w->t with the road w, from the model state x (road heights
- * included) and the controller's states xc; the control u is kept when u_out is given. */
+ * included) and the controller's states xc; the control u is kept when u_out is given, and the model's
+ * outputs there are computed with the derivatives (their shared subexpressions once) when out is. */
 static void closed_loop(const vehicle7dof_active_damper_system *s, const road_point *w, const double *x, const double *xc,
-                        double *dy, double *u_out)
+                        double *dy, double *u_out, double *out)
 {
     double u[NU1];
     int j;
     control(s, x, xc, u, dy + NX);
-    vehicle7dof_active_damper_rhs(w->t, x, u, w->r, s->p, dy);
+    if (out != NULL)
+        vehicle7dof_active_damper_rhs_outputs(w->t, x, u, w->r, s->p, dy, out);
+    else
+        vehicle7dof_active_damper_rhs(w->t, x, u, w->r, s->p, dy);
     for (j = 0; j < NW; j++)
         if (road_state[j] >= 0) dy[road_state[j]] = 0.0;
     if (u_out != NULL)
@@ -307,10 +311,11 @@ static void set_road(const road_point *w, double *y)
 
 /* closed_loop from y, whose road heights are set to w's in place first: y is a step's state, which has
  * them already, or a stage's work vector, which is written again before it is next read. */
-static void stage(const vehicle7dof_active_damper_system *s, const road_point *w, double *y, double *dy, double *u_out)
+static void stage(const vehicle7dof_active_damper_system *s, const road_point *w, double *y, double *dy, double *u_out,
+                  double *out)
 {
     set_road(w, y);
-    closed_loop(s, w, y, y + NX, dy, u_out);
+    closed_loop(s, w, y, y + NX, dy, u_out, out);
 }
 
 void vehicle7dof_active_damper_sincos(const double *x, double *s, double *c, int64_t n)
@@ -325,7 +330,7 @@ void vehicle7dof_active_damper_system_rhs(const vehicle7dof_active_damper_system
     double x[NX1];
     road_at(s, t, &w);
     model_state(&w, y, x);
-    closed_loop(s, &w, x, y + NX, dy, NULL);
+    closed_loop(s, &w, x, y + NX, dy, NULL, NULL);
 }
 
 /* Classical fourth-order Runge-Kutta from (w0->t, y). k: 4 work vectors, k1 already evaluated when
@@ -337,15 +342,15 @@ static void rk4_step(const vehicle7dof_active_damper_system *s, int64_t n, doubl
     const double t = w0->t, h2 = h / 2.0, h6 = h / 6.0;
     road_point wm;
     int64_t i;
-    if (!have_k1) stage(s, w0, y, k1, NULL);
+    if (!have_k1) stage(s, w0, y, k1, NULL, NULL);
     road_at(s, t + h2, &wm);
     for (i = 0; i < n; i++) tmp[i] = y[i] + h2 * k1[i];
-    stage(s, &wm, tmp, k2, NULL);
+    stage(s, &wm, tmp, k2, NULL, NULL);
     for (i = 0; i < n; i++) tmp[i] = y[i] + h2 * k2[i];
-    stage(s, &wm, tmp, k3, NULL);
+    stage(s, &wm, tmp, k3, NULL, NULL);
     road_at(s, t + h, w1);
     for (i = 0; i < n; i++) tmp[i] = y[i] + h * k3[i];
-    stage(s, w1, tmp, k4, NULL);
+    stage(s, w1, tmp, k4, NULL, NULL);
     for (i = 0; i < n; i++) ynew[i] = y[i] + h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
 }
 
@@ -359,18 +364,18 @@ static void km_step(const vehicle7dof_active_damper_system *s, int64_t n, double
     const double t = w0->t, h3 = h / 3.0, h6 = h / 6.0, h8 = h / 8.0, h2 = h / 2.0, h30 = h / 30.0;
     road_point wa, wb;
     int64_t i;
-    if (!have_k1) stage(s, w0, y, k1, NULL);
+    if (!have_k1) stage(s, w0, y, k1, NULL, NULL);
     road_at(s, t + h3, &wa);
     for (i = 0; i < n; i++) tmp[i] = y[i] + h3 * k1[i];
-    stage(s, &wa, tmp, k2, NULL);
+    stage(s, &wa, tmp, k2, NULL, NULL);
     for (i = 0; i < n; i++) tmp[i] = y[i] + h6 * (k1[i] + k2[i]);
-    stage(s, &wa, tmp, k3, NULL);
+    stage(s, &wa, tmp, k3, NULL, NULL);
     road_at(s, t + h2, &wb);
     for (i = 0; i < n; i++) tmp[i] = y[i] + h8 * (k1[i] + 3.0 * k3[i]);
-    stage(s, &wb, tmp, k4, NULL);
+    stage(s, &wb, tmp, k4, NULL, NULL);
     road_at(s, t + h, w1);
     for (i = 0; i < n; i++) tmp[i] = y[i] + h2 * (k1[i] - 3.0 * k3[i] + 4.0 * k4[i]);
-    stage(s, w1, tmp, k5, NULL);
+    stage(s, w1, tmp, k5, NULL, NULL);
     for (i = 0; i < n; i++) ynew[i] = y[i] + h6 * (k1[i] + 4.0 * k4[i] + k5[i]);
     if (err)
         for (i = 0; i < n; i++) err[i] = h30 * (2.0 * k1[i] - 9.0 * k3[i] + 8.0 * k4[i] - k5[i]);
@@ -384,11 +389,13 @@ static int is_road_state(int64_t i)
     return 0;
 }
 
-/* One row of the record at (w->t, y); u: the control there when it is known already, else NULL. */
+/* One row of the record at (w->t, y); u: the control there when it is known already, else NULL; out_known
+ * likewise the model's outputs there (all N_OUT), computed with the next step's first stage. */
 static void record(const vehicle7dof_active_damper_system *s, vehicle7dof_active_damper_record *rec, int64_t row, int64_t n,
-                   const road_point *w, const double *y, const double *u_known)
+                   const road_point *w, const double *y, const double *u_known, const double *out_known)
 {
-    double x[NX1], u[NU1], out[NOUT1];
+    double x[NX1], u[NU1], out_own[NOUT1];
+    const double *out = out_known != NULL ? out_known : out_own;
     int64_t i;
     rec->t[row] = w->t;
     memcpy(rec->y + row * n, y, n * sizeof(double));
@@ -399,7 +406,7 @@ static void record(const vehicle7dof_active_damper_system *s, vehicle7dof_active
         control(s, x, y + NX, u, NULL);
     for (i = 0; i < NU; i++) rec->u[row * NU + i] = u[i];
     if (rec->n_out > 0) {
-        vehicle7dof_active_damper_outputs(w->t, x, u, w->r, s->p, out);
+        if (out_known == NULL) vehicle7dof_active_damper_outputs(w->t, x, u, w->r, s->p, out_own);
         for (i = 0; i < rec->n_out; i++) rec->out[row * rec->n_out + i] = out[rec->out_index[i]];
     }
 }
@@ -500,7 +507,9 @@ int vehicle7dof_active_damper_simulate(const vehicle7dof_active_damper_system *s
     road_point roads[2];                /* the road at the time y is at, and at a step's last stage */
     road_point *cur = &roads[0], *last_stage = &roads[1];
     double u_cur[NU1];                  /* the control at (cur->t, y) when have_k1 */
+    double out_cur[NOUT1];              /* the outputs at (cur->t, y) when have_out */
     int have_k1 = 0;                    /* k1, the first stage from (cur->t, y), is in k already */
+    int have_out = 0;                   /* ... and the outputs with it (a step that is recorded) */
 
     memset(st, 0, sizeof *st);
     st->bad_index = -1;
@@ -516,7 +525,7 @@ int vehicle7dof_active_damper_simulate(const vehicle7dof_active_damper_system *s
     memcpy(y, y0, n * sizeof(double));
     road_at(s, 0.0, cur);
     set_road(cur, y);
-    record(s, rec, row++, n, cur, y, NULL);
+    record(s, rec, row++, n, cur, y, NULL, NULL);
 
     for (step = 0; step < o->n_steps; step++) {
         const double t0 = grid_time(o, step), t1 = grid_time(o, step + 1);
@@ -538,10 +547,11 @@ int vehicle7dof_active_damper_simulate(const vehicle7dof_active_damper_system *s
             road_advance(s, t1, &cur, &last_stage);
             set_road(cur, y);
             st->steps++;
-            have_k1 = 0;
+            have_k1 = have_out = 0;
             if (check_state(y, n, t1, o->blowup, st)) break;
             if (step + 1 < o->n_steps) {      /* the next step's first stage, whose control a record reuses */
-                stage(s, cur, y, k, u_cur);
+                have_out = rec->n_out > 0 && (step + 1) % o->record_every == 0;   /* and its outputs */
+                stage(s, cur, y, k, u_cur, have_out ? out_cur : NULL);
                 have_k1 = 1;
             }
         } else {
@@ -608,7 +618,7 @@ int vehicle7dof_active_damper_simulate(const vehicle7dof_active_damper_system *s
             if (failed) break;
         }
         if ((step + 1) % o->record_every == 0 || step + 1 == o->n_steps)
-            record(s, rec, row++, n, cur, y, have_k1 ? u_cur : NULL);
+            record(s, rec, row++, n, cur, y, have_k1 ? u_cur : NULL, have_out ? out_cur : NULL);
     }
     st->n_recorded = row;
     free(buf);

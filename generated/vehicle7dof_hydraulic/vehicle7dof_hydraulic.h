@@ -145,6 +145,11 @@ void vehicle7dof_hydraulic_outputs(double t, const double *x, const double *u, c
     /*         Q_4c, F_out_d, x_v_d, v_p_d, Q_1d, Q_2d, Q_3d, Q_4d */
     double *out);
 
+/* vehicle7dof_hydraulic_rhs and vehicle7dof_hydraulic_outputs in one (same arguments): their common subexpressions computed once,
+ * dx and out bit for bit theirs. */
+void vehicle7dof_hydraulic_rhs_outputs(double t, const double *x, const double *u, const double *w, const double *p,
+                    double *dx, double *out);
+
 /* Road heights h[N_W] and rates r[N_W] at time t. */
 void vehicle7dof_hydraulic_road(const vehicle7dof_hydraulic_system *sys, double t, double *h, double *r);
 

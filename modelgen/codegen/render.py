@@ -197,14 +197,22 @@ class CodeBlock:
     zero_fill: bool = False
     sincos: tuple = ()
 
-    def lines(self, target: str) -> list[str]:
+    parts: tuple = ()
+
+    def lines(self, *targets: str) -> list[str]:
+        """The statements, entry ``i`` assigned to ``target[i]``; for a block of several ``parts`` (the sizes of the
+        lists of :func:`shared_cse`), one target a part, each list's entries from 0 in its own target."""
+        sizes = self.parts or (self.size,)
+        if len(targets) != len(sizes):
+            raise ValueError(f"a block of {len(sizes)} part(s) takes as many targets (got {len(targets)})")
+        slot = [(target, i) for target, size in zip(targets, sizes) for i in range(size)]
         out = []
         for arg, sin_name, cos_name in self.sincos:
             out += [f"double {sin_name}, {cos_name};", f"mg_sincos({arg}, &{sin_name}, &{cos_name});"]
         out += [f"const double {name} = {code};" for name, code in self.temporaries]
         if self.zero_fill:
-            out.append(f"memset({target}, 0, {self.size} * sizeof(double));")
-        out += [f"{target}[{i}] = {code};" for i, code in self.assignments]
+            out.append(f"memset({targets[0]}, 0, {self.size} * sizeof(double));")
+        out += [f"{slot[i][0]}[{slot[i][1]}] = {code};" for i, code in self.assignments]
         return out
 
 
@@ -241,6 +249,53 @@ def cse_block(exprs, names: dict, *, skip_zeros=False, prefix="tmp") -> CodeBloc
     temporaries = tuple((str(sym), printer.doprint(value)) for sym, value in temps)
     assignments = tuple((i, printer.doprint(e)) for i, e in zip(keep, reduced))
     return CodeBlock(temporaries, assignments, len(exprs), zero_fill=skip_zeros, sincos=sincos)
+
+
+def shared_cse(parts, names: dict, *, prefix="tmp") -> tuple:
+    """One common-subexpression elimination of several lists of expressions (a model's right-hand side and its
+    outputs): a :class:`CodeBlock` for each list alone, and one for all of them at once.
+
+    Each list's block holds the temporaries (and sine-cosine pairs) its entries need, and the block of all
+    of them (``parts``: the lists' sizes; its ``lines`` takes a target for each) holds every one once. A
+    temporary is the same statement in every block it is in, so an entry computed by any block has the
+    same bits: the batch loop's recorded steps compute the next stage's derivatives and the outputs in one
+    function, where the other stages compute the derivatives alone, and the trajectory is the same.
+
+    Raises
+    ------
+    ValueError
+        If an expression has a symbol ``names`` does not map; the message lists them.
+    """
+    lists = [[sp.sympify(e) for e in part] for part in parts]
+    exprs = [e for part in lists for e in part]
+    missing = set().union(set(), *(e.free_symbols for e in exprs)) - set(names)
+    if missing:
+        raise ValueError(f"symbols without a C slot: {sorted(map(str, missing))}")
+    kept, pairs = _paired_sincos(exprs, prefix)
+    temps, reduced = sp.cse(kept, symbols=sp.numbered_symbols(prefix, real=True), order="canonical")
+    slots = dict(names)
+    slots.update({sym: str(sym) for sym, _ in temps})
+    slots.update({sym: str(sym) for _, sin_sym, cos_sym in pairs for sym in (sin_sym, cos_sym)})
+    printer = CPrinter(slots)
+    printed = [printer.doprint(e) for e in reduced]
+    temp_code = [(sym, printer.doprint(value)) for sym, value in temps]
+
+    def block(entries, sizes=()):
+        """The block computing ``reduced[i]`` for ``i`` in ``entries`` (as its entries 0, 1, ...)."""
+        needed = set().union(set(), *(reduced[i].free_symbols for i in entries))
+        for sym, value in reversed(temps):          # a temporary's own operands, back to the model's symbols
+            if sym in needed:
+                needed |= value.free_symbols
+        sincos = tuple((printer.doprint(arg), str(s), str(c)) for arg, s, c in pairs if s in needed or c in needed)
+        temporaries = tuple((str(sym), code) for sym, code in temp_code if sym in needed)
+        return CodeBlock(temporaries, tuple((j, printed[i]) for j, i in enumerate(entries)), len(entries),
+                         sincos=sincos, parts=tuple(sizes))
+
+    blocks, start = [], 0
+    for part in lists:
+        blocks.append(block(range(start, start + len(part))))
+        start += len(part)
+    return (*blocks, block(range(len(exprs)), [len(part) for part in lists]))
 
 
 def _paired_sincos(exprs, prefix):
@@ -322,12 +377,18 @@ class CModel:
     rhs: CodeBlock
     jacobian: CodeBlock
     output_block: CodeBlock
+    rhs_outputs: CodeBlock          # the right-hand side and the outputs in one (shared_cse)
     comments: dict = field(default_factory=dict)
 
     @property
     def rhs_flops(self) -> dict:
         """Operations of one right-hand-side evaluation, counted from the C it prints as."""
         return count_flops("\n".join(self.rhs.lines("dx")))
+
+    @property
+    def rhs_outputs_flops(self) -> dict:
+        """Operations of the right-hand side and every output in one (a recorded step's first stage)."""
+        return count_flops("\n".join(self.rhs_outputs.lines("dx", "out")))
 
     @property
     def prefix(self):
@@ -340,6 +401,9 @@ class CModel:
 
 def describe(model: Model) -> CModel:
     """Collect the symbol orders and the CSE'd C code of ``model``'s right-hand side, Jacobian and outputs.
+
+    The right-hand side and the outputs come from one CSE (:func:`shared_cse`): each alone, and both in
+    one function whose shared temporaries are computed once, with the bits of each alone.
 
     Raises
     ------
@@ -354,9 +418,8 @@ def describe(model: Model) -> CModel:
     check_emittable(model)
     slots = _symbol_slots(model)
     outputs = model.outputs
-    rhs = cse_block(list(model.rhs), slots)
+    rhs, out, rhs_out = shared_cse([list(model.rhs), list(outputs.values())], slots)
     jac = cse_block(list(state_jacobian(model)), slots, skip_zeros=True)
-    out = cse_block(list(outputs.values()), slots)
     n = len(model.states)
     comments = {
         "t": ["t: time, s"],
@@ -371,7 +434,7 @@ def describe(model: Model) -> CModel:
     defaults = tuple(float(model.catalogue[str(s)].value) for s in model.parameters)
     return CModel(model.name, model.description, model.state_names, model.input_names,
                   model.road_input_names, tuple(str(s) for s in model.parameters), defaults,
-                  tuple(outputs), road_state_indices(model), rhs, jac, out, comments)
+                  tuple(outputs), road_state_indices(model), rhs, jac, out, rhs_out, comments)
 
 
 def _c_macro(name: str) -> str:
