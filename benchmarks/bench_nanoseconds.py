@@ -16,7 +16,8 @@ interleaved rounds of CPU time in this one process (a C harness's own clock for 
   final state alone;
 - Python: the whole ``simulate()`` call (validation, the step's stability check, results) minus its loop.
 
-The flop count is the code generator's (``meta["rhs_flops"]``, counted from the CSE'd C).
+The flop counts are the code generator's (``meta["rhs_flops"]``, and ``meta["rhs_outputs_flops"]`` of the
+function a recorded step calls for its first stage and its outputs; counted from the CSE'd C).
 
 Usage: ``python benchmarks/bench_nanoseconds.py [--rounds 15]``.
 """
@@ -144,7 +145,9 @@ def main(argv=None) -> int:
     flops = cm.meta["rhs_flops"]
     print(f"\nvehicle 1, RK4, {T_END:g} s bump at {DT * 1e3:g} ms: {evals} evaluations a run; the generator counts "
           f"{flops['flops']} flops ({flops['add']} add, {flops['mul']} mul, {flops['div']} div) and calls "
-          f"{flops['calls']} per rhs\n")
+          f"{flops['calls']} per rhs; at a recorded step, the rhs and every output in one function (computed with "
+          f"the next step's first stage) {cm.meta['rhs_outputs_flops']['flops']} flops and calls "
+          f"{cm.meta['rhs_outputs_flops']['calls']}\n")
     rows = [
         ("model arithmetic", arith, f"harness, sincos replaced, minus an empty rhs's {empty:.1f} ns (min of 3 x 7; "
                                     f"full rhs {rhs:.1f} ns)"),
