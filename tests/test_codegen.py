@@ -17,8 +17,8 @@ from modelgen.codegen import build
 from modelgen.codegen import constants
 from modelgen.codegen import render as codegen
 from modelgen.codegen.paths import SOURCE_TREE
-from modelgen.codegen.render import (CPrinter, count_flops, cse_block, describe, function_body, lane_form, render,
-                                     shared_cse, small_angle_test)
+from modelgen.codegen.blocks import CodeBlock, CPrinter, cse_block, shared_cse
+from modelgen.codegen.render import count_flops, describe, function_body, lane_form, render, small_angle_test
 from modelgen.symbolic.semiactive import onoff_vehicle
 from modelgen.symbolic.vehicle7dof import TRACKING_STATES, vehicle7dof
 
@@ -115,12 +115,22 @@ def test_one_cse_of_two_lists_gives_each_its_own_block_and_the_same_statements()
         shared_cse([[x], [sp.Symbol("z_unknown")]], SLOTS)
 
 
-def test_a_pair_split_between_the_lists_is_one_sincos_in_each_block():
-    first, second, both = shared_cse([[sp.sin(x) * y], [sp.cos(x)]], SLOTS)
-    for block in (first, second, both):
-        assert block.sincos == (("x[0]", "tmp_sin0", "tmp_cos0"),)
-    assert second.lines("out") == ["double tmp_sin0, tmp_cos0;", "mg_sincos(x[0], &tmp_sin0, &tmp_cos0);",
-                                   "out[0] = tmp_cos0;"]
+def test_an_angle_is_a_pair_where_one_list_has_its_sine_and_cosine():
+    # split between the lists: each keeps its own call, which may sit in a branch (no cosine computed for nothing)
+    first, second, both = shared_cse([[sp.Piecewise((sp.sin(x), y > 0), (0, True))], [sp.cos(x)]], SLOTS)
+    assert first.sincos == second.sincos == both.sincos == ()
+    assert first.lines("dx") == ["dx[0] = ((x[1] > 0) ? (mg_sin(x[0])) : (0));"]
+    assert second.lines("out") == ["out[0] = mg_cos(x[0]);"]
+    # paired in one list: the other list's lone sine is the pair's, in its own block too (the same bits)
+    first, second, both = shared_cse([[sp.sin(x) * y + sp.cos(x)], [sp.sin(x)]], SLOTS)
+    assert first.sincos == second.sincos == both.sincos == (("x[0]", "tmp_sin0", "tmp_cos0"),)
+    assert second.lines("out")[-1] == "out[0] = tmp_sin0;"
+
+
+def test_a_block_of_several_parts_zeroes_each_target():
+    block = CodeBlock((), ((1, "x[0]"), (2, "x[1]")), 3, zero_fill=True, parts=(2, 1))
+    assert block.lines("a", "b") == ["memset(a, 0, 2 * sizeof(double));", "memset(b, 0, 1 * sizeof(double));",
+                                     "a[1] = x[0];", "b[0] = x[1];"]
 
 
 def test_the_generated_sine_and_cosine_count_as_calls():

@@ -311,6 +311,30 @@ def test_a_lane_whose_sine_argument_leaves_the_range_is_run_by_the_scalar_loop(t
             _agree(scalar, r)
 
 
+@pytest.mark.parametrize("record_every", [1, 3])
+def test_a_lane_whose_output_alone_leaves_the_sine_s_range_is_run_by_the_scalar_loop(tmp_path, monkeypatch,
+                                                                                     record_every):
+    """The output's sine is computed with the next step's first stage at recorded steps: its range is checked
+    there, and the lane is run again by the scalar loop as when the record computed it."""
+    monkeypatch.setenv("MODELGEN_CACHE", str(tmp_path / "cache"))
+    cat = Catalogue("forced_out", [ParameterSpec("k", 4.0, "1/s2", "positive", "stiffness"),
+                                   ParameterSpec("omega", 1.0, "1/s", "positive", "output frequency")])
+    x, v, w = sp.symbols("x v w", real=True)
+    t = modelgen.symbolic.model.TIME
+    m = modelgen.load(Model("forced_out", (x, v), (), (w,), [v, -cat.symbol("k") * x + w], cat,
+                            outputs={"f": sp.sin(cat.symbol("omega") * t)}), verbose=False)
+    from modelgen.simulation.roads import SampledInput
+    road = SampledInput([0.0, 1.0], np.ones((1, 2)))
+    params = [{"omega": om} for om in (1.0, 1e6, 3.0, 2e6, 5.0)]
+    problems = _problems(m, [road] * 5, 1.0, 1e-3, params, outputs=["f"], record_every=record_every)
+    for q, r, p in zip(problems, run_lanes(problems), params):
+        scalar = m.run_loop(q)
+        assert ("lanes" in r.info) == (p["omega"] < 1e5)
+        for table in ("states", "outputs"):
+            for key, value in getattr(scalar, table).items():
+                assert np.array_equal(value, getattr(r, table)[key], equal_nan=True), (p, table, key)
+
+
 def _pendulum(name="pendulum"):
     """theta'' = -(g/l) sin(theta) - c theta' + w cos(theta): angles far beyond pi/4, outputs of both."""
     cat = Catalogue(name, [ParameterSpec("g_l", 9.81, "1/s2", "positive", "gravity over length"),
@@ -342,6 +366,16 @@ def test_lanes_whose_angles_cross_pi_over_4_are_their_scalar_runs_bit_for_bit(tm
         for table in ("states", "outputs"):
             for key, v in getattr(a, table).items():
                 assert np.asarray(v).tobytes() == np.asarray(getattr(b, table)[key]).tobytes(), (table, key)
+    # the steps after a recorded one have the outputs from their first stage, in both loops: the states are the
+    # same bits when every 7th step records two outputs (in another order), far beyond pi/4 too
+    kw.update(outputs=["drive", "height"], record_every=7)
+    for vectorise, full in ((False, scalar), (True, lanes)):
+        for a, b in zip(full, simulate_batch(m, road, 3.0, vectorise=vectorise, **kw)):
+            assert b.info.get("lanes") == a.info.get("lanes")
+            for table in ("states", "outputs"):
+                for key, v in getattr(b, table).items():
+                    want = np.asarray(getattr(a, table)[key])
+                    assert np.concatenate([want[:-1:7], want[-1:]]).tobytes() == np.asarray(v).tobytes(), (table, key)
 
 
 def test_a_stop_request_interrupts_every_lane(passive):

@@ -369,15 +369,18 @@ def test_the_trajectory_does_not_depend_on_what_is_recorded(name, method, vector
         model = hydraulic_vehicle()
         P[:, list(cm.parameter_names).index("p_s"):] = cm.defaults[list(cm.parameter_names).index("p_s"):]
         kw.update(dt=2e-4, x0=model.rest_state(model._checked(None)))
+    some = list(cm.output_names)[::-3]                  # a subset, in another order
     every = simulate_batch(cm, BUMP, 0.6, outputs=list(cm.output_names), **kw)
-    third = simulate_batch(cm, BUMP, 0.6, outputs=list(cm.output_names), record_every=3, **kw)
-    bare = simulate_batch(cm, BUMP, 0.6, outputs=(), record_every=3, **kw)
-    for a, b, c in zip(every, third, bare):
-        assert b.t.tobytes() == c.t.tobytes() and np.array_equal(b.t[:-1], a.t[:-1:3]) and b.t[-1] == a.t[-1]
+    sparse = simulate_batch(cm, BUMP, 0.6, outputs=some, record_every=7, **kw)     # 7 does not divide the steps
+    bare = simulate_batch(cm, BUMP, 0.6, outputs=(), record_every=7, **kw)
+    assert [r.info.get("lanes") for r in every + sparse + bare] == [8 if vectorise else None] * 24
+    for a, b, c in zip(every, sparse, bare):
+        assert b.t.tobytes() == c.t.tobytes() and np.array_equal(b.t[:-1], a.t[:-1:7]) and b.t[-1] == a.t[-1]
+        assert list(b.outputs)[:len(some)] == some        # as asked (the control inputs after them)
         for table, mine in (("states", c.states), ("outputs", None)):
             for key, v in getattr(b, table).items():
                 full = getattr(a, table)[key]
-                assert np.concatenate([full[:-1:3], full[-1:]]).tobytes() == v.tobytes(), (table, key)
+                assert np.concatenate([full[:-1:7], full[-1:]]).tobytes() == v.tobytes(), (table, key)
                 if mine is not None:
                     assert mine[key].tobytes() == v.tobytes(), key
 

@@ -145,7 +145,14 @@ void vehicle7dof_outputs(double t, const double *x, const double *u, const doubl
 /* vehicle7dof_rhs and vehicle7dof_outputs in one (same arguments): their common subexpressions computed once,
  * dx and out bit for bit theirs. */
 void vehicle7dof_rhs_outputs(double t, const double *x, const double *u, const double *w, const double *p,
-                    double *dx, double *out);
+    /* dx[18]: time derivatives of x, in the order of x */
+    double *dx,
+    /* out[47]: F_a, F_spring_a, F_damp_a, F_act_a, F_t1, z_a, zd_a, defl_a, defl_rate_a, tyre_defl_1, */
+    /*         F_b, F_spring_b, F_damp_b, F_act_b, F_t2, z_b, zd_b, defl_b, defl_rate_b, tyre_defl_2, */
+    /*         F_c, F_spring_c, F_damp_c, F_act_c, F_t3, z_c, zd_c, defl_c, defl_rate_c, tyre_defl_3, */
+    /*         F_d, F_spring_d, F_damp_d, F_act_d, F_t4, z_d, zd_d, defl_d, defl_rate_d, tyre_defl_4, */
+    /*         phi', theta', z', z1', z2', z3', z4' */
+    double *out);
 
 /* Road heights h[N_W] and rates r[N_W] at time t. */
 void vehicle7dof_road(const vehicle7dof_system *sys, double t, double *h, double *r);

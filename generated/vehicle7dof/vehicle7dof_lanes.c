@@ -503,7 +503,8 @@ MG_TARGET static void K(rhs_lanes)(double t, const double *restrict x, const dou
     }
 }
 
-/* The model's named outputs of every lane (only at recorded steps). */
+/* The model's named outputs of every lane, at a recorded step whose outputs no stage computed (t = 0, the last
+ * step): the others have them from rhs_outputs_lanes. */
 MG_TARGET static void K(outputs_lanes)(double t, const double *restrict x, const double *restrict u, const double *restrict w,
                           const double *restrict p, double *restrict out, double *restrict bad_arg)
 {
@@ -819,8 +820,8 @@ MG_TARGET static void K(outputs_lanes)(double t, const double *restrict x, const
     }
 }
 
-/* rhs_lanes and outputs_lanes in one (their shared subexpressions once, the same bits): a recorded step's next
- * first stage. */
+/* rhs_lanes and outputs_lanes in one (their shared subexpressions once, the same bits): the first stage of the
+ * step after a recorded one, whose (t, x, u) are the record's. */
 MG_TARGET static void K(rhs_outputs_lanes)(double t, const double *restrict x, const double *restrict u,
                               const double *restrict w, const double *restrict p, double *restrict dx,
                               double *restrict out, double *restrict bad_arg)
@@ -1578,7 +1579,8 @@ MG_TARGET static void K(run)(const vehicle7dof_lanes *s, const vehicle7dof_optio
         if (!any) break;
         if ((step + 1) % o->record_every == 0 || step + 1 == o->n_steps) {
             K(record)(s, wk, rec, row, n, cur, y, have_k1 ? wk->u_cur : NULL, have_out);
-            /* a record's out-of-range argument (an output's sine) stops the lane before the row counts */
+            /* an output's out-of-range sine (found by the stage that computed the outputs, or by the record)
+             * stops the lane before the row counts */
             K(check_lanes)(wk, y, n, t1, INFINITY, 0, live, st);
             for (l = 0; l < NL; l++)
                 if (live[l]) st[l].n_recorded = row + 1;
@@ -1961,7 +1963,8 @@ MG_TARGET static void K(rhs_lanes)(double t, const double *restrict x, const dou
     }
 }
 
-/* The model's named outputs of every lane (only at recorded steps). */
+/* The model's named outputs of every lane, at a recorded step whose outputs no stage computed (t = 0, the last
+ * step): the others have them from rhs_outputs_lanes. */
 MG_TARGET static void K(outputs_lanes)(double t, const double *restrict x, const double *restrict u, const double *restrict w,
                           const double *restrict p, double *restrict out, double *restrict bad_arg)
 {
@@ -2277,8 +2280,8 @@ MG_TARGET static void K(outputs_lanes)(double t, const double *restrict x, const
     }
 }
 
-/* rhs_lanes and outputs_lanes in one (their shared subexpressions once, the same bits): a recorded step's next
- * first stage. */
+/* rhs_lanes and outputs_lanes in one (their shared subexpressions once, the same bits): the first stage of the
+ * step after a recorded one, whose (t, x, u) are the record's. */
 MG_TARGET static void K(rhs_outputs_lanes)(double t, const double *restrict x, const double *restrict u,
                               const double *restrict w, const double *restrict p, double *restrict dx,
                               double *restrict out, double *restrict bad_arg)
@@ -3036,7 +3039,8 @@ MG_TARGET static void K(run)(const vehicle7dof_lanes *s, const vehicle7dof_optio
         if (!any) break;
         if ((step + 1) % o->record_every == 0 || step + 1 == o->n_steps) {
             K(record)(s, wk, rec, row, n, cur, y, have_k1 ? wk->u_cur : NULL, have_out);
-            /* a record's out-of-range argument (an output's sine) stops the lane before the row counts */
+            /* an output's out-of-range sine (found by the stage that computed the outputs, or by the record)
+             * stops the lane before the row counts */
             K(check_lanes)(wk, y, n, t1, INFINITY, 0, live, st);
             for (l = 0; l < NL; l++)
                 if (live[l]) st[l].n_recorded = row + 1;
@@ -3422,7 +3426,8 @@ MG_TARGET static void K(rhs_lanes)(double t, const double *restrict x, const dou
     }
 }
 
-/* The model's named outputs of every lane (only at recorded steps). */
+/* The model's named outputs of every lane, at a recorded step whose outputs no stage computed (t = 0, the last
+ * step): the others have them from rhs_outputs_lanes. */
 MG_TARGET static void K(outputs_lanes)(double t, const double *restrict x, const double *restrict u, const double *restrict w,
                           const double *restrict p, double *restrict out, double *restrict bad_arg)
 {
@@ -3738,8 +3743,8 @@ MG_TARGET static void K(outputs_lanes)(double t, const double *restrict x, const
     }
 }
 
-/* rhs_lanes and outputs_lanes in one (their shared subexpressions once, the same bits): a recorded step's next
- * first stage. */
+/* rhs_lanes and outputs_lanes in one (their shared subexpressions once, the same bits): the first stage of the
+ * step after a recorded one, whose (t, x, u) are the record's. */
 MG_TARGET static void K(rhs_outputs_lanes)(double t, const double *restrict x, const double *restrict u,
                               const double *restrict w, const double *restrict p, double *restrict dx,
                               double *restrict out, double *restrict bad_arg)
@@ -4497,7 +4502,8 @@ MG_TARGET static void K(run)(const vehicle7dof_lanes *s, const vehicle7dof_optio
         if (!any) break;
         if ((step + 1) % o->record_every == 0 || step + 1 == o->n_steps) {
             K(record)(s, wk, rec, row, n, cur, y, have_k1 ? wk->u_cur : NULL, have_out);
-            /* a record's out-of-range argument (an output's sine) stops the lane before the row counts */
+            /* an output's out-of-range sine (found by the stage that computed the outputs, or by the record)
+             * stops the lane before the row counts */
             K(check_lanes)(wk, y, n, t1, INFINITY, 0, live, st);
             for (l = 0; l < NL; l++)
                 if (live[l]) st[l].n_recorded = row + 1;

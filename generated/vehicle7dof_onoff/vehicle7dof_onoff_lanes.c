@@ -513,7 +513,8 @@ MG_TARGET static void K(rhs_lanes)(double t, const double *restrict x, const dou
     }
 }
 
-/* The model's named outputs of every lane (only at recorded steps). */
+/* The model's named outputs of every lane, at a recorded step whose outputs no stage computed (t = 0, the last
+ * step): the others have them from rhs_outputs_lanes. */
 MG_TARGET static void K(outputs_lanes)(double t, const double *restrict x, const double *restrict u, const double *restrict w,
                           const double *restrict p, double *restrict out, double *restrict bad_arg)
 {
@@ -839,8 +840,8 @@ MG_TARGET static void K(outputs_lanes)(double t, const double *restrict x, const
     }
 }
 
-/* rhs_lanes and outputs_lanes in one (their shared subexpressions once, the same bits): a recorded step's next
- * first stage. */
+/* rhs_lanes and outputs_lanes in one (their shared subexpressions once, the same bits): the first stage of the
+ * step after a recorded one, whose (t, x, u) are the record's. */
 MG_TARGET static void K(rhs_outputs_lanes)(double t, const double *restrict x, const double *restrict u,
                               const double *restrict w, const double *restrict p, double *restrict dx,
                               double *restrict out, double *restrict bad_arg)
@@ -1608,7 +1609,8 @@ MG_TARGET static void K(run)(const vehicle7dof_onoff_lanes *s, const vehicle7dof
         if (!any) break;
         if ((step + 1) % o->record_every == 0 || step + 1 == o->n_steps) {
             K(record)(s, wk, rec, row, n, cur, y, have_k1 ? wk->u_cur : NULL, have_out);
-            /* a record's out-of-range argument (an output's sine) stops the lane before the row counts */
+            /* an output's out-of-range sine (found by the stage that computed the outputs, or by the record)
+             * stops the lane before the row counts */
             K(check_lanes)(wk, y, n, t1, INFINITY, 0, live, st);
             for (l = 0; l < NL; l++)
                 if (live[l]) st[l].n_recorded = row + 1;
@@ -2001,7 +2003,8 @@ MG_TARGET static void K(rhs_lanes)(double t, const double *restrict x, const dou
     }
 }
 
-/* The model's named outputs of every lane (only at recorded steps). */
+/* The model's named outputs of every lane, at a recorded step whose outputs no stage computed (t = 0, the last
+ * step): the others have them from rhs_outputs_lanes. */
 MG_TARGET static void K(outputs_lanes)(double t, const double *restrict x, const double *restrict u, const double *restrict w,
                           const double *restrict p, double *restrict out, double *restrict bad_arg)
 {
@@ -2327,8 +2330,8 @@ MG_TARGET static void K(outputs_lanes)(double t, const double *restrict x, const
     }
 }
 
-/* rhs_lanes and outputs_lanes in one (their shared subexpressions once, the same bits): a recorded step's next
- * first stage. */
+/* rhs_lanes and outputs_lanes in one (their shared subexpressions once, the same bits): the first stage of the
+ * step after a recorded one, whose (t, x, u) are the record's. */
 MG_TARGET static void K(rhs_outputs_lanes)(double t, const double *restrict x, const double *restrict u,
                               const double *restrict w, const double *restrict p, double *restrict dx,
                               double *restrict out, double *restrict bad_arg)
@@ -3096,7 +3099,8 @@ MG_TARGET static void K(run)(const vehicle7dof_onoff_lanes *s, const vehicle7dof
         if (!any) break;
         if ((step + 1) % o->record_every == 0 || step + 1 == o->n_steps) {
             K(record)(s, wk, rec, row, n, cur, y, have_k1 ? wk->u_cur : NULL, have_out);
-            /* a record's out-of-range argument (an output's sine) stops the lane before the row counts */
+            /* an output's out-of-range sine (found by the stage that computed the outputs, or by the record)
+             * stops the lane before the row counts */
             K(check_lanes)(wk, y, n, t1, INFINITY, 0, live, st);
             for (l = 0; l < NL; l++)
                 if (live[l]) st[l].n_recorded = row + 1;
@@ -3492,7 +3496,8 @@ MG_TARGET static void K(rhs_lanes)(double t, const double *restrict x, const dou
     }
 }
 
-/* The model's named outputs of every lane (only at recorded steps). */
+/* The model's named outputs of every lane, at a recorded step whose outputs no stage computed (t = 0, the last
+ * step): the others have them from rhs_outputs_lanes. */
 MG_TARGET static void K(outputs_lanes)(double t, const double *restrict x, const double *restrict u, const double *restrict w,
                           const double *restrict p, double *restrict out, double *restrict bad_arg)
 {
@@ -3818,8 +3823,8 @@ MG_TARGET static void K(outputs_lanes)(double t, const double *restrict x, const
     }
 }
 
-/* rhs_lanes and outputs_lanes in one (their shared subexpressions once, the same bits): a recorded step's next
- * first stage. */
+/* rhs_lanes and outputs_lanes in one (their shared subexpressions once, the same bits): the first stage of the
+ * step after a recorded one, whose (t, x, u) are the record's. */
 MG_TARGET static void K(rhs_outputs_lanes)(double t, const double *restrict x, const double *restrict u,
                               const double *restrict w, const double *restrict p, double *restrict dx,
                               double *restrict out, double *restrict bad_arg)
@@ -4587,7 +4592,8 @@ MG_TARGET static void K(run)(const vehicle7dof_onoff_lanes *s, const vehicle7dof
         if (!any) break;
         if ((step + 1) % o->record_every == 0 || step + 1 == o->n_steps) {
             K(record)(s, wk, rec, row, n, cur, y, have_k1 ? wk->u_cur : NULL, have_out);
-            /* a record's out-of-range argument (an output's sine) stops the lane before the row counts */
+            /* an output's out-of-range sine (found by the stage that computed the outputs, or by the record)
+             * stops the lane before the row counts */
             K(check_lanes)(wk, y, n, t1, INFINITY, 0, live, st);
             for (l = 0; l < NL; l++)
                 if (live[l]) st[l].n_recorded = row + 1;

@@ -10,7 +10,8 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from ..codegen.render import check_emittable, cse_block
+from ..codegen.blocks import cse_block
+from ..codegen.render import check_emittable
 from ..errors import BuildError
 from ..symbolic.model import TIME, Model
 
