@@ -6,8 +6,9 @@ Python around it. Both run the same problems, in alternated order each round: 64
 bump at 1 ms (the hydraulic vehicle: 0.6 s at 0.2 ms, from rest; RK4, parameters within +-5 %, the
 hydraulic ones at their defaults), each path's C calls on one worker thread (the batch's setting:
 a stop flag, no Ctrl-C watcher): the batch kernel in calls of 8 lanes and the scalar loop run by run;
-for two recordings, every step with all outputs, and every step with no outputs (a control: there the
-two revisions do the same work, so their ratio shows what else differs between them).
+for three recordings: every step with all outputs; every 10th step with all outputs (where a step that is
+not recorded gains nothing and pays for the stage's test); and every step with no outputs (a control:
+there the two revisions do the same work, so their ratio shows what else differs between them).
 
 Each line is the median of ``--rounds`` rounds' own ratios (the earlier revision's time over this
 one's), with their interquartile range, and the largest relative difference of a final state between
@@ -76,11 +77,12 @@ def bench(name: str, rev: str, rounds: int) -> None:
                       for n in models["this"].parameter_names], 0.0, 1.0)
     params = [p0 * (1 + scale * rng.uniform(-0.05, 0.05, p0.size)) for _ in range(RUNS)]
     stop = np.zeros(1, dtype=np.int32)
-    for outputs, what in ((None, "every step, all outputs"), ((), "every step, no outputs")):
+    for outputs, every, what in ((None, 1, "every step, all outputs"), (None, 10, "every 10th step, all"),
+                                 ((), 1, "every step, no outputs")):
         calls, finals = {}, {}
         for tree, m in models.items():
             probs = [_problem(m, ROAD, t_end, dt=dt, method="rk4", controller=None, params=p, x0=x0, xc0=None,
-                              outputs=outputs, backend=None, options={}) for p in params]
+                              outputs=outputs, backend=None, options={"record_every": every}) for p in params]
             groups = [probs[j:j + LANES] for j in range(0, RUNS, LANES)]
 
             def kernel(groups=groups):
@@ -94,7 +96,8 @@ def bench(name: str, rev: str, rounds: int) -> None:
             calls[tree, "kernel"], calls[tree, "scalar"] = kernel, scalar
             finals[tree] = np.array([[v[-1] for v in r.states.values()] for r in scalar()])
             assert np.array_equal(finals[tree], np.array([[v[-1] for v in r.states.values()] for r in kernel()]))
-        diff = np.max(np.abs(finals["earlier"] - finals["this"]) / np.maximum(np.abs(finals["this"]), 1e-300))
+        a, b = finals["earlier"], finals["this"]
+        diff = np.max(np.abs(a - b) / np.maximum(np.maximum(np.abs(a), np.abs(b)), 1e-300))
         times = {key: [] for key in calls}
         for r in range(rounds):
             for path in ("kernel", "scalar"):
