@@ -1447,9 +1447,10 @@ MG_TARGET static inline void K(record_copy)(double *restrict dst, const double *
 }
 
 /* One row of the record at (w->t, y), y's road states holding w's heights (K(set_road)); u: the control there when
- * known, else NULL; have_out: wk->out holds the outputs there already (K(stage) computed them). The record is lane-innermost as the kernel's own arrays are (rec->y[n_rec][n_y][n_live]), so
- * that a row is a copy, not a transpose into n_live places. A stopped lane's entries after its last counted row
- * are those of its zeroed state (its outputs there computed from it); nothing reads them. */
+ * known, else NULL; have_out: wk->out holds the outputs there already (K(stage) computed them with the next
+ * step's first stage). The record is lane-innermost as the kernel's own arrays are (rec->y[n_rec][n_y][n_live]),
+ * so that a row is a copy, not a transpose into n_live places. A stopped lane's entries after its last counted
+ * row are those of its zeroed state (its outputs there computed from it); nothing reads them. */
 MG_TARGET static void K(record)(const vehicle7dof_lanes *s, const work *wk, vehicle7dof_record *rec, int64_t row,
                    int64_t n, const road_lanes *w, const double *y, const double *u_known, int have_out)
 {
@@ -2907,9 +2908,10 @@ MG_TARGET static inline void K(record_copy)(double *restrict dst, const double *
 }
 
 /* One row of the record at (w->t, y), y's road states holding w's heights (K(set_road)); u: the control there when
- * known, else NULL; have_out: wk->out holds the outputs there already (K(stage) computed them). The record is lane-innermost as the kernel's own arrays are (rec->y[n_rec][n_y][n_live]), so
- * that a row is a copy, not a transpose into n_live places. A stopped lane's entries after its last counted row
- * are those of its zeroed state (its outputs there computed from it); nothing reads them. */
+ * known, else NULL; have_out: wk->out holds the outputs there already (K(stage) computed them with the next
+ * step's first stage). The record is lane-innermost as the kernel's own arrays are (rec->y[n_rec][n_y][n_live]),
+ * so that a row is a copy, not a transpose into n_live places. A stopped lane's entries after its last counted
+ * row are those of its zeroed state (its outputs there computed from it); nothing reads them. */
 MG_TARGET static void K(record)(const vehicle7dof_lanes *s, const work *wk, vehicle7dof_record *rec, int64_t row,
                    int64_t n, const road_lanes *w, const double *y, const double *u_known, int have_out)
 {
@@ -4370,9 +4372,10 @@ MG_TARGET static inline void K(record_copy)(double *restrict dst, const double *
 }
 
 /* One row of the record at (w->t, y), y's road states holding w's heights (K(set_road)); u: the control there when
- * known, else NULL; have_out: wk->out holds the outputs there already (K(stage) computed them). The record is lane-innermost as the kernel's own arrays are (rec->y[n_rec][n_y][n_live]), so
- * that a row is a copy, not a transpose into n_live places. A stopped lane's entries after its last counted row
- * are those of its zeroed state (its outputs there computed from it); nothing reads them. */
+ * known, else NULL; have_out: wk->out holds the outputs there already (K(stage) computed them with the next
+ * step's first stage). The record is lane-innermost as the kernel's own arrays are (rec->y[n_rec][n_y][n_live]),
+ * so that a row is a copy, not a transpose into n_live places. A stopped lane's entries after its last counted
+ * row are those of its zeroed state (its outputs there computed from it); nothing reads them. */
 MG_TARGET static void K(record)(const vehicle7dof_lanes *s, const work *wk, vehicle7dof_record *rec, int64_t row,
                    int64_t n, const road_lanes *w, const double *y, const double *u_known, int have_out)
 {
