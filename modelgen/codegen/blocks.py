@@ -6,7 +6,7 @@ several lists and one for all of them, from one elimination, with the same state
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import sympy as sp
 from sympy.printing.c import C99CodePrinter
@@ -138,7 +138,7 @@ class CodeBlock:
 
 
 def cse_block(exprs, names: dict, *, skip_zeros=False, prefix="tmp") -> CodeBlock:
-    """Common-subexpression elimination of ``exprs`` and printing to C.
+    """Common-subexpression elimination of ``exprs`` and printing to C: :func:`shared_cse` of one list.
 
     Parameters
     ----------
@@ -156,20 +156,10 @@ def cse_block(exprs, names: dict, *, skip_zeros=False, prefix="tmp") -> CodeBloc
         If an expression has a symbol ``names`` does not map; the message lists them.
     """
     exprs = [sp.sympify(e) for e in exprs]
-    missing = set().union(set(), *(e.free_symbols for e in exprs)) - set(names)
-    if missing:
-        raise ValueError(f"symbols without a C slot: {sorted(map(str, missing))}")
     keep = [i for i, e in enumerate(exprs) if not (skip_zeros and e == 0)]
-    kept, pairs = _paired_sincos([exprs[i] for i in keep], prefix)
-    temps, reduced = sp.cse(kept, symbols=sp.numbered_symbols(prefix, real=True), order="canonical")
-    slots = dict(names)
-    slots.update({sym: str(sym) for sym, _ in temps})
-    slots.update({sym: str(sym) for _, sin_sym, cos_sym in pairs for sym in (sin_sym, cos_sym)})
-    printer = CPrinter(slots)
-    sincos = tuple((printer.doprint(arg), str(sin_sym), str(cos_sym)) for arg, sin_sym, cos_sym in pairs)
-    temporaries = tuple((str(sym), printer.doprint(value)) for sym, value in temps)
-    assignments = tuple((i, printer.doprint(e)) for i, e in zip(keep, reduced))
-    return CodeBlock(temporaries, assignments, len(exprs), zero_fill=skip_zeros, sincos=sincos)
+    block, _ = shared_cse([[exprs[i] for i in keep]], names, prefix=prefix)
+    return replace(block, assignments=tuple((keep[j], code) for j, code in block.assignments), size=len(exprs),
+                   zero_fill=skip_zeros)
 
 
 def shared_cse(parts, names: dict, *, prefix="tmp") -> tuple:
