@@ -14,6 +14,7 @@ from modelgen.simulation.roads import Step
 from modelgen.symbolic.vehicle7dof import INPUTS, REGULATOR_STATES
 
 P = APPENDIX_A.defaults()
+trapezoid = getattr(np, "trapezoid", None) or np.trapz     # numpy 2's name, and 1's
 
 
 def _result(t, **signals):
@@ -117,3 +118,49 @@ def test_printed_times_with_an_offset_and_on_a_grid_that_lacks_them():
             printed_times(t, bad)
     with pytest.raises(ParameterError, match="start"):
         printed_times(t, 0.02, start=-0.002)
+
+
+def _random_result(t, seed=0):
+    rng = np.random.default_rng(seed)
+    res = _result(t)
+    for columns in (res.states, res.outputs):
+        for name in columns:
+            columns[name] = rng.standard_normal(t.size)
+    return res
+
+
+def test_the_integrals_are_numpys_trapezoid_rule_of_each_integrand_and_J4_its_closed_form():
+    from modelgen.thesis.metrics import cost_integrands
+    t = np.cumsum(np.random.default_rng(1).uniform(0.001, 0.003, 501))      # an uneven grid
+    res = _random_result(t)
+    for j4 in ("physical", "cost"):
+        got = cost_integrals(res, P, j4=j4)
+        integrands = cost_integrands(res, P, j4=j4)
+        assert list(got) == ["J1", "J2", "J3", "J4"]
+        assert got == {g: float(trapezoid(v, t)) for g, v in integrands.items()}   # the same bits
+    # J4 by its definition, corner by corner (eq 3.29 with Appendix C's forces)
+    j4 = sum(P["q_4"] * res[f"F_spring_{c}"] ** 2 + P["q_5"] * res[f"F_damp_{c}"] ** 2
+             + P["q_6"] * res[f"F_act_{c}"] ** 2 for c in "abcd")
+    assert cost_integrals(res, P)["J4"] == pytest.approx(float(trapezoid(j4, t)), rel=1e-13)
+
+
+def test_a_mapping_of_the_values_gives_what_the_parameter_set_gives():
+    from modelgen.thesis.sweep_metrics import thesis_measures
+    t = np.linspace(0, 1, 501)
+    res = _random_result(t, seed=2)
+    params = P.replace(k_f=P["k_f"] * 1.1, q_4=P["q_4"] * 3)
+    as_dict = {name: params[name] for name in APPENDIX_A}
+    assert cost_integrals(res, as_dict) == cost_integrals(res, params)
+    assert thesis_measures(res, {**as_dict, "extra": 1.0}) == table_entries(res, params)
+
+
+def test_the_printed_samples_of_one_grid_are_not_taken_for_another_of_the_same_ends():
+    t = np.linspace(0, 1, 51)                   # every 0.02 s
+    signal = np.zeros_like(t)
+    signal[10] = 7.0                            # at 0.2 s, a printed time
+    assert peak_force(_result(t, F_a=signal), print_interval=0.02) == 7.0
+    moved = t.copy()
+    moved[1:-1] += 0.005                        # same size and ends; the printed times are gone
+    with pytest.raises(ParameterError, match="not recorded at every multiple"):
+        peak_force(_result(moved, F_a=signal), print_interval=0.02)
+    assert peak_force(_result(t, F_a=signal), print_interval=0.02) == 7.0

@@ -109,6 +109,15 @@ J4_DEFINITIONS = {
 J4_DEFINITION = "physical"
 
 
+@lru_cache(maxsize=None)
+def _names() -> tuple:
+    """The names the integrands read, as strings (a sympy symbol's ``str`` goes through its printer, 10 us a name
+    at every run of a sweep): the regulator states, the control inputs, Appendix A's parameters in catalogue
+    order, and each corner's spring, damper and actuator forces."""
+    return (tuple(str(s) for s in REGULATOR_STATES), tuple(str(s) for s in INPUTS), tuple(APPENDIX_A),
+            tuple((f"F_spring_{c.label}", f"F_damp_{c.label}", f"F_act_{c.label}") for c in CORNERS))
+
+
 def cost_integrands(result, params=None, j4: str = J4_DEFINITION) -> dict:
     """The integrands of J1-J4 over time: the grouped terms of eq 3.25.
 
@@ -118,25 +127,59 @@ def cost_integrands(result, params=None, j4: str = J4_DEFINITION) -> dict:
     over the four corners, in the regulator variables of eq 3.20 - exactly
     the terms whose weighted sum the LQR minimises (eq 3.30). For the
     passive car the actuator forces are zero.
+
+    ``params``: the Appendix A values, a :class:`~modelgen.parameters.ParameterSet` or any mapping of every
+    Appendix A name to its (checked) value; ``None``: the defaults.
     """
-    params = params or APPENDIX_A.defaults()
-    x = np.array([result[str(s)] for s in REGULATOR_STATES])
-    u = np.array([result[str(s)] for s in INPUTS])
-    pv = params.vector(APPENDIX_A.symbols)
-    out = {g: np.broadcast_to(f(x, u, pv), result.t.shape).astype(float) for g, f in _integrand_functions().items()}
-    if j4 == "physical":
-        out["J4"] = sum(params["q_4"] * np.asarray(result[f"F_spring_{c.label}"]) ** 2
-                        + params["q_5"] * np.asarray(result[f"F_damp_{c.label}"]) ** 2
-                        + params["q_6"] * np.asarray(result[f"F_act_{c.label}"]) ** 2 for c in CORNERS)
-    elif j4 != "cost":
+    if j4 not in J4_DEFINITIONS:
         raise ParameterError(f"unknown J4 definition {j4!r}: use one of {', '.join(J4_DEFINITIONS)}")
+    params = params or APPENDIX_A.defaults()
+    x_names, u_names, p_names, forces = _names()
+    x = np.array([result[n] for n in x_names])
+    u = np.array([result[n] for n in u_names])
+    pv = np.array([params[n] for n in p_names], dtype=float)
+    shape = result.t.shape
+    out = {g: np.broadcast_to(f(x, u, pv), shape).astype(float) for g, f in _integrand_functions().items()
+           if g != "J4" or j4 == "cost"}
+    if j4 == "physical":
+        f = np.array([[result[name] for name in corner] for corner in forces], dtype=float)   # (corner, part, t)
+        per_corner = params["q_4"] * f[:, 0] ** 2 + params["q_5"] * f[:, 1] ** 2 + params["q_6"] * f[:, 2] ** 2
+        out["J4"] = per_corner[0] + per_corner[1] + per_corner[2] + per_corner[3]
     return out
 
 
 def cost_integrals(result, params=None, j4: str = J4_DEFINITION) -> dict:
     """``J1 .. J4`` of the tables: the integrals from 0 to the end of the simulation (eq 3.30), by the trapezoid rule."""
-    t = result.t
-    return {g: float(_trapezoid(v, t)) for g, v in cost_integrands(result, params, j4).items()}
+    t = np.asarray(result.t, dtype=float)
+    integrands = cost_integrands(result, params, j4)
+    # numpy's trapezoid rule, for the four at once (its arithmetic, so the same numbers: a call each was 10 us)
+    y = np.array(list(integrands.values()))
+    sums = (np.diff(t) * (y[:, 1:] + y[:, :-1]) / 2.0).sum(axis=1)
+    return {g: float(v) for g, v in zip(integrands, sums)}
+
+
+#: The suspension force outputs of the four corners.
+_CORNER_FORCES = tuple(f"F_{c.label}" for c in CORNERS)
+#: :func:`printed_times` of the grids seen last: ``{(size, first, last, interval): (times, indices)}``. The runs of
+#: a sweep share their grid, and printed_times took 40-80 us a run; a hit is used only if its times are equal.
+_PRINTED = {}
+
+
+def _printed(t, interval) -> np.ndarray:
+    """``printed_times(t, interval)``, from :data:`_PRINTED` when ``t`` is a grid it holds (compared value by value)."""
+    t = np.asarray(t, dtype=float)
+    key = (t.size, float(t[0]), float(t[-1]), interval) if t.size else None
+    hit = _PRINTED.get(key)
+    if hit is not None and np.array_equal(hit[0], t):
+        return hit[1]
+    idx = printed_times(t, interval)
+    if len(_PRINTED) >= 16:
+        _PRINTED.clear()
+    times = t.copy()
+    times.setflags(write=False)
+    idx.setflags(write=False)
+    _PRINTED[key] = (times, idx)
+    return idx
 
 
 def peak_force(result, definition: str = PEAK_FORCE_DEFINITION, print_interval: float | None = None) -> float:
@@ -147,9 +190,9 @@ def peak_force(result, definition: str = PEAK_FORCE_DEFINITION, print_interval: 
     Over every recorded sample (``print_interval=None``), or over those at
     the printed times of :func:`printed_times`.
     """
-    forces = np.array([result[f"F_{c.label}"] for c in CORNERS])
+    forces = np.array([result[name] for name in _CORNER_FORCES])
     if print_interval is not None:
-        forces = forces[:, printed_times(result.t, print_interval)]
+        forces = forces[:, _printed(result.t, print_interval)]
     if definition == "corner":
         return float(np.max(np.abs(forces)))
     if definition == "total":

@@ -11,7 +11,7 @@ springs and dampers.
 
 from __future__ import annotations
 
-from ..parameters import APPENDIX_A, ParameterSet
+from ..parameters import APPENDIX_A
 from ..simulation.sweep import Reduction, register_metrics
 from ..symbolic.vehicle7dof import CORNERS, INPUTS, REGULATOR_STATES
 from .metrics import QUANTITIES, table_entries
@@ -24,8 +24,10 @@ OUTPUTS = tuple(str(s) for s in REGULATOR_STATES + tuple(INPUTS)) + tuple(
 
 
 def thesis_measures(result, params) -> dict:
-    """``peak_force`` and ``J1`` .. ``J4`` of one run, with the Appendix A values among the run's ``params``."""
-    return table_entries(result, ParameterSet(APPENDIX_A, {n: params[n] for n in APPENDIX_A}))
+    """``peak_force`` and ``J1`` .. ``J4`` of one run, with the Appendix A values among the run's ``params`` (which
+    the sweep has checked against the catalogue's rules before the run: checking them again as a ParameterSet took
+    0.2 ms a run)."""
+    return table_entries(result, {n: params[n] for n in APPENDIX_A})
 
 
 #: The registered reduction: the five, by name, the default of :func:`modelgen.simulation.sweep.sweep`.
