@@ -237,3 +237,58 @@ def test_a_second_interrupt_while_the_tasks_stop_returns_and_the_next_batch_does
         assert _in_thread(lambda: run_tasks([2, 3], lambda k: k * k, 2, _flag()), timeout=10) == [4, 9]
     finally:
         release.set()
+
+
+def test_done_gets_every_value_once_in_the_calling_thread_while_the_other_tasks_run():
+    caller, seen, gate = threading.current_thread(), [], threading.Event()
+
+    def work(k):
+        if k == 5:
+            assert gate.wait(30), "task 0's value was not handed over while task 5 ran"
+        return k * k, threading.current_thread()
+
+    def done(k, value):
+        assert threading.current_thread() is caller
+        seen.append((k, value[0]))
+        if k == 0:
+            gate.set()                        # task 5 waits for this: done runs before the batch ends
+
+    values = run_tasks(list(range(12)), work, 2, _flag(), done=done)
+    assert values == [None] * 12               # each handed over, not kept twice
+    assert sorted(seen) == [(k, k * k) for k in range(12)]
+
+
+def test_an_error_in_done_stops_the_batch_and_is_raised_once_the_running_tasks_end():
+    stop, started, running = _flag(), [], []
+
+    def work(k):
+        started.append(k)
+        if k == 1:                            # still running when done fails: it must end first
+            running.append(True)
+            while not stop[0]:
+                time.sleep(0.001)
+            running.pop()
+            raise KeyboardInterrupt("stopped")
+        time.sleep(0.01)
+        return k
+
+    def done(k, value):
+        raise ValueError(f"metric of task {k}")
+
+    with pytest.raises(ValueError, match="metric of task 0"):
+        run_tasks(list(range(50)), work, 2, stop, done=done)
+    assert stop[0] == 1 and running == []
+    assert len(started) < 50, "tasks went on starting after done had failed"
+
+
+def test_a_task_s_error_with_done_is_raised_and_done_never_sees_that_task():
+    seen = []
+
+    def work(k):
+        if k == 3:
+            raise RuntimeError("run 3")
+        return k
+
+    with pytest.raises(RuntimeError, match="run 3"):
+        run_tasks(list(range(6)), work, 2, _flag(), done=lambda k, v: seen.append(k))
+    assert 3 not in seen

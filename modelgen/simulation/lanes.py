@@ -217,7 +217,7 @@ def _loop_eigenvalues(problems, sys_, y0, n_blocks) -> list:
     b = first.model
     n, k = n_loop(first), len(problems)
     rows = n_blocks * LANES                   # run i is row i: blocks are full but the last
-    re, im = np.empty((rows, max(n, 1))), np.empty((rows, max(n, 1)))
+    re, im = np.zeros((rows, max(n, 1))), np.zeros((rows, max(n, 1)))   # (rows the C leaves: no garbage NaN)
     lane_codes = np.zeros(rows, dtype=np.int32)
     block_codes = np.zeros(n_blocks, dtype=np.int32)
     ffi = b._ffi

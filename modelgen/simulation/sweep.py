@@ -245,14 +245,21 @@ def _run_chunk(job, idx, threads=None) -> list:
     """The rows of the chunk's runs ``idx``: one after another in this thread, or (``threads``: the compiled
     backend's runs) on that many threads of :func:`~modelgen.simulation.threads.run_tasks`. There Ctrl-C sets
     the chunk's stop flag, which the compiled loops poll every few milliseconds and the implicit methods at
-    every step, and no further run starts; before, the chunk's queued runs all ran first."""
+    every step, and no further run starts; before, the chunk's queued runs all ran first.
+
+    On threads, the metrics of each task's runs are computed in this thread as the task ends, while the
+    threads run the next (``run_tasks(done=...)``). Computed in the threads, they held the GIL against each
+    other and against the runs' own Python: the thesis's five on two threads made a sweep 0.74x as fast as
+    on one (numpy also lets the GIL go in every operation on more than 500 samples, and the other thread
+    took it each time)."""
     model = job.backend()
     tasks, problems, rows = job.lane_tasks(model, idx, threads or 1)
     stop = np.zeros(1, dtype=np.int32) if threads else None     # None: Ctrl-C reaches a run in this thread
 
-    def task(ks):
+    def simulate(ks):
+        """The results (or errors) of task ``ks``'s runs; for a run with sensitivities, its row."""
         if ks[0] not in problems:              # a run with sensitivities
-            return [(ks[0], job.run(model, int(idx[ks[0]]), stop))]
+            return [job.run(model, int(idx[ks[0]]), stop)], True
         try:
             if len(ks) >= MIN_LANES:
                 results = _run_grouped([problems[k] for k in ks], stop)
@@ -263,11 +270,20 @@ def _run_chunk(job, idx, threads=None) -> list:
         for r in results:
             if isinstance(r, KeyboardInterrupt):   # a run the flag stopped: the chunk's interrupt, not a row
                 raise r
+        return results, False
+
+    def measure(ks, simulated):
+        results, are_rows = simulated
+        if are_rows:
+            return list(zip(ks, results))
         return [(k, (None, type(r).__name__, str(r)) if isinstance(r, BaseException)
                  else job.row(r, job.params(int(idx[k])))) for k, r in zip(ks, results)]
 
-    for got in (run_tasks(tasks, task, threads, stop) if threads else map(task, tasks)):
-        rows.update(dict(got))
+    if threads:
+        run_tasks(tasks, simulate, threads, stop, done=lambda j, simulated: rows.update(measure(tasks[j], simulated)))
+    else:
+        for ks in tasks:
+            rows.update(measure(ks, simulate(ks)))
     return [rows[k] for k in range(len(idx))]
 
 
@@ -370,13 +386,14 @@ def sweep(model, roads, t_end, *, dt=None, params, base=None, controller=None, m
     client : distributed.Client, optional
         Run the chunks as tasks on its cluster; without it the runs are
         embedded: chunk after chunk on a thread pool over all cores (the
-        compiled loop releases the GIL).
+        compiled loop releases the GIL), the metrics in the calling thread.
     chunk : int, optional
         Runs per chunk (task); by default :data:`CHUNKS_PER_THREAD` chunks
         per thread, at most :data:`MAX_CHUNK` runs each and at least
         ``LANES * workers`` (a batch-kernel call per thread).
     workers : int, optional
-        Threads of the embedded path (default: the CPUs).
+        Threads of the embedded path's runs (default: the CPUs); the runs' metrics are computed in the
+        calling thread as the runs end.
     out : path, optional
         Also write the table to this Parquet file (atomically).
     progress : bool, optional

@@ -13,6 +13,7 @@ waiting for them.
 from __future__ import annotations
 
 import os
+import queue
 import threading
 from concurrent.futures import ThreadPoolExecutor, wait
 
@@ -73,7 +74,7 @@ def _abandon(token) -> None:
             pool.shutdown(wait=False)
 
 
-def run_tasks(tasks, work, threads: int, stop) -> list:
+def run_tasks(tasks, work, threads: int, stop, done=None) -> list:
     """``[work(task) for task in tasks]``, computed on ``threads`` threads that take the tasks in order.
 
     Parameters
@@ -86,6 +87,12 @@ def run_tasks(tasks, work, threads: int, stop) -> list:
     stop : ndarray of int32 (1,)
         The batch's stop flag, which the compiled loops poll: set here when a task raises or this thread
         is interrupted (Ctrl-C), so that the running tasks end early and no further task starts.
+    done : callable, optional
+        ``done(k, value)``, called in this thread with each task's value as the task ends (in the order they
+        end), while the other tasks run: work that holds the GIL (a sweep's metrics) in one thread, which the
+        pool's threads, in their compiled runs most of the time, leave free. Its entry of the returned list is
+        then None. An exception it raises stops the batch as a task's does, and is raised once the running
+        tasks have ended.
 
     Returns
     -------
@@ -110,20 +117,28 @@ def run_tasks(tasks, work, threads: int, stop) -> list:
         return values
     order, lock, started = iter(range(n)), threading.Lock(), [0]
     threads = max(1, min(int(threads), n))
+    ended = queue.SimpleQueue() if done is not None else None     # the tasks whose values are ready for done
 
     def runner():
-        while True:
-            with lock:                           # the flag read here too: no task starts once one has failed
-                k = None if stop[0] else next(order, None)
-                if k is None:
+        try:
+            while True:
+                with lock:                       # the flag read here too: no task starts once one has failed
+                    k = None if stop[0] else next(order, None)
+                    if k is None:
+                        return
+                    started[0] += 1
+                try:
+                    values[k] = work(tasks[k])
+                except BaseException as exc:     # recorded for the caller, and the other tasks stop
+                    errors[k] = exc
+                    stop[0] = 1
                     return
-                started[0] += 1
-            try:
-                values[k] = work(tasks[k])
-            except BaseException as exc:     # recorded for the caller, and the other tasks stop
-                errors[k] = exc
-                stop[0] = 1
-                return
+                finally:
+                    if ended is not None:
+                        ended.put(k)
+        finally:
+            if ended is not None:
+                ended.put(None)                  # this runner's last entry: its tasks' are all before it
 
     token, pool, own, futures, left = object(), None, False, [], False
     try:
@@ -131,10 +146,23 @@ def run_tasks(tasks, work, threads: int, stop) -> list:
         try:
             for _ in range(threads):
                 futures.append(pool.submit(runner))
-            pending = set(futures)
-            while pending:                       # waited for in slices, so that Ctrl-C reaches this thread
-                _, pending = wait(pending, timeout=0.05)
-        except KeyboardInterrupt:
+            if ended is None:
+                pending = set(futures)
+                while pending:                   # waited for in slices, so that Ctrl-C reaches this thread
+                    _, pending = wait(pending, timeout=0.05)
+            else:
+                running = len(futures)
+                while running:
+                    try:
+                        k = ended.get(timeout=0.05)
+                    except queue.Empty:          # (in slices too)
+                        continue
+                    if k is None:
+                        running -= 1
+                    elif k not in errors:
+                        value, values[k] = values[k], None
+                        done(k, value)
+        except BaseException:                    # Ctrl-C, or done's error: the running tasks stop
             stop[0] = 1
             raise
         finally:
