@@ -135,16 +135,21 @@ def cost_integrands(result, params=None, j4: str = J4_DEFINITION) -> dict:
         raise ParameterError(f"unknown J4 definition {j4!r}: use one of {', '.join(J4_DEFINITIONS)}")
     params = params or APPENDIX_A.defaults()
     x_names, u_names, p_names, forces = _names()
-    x = np.array([result[n] for n in x_names])
-    u = np.array([result[n] for n in u_names])
+    # the columns as they are (a compiled run's are strided views of its record: copying the 22 into one array
+    # cost more than the integrands, which read 10 of them)
+    x = [np.asarray(result[n], dtype=float) for n in x_names]
+    u = [np.asarray(result[n], dtype=float) for n in u_names]
     pv = np.array([params[n] for n in p_names], dtype=float)
     shape = result.t.shape
     out = {g: np.broadcast_to(f(x, u, pv), shape).astype(float) for g, f in _integrand_functions().items()
            if g != "J4" or j4 == "cost"}
     if j4 == "physical":
-        f = np.array([[result[name] for name in corner] for corner in forces], dtype=float)   # (corner, part, t)
-        per_corner = params["q_4"] * f[:, 0] ** 2 + params["q_5"] * f[:, 1] ** 2 + params["q_6"] * f[:, 2] ** 2
-        out["J4"] = per_corner[0] + per_corner[1] + per_corner[2] + per_corner[3]
+        q4, q5, q6 = params["q_4"], params["q_5"], params["q_6"]
+        j4_sum = 0
+        for spring, damp, act in forces:
+            j4_sum = j4_sum + (q4 * np.asarray(result[spring]) ** 2 + q5 * np.asarray(result[damp]) ** 2
+                               + q6 * np.asarray(result[act]) ** 2)
+        out["J4"] = j4_sum
     return out
 
 
