@@ -138,6 +138,13 @@ def test_the_integrals_are_numpys_trapezoid_rule_of_each_integrand_and_J4_its_cl
         integrands = cost_integrands(res, P, j4=j4)
         assert list(got) == ["J1", "J2", "J3", "J4"]
         assert got == {g: float(trapezoid(v, t)) for g, v in integrands.items()}   # the same bits
+    # a compiled run's columns are strided views of its record: the same numbers from them
+    record = np.column_stack([res[n] for n in list(res.states) + list(res.outputs)])
+    names = list(res.states) + list(res.outputs)
+    strided = SimulationResult(t, {n: record[:, names.index(n)] for n in res.states},
+                               {n: record[:, names.index(n)] for n in res.outputs})
+    assert not strided["F_a"].flags.c_contiguous
+    assert cost_integrals(strided, P) == cost_integrals(res, P)
     # J4 by its definition, corner by corner (eq 3.29 with Appendix C's forces)
     j4 = sum(P["q_4"] * res[f"F_spring_{c}"] ** 2 + P["q_5"] * res[f"F_damp_{c}"] ** 2
              + P["q_6"] * res[f"F_act_{c}"] ** 2 for c in "abcd")

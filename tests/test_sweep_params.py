@@ -6,6 +6,7 @@ import json
 import os
 import socket
 import sys
+import threading
 import time
 from types import SimpleNamespace
 
@@ -201,6 +202,34 @@ def test_failing_runs_are_rows_with_their_error_and_the_other_runs_are_kept():
     assert frame.loc[~good, "peak"].isna().all() and frame.loc[good, "peak"].notna().all()
     alone = _sweep({"k_f": [14000.0], "c_f": [500.0], "k_t": [240000.0]}, metrics=metrics)
     assert frame.loc[good, "peak"].tolist() == alone["peak"].tolist()
+
+
+@needs_compiler
+def test_threaded_chunks_measure_every_run_in_the_calling_thread_as_a_serial_chunk_does(monkeypatch):
+    # 40 sets of which some fail (a negative damper is refused, a stiff tyre fails the step check, a metric
+    # raises): the threads' table, measured by done in this thread, against every chunk run in one thread
+    rng = np.random.default_rng(3)
+    grid = Samples({"k_f": rng.uniform(9000, 20000, 40), "c_f": np.where(np.arange(40) % 9 == 4, -1.0, 500.0),
+                    "k_t": np.where(np.arange(40) % 11 == 7, 1e12, 240000.0)})
+    odd = {"peak": lambda r: float(np.max(np.abs(r["F_a"]))),
+           "odd": sw.Reduction(("odd",), _raises_on_soft_springs, with_params=True)}
+    callers = set()
+    real_row = sw._Job.row
+
+    def row(self, result, p):
+        callers.add(threading.current_thread())
+        return real_row(self, result, p)
+
+    monkeypatch.setattr(sw._Job, "row", row)
+    threaded = [_sweep(grid, metrics=m, workers=2, chunk=20) for m in (None, odd)]    # the five, and a failing one
+    assert callers == {threading.current_thread()}
+    real = sw._run_chunk
+    monkeypatch.setattr(sw, "_run_chunk", lambda job, idx, threads=None: real(job, idx, None))
+    serial = [_sweep(grid, metrics=m, workers=2, chunk=20) for m in (None, odd)]
+    assert set(threaded[0]["status"]) == {"ok", "ParameterError"}
+    assert set(threaded[1]["status"]) == {"ok", "ParameterError", "ZeroDivisionError"}
+    for a, b in zip(threaded, serial):
+        pd.testing.assert_frame_equal(a, b, check_exact=True)
 
 
 @needs_compiler

@@ -292,3 +292,29 @@ def test_a_task_s_error_with_done_is_raised_and_done_never_sees_that_task():
     with pytest.raises(RuntimeError, match="run 3"):
         run_tasks(list(range(6)), work, 2, _flag(), done=lambda k, v: seen.append(k))
     assert 3 not in seen
+
+
+def test_done_s_error_counts_as_its_task_s_and_the_first_error_in_order_is_raised():
+    handed = threading.Event()
+
+    def work(k):
+        if k == 0:                            # ends after done has failed on task 1's value
+            assert handed.wait(30)
+            raise RuntimeError("run 0")
+        return k
+
+    def done(k, value):
+        handed.set()
+        raise ValueError(f"metric of task {k}")
+
+    with pytest.raises(RuntimeError, match="run 0"):
+        run_tasks([0, 1], work, 2, _flag(), done=done)
+
+    def fails_on_1(k, value):
+        if k == 1:
+            raise ValueError(f"metric of task {k}")
+
+    stop = _flag()
+    with pytest.raises(ValueError, match="metric of task 1"):     # alone, done's error is the batch's
+        run_tasks(list(range(5)), lambda k: k, 1, stop, done=fails_on_1)
+    assert stop[0] == 1

@@ -248,10 +248,10 @@ def _run_chunk(job, idx, threads=None) -> list:
     every step, and no further run starts; before, the chunk's queued runs all ran first.
 
     On threads, the metrics of each task's runs are computed in this thread as the task ends, while the
-    threads run the next (``run_tasks(done=...)``). Computed in the threads, they held the GIL against each
-    other and against the runs' own Python: the thesis's five on two threads made a sweep 0.74x as fast as
-    on one (numpy also lets the GIL go in every operation on more than 500 samples, and the other thread
-    took it each time)."""
+    threads run the next (``run_tasks(done=...)``; a run with sensitivities is measured in its thread). The
+    metrics are Python that holds the GIL, and numpy lets the GIL go in each operation on more than 500
+    samples: measured in the threads, each thread's took the GIL from the other's at every such operation
+    (benchmarks/README.md)."""
     model = job.backend()
     tasks, problems, rows = job.lane_tasks(model, idx, threads or 1)
     stop = np.zeros(1, dtype=np.int32) if threads else None     # None: Ctrl-C reaches a run in this thread
@@ -393,7 +393,7 @@ def sweep(model, roads, t_end, *, dt=None, params, base=None, controller=None, m
         ``LANES * workers`` (a batch-kernel call per thread).
     workers : int, optional
         Threads of the embedded path's runs (default: the CPUs); the runs' metrics are computed in the
-        calling thread as the runs end.
+        calling thread as the runs end (those of runs with sensitivities in their threads).
     out : path, optional
         Also write the table to this Parquet file (atomically).
     progress : bool, optional

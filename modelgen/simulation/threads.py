@@ -89,15 +89,15 @@ def run_tasks(tasks, work, threads: int, stop, done=None) -> list:
         is interrupted (Ctrl-C), so that the running tasks end early and no further task starts.
     done : callable, optional
         ``done(k, value)``, called in this thread with each task's value as the task ends (in the order they
-        end), while the other tasks run: work that holds the GIL (a sweep's metrics) in one thread, which the
-        pool's threads, in their compiled runs most of the time, leave free. Its entry of the returned list is
-        then None. An exception it raises stops the batch as a task's does, and is raised once the running
-        tasks have ended.
+        end), while the other tasks run: work that holds the GIL (a sweep's metrics) kept to one thread, which
+        the pool's threads, in their compiled runs most of the time, leave free, so that the threads do not
+        take the GIL from each other. An exception it raises counts as task k's: the batch stops, no further
+        value is handed over, and the first error in the tasks' order is raised.
 
     Returns
     -------
     list
-        ``work(task)`` of every task, in the tasks' order.
+        ``work(task)`` of every task, in the tasks' order; with ``done``, None for each (handed over instead).
 
     Raises
     ------
@@ -159,10 +159,15 @@ def run_tasks(tasks, work, threads: int, stop, done=None) -> list:
                         continue
                     if k is None:
                         running -= 1
-                    elif k not in errors:
+                    elif not errors:             # none once a task (or done) has failed
                         value, values[k] = values[k], None
-                        done(k, value)
-        except BaseException:                    # Ctrl-C, or done's error: the running tasks stop
+                        try:
+                            done(k, value)
+                        except Exception as exc:     # task k's error, as if its work had raised it
+                            errors[k] = exc
+                            stop[0] = 1
+                        del value
+        except BaseException:                    # Ctrl-C: the running tasks stop
             stop[0] = 1
             raise
         finally:

@@ -111,9 +111,9 @@ J4_DEFINITION = "physical"
 
 @lru_cache(maxsize=None)
 def _names() -> tuple:
-    """The names the integrands read, as strings (a sympy symbol's ``str`` goes through its printer, 10 us a name
-    at every run of a sweep): the regulator states, the control inputs, Appendix A's parameters in catalogue
-    order, and each corner's spring, damper and actuator forces."""
+    """The names the integrands read, as strings (a sympy symbol's ``str`` goes through its printer, at every run
+    of a sweep): the regulator states, the control inputs, Appendix A's parameters in catalogue order, and each
+    corner's spring, damper and actuator forces."""
     return (tuple(str(s) for s in REGULATOR_STATES), tuple(str(s) for s in INPUTS), tuple(APPENDIX_A),
             tuple((f"F_spring_{c.label}", f"F_damp_{c.label}", f"F_act_{c.label}") for c in CORNERS))
 
@@ -135,8 +135,11 @@ def cost_integrands(result, params=None, j4: str = J4_DEFINITION) -> dict:
         raise ParameterError(f"unknown J4 definition {j4!r}: use one of {', '.join(J4_DEFINITIONS)}")
     params = params or APPENDIX_A.defaults()
     x_names, u_names, p_names, forces = _names()
+    missing = [n for n in p_names if n not in params]
+    if missing:
+        raise ParameterError(f"`params` lacks the Appendix A parameter(s) {', '.join(map(repr, missing))}")
     # the columns as they are (a compiled run's are strided views of its record: copying the 22 into one array
-    # cost more than the integrands, which read 10 of them)
+    # would cost more than the integrands, which read 10 of them)
     x = [np.asarray(result[n], dtype=float) for n in x_names]
     u = [np.asarray(result[n], dtype=float) for n in u_names]
     pv = np.array([params[n] for n in p_names], dtype=float)
@@ -157,7 +160,7 @@ def cost_integrals(result, params=None, j4: str = J4_DEFINITION) -> dict:
     """``J1 .. J4`` of the tables: the integrals from 0 to the end of the simulation (eq 3.30), by the trapezoid rule."""
     t = np.asarray(result.t, dtype=float)
     integrands = cost_integrands(result, params, j4)
-    # numpy's trapezoid rule, for the four at once (its arithmetic, so the same numbers: a call each was 10 us)
+    # numpy's trapezoid rule, for the four at once (its arithmetic, so the same numbers; one call, not four)
     y = np.array(list(integrands.values()))
     sums = (np.diff(t) * (y[:, 1:] + y[:, :-1]) / 2.0).sum(axis=1)
     return {g: float(v) for g, v in zip(integrands, sums)}
@@ -166,14 +169,17 @@ def cost_integrals(result, params=None, j4: str = J4_DEFINITION) -> dict:
 #: The suspension force outputs of the four corners.
 _CORNER_FORCES = tuple(f"F_{c.label}" for c in CORNERS)
 #: :func:`printed_times` of the grids seen last: ``{(size, first, last, interval): (times, indices)}``. The runs of
-#: a sweep share their grid, and printed_times took 40-80 us a run; a hit is used only if its times are equal.
+#: a sweep share their grid, which printed_times would search again for each; a hit is used only if its times
+#: are equal.
 _PRINTED = {}
 
 
 def _printed(t, interval) -> np.ndarray:
     """``printed_times(t, interval)``, from :data:`_PRINTED` when ``t`` is a grid it holds (compared value by value)."""
     t = np.asarray(t, dtype=float)
-    key = (t.size, float(t[0]), float(t[-1]), interval) if t.size else None
+    if type(interval) not in (float, int, np.float64) or not t.size:   # (True == 1; an array is not a key)
+        return printed_times(t, interval)
+    key = (t.size, float(t[0]), float(t[-1]), float(interval))
     hit = _PRINTED.get(key)
     if hit is not None and np.array_equal(hit[0], t):
         return hit[1]

@@ -25,8 +25,7 @@ OUTPUTS = tuple(str(s) for s in REGULATOR_STATES + tuple(INPUTS)) + tuple(
 
 def thesis_measures(result, params) -> dict:
     """``peak_force`` and ``J1`` .. ``J4`` of one run, with the Appendix A values among the run's ``params`` (which
-    the sweep has checked against the catalogue's rules before the run: checking them again as a ParameterSet took
-    0.2 ms a run)."""
+    the sweep has checked against the catalogue's rules before the run, so they are not checked again here)."""
     return table_entries(result, {n: params[n] for n in APPENDIX_A})
 
 
