@@ -171,3 +171,10 @@ def test_the_printed_samples_of_one_grid_are_not_taken_for_another_of_the_same_e
     with pytest.raises(ParameterError, match="not recorded at every multiple"):
         peak_force(_result(moved, F_a=signal), print_interval=0.02)
     assert peak_force(_result(t, F_a=signal), print_interval=0.02) == 7.0
+
+
+def test_a_mapping_that_lacks_a_parameter_is_refused_by_name():
+    t = np.linspace(0, 1, 11)
+    values = {name: P[name] for name in APPENDIX_A if name not in ("k_f", "q_4")}
+    with pytest.raises(ParameterError, match="lacks the Appendix A parameter\\(s\\) 'k_f', 'q_4'"):
+        cost_integrals(_result(t), values)

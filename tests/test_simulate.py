@@ -355,6 +355,31 @@ def test_batch_equals_single_runs(v7):
 
 
 @needs_compiler
+def test_a_batch_s_reduce_runs_in_the_calling_thread_once_a_run_and_its_error_is_the_batch_s(v7):
+    import threading
+    cm, _ = v7
+    P = cm.defaults * np.random.default_rng(6).uniform(0.9, 1.1, size=(40, cm.n_p))
+    seen = []
+
+    def peak(result):
+        seen.append(threading.current_thread())
+        return float(np.abs(result["F_a"]).max())
+
+    got = simulate_batch(cm, BUMP, 0.3, dt=0.002, params=P, outputs=("F_a",), reduce=peak, workers=2)
+    assert seen == [threading.current_thread()] * 40
+    whole = simulate_batch(cm, BUMP, 0.3, dt=0.002, params=P, outputs=("F_a",), workers=2)
+    assert got == [float(np.abs(r["F_a"]).max()) for r in whole]
+
+    def fails_on_big(result):
+        if np.abs(result["F_a"]).max() > np.median(got):
+            raise ArithmeticError("a metric failed")
+        return 0.0
+
+    with pytest.raises(ArithmeticError, match="a metric failed"):
+        simulate_batch(cm, BUMP, 0.3, dt=0.002, params=P, outputs=("F_a",), reduce=fails_on_big, workers=2)
+
+
+@needs_compiler
 @pytest.mark.parametrize("name, method", [("vehicle7dof", "rk4"), ("vehicle7dof_onoff", "kutta-merson"),
                                           ("vehicle7dof_hydraulic", "rk4")])
 @pytest.mark.parametrize("vectorise", [False, True])

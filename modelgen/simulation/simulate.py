@@ -240,8 +240,11 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
         Lists of length 1 and single values are used for every run; the
         other lists must all have the batch's length N.
     reduce : callable, optional
-        ``reduce(result) -> anything``, applied in the worker as each run
-        ends (so only what it returns is kept); :func:`summary` makes one.
+        ``reduce(result) -> anything``, applied as each run ends (so only what
+        it returns is kept); :func:`summary` makes one. The compiled backend's
+        runs are reduced in the calling thread as their task ends, while the
+        worker threads run the next (a reduction is Python that holds the GIL:
+        in the workers, each would take it from the other's).
     workers : int, optional
         Threads (default: the number of CPUs). The compiled loop releases
         the GIL, so the threads run on all cores. They are kept from one
@@ -351,8 +354,11 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
                 raise SimulationError(f"run {i} of the batch: {value}") from None
             if isinstance(value, BaseException):
                 raise value
-            out.append((i, reduce(value) if reduce is not None else value))
+            out.append((i, value))
         return out
+
+    def measured(out):
+        return [(i, reduce(value)) for i, value in out] if reduce is not None else out
 
     threads = workers or os.cpu_count() or 1
     if vectorise and sensitivities is None and b.backend == "c":
@@ -360,12 +366,16 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
     else:
         tasks = [[i] for i in range(n)]
     if b.backend != "c":
-        return [v for idx in tasks for _, v in task(idx)]
-    # compiled runs go to worker threads even when there is one task: this thread waits in slices, so Ctrl-C reaches it
+        return [v for idx in tasks for _, v in measured(task(idx))]
+    # compiled runs go to worker threads even when there is one task: this thread waits in slices, so Ctrl-C reaches
+    # it, and reduces each task's runs as the task ends
     results = [None] * n
-    for out in run_tasks(tasks, task, threads, stop):
-        for i, value in out:
+
+    def keep(k, out):
+        for i, value in measured(out):
             results[i] = value
+
+    run_tasks(tasks, task, threads, stop, done=keep)
     return results
 
 
