@@ -375,7 +375,11 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
         for i, value in measured(out):
             results[i] = value
 
-    run_tasks(tasks, task, threads, stop, done=keep)
+    if reduce is None:                  # nothing to do as the tasks end: this thread sleeps until they have
+        for k, out in enumerate(run_tasks(tasks, task, threads, stop)):
+            keep(k, out)
+    else:
+        run_tasks(tasks, task, threads, stop, done=keep)
     return results
 
 

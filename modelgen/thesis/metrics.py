@@ -31,9 +31,6 @@ __all__ = [
     "settling_time",
 ]
 
-# numpy 2 renamed trapz to trapezoid; pyproject allows numpy >= 1.24.
-_trapezoid = getattr(np, "trapezoid", None) or np.trapz
-
 #: The rows of Tables 3.1-4.4, in order.
 QUANTITIES = ("peak_force", "J1", "J2", "J3", "J4")
 
