@@ -206,6 +206,37 @@ def test_an_implicit_run_stops_at_its_batch_s_flag(method):
     assert problem.method.run(problem, np.zeros(1, dtype=np.int32)).t[-1] == 1.0
 
 
+@needs_compiler
+def test_an_implicit_run_s_outputs_stop_at_the_flag_too(monkeypatch):
+    """The outputs of an implicit run are computed point by point after its steps: the flag, set while they are,
+    stops them as well (before, a Ctrl-C waited for every point)."""
+    from modelgen.simulation.simulate import _problem
+    problem = _problem(load(verbose=False), BUMP, 1.0, dt=1e-3, method="radau", controller=None, params=None,
+                       x0=None, xc0=None, outputs=("F_a",), backend=None, options={})
+    flag, real, calls = np.zeros(1, dtype=np.int32), type(problem.model).outputs, []
+
+    def outputs(self, *args):
+        calls.append(1)
+        flag[0] = 1                             # Ctrl-C of the batch, while the outputs are being computed
+        return real(self, *args)
+
+    monkeypatch.setattr(type(problem.model), "outputs", outputs)
+    with pytest.raises(KeyboardInterrupt, match="while its outputs were computed"):
+        problem.method.run(problem, flag)
+    assert len(calls) == 1                      # stopped at the next point, not after all 1,001
+
+
+@pytest.mark.parametrize("discretisation", ["rk4", "foh"])
+def test_a_linear_run_stops_at_its_batch_s_flag(discretisation):
+    """The linear method steps its loop in Python: it polls the batch's flag as the compiled loops do."""
+    from modelgen.simulation.simulate import _problem
+    problem = _problem("vehicle7dof", BUMP, 0.5, dt=1e-3, method="linear", controller=None, params=None, x0=None,
+                       xc0=None, outputs=(), backend="numpy", options={"discretisation": discretisation})
+    with pytest.raises(KeyboardInterrupt, match="stopped at t = 0 s"):
+        problem.method.run(problem, np.ones(1, dtype=np.int32))
+    assert problem.method.run(problem, np.zeros(1, dtype=np.int32)).t[-1] == pytest.approx(0.5)
+
+
 def test_a_sweep_in_this_thread_leaves_ctrl_c_to_its_runs(monkeypatch):
     """A sweep whose runs are not the compiled backend's runs them in this thread, with no stop flag: there
     Ctrl-C reaches the run itself (a flag nobody sets would leave a long compiled sensitivity run running)."""

@@ -184,6 +184,8 @@ class Implicit(Method):
                 Y[:, road_idx] = problem.heights(t)[:len(road_idx)].T
             W = problem.inputs(t).T
         for k, tk in enumerate(t):
+            if stop is not None and stop[0]:    # the outputs too (a Python call each): a Ctrl-C ends them
+                raise KeyboardInterrupt(f"{b.name}: stopped while its outputs were computed, at t = {tk:.6g} s")
             if along:
                 x, xc = Y[k, :n_x], Y[k, n_x:]
                 u = problem.control(x, xc)[0]
