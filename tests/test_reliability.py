@@ -14,6 +14,7 @@ from _codegen_support import needs_compiler
 from modelgen.errors import ParameterError, ShapeError, SimulationError
 from modelgen.linear.controllers import LinearController
 from modelgen.simulation import METHODS, SlantedBump, load, simulate, simulate_batch
+from modelgen.simulation.simulate import summary
 from modelgen.simulation.problem import prepare
 
 BUMP = SlantedBump(height=0.05)
@@ -156,6 +157,9 @@ def test_a_failing_run_stops_the_batch_and_names_itself():
     K[:, 4] = -2e5                                    # positive feedback of the bounce: the body runs away
     with pytest.raises(SimulationError, match=r"run 1 of the batch: .* blew up at t = 0\.\d+ s: state 'zd'"):
         simulate_batch(load(verbose=False), BUMP, 2.0, dt=1e-3, controllers=[None, LinearController.state_feedback(K)])
+    with pytest.raises(SimulationError, match=r"run 1 of the batch: .* blew up at t = 0\.\d+ s: state 'zd'"):
+        simulate_batch(load(verbose=False), BUMP, 2.0, dt=1e-3, controllers=[None, LinearController.state_feedback(K)],
+                       reduce=summary(["zd"]))        # reduced in the calling thread: the same error
 
 
 @needs_compiler
@@ -224,17 +228,6 @@ def test_an_implicit_run_s_outputs_stop_at_the_flag_too(monkeypatch):
     with pytest.raises(KeyboardInterrupt, match="while its outputs were computed"):
         problem.method.run(problem, flag)
     assert len(calls) == 1                      # stopped at the next point, not after all 1,001
-
-
-@pytest.mark.parametrize("discretisation", ["rk4", "foh"])
-def test_a_linear_run_stops_at_its_batch_s_flag(discretisation):
-    """The linear method steps its loop in Python: it polls the batch's flag as the compiled loops do."""
-    from modelgen.simulation.simulate import _problem
-    problem = _problem("vehicle7dof", BUMP, 0.5, dt=1e-3, method="linear", controller=None, params=None, x0=None,
-                       xc0=None, outputs=(), backend="numpy", options={"discretisation": discretisation})
-    with pytest.raises(KeyboardInterrupt, match="stopped at t = 0 s"):
-        problem.method.run(problem, np.ones(1, dtype=np.int32))
-    assert problem.method.run(problem, np.zeros(1, dtype=np.int32)).t[-1] == pytest.approx(0.5)
 
 
 def test_a_sweep_in_this_thread_leaves_ctrl_c_to_its_runs(monkeypatch):

@@ -318,3 +318,22 @@ def test_done_s_error_counts_as_its_task_s_and_the_first_error_in_order_is_raise
     with pytest.raises(ValueError, match="metric of task 1"):     # alone, done's error is the batch's
         run_tasks(list(range(5)), lambda k: k, 1, stop, done=fails_on_1)
     assert stop[0] == 1
+
+
+def test_tasks_wait_for_a_slow_done_rather_than_pile_up_their_values():
+    alive, most = [0], [0]
+    lock = threading.Lock()
+
+    def work(k):
+        with lock:
+            alive[0] += 1                     # a value made and not yet handed over
+            most[0] = max(most[0], alive[0])
+        return k
+
+    def done(k, value):
+        time.sleep(0.005)                     # slower than the tasks
+        with lock:
+            alive[0] -= 1
+
+    assert run_tasks(list(range(60)), work, 3, _flag(), done=done) == [None] * 60
+    assert 2 <= most[0] <= 2 * 3, f"{most[0]} values waited for done at once"

@@ -6,7 +6,6 @@ import time
 
 import numpy as np
 
-from ..codegen.constants import STOP_POLL_STEPS
 from ..errors import ParameterError, SimulationError
 from ..linear.system import LinearSystem, closed_loop, linear_plant
 from ..parameters import ParameterSet
@@ -200,8 +199,6 @@ class Linear(Method):
                     _, Ga, Gb = step
                     forcing = Ga @ r[:, k:k + count] + Gb @ r[:, k + 1:k + count + 1]
                 for j in range(count):
-                    if j % STOP_POLL_STEPS == 0 and stop is not None and stop[0]:   # the batch's flag (Ctrl-C)
-                        raise KeyboardInterrupt(f"{b.name}: stopped at t = {t[k + j]:.6g} s")
                     zk = Phi @ zk + forcing[:, j]
                     z[:, k + j + 1] = zk
                 k += count

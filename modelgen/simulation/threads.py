@@ -92,7 +92,8 @@ def run_tasks(tasks, work, threads: int, stop, done=None) -> list:
         end), while the other tasks run: work that holds the GIL (a sweep's metrics) kept to one thread, which
         the pool's threads, in their compiled runs most of the time, leave free, so that the threads do not
         take the GIL from each other. An exception it raises counts as task k's: the batch stops, no further
-        value is handed over, and the first error in the tasks' order is raised.
+        value is handed over, and the first error in the tasks' order is raised. At most ``2 * threads``
+        tasks run or wait for ``done`` at once: where ``done`` is the slower, the threads wait for it.
 
     Returns
     -------
@@ -118,10 +119,17 @@ def run_tasks(tasks, work, threads: int, stop, done=None) -> list:
     order, lock, started = iter(range(n)), threading.Lock(), [0]
     threads = max(1, min(int(threads), n))
     ended = queue.SimpleQueue() if done is not None else None     # the tasks whose values are ready for done
+    # with done, a task starts only while fewer than 2 x threads tasks run or wait for done (each thread a task
+    # ahead of it): where done is the slower, their values (a batch's records, which a reduce would drop) would
+    # otherwise pile up, up to every task's
+    waiting = threading.Semaphore(2 * threads) if done is not None else None
 
     def runner():
         try:
             while True:
+                while waiting is not None and not waiting.acquire(timeout=0.05):
+                    if stop[0]:                  # the batch failed or was interrupted while this one waited
+                        return
                 with lock:                       # the flag read here too: no task starts once one has failed
                     k = None if stop[0] else next(order, None)
                     if k is None:
@@ -159,7 +167,8 @@ def run_tasks(tasks, work, threads: int, stop, done=None) -> list:
                         continue
                     if k is None:
                         running -= 1
-                    elif not errors:             # none once a task (or done) has failed
+                        continue
+                    if not errors:               # none once a task (or done) has failed
                         value, values[k] = values[k], None
                         try:
                             done(k, value)
@@ -167,6 +176,7 @@ def run_tasks(tasks, work, threads: int, stop, done=None) -> list:
                             errors[k] = exc
                             stop[0] = 1
                         del value
+                    waiting.release()
         except BaseException:                    # Ctrl-C: the running tasks stop
             stop[0] = 1
             raise
