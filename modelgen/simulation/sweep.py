@@ -259,7 +259,7 @@ def _run_chunk(job, idx, threads=None) -> list:
     def simulate(ks):
         """The results (or errors) of task ``ks``'s runs; for a run with sensitivities, its row."""
         if ks[0] not in problems:              # a run with sensitivities
-            return [job.run(model, int(idx[ks[0]]), stop)], True
+            return [job.run(model, int(idx[ks[0]]), stop)]
         try:
             if len(ks) >= MIN_LANES:
                 results = _run_grouped([problems[k] for k in ks], stop)
@@ -270,17 +270,16 @@ def _run_chunk(job, idx, threads=None) -> list:
         for r in results:
             if isinstance(r, KeyboardInterrupt):   # a run the flag stopped: the chunk's interrupt, not a row
                 raise r
-        return results, False
+        return results
 
-    def measure(ks, simulated):
-        results, are_rows = simulated
-        if are_rows:
+    def measure(ks, results):
+        if ks[0] not in problems:              # the row of a run with sensitivities, measured in its thread
             return list(zip(ks, results))
         return [(k, (None, type(r).__name__, str(r)) if isinstance(r, BaseException)
                  else job.row(r, job.params(int(idx[k])))) for k, r in zip(ks, results)]
 
     if threads:
-        run_tasks(tasks, simulate, threads, stop, done=lambda j, simulated: rows.update(measure(tasks[j], simulated)))
+        run_tasks(tasks, simulate, threads, stop, done=lambda j, results: rows.update(measure(tasks[j], results)))
     else:
         for ks in tasks:
             rows.update(measure(ks, simulate(ks)))

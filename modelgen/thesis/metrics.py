@@ -70,6 +70,25 @@ def printed_times(t, interval: float, start: float = 0.0) -> np.ndarray:
         raise ParameterError(f"`print_interval` must be a positive number of seconds (got {interval!r})")
     if not (isinstance(start, (int, float, np.floating)) and np.isfinite(start) and start >= 0):
         raise ParameterError(f"`start` must be a non-negative number of seconds (got {start!r})")
+    # the runs of a sweep (and of a study) share their grid: its indices are kept, and used again only for
+    # times equal value by value
+    key = (t.size, float(t[0]), float(t[-1]), float(interval), float(start)) if t.size else None
+    hit = _PRINTED.get(key)
+    if hit is not None and np.array_equal(hit[0], t):
+        return hit[1].copy()
+    idx = _printed_search(t, interval, start)
+    if len(_PRINTED) >= 16:
+        _PRINTED.clear()
+    _PRINTED[key] = (t.copy(), idx.copy())
+    return idx
+
+
+#: :func:`printed_times` of the grids seen last: ``{(size, first, last, interval, start): (times, indices)}``.
+_PRINTED = {}
+
+
+def _printed_search(t, interval, start) -> np.ndarray:
+    """:func:`printed_times` of checked arguments, searched for."""
     k = np.round((t - start) / interval)
     hit = np.flatnonzero((np.abs(t - start - k * interval) <= 1e-9 * max(1.0, interval)) & (k >= 0))
     wanted = int(np.floor((t[-1] - start) / interval * (1 + 1e-12))) + 1 if t.size and t[-1] >= start else 0
@@ -165,29 +184,6 @@ def cost_integrals(result, params=None, j4: str = J4_DEFINITION) -> dict:
 
 #: The suspension force outputs of the four corners.
 _CORNER_FORCES = tuple(f"F_{c.label}" for c in CORNERS)
-#: :func:`printed_times` of the grids seen last: ``{(size, first, last, interval): (times, indices)}``. The runs of
-#: a sweep share their grid, which printed_times would search again for each; a hit is used only if its times
-#: are equal.
-_PRINTED = {}
-
-
-def _printed(t, interval) -> np.ndarray:
-    """``printed_times(t, interval)``, from :data:`_PRINTED` when ``t`` is a grid it holds (compared value by value)."""
-    t = np.asarray(t, dtype=float)
-    if type(interval) not in (float, int, np.float64) or not t.size:   # (True == 1; an array is not a key)
-        return printed_times(t, interval)
-    key = (t.size, float(t[0]), float(t[-1]), float(interval))
-    hit = _PRINTED.get(key)
-    if hit is not None and np.array_equal(hit[0], t):
-        return hit[1]
-    idx = printed_times(t, interval)
-    if len(_PRINTED) >= 16:
-        _PRINTED.clear()
-    times = t.copy()
-    times.setflags(write=False)
-    idx.setflags(write=False)
-    _PRINTED[key] = (times, idx)
-    return idx
 
 
 def peak_force(result, definition: str = PEAK_FORCE_DEFINITION, print_interval: float | None = None) -> float:
@@ -200,7 +196,7 @@ def peak_force(result, definition: str = PEAK_FORCE_DEFINITION, print_interval: 
     """
     forces = np.array([result[name] for name in _CORNER_FORCES])
     if print_interval is not None:
-        forces = forces[:, _printed(result.t, print_interval)]
+        forces = forces[:, printed_times(result.t, print_interval)]
     if definition == "corner":
         return float(np.max(np.abs(forces)))
     if definition == "total":
