@@ -424,17 +424,44 @@ def accepted(spec, values) -> np.ndarray:
 
 def accepted_rows(catalogue, names, table) -> np.ndarray:
     """Where every value of a row of ``table`` (float, ``(n, len(names))``, column ``j`` the parameter ``names[j]``
-    of ``catalogue``) meets its parameter's rule and the bounds: :func:`accepted` of the columns of each rule at
-    once (a sweep's table, a batch's vectors)."""
+    of ``catalogue``) meets its parameter's rule and the bounds (a sweep's table, a batch's vectors): each column's
+    interval of :data:`_INTERVALS` (what :func:`accepted` accepts), compared with the whole table at once."""
     table = np.asarray(table, dtype=float)
-    by_rule = {}
-    for j, name in enumerate(names):
-        spec = catalogue[name]
-        by_rule.setdefault(spec.rule, (spec, []))[1].append(j)
-    ok = np.ones(table.shape[0], dtype=bool)
-    for spec, columns in by_rule.values():
-        ok &= accepted(spec, table[:, columns]).all(axis=1)
-    return ok
+    bounds = _column_bounds(catalogue, tuple(names))
+    if bounds is None:                                   # a rule without an interval: each rule's columns apart
+        specs = [catalogue[name] for name in names]
+        by_rule = {}
+        for j, spec in enumerate(specs):
+            by_rule.setdefault(spec.rule, (spec, []))[1].append(j)
+        ok = np.ones(table.shape[0], dtype=bool)
+        for spec, columns in by_rule.values():
+            ok &= accepted(spec, table[:, columns]).all(axis=1)
+        return ok
+    lo, hi = bounds
+    return ((table >= lo) & (table <= hi)).all(axis=1)   # NaN and the infinities fail one of the two
+
+
+#: Each rule's values with the bounds, as ``lo <= value <= hi`` (NaN fails both): what :func:`_checked_value`
+#: accepts of a float (:func:`accepted`).
+_INTERVALS = {"positive": (MIN_POSITIVE, MAX_MAGNITUDE), "nonnegative": (0.0, MAX_MAGNITUDE),
+              "finite": (-MAX_MAGNITUDE, MAX_MAGNITUDE)}
+
+
+def _column_bounds(catalogue, names: tuple):
+    """``(lo, hi)``, float arrays (len(names),) of the names' intervals (:data:`_INTERVALS`), kept on the catalogue
+    (read-only once made) by the names; ``None`` where a name's rule has none."""
+    kept = catalogue.__dict__.setdefault("_column_bounds", {})
+    if names not in kept:
+        if len(kept) >= 64:                              # a study of many subsets of names: the recent ones
+            kept.clear()
+        rules = [catalogue[name].rule for name in names]
+        if not all(rule in _INTERVALS for rule in rules):
+            return None
+        lo, hi = (np.array([_INTERVALS[rule][i] for rule in rules], dtype=float) for i in (0, 1))
+        lo.setflags(write=False)
+        hi.setflags(write=False)
+        kept[names] = (lo, hi)
+    return kept[names]
 
 
 def catalogue_from_names(title: str, names, defaults, specs=(), rules=None) -> Catalogue:

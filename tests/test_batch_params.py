@@ -123,3 +123,30 @@ def test_accepted_rows_is_accepted_of_every_value_of_a_row(passive):
     reference = np.array([all(accepted(cat[n], table[r, j]) for j, n in enumerate(names)) for r in range(40)])
     assert np.array_equal(accepted_rows(cat, names, table), reference)
     assert not reference.all() and reference.any()
+
+
+def test_accepted_rows_of_every_rule_at_its_edges_and_of_a_rule_without_an_interval(monkeypatch):
+    """The columns' intervals against accepted() value by value, for each rule at its edges (a catalogue with all
+    three); and a rule the intervals do not know goes through accepted() column by column, as before."""
+    from modelgen import parameters as P
+    edges = [0.0, -0.0, 1.0, -1.0, MIN_POSITIVE, np.nextafter(MIN_POSITIVE, 0), 5e-324, MAX_MAGNITUDE,
+             np.nextafter(MAX_MAGNITUDE, np.inf), -MAX_MAGNITUDE, np.nextafter(-MAX_MAGNITUDE, -np.inf), np.inf,
+             -np.inf, np.nan, 1e-300, -2e-13]
+    specs = [P.ParameterSpec(f"p_{rule}", 1.0, "-", rule, "test") for rule in ("positive", "nonnegative", "finite")]
+    cat = P.Catalogue("test", specs)
+    names = [s.name for s in specs]
+    grid = np.array(np.meshgrid(edges, edges, edges, indexing="ij")).reshape(3, -1).T   # every triple of edges
+    reference = np.array([all(P.accepted(s, v) for s, v in zip(specs, row)) for row in grid])
+    assert np.array_equal(P.accepted_rows(cat, names, grid), reference)
+    assert np.array_equal(P.accepted_rows(cat, names[::-1], grid[:, ::-1]), reference)   # the names' own order
+    assert reference.any() and not reference.all()
+
+    monkeypatch.setitem(P.RULES, "below_two", ("must be below 2", lambda v: v < 2))
+    odd = P.ParameterSpec("p_odd", 1.0, "-", "below_two", "test")
+    cat = P.Catalogue("test", specs + [odd])
+    table = np.ones((16, 4))
+    table[:, 3] = [1.0, 3.0, -5.0, np.nan, 1.999, 2.0, 1e13, -1e13, 0.5, np.inf, -np.inf, 1.0, 2.5, 1.0, 0.0, 7.0]
+    reference = np.array([all(P.accepted(s, v) for s, v in zip(specs + [odd], row)) for row in table])
+    assert P._column_bounds(cat, tuple(names + ["p_odd"])) is None
+    assert np.array_equal(P.accepted_rows(cat, names + ["p_odd"], table), reference)
+    assert reference.any() and not reference.all()

@@ -227,7 +227,12 @@ def _loop_eigenvalues(problems, sys_, y0, n_blocks) -> list:
                                            ffi.from_buffer("int32_t[]", block_codes))
     if code != _OK:
         b.failure(first, code, 0.0, -1, 0.0)
-    codes = np.where(np.repeat(block_codes, LANES) != _OK, np.repeat(block_codes, LANES), lane_codes)[:k]
+    if (block_codes == _OK).all():
+        codes = lane_codes[:k]
+        if (codes == _WITHIN).all():          # every run's spectral bound within: nothing computed, nothing to check
+            return [WITHIN] * k
+    else:                                     # a refused block's code for each of its lanes
+        codes = np.where(np.repeat(block_codes != _OK, LANES), np.repeat(block_codes, LANES), lane_codes)[:k]
     lam = (re.ravel()[:rows * n] + 1j * im.ravel()[:rows * n]).reshape(rows, n)[:k]
     if (codes == _OK).all():                  # every lane's computed: a row each
         return lam
@@ -298,7 +303,12 @@ def _system(problems, isa, keep):
         block.n_live = min(LANES, k - j * LANES)
         for name, base, size in bases:
             setattr(block, name, base + j * size)
-    return sys_, _pointer(ffi, keep, np.stack([q.y0 for q in padded])), n_blocks
+    states = [q.y0 for q in padded]
+    if all(y0 is states[0] for y0 in states):     # one initial state for every run (a batch's shared problem)
+        y0 = np.ascontiguousarray(np.broadcast_to(states[0], (len(states), states[0].size)))
+    else:
+        y0 = np.array(states, dtype=np.float64)
+    return sys_, _pointer(ffi, keep, y0), n_blocks
 
 
 def _prepared_call(problems, stop, isa, built=None):
