@@ -337,3 +337,36 @@ def test_tasks_wait_for_a_slow_done_rather_than_pile_up_their_values():
 
     assert run_tasks(list(range(60)), work, 3, _flag(), done=done) == [None] * 60
     assert 2 <= most[0] <= 2 * 3, f"{most[0]} values waited for done at once"
+
+
+def test_a_third_interrupt_as_the_pool_is_abandoned_still_frees_it(monkeypatch):
+    """Ctrl-C a third time just as the pool is left to its stopping tasks (before ``_abandon`` has its lock): the
+    kept pool is marked free all the same, and a later batch takes it (it was marked busy for good before)."""
+    started, release = threading.Barrier(3, timeout=30), threading.Event()
+
+    def slow(k):
+        started.wait()
+        release.wait(30)
+        return k
+
+    def interrupted(futures, timeout=None):
+        if timeout is not None:
+            started.wait()
+        raise KeyboardInterrupt
+
+    def abandon_interrupted(token):
+        raise KeyboardInterrupt
+
+    real_wait = threads.wait
+    monkeypatch.setattr(threads, "wait", interrupted)
+    monkeypatch.setattr(threads, "_abandon", abandon_interrupted)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            run_tasks([0, 1], slow, 2, _flag())
+        assert threads._BUSY is None, "the kept pool stayed marked as the interrupted batch's"
+    finally:
+        release.set()
+    monkeypatch.setattr(threads, "wait", real_wait)
+    pool = threads._SHARED
+    assert _in_thread(lambda: run_tasks([2, 3], lambda k: k * k, 2, _flag()), timeout=10) == [4, 9]
+    assert threads._SHARED is pool, "the later batch did not take the kept pool"

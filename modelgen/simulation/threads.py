@@ -188,13 +188,15 @@ def run_tasks(tasks, work, threads: int, stop, done=None) -> list:
                 left = True
                 raise
     finally:
-        if left:
-            _abandon(token)
-            if own:
-                pool.shutdown(wait=False)
-        elif own:
-            pool.shutdown(wait=True)
-        _release(token)
+        try:
+            if left:
+                _abandon(token)
+                if own:
+                    pool.shutdown(wait=False)
+            elif own:
+                pool.shutdown(wait=True)
+        finally:                                 # interrupted yet again in there: the kept pool is not lost
+            _release(token)
     if errors:
         real = [k for k in sorted(errors) if not isinstance(errors[k], KeyboardInterrupt)]
         error = errors[real[0] if real else min(errors)]
