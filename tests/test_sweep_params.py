@@ -384,6 +384,29 @@ def test_the_command_s_initial_state_is_the_api_s_by_state_name(capsys):
 
 
 @needs_compiler
+def test_the_command_s_initial_controller_state_is_the_api_s_by_state_name(capsys):
+    """``--xc0`` sets the observer's estimates (vehicle 4): the API's sweep with that ``xc0``, and not the one at rest."""
+    from modelgen.thesis.vehicle_sweep import vehicle_case
+
+    code, out = _main(capsys, "--vehicle", "4", "--grid", "k_f=12000,16000", "--xc0", "z'_hat=0.02",
+                      "--xc0", "phi'_hat=-0.01", "--format", "json", "--no-progress")
+    assert code == 0, out.err
+    data = json.loads(out.out)
+    case = vehicle_case(4)
+    names = list(case.controller.state_names)
+    xc0 = np.zeros(len(names))
+    xc0[names.index("z'_hat")], xc0[names.index("phi'_hat")] = 0.02, -0.01
+    grid = {"k_f": [12000.0, 16000.0]}
+    frame = case.sweep(grid, xc0=xc0, progress=False)
+    at_rest = case.sweep(grid, progress=False)
+    assert data["xc0"] == dict(zip(names, xc0.tolist())) and data["x0"] is None
+    assert [r["J1"] for r in data["records"]] == frame["J1"].tolist()
+    assert frame["J1"].tolist() != at_rest["J1"].tolist()
+    code, out = _main(capsys, "--vehicle", "4", "--grid", "k_f=12000", "--xc0", "z'_hat=0.02", "--no-progress")
+    assert code == 0 and "initial controller state: z'_hat = 0.02; the others 0" in out.out
+
+
+@needs_compiler
 @pytest.mark.parametrize("args, match", [
     (("--vehicle", "5"), "nothing to sweep"),
     (("--vehicle", "5", "--samples", "-3", "--vary", "k_f=10%"), "--samples must be a positive number"),
@@ -400,6 +423,11 @@ def test_the_command_s_initial_state_is_the_api_s_by_state_name(capsys):
     (("--vehicle", "5", "--grid", "k_f=1e4", "--x0", "z=inf"), "--x0 z: 'inf' is not finite"),
     (("--vehicle", "5", "--grid", "k_f=1e4", "--x0", "z=1", "--x0", "z=2"), "'z' is given twice"),
     (("--vehicle", "5", "--grid", "k_f=1e4", "--x0", "z"), "expected NAME=SPEC"),
+    (("--vehicle", "5", "--grid", "k_f=1e4", "--xc0", "z_hat=0.01"), "vehicle 5 (on/off dampers"),
+    (("--vehicle", "1", "--grid", "k_f=1e4", "--xc0", "z_hat=0.01"), "vehicle 1 (passive suspension) has no controller states"),
+    (("--vehicle", "4", "--grid", "k_f=1e4", "--xc0", "z=0.01"), "--xc0: the controller has no state 'z'"),
+    (("--vehicle", "4", "--grid", "k_f=1e4", "--xc0", "zd_hat=x"), "--xc0 zd_hat: 'x' is not a number"),
+    (("--vehicle", "4", "--grid", "k_f=1e4", "--xc0", "zd_hat=1", "--xc0", "zd_hat=2"), "'zd_hat' is given twice"),
 ])
 def test_the_command_refuses_bad_input_in_one_line(capsys, args, match):
     code, out = _main(capsys, *args)

@@ -110,9 +110,10 @@ def parse_vary(specs, value, design: str) -> dict:
     return out
 
 
-def parse_state(specs, names) -> dict:
+def parse_state(specs, names, option="--x0", whose="the model") -> dict:
     """``["z=0.02", "phi=0.01"]`` as the initial states given, ``{state: value}`` in the order given, each a state of
-    the model's ``names`` (the states not given start at zero).
+    the model's ``names`` (the states not given start at zero). ``option`` and ``whose`` name the flag and what
+    has the states in the messages (``"--xc0"``, ``"the controller"``).
 
     Raises
     ------
@@ -123,15 +124,15 @@ def parse_state(specs, names) -> dict:
     names = list(names)
     given = {}
     for text in specs:
-        name, spec = _split(text, "--x0")
+        name, spec = _split(text, option)
         if name not in names:
             lower = {n.lower(): n for n in names}
             close = difflib.get_close_matches(name.lower(), list(lower), n=1)
             hint = f"; did you mean {lower[close[0]]!r}?" if close else ""
-            raise ParameterError(f"--x0: the model has no state {name!r}{hint} (its states: {', '.join(names)})")
+            raise ParameterError(f"{option}: {whose} has no state {name!r}{hint} (its states: {', '.join(names)})")
         if name in given:
-            raise ParameterError(f"--x0: {name!r} is given twice")
-        given[name] = _number(spec, f"--x0 {name}")
+            raise ParameterError(f"{option}: {name!r} is given twice")
+        given[name] = _number(spec, f"{option} {name}")
     return given
 
 
@@ -164,6 +165,9 @@ def _params_arguments(p):
                    help="an initial state of every run, e.g. z=0.02 (the body 2 cm up), by the model's state names "
                         "(the 7-DOF car's: phid thd phi theta z zd z1 z1d ... z4d, and the road heights z_lf z_lr "
                         "z_rf z_rr); the others at rest; repeat for more")
+    p.add_argument("--xc0", action="append", default=[], metavar="STATE=VALUE",
+                   help="an initial state of the controller of every run, by its state names (vehicles 4 and 8: "
+                        "the observer's estimates, e.g. z'_hat=0.02); the others 0; repeat for more")
     p.add_argument("--metric", action="append", default=None, metavar="NAME",
                    help="a metric to measure (default: peak_force, J1, J2, J3, J4); repeat for more")
     p.add_argument("--chunk", type=int, metavar="N", help="runs per task (default: 16 tasks per thread, at most 1000 runs each)")
@@ -247,6 +251,13 @@ def _run_params(args) -> int:
         states = as_backend(case.model, None, METHODS[case.method].default_backend).state_names
         given = parse_state(args.x0, states)
         x0 = np.array([given.get(name, 0.0) for name in states])
+    xc0 = cstates = cgiven = None
+    if args.xc0:
+        cstates = tuple(getattr(case.controller, "state_names", ()))
+        if not cstates:
+            raise ParameterError(f"--xc0: vehicle {case.number} ({case.description}) has no controller states to set")
+        cgiven = parse_state(args.xc0, cstates, "--xc0", "the controller")
+        xc0 = np.array([cgiven.get(name, 0.0) for name in cstates])
     cluster = client = None
     local = args.local_cluster is not None and not args.scheduler
     # a local cluster's nanny that restarts a worker sets its variables in this process again
@@ -257,7 +268,7 @@ def _run_params(args) -> int:
             elif local:
                 cluster, client = local_cluster(args.local_cluster)
             frame = case.sweep(design, metrics=args.metric, client=client, chunk=args.chunk, out=args.out,
-                               progress=False if args.no_progress else None, x0=x0)
+                               progress=False if args.no_progress else None, x0=x0, xc0=xc0)
         finally:
             if client is not None:
                 client.close()
@@ -275,6 +286,7 @@ def _run_params(args) -> int:
                    "controller": a["controller"], "method": a["method"], "dt": a["dt"], "t_end": a["t_end"],
                    "design": a["description"], "parameters": a["parameters"], "metrics": a["metrics"],
                    "x0": None if x0 is None else dict(zip(states, x0.tolist())),
+                   "xc0": None if xc0 is None else dict(zip(cstates, xc0.tolist())),
                    "runs": a["runs"], "failed": failed, "seconds": a["seconds"], "where": a["where"],
                    "out": args.out, "records": records})
         return 0
@@ -283,6 +295,8 @@ def _run_params(args) -> int:
     print(f"method {a['method']}, dt = {1e3 * a['dt']:g} ms, t_end = {a['t_end']:g} s; {a['description']}")
     if given:                          # the states given, in their order; the others at rest
         print("initial state: " + ", ".join(f"{n} = {v!r}" for n, v in given.items()) + "; the others 0")
+    if cgiven:
+        print("initial controller state: " + ", ".join(f"{n} = {v!r}" for n, v in cgiven.items()) + "; the others 0")
     print(f"{a['runs']} runs in {a['seconds']:.2f} s ({a['where']}, {a['chunks']} chunks of up to {a['chunk']}); "
           f"{failed} failed" + (f"; written to {args.out}" if args.out else ""))
     shown = frame.drop(columns=["message"]) if failed == 0 else frame
