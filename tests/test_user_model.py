@@ -359,3 +359,89 @@ def test_a_printed_entry_is_parsed_only_if_it_is_arithmetic_on_the_parameters(tm
         with pytest.raises(modelgen.ParameterError, match=message):
             modelgen.crosscheck(lin, tmp_path / "hand.json")
     assert not marker.exists()
+
+
+def quarter_car_by_height(name="qcar_height"):
+    """A quarter car whose road input is the road's height itself (``k_t (z_r - z_u)``), not its rate."""
+    cat = Catalogue(f"{name} parameters", [
+        ParameterSpec("m_s", 250.0, "kg", "positive", "sprung mass"),
+        ParameterSpec("m_u", 35.0, "kg", "positive", "unsprung mass"),
+        ParameterSpec("k_s", 16000.0, "N/m", "positive", "spring"),
+        ParameterSpec("c_s", 1000.0, "N s/m", "nonnegative", "damper"),
+        ParameterSpec("k_t", 160000.0, "N/m", "positive", "tyre")])
+    ms, mu, ks, cs, kt = (cat.symbol(n) for n in cat)
+    zs, vs, zu, vu, z_r = sp.symbols("z_s v_s z_u v_u z_r", real=True)
+    fs = ks * (zu - zs) + cs * (vu - vs)
+    return Model(name, (zs, vs, zu, vu), (), (z_r,), [vs, fs / ms, vu, (-fs + kt * (z_r - zu)) / mu], cat,
+                 outputs={"acceleration": fs / ms})
+
+
+@pytest.mark.parametrize("backend", ["c", "numpy"])
+def test_a_user_model_s_parameter_rules_hold_on_either_backend(cache_dir, backend):
+    """Its catalogue's rules reach the compiled backend through the generated metadata: a negative or zero mass, a
+    negative damping are refused naming the parameter, one by one, in a batch's table and in a sweep, as on numpy."""
+    from modelgen.errors import ParameterError
+    q = quarter_car_by_height()
+    b = modelgen.load(q, verbose=False) if backend == "c" else modelgen.simulation.backends.as_backend(q, "numpy")
+    assert [b.catalogue[n].rule for n in b.parameter_names] == [q.catalogue[n].rule for n in q.catalogue]
+    kw = dict(dt=1e-3, x0=[0.02, 0.0, 0.0, 0.0], backend=backend)
+    for bad, message in (({"m_s": -250.0}, "parameter 'm_s' must be positive"),
+                         ({"m_s": 0.0}, "parameter 'm_s' must be positive"),
+                         ({"c_s": -1.0}, "parameter 'c_s' must be non-negative")):
+        with pytest.raises(ParameterError, match=message):
+            modelgen.simulate(q, None, 0.1, params=bad, **kw)
+        vector = b.parameter_vector()
+        vector[b.parameter_names.index(next(iter(bad)))] = next(iter(bad.values()))
+        with pytest.raises(ParameterError, match=message):
+            modelgen.simulate_batch(q, None, 0.1, params=[b.parameter_vector(), vector], **kw)
+    pytest.importorskip("pandas")
+    frame = modelgen.sweep(q, None, 0.1, dt=1e-3, params={"m_s": [250.0, -250.0]}, x0=[0.02, 0.0, 0.0, 0.0],
+                           metrics={"peak": lambda r: float(np.max(np.abs(r.states["z_s"])))}, backend=backend,
+                           progress=False)
+    assert frame["status"].tolist() == ["ok", "ParameterError"]
+
+
+def test_a_road_is_refused_for_a_model_that_reads_its_road_input_as_a_height(cache_dir):
+    """A road gives the rates of the heights under the tyres; a model without a road-height state would read the
+    rate as its height (a 5 cm bump lifted this car 27 cm; an ideal step, rate zero, moved nothing): refused, with
+    the ways that are right. Its heights as a SampledInput give what solve_ivp gives the same equations."""
+    from scipy.integrate import solve_ivp
+
+    from modelgen.errors import ParameterError
+    q = quarter_car_by_height()
+    bump = modelgen.SlantedBump(height=0.05)
+    for road in (bump, modelgen.Step(height=0.05), modelgen.SampledRoad(t=[0.0, 1.0, 2.0],
+                                                                      heights_table=np.zeros((4, 3)))):
+        for method in ("rk4", "linear"):
+            with pytest.raises(ParameterError, match=r"'z_r' are not the rate of a road-height state.*"
+                                                     r"SampledInput\(t, road.heights\(t\)\[:1\]\)"):
+                modelgen.simulate(q, road, 1.0, dt=1e-3, method=method)
+    t = np.linspace(0.0, 1.5, 1501)
+    heights = bump.heights(t)[:1]
+    run = modelgen.simulate(q, modelgen.SampledInput(t, heights), 1.5, dt=1e-3)
+    p = q.catalogue.defaults()
+    ms, mu, ks, cs, kt = (p[n] for n in ("m_s", "m_u", "k_s", "c_s", "k_t"))
+
+    def f(time, x):
+        fs = ks * (x[2] - x[0]) + cs * (x[3] - x[1])
+        return [x[1], fs / ms, x[3], (-fs + kt * (np.interp(time, t, heights[0]) - x[2])) / mu]
+
+    ref = solve_ivp(f, (0.0, 1.5), np.zeros(4), t_eval=run.t, rtol=1e-10, atol=1e-12, max_step=1e-3)
+    assert np.max(np.abs(run.states["z_s"] - ref.y[0])) < 1e-6 * np.max(np.abs(ref.y[0]))
+    assert 0.005 < np.max(np.abs(run.states["z_s"])) < 0.05          # a 5 cm bump, not 27 cm
+    # the bundled quarter car integrates its road height from the rate: the road is its own
+    assert modelgen.simulate(modelgen.quarter_car(), bump, 1.0, dt=1e-3).t[-1] == pytest.approx(1.0)
+    with pytest.raises(ParameterError, match="has no road inputs"):
+        modelgen.simulate(Model("no_road", (sp.Symbol("x", real=True),), (), (), [-sp.Symbol("x", real=True)],
+                                Catalogue("none", [])), bump, 0.1, dt=1e-3, x0=[1.0])
+
+
+def test_the_linear_method_runs_a_user_model_without_a_road(cache_dir):
+    """road=None on the linear method (its inputs a zero row per time): the linear model's RK4 steps, as the
+    compiled RK4 loop takes them."""
+    q = quarter_car_by_height("qcar_linear")
+    kw = dict(dt=1e-3, x0=[0.02, 0.0, 0.0, 0.0])
+    linear = modelgen.simulate(q, None, 1.0, method="linear", **kw)
+    rk4 = modelgen.simulate(q, None, 1.0, method="rk4", **kw)
+    assert np.max(np.abs(linear.states["z_s"] - rk4.states["z_s"])) < 1e-12
+    assert np.max(np.abs(linear.states["z_s"])) == pytest.approx(0.02)

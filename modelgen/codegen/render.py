@@ -160,6 +160,7 @@ class CModel:
     output_block: CodeBlock
     rhs_outputs: CodeBlock          # the right-hand side and the outputs in one (shared_cse)
     comments: dict = field(default_factory=dict)
+    rules: tuple = ()               # each parameter's rule (its catalogue's), for the compiled backend's checks
 
     @property
     def rhs_flops(self) -> dict:
@@ -213,9 +214,10 @@ def describe(model: Model) -> CModel:
         "out": _wrap(f"out[{len(outputs)}]: ", list(outputs)),
     }
     defaults = tuple(float(model.catalogue[str(s)].value) for s in model.parameters)
+    rules = tuple(model.catalogue[str(s)].rule for s in model.parameters)
     return CModel(model.name, model.description, model.state_names, model.input_names,
                   model.road_input_names, tuple(str(s) for s in model.parameters), defaults,
-                  tuple(outputs), road_state_indices(model), rhs, jac, out, rhs_out, comments)
+                  tuple(outputs), road_state_indices(model), rhs, jac, out, rhs_out, comments, rules)
 
 
 def _c_macro(name: str) -> str:

@@ -90,9 +90,9 @@ class Problem:
         return np.asarray(self.road.heights(t), dtype=float)[:self.model.n_w]
 
     def inputs(self, t) -> np.ndarray:
-        """The disturbance inputs ``w(t)``: zeros without a disturbance."""
+        """The disturbance inputs ``w(t)``, ``(n_w,)`` or ``(n_w, len(t))``: zeros without a disturbance."""
         if self.road is None:
-            return np.zeros(self.model.n_w)
+            return np.zeros((self.model.n_w,) + np.shape(t))
         return np.asarray(self.road.inputs(t), dtype=float)[:self.model.n_w]
 
     def control(self, x, xc):
@@ -185,6 +185,7 @@ def _disturbance(model, road, method, dt):
     if hasattr(road, "c_parameters") and hasattr(road, "heights"):
         if model.n_w > 4:
             raise ParameterError(f"model {model.name!r} has {model.n_w} disturbance inputs; a road gives 4")
+        _check_road_states(model, road)
         kind, params = road.c_parameters()
         params = np.ascontiguousarray(params, dtype=np.float64)
         if not np.all(np.isfinite(params)):
@@ -220,6 +221,29 @@ def _disturbance(model, road, method, dt):
         return road, None, _frozen(np.zeros(0))
     raise ParameterError(f"`road` must be a road (SlantedBump, Step, SampledRoad), a SampledInput, a "
                          f"FunctionInput or None (got {type(road).__name__})")
+
+
+def _check_road_states(model, road):
+    """Refuse a road (heights under the tyres) for a model whose road inputs are not the rates of road-height states.
+
+    A road gives road input ``i`` the rate of the height under tyre ``i`` (lf, lr, rf, rr) and sets the state
+    whose derivative is that input (``z_a' = zd_lf``) to the height itself. A model without such a state reads the
+    rate as whatever its input means, a height most often (a 5 cm bump then lifted a quarter car by 27 cm, and an
+    ideal step, whose rate is zero but at one instant, moved nothing): refused, with the ways that are right.
+    """
+    names = model.road_input_names
+    if not names:
+        raise ParameterError(f"model {model.name!r} has no road inputs: a {type(road).__name__} would move nothing; "
+                             f"use road=None")
+    missing = [names[i] for i in range(len(names)) if model.road_states[i] < 0]
+    if missing:
+        n = len(names)
+        raise ParameterError(
+            f"model {model.name!r}: its road input(s) {', '.join(map(repr, missing))} are not the rate of a road-height "
+            f"state (a state whose derivative is the input, as z_a' = zd_lf), and a {type(road).__name__} gives road "
+            f"inputs the rates of the heights under the tyres (lf, lr, rf, rr), not the heights: give the model a "
+            f"road-height state and read it, or give the inputs as they are, SampledInput(t, road.heights(t)[:{n}]) "
+            f"for heights or SampledInput(t, road.rates(t)[:{n}]) for rates")
 
 
 def _check_inputs(model, road):

@@ -101,9 +101,13 @@ def simulate(model, road, t_end, *, dt=None, method="rk4", controller=None, para
         A registered model name (``"vehicle7dof"``), a sympy model, a loaded
         backend, or (method ``"linear"``) a linear plant.
     road : SlantedBump, Step, SampledRoad, SampledInput, FunctionInput or None
-        The disturbance, evaluated at every stage; a vehicle's road-height
-        states are set to it, not integrated. ``None``: every disturbance
-        input zero.
+        The disturbance, evaluated at every stage. A road (``SlantedBump``,
+        ``Step``, ``SampledRoad``) gives the model's road inputs the rates of
+        the heights under the tyres (lf, lr, rf, rr) and sets its road-height
+        states (each a state whose derivative is a road input) to the heights,
+        not integrated; a model whose road inputs are not such rates is refused
+        it. A ``SampledInput`` or ``FunctionInput`` gives the inputs as they are
+        (heights, forces, anything). ``None``: every disturbance input zero.
     t_end : float
         End time, s (> 0).
     dt : float

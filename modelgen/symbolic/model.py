@@ -106,7 +106,11 @@ class Model:
     inputs : sequence of sympy.Symbol
         The control inputs ``u`` (actuator forces), in order.
     road_inputs : sequence of sympy.Symbol
-        The disturbance inputs ``w`` (road height velocities), in order.
+        The disturbance inputs ``w``, in order. A road (``SlantedBump``, ``Step``,
+        ``SampledRoad``) gives them the rates of the road heights under the tyres,
+        in the order lf, lr, rf, rr, and needs each to be the derivative of a
+        road-height state (``z_r' = w``, read by the rest of the model), as the
+        vehicle's are; a ``SampledInput`` gives them any signal as it is.
     rhs : sequence of sympy.Expr
         ``f``, one entry per state.
     catalogue : Catalogue
