@@ -113,7 +113,7 @@ def test_cli_builds_and_checks_a_model_from_a_file_in_a_fresh_folder(tmp_path):
 @pytest.mark.parametrize("spec, message", [
     ("missing.py:make", "no such file 'missing.py'"),
     ("seat.py:broken", "broken() raised RuntimeError: no seat today"),
-    ("seat.py:not_a_model", "not_a_model() returned a int, not a modelgen.Model"),
+    ("seat.py:not_a_model", "not_a_model() returned an int, not a modelgen.Model"),
     ("seat.py:absent", "has no callable 'absent'"),
     ("no_such_package.mod:make", "cannot import module 'no_such_package.mod'"),
     ("nonsense", "not a registered model"),
@@ -124,6 +124,40 @@ def test_cli_names_a_bad_model_and_writes_nothing(tmp_path, spec, message):
     assert result.returncode != 0
     assert message in result.stderr
     assert not (tmp_path / "out").exists() and not (tmp_path / "cache").exists()
+
+
+def test_cli_build_of_one_s_own_model_without_out_writes_nothing_into_generated(tmp_path):
+    """generated/ holds the registered models only: a folder of another there failed `reproduce` for good (its
+    advice, `build`, did not remove it). The build is refused, naming --out, and nothing is written."""
+    from modelgen.codegen.paths import GENERATED
+    (tmp_path / "seat.py").write_text(FACTORY_FILE)
+    try:
+        result = _cli(tmp_path, "build", "--model", "seat.py:make")
+        assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1, result.stderr
+        assert "'seat': not a registered model" in result.stderr and "--out DIR" in result.stderr
+        assert not (GENERATED / "seat").exists()
+        result = _cli(tmp_path, "build", "--model", "seat.py:make", "--out", str(GENERATED))
+        assert result.returncode == 2 and not (GENERATED / "seat").exists()
+    finally:
+        import shutil
+        shutil.rmtree(GENERATED / "seat", ignore_errors=True)
+
+
+def test_cli_check_of_every_model_reports_a_stray_folder_beside_them(tmp_path):
+    """`build --check` of all the models reports what `reproduce` refuses (a folder that is no model's); of one
+    model, only that model's folder."""
+    import shutil
+
+    from modelgen.codegen.paths import GENERATED
+    folder = tmp_path / "gen"
+    shutil.copytree(GENERATED, folder)
+    assert _cli(tmp_path, "build", "--check", "--out", str(folder)).returncode == 0
+    (folder / "my_model").mkdir()
+    result = _cli(tmp_path, "build", "--check", "--out", str(folder))
+    assert result.returncode == 2
+    assert "gen/my_model: stray folder, not a registered model; remove it" in result.stdout
+    assert "removed by hand" in result.stderr
+    assert _cli(tmp_path, "build", "--check", "--model", "vehicle7dof", "--out", str(folder)).returncode == 0
 
 
 def switching():

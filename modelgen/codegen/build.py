@@ -97,6 +97,11 @@ def generate(models=None, directory: Path | str | None = None, templates: Path |
             raise BuildError("modelgen is installed, not a source checkout: say where the generated sources go "
                              "(`directory=` here, `--output DIR` on the command line)")
         directory = GENERATED
+    own = [getattr(m, "name", repr(m)) for m in (models or []) if not isinstance(m, str)]
+    if own and Path(directory).resolve() == GENERATED.resolve():
+        raise BuildError(f"{', '.join(map(repr, own))}: not a registered model, and generated/ holds the registered "
+                         f"models' sources only (a folder of another there makes `build --check` and `reproduce` "
+                         f"fail): say where its sources go (`out=` here, `--out DIR` on the command line)")
     if inside_package(directory):
         raise BuildError(f"`directory` {directory} is inside the installed modelgen package; "
                          f"generated sources go to a folder of your own")

@@ -46,7 +46,7 @@ def run(args) -> int:
     say = print if args.format == "text" else (lambda *a, **k: None)
     start = time.perf_counter()
     if args.check:
-        diff = _build.check(models, output)
+        diff = _build.check(models if args.model else None, output)   # all: stray entries beside them too
         record["check"] = {"up_to_date": not diff, "diff": diff}
         record["seconds"]["check"] = time.perf_counter() - start
         if args.format == "json":
@@ -56,7 +56,8 @@ def run(args) -> int:
                 sys.stdout.write(diff)
             raise BuildError(f"{output} is out of date with the models and templates "
                              f"({'problems and diff above' if args.format == 'text' else 'the problems and diff are in the JSON'}); "
-                             f"run `python -m modelgen build` to update it")
+                             f"`python -m modelgen build` writes the models' folders again; a stray entry, not a "
+                             f"registered model's, is to be removed by hand")
         say(f"{output}: up to date ({', '.join(labels)})")
         return 0
     # generate() gets None for the default, so that an installed package refuses to write into itself

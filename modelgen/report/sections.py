@@ -85,7 +85,8 @@ def stage_build(ctx):
     """Generate and compile the C code (instant with a warm cache)."""
     diff = build.check(cached=True)   # `build --check` (CI) derives afresh; here the render cache will do
     if diff:
-        raise ModelgenError("generated/ is out of date; run `python -m modelgen build`:\n" + diff[:2000])
+        raise ModelgenError("generated/ is out of date (below): `python -m modelgen build` writes the models' folders "
+                            "again; a stray entry, not a registered model's, is to be removed by hand:\n" + diff[:2000])
     for name in build.MODELS:
         load(name, verbose=False)
     doc = SectionBuilder("Generated code")

@@ -297,7 +297,7 @@ def prepare(model, method, road, t_end, *, dt=None, controller=None, params=None
     t_end = finite_float("t_end", t_end, positive=True)
     if dt is None:
         if method.needs_dt:
-            raise ParameterError(f"method {method.name!r} needs `dt`, its {method.dt_meaning}")
+            raise ParameterError(f"method {method.name!r} needs `dt`: {method.dt_meaning}")
         dt_value, n_steps = math.nan, 1
     else:
         dt_value = finite_float("dt", dt, positive=True)

@@ -72,5 +72,7 @@ def model_from_spec(spec: str) -> Model:
     from .model import Model            # sympy: a model given by file or module has imported it already
 
     if not isinstance(model, Model):
-        raise BuildError(f"--model {spec!r}: {attr}() returned a {type(model).__name__}, not a modelgen.Model")
+        kind = type(model).__name__
+        raise BuildError(f"--model {spec!r}: {attr}() returned {'an' if kind[0] in 'aeiouAEIOU' else 'a'} {kind}, "
+                         f"not a modelgen.Model")
     return model
