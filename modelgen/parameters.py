@@ -464,7 +464,7 @@ def _column_bounds(catalogue, names: tuple):
     return kept[names]
 
 
-def catalogue_from_names(title: str, names, defaults, specs=(), rules=None) -> Catalogue:
+def catalogue_from_names(title: str, names, defaults, specs=(), rules=None, units=None) -> Catalogue:
     """A catalogue for parameters known by name and default only (a compiled model's metadata).
 
     Parameters
@@ -478,6 +478,8 @@ def catalogue_from_names(title: str, names, defaults, specs=(), rules=None) -> C
         ``"finite"`` (and the bounds every value meets).
     rules : sequence of str, optional
         One rule per name; where given, it overrides the spec's.
+    units : sequence of str, optional
+        One unit per name; where given, it overrides the spec's.
 
     Raises
     ------
@@ -485,9 +487,11 @@ def catalogue_from_names(title: str, names, defaults, specs=(), rules=None) -> C
         If the lengths differ, or a default breaks its rule.
     """
     names, defaults = list(names), list(defaults)
-    if len(names) != len(defaults) or (rules is not None and len(rules) != len(names)):
+    if (len(names) != len(defaults) or (rules is not None and len(rules) != len(names))
+            or (units is not None and len(units) != len(names))):
         raise ParameterError(f"{title}: {len(names)} parameter names, {len(defaults)} defaults"
-                             + ("" if rules is None else f" and {len(rules)} rules"))
+                             + ("" if rules is None else f", {len(rules)} rules")
+                             + ("" if units is None else f", {len(units)} units"))
     known = {}
     for spec in specs:
         known.setdefault(spec.name, spec)
@@ -497,8 +501,8 @@ def catalogue_from_names(title: str, names, defaults, specs=(), rules=None) -> C
         rule = rules[i] if rules is not None else (spec.rule if spec else "finite")
         if rule not in RULES:
             raise ParameterError(f"{title}: unknown rule {rule!r} for parameter {name!r} (known: {', '.join(RULES)})")
-        out.append(ParameterSpec(name, float(value), spec.unit if spec else "", rule,
-                                 spec.description if spec else ""))
+        unit = str(units[i]) if units is not None else spec.unit if spec else ""
+        out.append(ParameterSpec(name, float(value), unit, rule, spec.description if spec else ""))
     return Catalogue(title, out)
 
 

@@ -418,6 +418,7 @@ def test_a_user_model_s_parameter_rules_hold_on_either_backend(cache_dir, backen
     q = quarter_car_by_height()
     b = modelgen.load(q, verbose=False) if backend == "c" else modelgen.simulation.backends.as_backend(q, "numpy")
     assert [b.catalogue[n].rule for n in b.parameter_names] == [q.catalogue[n].rule for n in q.catalogue]
+    assert [b.catalogue[n].unit for n in b.parameter_names] == [q.catalogue[n].unit for n in q.catalogue]
     kw = dict(dt=1e-3, x0=[0.02, 0.0, 0.0, 0.0], backend=backend)
     for bad, message in (({"m_s": -250.0}, "parameter 'm_s' must be positive"),
                          ({"m_s": 0.0}, "parameter 'm_s' must be positive"),

@@ -79,6 +79,8 @@ def _check_emittable(model: Model) -> None:
                                  f"rename it (time is modelgen.symbolic.model.TIME)")
     exprs = [(f"rhs[{i}] (d{n}/dt)", e) for i, (n, e) in enumerate(zip(model.state_names, model.rhs))]
     exprs += [(f"output {k!r}", sp.sympify(e)) for k, e in model.outputs.items()]
+    from .blocks import CPrinter
+    printer = CPrinter({})
     for where, expr in exprs:
         bad = expr.atoms(*_UNPRINTABLE)
         if bad:
@@ -86,6 +88,13 @@ def _check_emittable(model: Model) -> None:
             raise ValueError(f"{where} of model {model.name!r} contains {culprit}, which has no C form (an "
                              f"unevaluated integral, derivative, sum or limit, or a function with no definition); "
                              f"write it out in closed form")
+        for call in sorted(expr.atoms(sp.Function), key=str):     # one the C printer has no form for (besselj)
+            try:
+                printer.doprint(call)
+            except NotImplementedError:
+                raise ValueError(f"{where} of model {model.name!r} contains {call}: the C printer has no form for "
+                                 f"{type(call).__name__} (math.h has no such function); write it in functions C "
+                                 f"has, or approximate it") from None
 
 
 def check_emittable(model: Model) -> None:
@@ -160,7 +169,8 @@ class CModel:
     output_block: CodeBlock
     rhs_outputs: CodeBlock          # the right-hand side and the outputs in one (shared_cse)
     comments: dict = field(default_factory=dict)
-    rules: tuple = ()               # each parameter's rule (its catalogue's), for the compiled backend's checks
+    rules: tuple = ()               # each parameter's rule and unit (its catalogue's), for the compiled backend
+    units: tuple = ()
 
     @property
     def rhs_flops(self) -> dict:
@@ -215,9 +225,10 @@ def describe(model: Model) -> CModel:
     }
     defaults = tuple(float(model.catalogue[str(s)].value) for s in model.parameters)
     rules = tuple(model.catalogue[str(s)].rule for s in model.parameters)
+    units = tuple(model.catalogue[str(s)].unit for s in model.parameters)
     return CModel(model.name, model.description, model.state_names, model.input_names,
                   model.road_input_names, tuple(str(s) for s in model.parameters), defaults,
-                  tuple(outputs), road_state_indices(model), rhs, jac, out, rhs_out, comments, rules)
+                  tuple(outputs), road_state_indices(model), rhs, jac, out, rhs_out, comments, rules, units)
 
 
 def _c_macro(name: str) -> str:

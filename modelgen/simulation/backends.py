@@ -183,24 +183,25 @@ def compiled_catalogue(meta: dict):
     """The :class:`~modelgen.parameters.Catalogue` of a compiled model from its metadata, so that its parameters
     meet the same rules on the compiled path as on the numpy one.
 
-    A ``"rules"`` list in the metadata (one rule per parameter) is used as it
-    is. Without one, a registered model (:data:`~modelgen.symbolic.registry.MODELS`)
-    takes each parameter's rule from the specs its catalogue is made of
-    (Appendix A and the extras of the semi-active and hydraulic variants),
-    without building its sympy form; any other model's parameters are only
-    required to be finite and within the bounds of :mod:`modelgen.parameters`.
+    The metadata's ``"rules"`` and ``"units"`` lists (one entry per parameter,
+    written from the model's catalogue) are used as they are. Without them
+    (metadata written before they were), a registered model
+    (:data:`~modelgen.symbolic.registry.MODELS`) takes each parameter's rule and
+    unit from the specs its catalogue is made of (Appendix A and the extras of
+    the semi-active and hydraulic variants), without building its sympy form,
+    and any other model's parameters are only required to be finite and within
+    the bounds of :mod:`modelgen.parameters`.
     The defaults are the metadata's, which the generated code was built with.
     """
     from ..parameters import catalogue_from_names
 
-    names, defaults, rules = meta["parameters"], meta["defaults"], meta.get("rules")
+    names, defaults, rules, units = meta["parameters"], meta["defaults"], meta.get("rules"), meta.get("units")
     specs = ()
-    if rules is None:
-        from ..symbolic.registry import MODELS
-        if meta["name"] in MODELS:
-            from ..parameters import AD_PARALLEL, AD_PASSIVE_TARGET, APPENDIX_A, C_LOW, HYDRAULIC_SPECS
-            specs = (*APPENDIX_A.values(), C_LOW, AD_PARALLEL, AD_PASSIVE_TARGET, *HYDRAULIC_SPECS)
-    return catalogue_from_names(f"{meta['name']} (compiled)", names, defaults, specs, rules)
+    from ..symbolic.registry import MODELS
+    if meta["name"] in MODELS:                  # their descriptions (and, in metadata of before, rules and units)
+        from ..parameters import AD_PARALLEL, AD_PASSIVE_TARGET, APPENDIX_A, C_LOW, HYDRAULIC_SPECS
+        specs = (*APPENDIX_A.values(), C_LOW, AD_PARALLEL, AD_PASSIVE_TARGET, *HYDRAULIC_SPECS)
+    return catalogue_from_names(f"{meta['name']} (compiled)", names, defaults, specs, rules, units)
 
 
 def _nonempty(a):
