@@ -51,3 +51,33 @@ def test_check_shape_messages():
     with pytest.raises(ShapeError, match="real numeric array"):
         check_shape("x", np.array(["a"]), (1,))
     assert check_shape("x", [1, 2], (None,)).dtype == float
+
+
+def test_an_operating_point_is_given_by_symbol_or_by_name_and_an_unknown_key_is_refused():
+    """``about={"z": ...}`` is ``about={z: ...}`` (names were ignored before, and the check then found no
+    equilibrium); a key that is no state, input or road input, or a symbol of other assumptions, is named."""
+    cat = Catalogue("spring", [ParameterSpec("m", 2.0, "kg", "positive", "mass"),
+                               ParameterSpec("k", 50.0, "N/m", "positive", "stiffness")])
+    m_, k_ = cat.symbol("m"), cat.symbol("k")
+    z, v, F = sp.symbols("z v F", real=True)
+    model = Model("hanging", (z, v), (F,), (), [v, (-k_ * z + F) / m_ - 9.81], cat)
+    by_symbol = model.linearise(about={z: -9.81 * m_ / k_})
+    by_name = model.linearise(about={"z": -9.81 * m_ / k_})
+    assert by_name.about == by_symbol.about and by_name.A.expr == by_symbol.A.expr
+    with pytest.raises(ValueError, match=r"`about` of 'hanging' sets 'q', which is not a state, input or road input "
+                                         r"of the model \(they are: z, v, F\)"):
+        model.linearise(about={"q": 1.0})
+    with pytest.raises(ValueError, match="a symbol z of other assumptions"):
+        model.linearise(about={sp.Symbol("z"): 1.0})
+    with pytest.raises(ValueError, match="`equilibrium` of 'again' sets 'zz'"):
+        Model("again", (z, v), (F,), (), [v, -z], cat, equilibrium={"zz": 0.0})
+
+
+def test_unknown_symbols_named_like_the_model_s_own_or_time_get_a_hint():
+    cat = Catalogue("c", [ParameterSpec("m", 1.0, "kg", "positive", "mass")])
+    x, v = sp.symbols("x v", real=True)
+    with pytest.raises(ValueError, match=r"unknown symbols: \['m'\]; 'm' is named as a symbol of the model but has "
+                                         r"other assumptions: use the model's own \(a parameter's is catalogue.symbol"):
+        Model("a", (x, v), (), (), [v, -x / sp.Symbol("m")], cat)
+    with pytest.raises(ValueError, match=r"unknown symbols: \['t'\]; time is modelgen.symbolic.model.TIME"):
+        Model("a", (x, v), (), (), [v, -x * sp.Symbol("t")], cat)

@@ -562,3 +562,44 @@ def test_the_c_system_of_a_problem_with_misshapen_controller_matrices_is_refused
         v7.run_loop(dataclasses.replace(q, M=np.zeros((1, 17))))
     ran = v7.run_loop(q)                                    # the problem itself still runs
     assert ran.stats.steps == 10
+
+
+@needs_compiler
+def test_initial_states_by_name_are_the_vectors_in_order_everywhere():
+    """``x0={"z": 0.02}`` (and ``xc0`` by the controller's state names) is the vector with that entry and zeros:
+    the same bits in simulate, simulate_batch (shared and one per run), sweep and a sensitivities run."""
+    pytest.importorskip("pandas")
+    from modelgen.simulation.sweep import sweep
+    from modelgen.thesis.vehicles import vehicle
+
+    m = load("vehicle7dof", verbose=False)
+    names = list(m.state_names)
+    vec = np.zeros(len(names))
+    vec[names.index("z")], vec[names.index("phi")] = 0.02, -0.01
+    by_name = {"z": 0.02, "phi": -0.01}
+    bump = SlantedBump(height=0.05)
+    same = lambda a, b: all(np.array_equal(a.states[n], b.states[n]) for n in a.states)
+    assert same(simulate(m, bump, 0.3, dt=1e-3, x0=by_name), simulate(m, bump, 0.3, dt=1e-3, x0=vec))
+    batch = simulate_batch(m, bump, 0.3, dt=1e-3, x0=[by_name, {"z": 0.01}, vec])
+    assert same(batch[0], batch[2]) and batch[1].states["z"][0] == 0.01 and batch[1].states["phi"][0] == 0.0
+    shared = simulate_batch(m, bump, 0.3, dt=1e-3, x0=by_name, params=[None, {"k_f": 14000.0}])
+    assert same(shared[0], batch[0])
+    metric = {"z_end": lambda r: float(r.states["z"][-1])}
+    grid = {"k_f": [12000.0, 14000.0]}
+    assert (sweep(m, bump, 0.3, dt=1e-3, params=grid, x0=by_name, metrics=metric, progress=False)["z_end"].tolist()
+            == sweep(m, bump, 0.3, dt=1e-3, params=grid, x0=vec, metrics=metric, progress=False)["z_end"].tolist())
+    a = simulate(m, bump, 0.3, dt=1e-3, x0=by_name, sensitivities=["k_f"])
+    b = simulate(m, bump, 0.3, dt=1e-3, x0=vec, sensitivities=["k_f"])
+    assert same(a, b) and same(a.sensitivities["k_f"], b.sensitivities["k_f"])
+    v4 = vehicle(4)                                    # the observer's estimates by name
+    cnames = list(v4.controller.state_names)
+    xc = np.zeros(len(cnames))
+    xc[cnames.index("z'_hat")] = 0.02
+    kw = dict(dt=1e-3, controller=v4.controller, params=v4.params)
+    assert same(simulate(m, bump, 0.3, xc0={"z'_hat": 0.02}, **kw), simulate(m, bump, 0.3, xc0=xc, **kw))
+    with pytest.raises(ParameterError, match=r"`x0` sets 'zz', which is not a state \(its states: phid, thd"):
+        simulate(m, bump, 0.3, dt=1e-3, x0={"zz": 1.0})
+    with pytest.raises(ParameterError, match=r"`x0\['z'\]` must be finite"):
+        simulate_batch(m, bump, 0.3, dt=1e-3, x0=[by_name, {"z": float("nan")}])
+    with pytest.raises(ParameterError, match="`xc0` sets 'z_hat', which is not a state"):
+        simulate(m, bump, 0.3, xc0={"z_hat": 0.02}, **kw)

@@ -216,6 +216,8 @@ _S = sp.Symbol("s")
      r"rhs\[0\] \(dx/dt\) of model 'bad' contains Integral\(s\*x, \(s, 0, 1\)\), which has no C form"),
     (lambda: _one_state(outputs={"y": sp.Function("f")(sp.Symbol("x", real=True))}),
      "output 'y' of model 'bad' contains f\\(x\\), which has no C form"),
+    (lambda: _one_state(rhs=lambda x: -sp.besselj(0, x)),
+     r"rhs\[0\] \(dx/dt\) of model 'bad' contains besselj\(0, x\): the C printer has no form for besselj"),
 ])
 def test_a_model_that_cannot_be_emitted_is_named_and_nothing_is_written(tmp_path, cache_dir, make, message):
     model = make()
@@ -480,3 +482,12 @@ def test_the_linear_method_runs_a_user_model_without_a_road(cache_dir):
     rk4 = modelgen.simulate(q, None, 1.0, method="rk4", **kw)
     assert np.max(np.abs(linear.states["z_s"] - rk4.states["z_s"])) < 1e-12
     assert np.max(np.abs(linear.states["z_s"])) == pytest.approx(0.02)
+
+
+def test_a_name_that_is_no_model_and_no_folder_is_called_unknown_with_the_closest_name(cache_dir):
+    from modelgen.errors import BuildError
+    with pytest.raises(BuildError, match=r"unknown model 'vehicle7dof_onof'; did you mean 'vehicle7dof_onoff'\? "
+                                         r"\(known: vehicle7dof, "):
+        modelgen.load("vehicle7dof_onof", verbose=False)
+    with pytest.raises(BuildError, match=r"unknown model 'quartercar' \(known: "):
+        modelgen.load("quartercar", verbose=False)

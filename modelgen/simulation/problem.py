@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -276,6 +277,25 @@ def _controller(model, controller):
     return (c, *(_frozen(getattr(c, k)) for k in ("M", "Dc", "Ac", "Bc", "Cc")), tuple(c.state_names))
 
 
+def initial_state(name: str, value, names):
+    """An initial state as given: an array as it is, or a mapping ``{state name: value}`` as a vector in the order
+    of ``names``, the states it does not name at zero (``x0={"z": 0.02}``).
+
+    Raises
+    ------
+    ParameterError
+        For a name that is not one of ``names``, or a value that is not a finite number.
+    """
+    if not isinstance(value, Mapping):
+        return value
+    names = tuple(names)
+    for key in value:
+        if key not in names:
+            whose = f"its states: {', '.join(names)}" if names else "there are none"
+            raise ParameterError(f"`{name}` sets {key!r}, which is not a state ({whose})")
+    return np.array([finite_float(f"{name}[{n!r}]", value[n]) if n in value else 0.0 for n in names])
+
+
 def _n_steps(t_end, dt):
     ratio = t_end / dt
     if not math.isfinite(ratio):
@@ -310,9 +330,11 @@ def prepare(model, method, road, t_end, *, dt=None, controller=None, params=None
     c, M, Dc, Ac, Bc, Cc, cnames = _controller(model, controller)
     method.check_controller(c)
     p = _frozen(model.parameter_vector(params))
-    x0 = np.zeros(model.n_x) if x0 is None else finite_array("x0", x0, (model.n_x,))
+    x0 = np.zeros(model.n_x) if x0 is None else finite_array("x0", initial_state("x0", x0, model.state_names),
+                                                               (model.n_x,))
     try:
-        xc0 = np.zeros(len(cnames)) if xc0 is None else finite_array("xc0", xc0, (len(cnames),))
+        xc0 = (np.zeros(len(cnames)) if xc0 is None
+               else finite_array("xc0", initial_state("xc0", xc0, cnames), (len(cnames),)))
     except ShapeError:
         if cnames:
             raise

@@ -14,7 +14,6 @@ from ..results import SimulationResult
 from ..symbolic.model import Model
 from ..symbolic.sensitivity import (check_sensitivity_parameters, input_sensitivity_name,
                                     output_sensitivity_name, sensitivity_model, sensitivity_name)
-from ..validation import finite_array
 from .backends import Backend, as_backend
 from .methods import AdaptiveKuttaMerson, FixedStep
 from .problem import prepare
@@ -182,11 +181,11 @@ def simulate_sensitivities(method, model, road, t_end, parameters, *, dt=None, c
     b = sensitivity_backend(base, parameters, outs, backend or "c")
     n_x, k = len(base.states), len(parameters)
     ctrl = augmented_controller(controller, parameters, n_x, derivatives)
-    if x0 is not None:
-        x0 = np.concatenate([finite_array("x0", x0, (n_x,)), np.zeros(n_x * k)])
+    if x0 is not None:                           # checked by prepare (by name too): the plain run's own
+        x0 = np.concatenate([plain.y0[:n_x], np.zeros(n_x * k)])
     nc = controller.n_states if controller is not None else 0
     if xc0 is not None:
-        xc0 = np.concatenate([finite_array("xc0", xc0, (nc,)), np.zeros(nc * k)])
+        xc0 = np.concatenate([plain.y0[n_x:], np.zeros(nc * k)])
     record = outs + tuple(output_sensitivity_name(o, p) for p in parameters for o in outs)
     problem = prepare(b, method, road, t_end, dt=dt, controller=ctrl, params=_params(base, params), x0=x0,
                       xc0=xc0, outputs=record, options=options)

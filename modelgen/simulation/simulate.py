@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 
 import numpy as np
 
@@ -126,8 +127,9 @@ def simulate(model, road, t_end, *, dt=None, method="rk4", controller=None, para
         ``y = M x, xc' = Ac xc + Bc y, u = -(Cc xc + Dc y)``, run inside the
         loop; none means ``u = 0``.
     params : ParameterSet, dict of changes, or array (n_p,), optional
-    x0, xc0 : array, optional
-        Initial model and controller states (zeros; road heights are set from the road).
+    x0, xc0 : array or dict, optional
+        Initial model and controller states (zeros; road heights are set from the road): arrays in the
+        states' order, or ``{state name: value}`` with the others at zero (``x0={"z": 0.02}``).
     outputs : sequence of str, optional
         Which model outputs to record (all by default; ``()`` for none). The
         control inputs are always recorded, under their names.
@@ -216,16 +218,19 @@ def _is_road(value):
 
 
 def _initial_states(name, value):
-    """``None``, one state (1-D) for every run, or a list of one per run (a 2-D array's rows)."""
-    if value is None:
-        return None
+    """``None``, one state (1-D, or a mapping by state name) for every run, or a list of one per run (a 2-D array's
+    rows, or a list of states)."""
+    if value is None or isinstance(value, Mapping):
+        return value
+    if isinstance(value, (list, tuple)) and value and any(isinstance(v, Mapping) for v in value):
+        return [v if isinstance(v, Mapping) else _initial_states(name, v) for v in value]   # one per run
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         arr = None
     if arr is None or arr.ndim not in (1, 2):
         raise ParameterError(f"`{name}` must be one initial state for every run or one per run (an array of shape "
-                             f"(n,) or (N, n)); got {type(value).__name__}")
+                             f"(n,) or (N, n), a dict by state name or a list of them); got {type(value).__name__}")
     return arr if arr.ndim == 1 else list(arr)
 
 
@@ -256,8 +261,8 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
     sensitivities : sequence of str, optional
         As for :func:`simulate`: every run carries the sensitivities to these parameters.
     x0, xc0 : array_like, optional
-        As for :func:`simulate`: one initial state (shape ``(n,)``) for every run, or one per
-        run (shape ``(N, n)``).
+        As for :func:`simulate`: one initial state (shape ``(n,)``, or a dict by state name) for every
+        run, or one per run (shape ``(N, n)``, or a list of states).
     vectorise : bool
         Run the fixed-step runs of the compiled backend through the batch kernel, 3 to
         :data:`~modelgen.simulation.lanes.LANES` at a time in lock-step (runs that share
@@ -293,7 +298,7 @@ def simulate_batch(model, roads, t_end, *, dt=None, params=None, controllers=Non
     if isinstance(params, np.ndarray) and params.ndim == 2:
         params = list(params)
     is_ctrl = lambda v: v is None or isinstance(v, (LinearController, ControllerDesign))
-    is_state = lambda v: v is None or (isinstance(v, np.ndarray) and v.ndim == 1)
+    is_state = lambda v: v is None or isinstance(v, Mapping) or (isinstance(v, np.ndarray) and v.ndim == 1)
     x0, xc0 = _initial_states("x0", x0), _initial_states("xc0", xc0)
     inputs = (("params", params, is_params), ("controllers", controllers, is_ctrl), ("roads", roads, _is_road),
               ("x0", x0, is_state), ("xc0", xc0, is_state))

@@ -29,7 +29,7 @@ from . import cluster
 from .backends import as_backend
 from .designs import run_table
 from .linear import LinearModel
-from .problem import prepare
+from .problem import initial_state, prepare
 from .lanes import LANES, MAX_BLOCKS, MIN_LANES, lane_groups, _run_grouped
 from .simulate import METHODS, _Prepared
 from .threads import run_tasks
@@ -291,11 +291,12 @@ def _chunk_task(job, idx) -> list:
     return _run_chunk(job, idx)
 
 
-def _state(value):
-    """An initial state as the runs take it (checked already, by :func:`prepare`): a read-only float copy, or None."""
+def _state(value, names):
+    """An initial state as the runs take it (checked already, by :func:`prepare`): a read-only float copy in the order
+    of ``names`` (a mapping by name too), or None."""
     if value is None:
         return None
-    state = np.array(value, dtype=float)
+    state = np.array(initial_state("state", value, names), dtype=float)
     state.setflags(write=False)
     return state
 
@@ -376,9 +377,9 @@ def sweep(model, roads, t_end, *, dt=None, params, base=None, controller=None, m
         ``LatinHypercube``).
     base : ParameterSet or dict, optional
         The values of the parameters that do not vary (the model's defaults).
-    x0, xc0 : array_like, optional
+    x0, xc0 : array_like or dict, optional
         As for :func:`~modelgen.simulation.simulate`: the model's and the controller's initial
-        states, the same for every run (default: at rest, zero).
+        states (arrays, or dicts by state name), the same for every run (default: at rest, zero).
     metrics : dict of name to callable, list of names, or None
         ``{name: fn(result) -> float}``, names of :data:`METRICS`, or (None)
         :data:`DEFAULT_METRICS`.
@@ -457,7 +458,8 @@ def sweep(model, roads, t_end, *, dt=None, params, base=None, controller=None, m
     positions = np.array([b.parameter_names.index(name) for name in table.names], dtype=np.int64)
     job = _Job(cluster.model_ref(b) if client is not None else None, b, method, road_list, t_end, dt,
                controller, p0, b.parameter_names, positions, columns, outputs, dict(options), groups,
-               sensitivities, trusted=catalogue is not None, x0=_state(x0), xc0=_state(xc0))
+               sensitivities, trusted=catalogue is not None, x0=_state(x0, b.state_names),
+               xc0=_state(xc0, getattr(controller, "state_names", ())))
 
     values = np.full((n, len(metric_names)), np.nan)
     status = np.full(n, STATUS_OK, dtype=object)

@@ -140,7 +140,6 @@ class Model:
         self._rhs = sp.ImmutableMatrix(list(rhs))
         self._catalogue = catalogue
         self._outputs = dict(outputs or {})
-        self._equilibrium = dict(equilibrium or {})
         self.description = description
         if self._rhs.shape != (len(self._states), 1):
             raise ValueError(f"`rhs` has {self._rhs.shape[0]} entries for {len(self._states)} states")
@@ -151,12 +150,35 @@ class Model:
         self._check_coverage("rhs", list(self._rhs))
         for key, expr in self._outputs.items():
             self._check_coverage(f"output {key!r}", [expr])
+        self._equilibrium = self._by_symbol(equilibrium, "equilibrium")
+
+    def _by_symbol(self, values, what) -> dict:
+        """``values`` (a mapping of states, inputs and road inputs, by symbol or by name) by symbol; a key that is
+        none of them is refused, naming it (a name or a symbol of other assumptions was ignored before)."""
+        symbols = {str(s): s for s in self.states + self.inputs + self.road_inputs}
+        known = set(symbols.values())
+        out = {}
+        for key, value in dict(values or {}).items():
+            symbol = symbols.get(key) if isinstance(key, str) else key if key in known else None
+            if symbol is None:
+                hint = (f" (a symbol {key!r} of other assumptions than the model's)"
+                        if str(key) in symbols else "")
+                raise ValueError(f"`{what}` of {self.name!r} sets {key!r}{hint}, which is not a state, input or road "
+                                 f"input of the model (they are: {', '.join(symbols)})")
+            out[symbol] = value
+        return out
 
     def _check_coverage(self, what, exprs):
         known = set(self.states + self.inputs + self.road_inputs + catalogue_symbols(self.catalogue)) | {TIME}
         missing = set().union(*(sp.sympify(e).free_symbols for e in exprs)) - known
         if missing:
-            raise ValueError(f"{what} of model {self.name!r} uses unknown symbols: {sorted(map(str, missing))}")
+            names = {str(s) for s in known - {TIME}}
+            hints = [f"{n!r} is named as a symbol of the model but has other assumptions: use the model's own "
+                     f"(a parameter's is catalogue.symbol({n!r}))" for n in sorted(map(str, missing)) if n in names]
+            if "t" in map(str, missing):           # TIME is known: this t has other assumptions
+                hints.append("time is modelgen.symbolic.model.TIME, sympy.Symbol('t', real=True)")
+            raise ValueError(f"{what} of model {self.name!r} uses unknown symbols: {sorted(map(str, missing))}"
+                             + "".join(f"; {h}" for h in hints))
 
     # Read-only description ------------------------------------------------
     name = property(lambda self: self._name, doc="Identifier of the model.")
@@ -192,7 +214,7 @@ class Model:
         """Values of every state and input at the operating point (zeros by default)."""
         point = {s: 0 for s in self.states + self.inputs + self.road_inputs}
         point.update(self._equilibrium)
-        point.update(about or {})
+        point.update(self._by_symbol(about, "about"))
         return point
 
     def linearise(self, about=None, names=("A", "B1", "B2")) -> Linearisation:
@@ -201,14 +223,16 @@ class Model:
         Parameters
         ----------
         about : dict, optional
-            Operating point overriding the model's equilibrium.
+            Operating point overriding the model's equilibrium: values of states, inputs and road inputs, by
+            symbol or by name (``{"z": -m g / k}``).
         names : tuple of str
             Names given to the three matrices.
 
         Raises
         ------
         ValueError
-            If the operating point is not an equilibrium (``f != 0`` there).
+            If the operating point is not an equilibrium (``f != 0`` there), or ``about`` sets what is not a state,
+        input or road input.
         """
         point = self.operating_point(about)
         residual = sp.simplify(self.rhs.subs(TIME, 0).xreplace(point))
