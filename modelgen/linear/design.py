@@ -219,9 +219,9 @@ class LQRDesign:
             ("Riccati residual", f"{self.residual:.2e} (relative; refused above {RESIDUAL_LIMIT:g})"),
             ("K = R^-1 B^T P", f"{gain_check:.2e} (relative)"),
             ("P", f"symmetric, smallest eigenvalue {np.linalg.eigvalsh(self.P).min():.4g}"),
-            ("slowest open-loop pole", f"{self.open_loop_poles.real.max():.4g} 1/s"),
-            ("slowest closed-loop pole", f"{self.poles.real.max():.4g} 1/s"),
-            ("fastest closed-loop pole", f"{np.abs(self.poles).max():.4g} 1/s"),
+            ("slowest open-loop pole", f"real part {self.open_loop_poles.real.max():.4g} 1/s (the largest)"),
+            ("slowest closed-loop pole", f"real part {self.poles.real.max():.4g} 1/s (the largest)"),
+            ("fastest closed-loop pole", f"modulus {np.abs(self.poles).max():.4g} 1/s (the largest)"),
         ])
 
 
@@ -345,8 +345,8 @@ class KalmanDesign:
                        f"measurements", [
             ("Riccati residual", f"{self.residual:.2e} (relative; refused above {RESIDUAL_LIMIT:g})"),
             ("P", f"symmetric, smallest eigenvalue {np.linalg.eigvalsh(self.P).min():.4g}"),
-            ("slowest observer pole", f"{self.poles.real.max():.4g} 1/s"),
-            ("fastest observer pole", f"{np.abs(self.poles).max():.4g} 1/s"),
+            ("slowest observer pole", f"real part {self.poles.real.max():.4g} 1/s (the largest)"),
+            ("fastest observer pole", f"modulus {np.abs(self.poles).max():.4g} 1/s (the largest)"),
         ])
 
 
