@@ -450,18 +450,21 @@ _INTERVALS = {"positive": (MIN_POSITIVE, MAX_MAGNITUDE), "nonnegative": (0.0, MA
 def _column_bounds(catalogue, names: tuple):
     """``(lo, hi)``, float arrays (len(names),) of the names' intervals (:data:`_INTERVALS`), kept on the catalogue
     (read-only once made) by the names; ``None`` where a name's rule has none."""
-    kept = catalogue.__dict__.setdefault("_column_bounds", {})
-    if names not in kept:
-        if len(kept) >= 64:                              # a study of many subsets of names: the recent ones
-            kept.clear()
+    own = getattr(catalogue, "__dict__", None)          # (a plain mapping of specs: nowhere to keep them)
+    kept = own.setdefault("_column_bounds", {}) if own is not None else {}
+    bounds = kept.get(names)
+    if bounds is None:
         rules = [catalogue[name].rule for name in names]
         if not all(rule in _INTERVALS for rule in rules):
             return None
         lo, hi = (np.array([_INTERVALS[rule][i] for rule in rules], dtype=float) for i in (0, 1))
         lo.setflags(write=False)
         hi.setflags(write=False)
-        kept[names] = (lo, hi)
-    return kept[names]
+        bounds = (lo, hi)
+        if len(kept) >= 64:                              # a study of many subsets of names: the recent ones
+            kept.clear()
+        kept[names] = bounds
+    return bounds
 
 
 def catalogue_from_names(title: str, names, defaults, specs=(), rules=None, units=None) -> Catalogue:
@@ -499,9 +502,11 @@ def catalogue_from_names(title: str, names, defaults, specs=(), rules=None, unit
     for i, (name, value) in enumerate(zip(names, defaults)):
         spec = known.get(name)
         rule = rules[i] if rules is not None else (spec.rule if spec else "finite")
-        if rule not in RULES:
+        if not isinstance(rule, str) or rule not in RULES:
             raise ParameterError(f"{title}: unknown rule {rule!r} for parameter {name!r} (known: {', '.join(RULES)})")
-        unit = str(units[i]) if units is not None else spec.unit if spec else ""
+        unit = units[i] if units is not None else spec.unit if spec else ""
+        if not isinstance(unit, str):
+            raise ParameterError(f"{title}: the unit of parameter {name!r} must be text (got {unit!r})")
         out.append(ParameterSpec(name, float(value), unit, rule, spec.description if spec else ""))
     return Catalogue(title, out)
 

@@ -150,3 +150,11 @@ def test_accepted_rows_of_every_rule_at_its_edges_and_of_a_rule_without_an_inter
     assert P._column_bounds(cat, tuple(names + ["p_odd"])) is None
     assert np.array_equal(P.accepted_rows(cat, names + ["p_odd"], table), reference)
     assert reference.any() and not reference.all()
+
+
+def test_accepted_rows_of_a_plain_mapping_of_specs():
+    """A catalogue without attributes of its own (a dict of specs): the intervals are made each time."""
+    from modelgen import parameters as P
+    specs = {"a": P.ParameterSpec("a", 1.0, "-", "positive", "test"), "b": P.ParameterSpec("b", 1.0, "-", "finite", "t")}
+    table = np.array([[1.0, -5.0], [0.0, 1.0], [1.0, np.inf]])
+    assert P.accepted_rows(specs, ["a", "b"], table).tolist() == [True, False, False]

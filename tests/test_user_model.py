@@ -143,21 +143,23 @@ def test_cli_build_of_one_s_own_model_without_out_writes_nothing_into_generated(
         shutil.rmtree(GENERATED / "seat", ignore_errors=True)
 
 
-def test_cli_check_of_every_model_reports_a_stray_folder_beside_them(tmp_path):
-    """`build --check` of all the models reports what `reproduce` refuses (a folder that is no model's); of one
-    model, only that model's folder."""
+def test_cli_check_of_every_model_reports_a_stray_folder_beside_them(tmp_path, monkeypatch, capsys):
+    """`build --check` of all the models in generated/ reports what `reproduce` refuses (a folder that is no
+    model's); of one model, only that model's folder. (generated/ is a copy here, the command run in-process.)"""
     import shutil
 
-    from modelgen.codegen.paths import GENERATED
-    folder = tmp_path / "gen"
-    shutil.copytree(GENERATED, folder)
-    assert _cli(tmp_path, "build", "--check", "--out", str(folder)).returncode == 0
+    from modelgen.cli import main
+    from modelgen.codegen import build as B
+    folder = tmp_path / "generated"
+    shutil.copytree(B.GENERATED, folder)
+    monkeypatch.setattr(B, "GENERATED", folder)
+    assert main(["build", "--check"]) == 0
     (folder / "my_model").mkdir()
-    result = _cli(tmp_path, "build", "--check", "--out", str(folder))
-    assert result.returncode == 2
-    assert "gen/my_model: stray folder, not a registered model; remove it" in result.stdout
-    assert "removed by hand" in result.stderr
-    assert _cli(tmp_path, "build", "--check", "--model", "vehicle7dof", "--out", str(folder)).returncode == 0
+    assert main(["build", "--check"]) == 2
+    out = capsys.readouterr()
+    assert "generated/my_model: stray folder, not a registered model; remove it" in out.out
+    assert "removed by hand" in out.err
+    assert main(["build", "--check", "--model", "vehicle7dof"]) == 0
 
 
 def switching():
@@ -491,3 +493,66 @@ def test_a_name_that_is_no_model_and_no_folder_is_called_unknown_with_the_closes
         modelgen.load("vehicle7dof_onof", verbose=False)
     with pytest.raises(BuildError, match=r"unknown model 'quartercar' \(known: "):
         modelgen.load("quartercar", verbose=False)
+
+
+@pytest.mark.parametrize("backend", ["numpy", "c"])
+def test_no_road_runs_a_model_with_a_road_height_state_beside_another_disturbance(cache_dir, backend):
+    """road=None is every input zero for any model: the zero road made for it is not refused as a caller's road
+    would be. z'' = -k/m z from z = 0.01 at rest: 0.01 cos(w t)."""
+    cat = Catalogue("mixed", [ParameterSpec("m", 2.0, "kg", "positive", "mass"),
+                              ParameterSpec("k", 50.0, "N/m", "positive", "spring")])
+    m, k = cat.symbol("m"), cat.symbol("k")
+    z, v, z_r, zd_r, F_w = sp.symbols("z v z_r zd_r F_w", real=True)
+    model = Model("mixed", (z, v, z_r), (), (zd_r, F_w), [v, (k * (z_r - z) + F_w) / m, zd_r], cat)
+    run = modelgen.simulate(model, None, 0.5, dt=1e-3, x0=[0.01, 0.0, 0.0], backend=backend)
+    assert np.max(np.abs(run.states["z"] - 0.01 * np.cos(5.0 * run.t))) < 1e-10
+    from modelgen.errors import ParameterError
+    with pytest.raises(ParameterError, match="'F_w' are not the rate of a road-height state"):
+        modelgen.simulate(model, modelgen.SlantedBump(height=0.05), 0.5, dt=1e-3, backend=backend)
+
+
+def test_a_linear_system_s_road_states_are_one_per_disturbance_input():
+    from modelgen.errors import ParameterError
+    from modelgen.linear.system import LinearSystem
+    args = (np.zeros((3, 3)), np.zeros((3, 2)), np.eye(3), np.zeros((3, 2)), ("a", "b", "c"), ("zd_r", "F_w"),
+            ("a", "b", "c"))
+    for bad in ((2,), (2, 3), (2, -2)):
+        with pytest.raises(ParameterError, match="`road_states` must give each of the 2 disturbance inputs"):
+            LinearSystem(*args, road_states=bad)
+    assert LinearSystem(*args, road_states=(2, -1)).road_states == (2, -1)
+
+
+def test_check_of_a_folder_of_one_s_own_compares_the_registered_models_and_leaves_the_others(tmp_path):
+    (tmp_path / "seat.py").write_text(FACTORY_FILE)
+    assert _cli(tmp_path, "build", "--no-compile", "--out", "gen").returncode == 0
+    assert _cli(tmp_path, "build", "--no-compile", "--model", "seat.py:make", "--out", "gen").returncode == 0
+    checked = _cli(tmp_path, "build", "--check", "--out", "gen")
+    assert checked.returncode == 0, checked.stdout + checked.stderr
+
+
+def test_generate_takes_models_as_any_iterable_and_a_registered_model_object_into_generated(tmp_path):
+    """A generator of models is rendered (it was used up by the check before); a Model that is a registered one by
+    name may go to generated/ (what it writes there, `build --check` compares)."""
+    from modelgen.codegen import build as B
+    written = B.generate((m for m in [decay(1, name="toy_gen")]), tmp_path)
+    assert len(written) == 5
+    from modelgen.errors import BuildError
+    with pytest.raises(BuildError, match="'toy_gen': not a registered model"):
+        B.generate([decay(1, name="toy_gen")])
+    assert B.generate([modelgen.vehicle7dof()]) and B.check(["vehicle7dof"]) == ""
+
+
+def test_metadata_with_a_rule_or_unit_that_is_not_text_is_refused_by_name():
+    from modelgen.errors import ParameterError
+    from modelgen.parameters import catalogue_from_names
+    with pytest.raises(ParameterError, match=r"unknown rule \['positive'\] for parameter 'a'"):
+        catalogue_from_names("tampered", ["a"], [1.0], rules=[["positive"]])
+    with pytest.raises(ParameterError, match="the unit of parameter 'a' must be text"):
+        catalogue_from_names("tampered", ["a"], [1.0], rules=["positive"], units=[3])
+
+
+def test_an_operating_point_that_sets_a_state_twice_is_refused():
+    q = decay(1, name="twice")
+    x = q.states[0]
+    with pytest.raises(ValueError, match="`about` of 'twice' sets 'x' twice"):
+        q.linearise(about={"x": 0.0, x: 0.0})

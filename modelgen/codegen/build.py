@@ -90,14 +90,17 @@ def generate(models=None, directory: Path | str | None = None, templates: Path |
     ------
     BuildError
         If ``directory`` is missing in an installed package, or lies inside
-        it, or a file cannot be written.
+        it, or is generated/ for a model that is not registered, or a file
+        cannot be written.
     """
     if directory is None:
         if installed():
             raise BuildError("modelgen is installed, not a source checkout: say where the generated sources go "
                              "(`directory=` here, `--output DIR` on the command line)")
         directory = GENERATED
-    own = [getattr(m, "name", repr(m)) for m in (models or []) if not isinstance(m, str)]
+    models = None if models is None else list(models)
+    own = [getattr(m, "name", repr(m)) for m in models or [] if not isinstance(m, str) and
+           getattr(m, "name", None) not in MODELS]
     if own and Path(directory).resolve() == GENERATED.resolve():
         raise BuildError(f"{', '.join(map(repr, own))}: not a registered model, and generated/ holds the registered "
                          f"models' sources only (a folder of another there makes `build --check` and `reproduce` "
@@ -509,7 +512,8 @@ def build(model, out: Path | str | None = None, *, check_only: bool = False,
           templates: Path | str = TEMPLATES) -> dict | str:
     """Write the generated C of ``model`` (a registered name or a Model) into ``out/<name>/``, or check it.
 
-    ``out`` defaults to the checkout's ``generated/`` (see :func:`generate`).
+    ``out`` defaults to the checkout's ``generated/`` (see :func:`generate`) for a registered model; a model of
+    one's own needs ``out`` (generated/ holds the registered models only).
     Returns ``{path: changed}``; with ``check_only`` nothing is written and
     the report of :func:`check` is returned (empty when ``out`` is current).
 

@@ -88,13 +88,30 @@ def _check_emittable(model: Model) -> None:
             raise ValueError(f"{where} of model {model.name!r} contains {culprit}, which has no C form (an "
                              f"unevaluated integral, derivative, sum or limit, or a function with no definition); "
                              f"write it out in closed form")
-        for call in sorted(expr.atoms(sp.Function), key=str):     # one the C printer has no form for (besselj)
-            try:
+        seen = set()
+        for call in expr.atoms(sp.Function):                 # a function the C printer has no form for (besselj)
+            kind = type(call)
+            if kind in seen or _has_printer(printer, kind):
+                continue
+            seen.add(kind)
+            try:                                             # printed itself only where the quick look says no
                 printer.doprint(call)
             except NotImplementedError:
                 raise ValueError(f"{where} of model {model.name!r} contains {call}: the C printer has no form for "
-                                 f"{type(call).__name__} (math.h has no such function); write it in functions C "
-                                 f"has, or approximate it") from None
+                                 f"{kind.__name__} (math.h has no such function); write it in functions C has, "
+                                 f"or approximate it") from None
+
+
+def _has_printer(printer, kind) -> bool:
+    """Whether ``printer`` has a method of its own for the function class ``kind`` (or one of its bases below
+    ``Function``), or names it among its known functions: what its dispatch finds before the generic
+    ``_print_Function``, which refuses any other in strict mode."""
+    for klass in kind.__mro__:
+        if klass is sp.Function:
+            break
+        if hasattr(printer, f"_print_{klass.__name__}"):
+            return True
+    return kind.__name__ in getattr(printer, "known_functions", {})
 
 
 def check_emittable(model: Model) -> None:

@@ -46,7 +46,9 @@ def run(args) -> int:
     say = print if args.format == "text" else (lambda *a, **k: None)
     start = time.perf_counter()
     if args.check:
-        diff = _build.check(models if args.model else None, output)   # all: stray entries beside them too
+        # every model in generated/: stray entries beside them too (a folder of one's own may hold other models)
+        every = not args.model and output.resolve() == _build.GENERATED.resolve()
+        diff = _build.check(None if every else models, output)
         record["check"] = {"up_to_date": not diff, "diff": diff}
         record["seconds"]["check"] = time.perf_counter() - start
         if args.format == "json":

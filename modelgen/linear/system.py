@@ -71,7 +71,12 @@ class LinearSystem:
         if unknown or tuple(self.input_names[:len(self.control_inputs)]) != tuple(self.control_inputs):
             raise ParameterError(f"`control_inputs` must be the leading inputs (got {self.control_inputs!r})")
         object.__setattr__(self, "control_inputs", tuple(self.control_inputs))
-        object.__setattr__(self, "road_states", tuple(int(i) for i in self.road_states))
+        road = tuple(int(i) for i in self.road_states)
+        n_w = self.B.shape[1] - len(self.control_inputs)
+        if road and (len(road) != n_w or not all(-1 <= i < n for i in road)):
+            raise ParameterError(f"`road_states` must give each of the {n_w} disturbance inputs the index of the "
+                                 f"state that integrates it, or -1 (got {road})")
+        object.__setattr__(self, "road_states", road)
 
     n_states = property(lambda self: self.A.shape[0])
     n_inputs = property(lambda self: self.B.shape[1])

@@ -166,6 +166,7 @@ def check_rise(rise_time: float, dt: float) -> None:
 
 def _disturbance(model, road, method, dt):
     """``(road, kind, params)`` checked against the model and what the method can run."""
+    given = road is not None                      # (the zero road made here for None suits every model)
     if road is None:
         if not method.runs_in_python(model) or any(i >= 0 for i in model.road_states):
             # the C loops read a disturbance: none is a sampled signal that stays at zero (road heights for a
@@ -186,7 +187,8 @@ def _disturbance(model, road, method, dt):
     if hasattr(road, "c_parameters") and hasattr(road, "heights"):
         if model.n_w > 4:
             raise ParameterError(f"model {model.name!r} has {model.n_w} disturbance inputs; a road gives 4")
-        _check_road_states(model, road)
+        if given:
+            _check_road_states(model, road)
         kind, params = road.c_parameters()
         params = np.ascontiguousarray(params, dtype=np.float64)
         if not np.all(np.isfinite(params)):
@@ -236,15 +238,17 @@ def _check_road_states(model, road):
     if not names:
         raise ParameterError(f"model {model.name!r} has no road inputs: a {type(road).__name__} would move nothing; "
                              f"use road=None")
-    missing = [names[i] for i in range(len(names)) if model.road_states[i] < 0]
+    states = tuple(model.road_states)
+    missing = [names[i] for i in range(len(names)) if i >= len(states) or states[i] < 0]
     if missing:
         n = len(names)
         raise ParameterError(
             f"model {model.name!r}: its road input(s) {', '.join(map(repr, missing))} are not the rate of a road-height "
             f"state (a state whose derivative is the input, as z_a' = zd_lf), and a {type(road).__name__} gives road "
             f"inputs the rates of the heights under the tyres (lf, lr, rf, rr), not the heights: give the model a "
-            f"road-height state and read it, or give the inputs as they are, SampledInput(t, road.heights(t)[:{n}]) "
-            f"for heights or SampledInput(t, road.rates(t)[:{n}]) for rates")
+            f"road-height state and read it (a LinearSystem declares its own: road_states=...), or give the inputs "
+            f"as they are, SampledInput(t, road.heights(t)[:{n}]) for heights or SampledInput(t, road.rates(t)[:{n}]) "
+            f"for rates")
 
 
 def _check_inputs(model, road):

@@ -165,6 +165,8 @@ class Model:
                         if str(key) in symbols else "")
                 raise ValueError(f"`{what}` of {self.name!r} sets {key!r}{hint}, which is not a state, input or road "
                                  f"input of the model (they are: {', '.join(symbols)})")
+            if symbol in out:
+                raise ValueError(f"`{what}` of {self.name!r} sets {str(symbol)!r} twice (by name and by symbol)")
             out[symbol] = value
         return out
 
