@@ -295,10 +295,18 @@ def test_directional_derivatives_match_finite_differences(tmp_path):
         fmu.freeInstance()
 
 
-def test_a_parameter_outside_its_rule_is_refused_by_the_unit(fmus):
-    with pytest.raises(Exception, match="fmi2SetReal|failed"):
-        simulate_fmu(str(fmus["vehicle7dof"]), fmi_type="CoSimulation", stop_time=0.01, output_interval=1e-3,
-                     start_values={"M_s": -1.0}, validate=False)
+def test_a_parameter_outside_its_rule_is_refused_by_the_unit(fmus, capsys):
+    """What modelgen refuses, the unit refuses, with the parameter named in its log: its rule, and the bounds
+    (a positive value below 1e-12, any beyond 1e12 in magnitude), which the unit applied no bound of before."""
+    from modelgen.errors import ParameterError
+    from modelgen.parameters import MAX_MAGNITUDE, MIN_POSITIVE
+    for value in (-1.0, 0.0, MIN_POSITIVE / 2, 2 * MAX_MAGNITUDE):
+        with pytest.raises(ParameterError):
+            modelgen.load("vehicle7dof", verbose=False).parameter_vector({"M_s": value})
+        with pytest.raises(Exception, match="fmi2SetReal|failed"):
+            simulate_fmu(str(fmus["vehicle7dof"]), fmi_type="CoSimulation", stop_time=0.01, output_interval=1e-3,
+                         start_values={"M_s": value}, validate=False, debug_logging=True)
+        assert f"fmi2SetReal: parameter M_s = {value:g} is refused: it must be positive" in capsys.readouterr().out
 
 
 # Bad input -----------------------------------------------------------------------------------------------

@@ -17,6 +17,7 @@ from xml.sax.saxutils import escape
 from ..codegen.build import CFLAGS, find_compiler, model_sources, run_compiler
 from ..codegen.paths import TEMPLATES
 from ..codegen.render import template_environment
+from ..parameters import MAX_MAGNITUDE, MIN_POSITIVE
 from ..codegen.rendercache import rendered
 from ..errors import BuildError
 from ..symbolic.model import Model
@@ -139,7 +140,7 @@ def fmu_files(model: Model, kind: str = "both", *, registered: bool = False) -> 
     context = {"m": m, "f": f, "variables": variables, "sources": sources, "methods": SOLVER_METHODS,
                "me": kind in ("me", "both"), "cs": kind in ("cs", "both"),
                "stop_time": STOP_TIME, "output_step": OUTPUT_STEP, "chatter_events": CHATTER_EVENTS,
-               "chatter_span": CHATTER_SPAN}
+               "chatter_span": CHATTER_SPAN, "max_magnitude": MAX_MAGNITUDE, "min_positive": MIN_POSITIVE}
     files = {
         "modelDescription.xml": env.get_template("fmu/modelDescription.xml.j2").render(
             template="templates/fmu/modelDescription.xml.j2", file="modelDescription.xml", **context),
