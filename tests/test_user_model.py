@@ -556,3 +556,18 @@ def test_an_operating_point_that_sets_a_state_twice_is_refused():
     x = q.states[0]
     with pytest.raises(ValueError, match="`about` of 'twice' sets 'x' twice"):
         q.linearise(about={"x": 0.0, x: 0.0})
+
+
+def test_a_sweep_of_one_s_own_model_without_metrics_says_the_default_is_not_its(cache_dir):
+    """The registered default (the thesis's five, for the 7-DOF vehicle) read what this model has not: the message
+    says they were the default, not asked for, and how to give its own."""
+    pytest.importorskip("pandas")
+    import modelgen.thesis.sweep_metrics  # noqa: F401  (registers the default)
+    from modelgen.errors import ParameterError
+    q = quarter_car_by_height("qcar_sweep")
+    with pytest.raises(ParameterError, match=r"\(38 in all\)'\], which model 'qcar_sweep' does not have; no "
+                                             r"`metrics` was given and these are the registered default"):
+        modelgen.sweep(q, None, 0.1, dt=1e-3, params={"k_s": [1e4, 2e4]}, progress=False)
+    frame = modelgen.sweep(q, None, 0.1, dt=1e-3, params={"k_s": [1e4, 2e4]}, x0={"z_s": 0.02}, progress=False,
+                           metrics={"peak": lambda r: float(np.max(np.abs(r["z_s"])))})
+    assert frame["peak"].tolist() == [0.02, 0.02]

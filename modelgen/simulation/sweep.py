@@ -148,8 +148,9 @@ def _reductions(metrics) -> list:
     return list(groups.values()), names
 
 
-def _outputs(groups, model, method):
-    """The outputs to record: what the metrics read, checked against the model (``None``: every output)."""
+def _outputs(groups, model, method, default=False):
+    """The outputs to record: what the metrics read, checked against the model (``None``: every output).
+    ``default``: the metrics are the registered default (not asked for), named so in the message."""
     if any(red.outputs is None for red, _ in groups):
         return None
     always = set(model.state_names) | set(model.input_names)
@@ -158,7 +159,10 @@ def _outputs(groups, model, method):
         missing = [o for o in red.outputs
                    if o not in always and o not in model.output_names and not method.output_known(model, o)]
         if missing:
-            raise ParameterError(f"metrics {names} read {missing}, which model {model.name!r} does not have")
+            shown = missing if len(missing) <= 6 else missing[:6] + [f"... ({len(missing)} in all)"]
+            hint = (f"; no `metrics` was given and these are the registered default: give this model's own, "
+                    f"metrics={{name: fn(result) -> float}}" if default else "")
+            raise ParameterError(f"metrics {names} read {shown}, which model {model.name!r} does not have{hint}")
         wanted += [o for o in red.outputs if o not in always and o not in wanted]
     return tuple(wanted)
 
@@ -431,7 +435,7 @@ def sweep(model, roads, t_end, *, dt=None, params, base=None, controller=None, m
         sensitivities = check_sensitivity_parameters(sensitivities, b.parameter_names, b.name)
     table = run_table(params, b.parameter_names)
     groups, metric_names = _reductions(metrics)
-    outputs = _outputs(groups, b, m)
+    outputs = _outputs(groups, b, m, default=metrics is None)
     road_list = list(roads) if isinstance(roads, (list, tuple)) else [roads]
     if not road_list:
         raise ParameterError("`roads` is an empty list")
