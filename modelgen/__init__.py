@@ -16,6 +16,7 @@ __version__ = "0.1.0"
 # Name -> the module that defines it; imported on first access.
 _LAZY = {
     "Model": "modelgen.symbolic.model",
+    "TIME": "modelgen.symbolic.model",
     "Catalogue": "modelgen.parameters",
     "ParameterSpec": "modelgen.parameters",
     "ParameterSet": "modelgen.parameters",
@@ -42,7 +43,7 @@ _LAZY = {
 }
 
 __all__ = [
-    "Model", "Catalogue", "ParameterSpec", "ParameterSet",
+    "Model", "TIME", "Catalogue", "ParameterSpec", "ParameterSet",
     "load", "build", "crosscheck", "lqr", "kalman_bucy", "LinearController", "ControllerDesign", "export_fmu",
     "simulate", "simulate_batch", "summary", "sweep", "optimise",
     "SlantedBump", "Step", "SampledRoad", "SampledInput", "FunctionInput",

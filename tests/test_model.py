@@ -79,5 +79,7 @@ def test_unknown_symbols_named_like_the_model_s_own_or_time_get_a_hint():
     with pytest.raises(ValueError, match=r"unknown symbols: \['m'\]; 'm' is named as a symbol of the model but has "
                                          r"other assumptions: use the model's own \(a parameter's is catalogue.symbol"):
         Model("a", (x, v), (), (), [v, -x / sp.Symbol("m")], cat)
-    with pytest.raises(ValueError, match=r"unknown symbols: \['t'\]; time is modelgen.symbolic.model.TIME"):
+    with pytest.raises(ValueError, match=r"unknown symbols: \['t'\]; time is modelgen.TIME"):
         Model("a", (x, v), (), (), [v, -x * sp.Symbol("t")], cat)
+    import modelgen
+    assert Model("a", (x, v), (), (), [v, -x * modelgen.TIME], cat).rhs[1] == -x * sp.Symbol("t", real=True)

@@ -178,7 +178,7 @@ class Model:
             hints = [f"{n!r} is named as a symbol of the model but has other assumptions: use the model's own "
                      f"(a parameter's is catalogue.symbol({n!r}))" for n in sorted(map(str, missing)) if n in names]
             if "t" in map(str, missing):           # TIME is known: this t has other assumptions
-                hints.append("time is modelgen.symbolic.model.TIME, sympy.Symbol('t', real=True)")
+                hints.append("time is modelgen.TIME, sympy.Symbol('t', real=True)")
             raise ValueError(f"{what} of model {self.name!r} uses unknown symbols: {sorted(map(str, missing))}"
                              + "".join(f"; {h}" for h in hints))
 
