@@ -381,7 +381,8 @@ def _build(name: str, sources: dict, cache_dir, cflags, announce=False, show_com
                 cache.discard(root, target, key, reason)
             cache.clean_stale(root, held=key)
             if announce:
-                print(f"modelgen: compiling {name} (first use; cached in {root})", file=sys.stderr)
+                sys.stdout.flush()           # what was printed before comes first where both go to one place
+                print(f"modelgen: compiling {name} (first use; cached in {root})", file=sys.stderr, flush=True)
             marker = _compile(name, sources, root, key, module_name, cc, cflags, show_command)
             return target, module_name, True, marker
     except OSError as exc:
