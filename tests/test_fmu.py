@@ -390,6 +390,13 @@ def test_the_readme_commands_run(tmp_path):
         proc = subprocess.run(line, shell=True, cwd=tmp_path, capture_output=True, text=True, timeout=600)
         assert proc.returncode == 0, (line, proc.stderr)
         assert "Warning" not in proc.stdout + proc.stderr, (line, proc.stdout, proc.stderr)
-    for name in ("me.csv", "cs.csv"):
+    # what the README says of them: the road's rates as steps integrate to the sampled heights, and each unit
+    # agrees with modelgen over those heights, with the parameters its command sets
+    t = np.linspace(0.0, 1.0, 1001)
+    bump = lambda t0: np.where((t >= t0) & (t <= t0 + 0.2), 0.05 * np.sin(np.pi * (t - t0) / 0.2), 0.0)
+    road = SampledRoad(t, np.stack([bump(0.1), bump(0.2), 0 * t, 0 * t]))
+    for name, params, tolerance in (("me.csv", None, 1e-4), ("cs.csv", {"k_f": 20000.0}, 1e-12)):
         data = np.genfromtxt(tmp_path / name, delimiter=",", names=True)
-        assert data.size == 1001 and np.all(np.isfinite(data["z"])) and np.max(np.abs(data["z"])) > 1e-3
+        assert data["time"][0] == 0.0 and data["time"][-1] == pytest.approx(1.0)
+        ref = modelgen.simulate("vehicle7dof", road, 1.0, dt=1e-4, params=params)
+        assert max(_relative(data, ref, ("z", "theta", "z1")).values()) < tolerance, name

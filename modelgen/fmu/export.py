@@ -17,9 +17,9 @@ from xml.sax.saxutils import escape
 from ..codegen.build import CFLAGS, find_compiler, model_sources, run_compiler
 from ..codegen.paths import TEMPLATES
 from ..codegen.render import template_environment
-from ..parameters import MAX_MAGNITUDE, MIN_POSITIVE
 from ..codegen.rendercache import rendered
 from ..errors import BuildError
+from ..parameters import MAX_MAGNITUDE, MIN_POSITIVE
 from ..symbolic.model import Model
 from ..symbolic.registry import MODELS, model_factory
 from .variables import SOLVER_METHODS, FMUVariables, fmu_variables
