@@ -57,7 +57,7 @@ def test_import_modelgen_is_light_and_exports_what_a_user_types():
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 0 and proc.stdout == "ok\n", proc.stderr
     import modelgen
-    assert {"Model", "Catalogue", "ParameterSpec", "ParameterSet", "load", "simulate", "simulate_batch", "summary", "sweep",
+    assert {"Model", "TIME", "Catalogue", "ParameterSpec", "ParameterSet", "load", "simulate", "simulate_batch", "summary", "sweep",
             "SlantedBump", "Step", "SampledRoad", "SampledInput", "FunctionInput", "vehicle7dof", "quarter_car",
             "ModelgenError", "ParameterError", "build", "crosscheck", "lqr", "kalman_bucy", "LinearController", "ControllerDesign", "optimise",
             "export_fmu",
