@@ -79,6 +79,7 @@ def _model_description(path):
 
 @pytest.mark.parametrize("name", ["vehicle7dof", "vehicle7dof_onoff", "vehicle7dof_hydraulic"])
 def test_fmpy_validation_reports_no_problem(fmus, name):
+    from modelgen.parameters import MAX_MAGNITUDE, MIN_POSITIVE
     assert validate_fmu(str(fmus[name])) == []
     root, files = _model_description(fmus[name])
     model = MODELS[name]()
@@ -93,6 +94,9 @@ def test_fmpy_validation_reports_no_problem(fmus, name):
         assert (v.get("causality"), v.get("variability")) == ("parameter", "tunable")
         assert float(v.find("Real").get("start")) == spec.value and v.find("Real").get("unit") == spec.unit
         assert v.get("description") == spec.description
+        # the range modelgen accepts (its rule and the bounds), stated for the importer as the unit checks it
+        low = {"positive": MIN_POSITIVE, "nonnegative": 0.0, "finite": -MAX_MAGNITUDE}[spec.rule]
+        assert (float(v.find("Real").get("min")), float(v.find("Real").get("max"))) == (low, MAX_MAGNITUDE)
     for s in model.state_names:
         assert variables[s].get("initial") == "exact" and variables[f"der({s})"].find("Real").get("derivative")
     assert [variables[n].get("causality") for n in model.input_names + model.road_input_names] == \
