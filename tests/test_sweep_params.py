@@ -384,6 +384,18 @@ def test_the_command_s_initial_state_is_the_api_s_by_state_name(capsys):
 
 
 @needs_compiler
+def test_the_command_measures_a_signal_metric_of_any_state_or_output(capsys):
+    code, out = _main(capsys, "--vehicle", "5", "--grid", "k_f=12000,16000", "--metric", "peak:z", "--metric",
+                      "rms:F_a", "--format", "json", "--no-progress")
+    assert code == 0, out.err
+    from modelgen.thesis.vehicle_sweep import vehicle_case
+    frame = vehicle_case(5).sweep({"k_f": [12000.0, 16000.0]}, metrics=["peak:z", "rms:F_a"], progress=False)
+    records = json.loads(out.out)["records"]
+    assert [r["peak:z"] for r in records] == frame["peak:z"].tolist() and min(frame["peak:z"]) > 1e-3
+    assert [r["rms:F_a"] for r in records] == frame["rms:F_a"].tolist()
+
+
+@needs_compiler
 def test_the_command_s_initial_controller_state_is_the_api_s_by_state_name(capsys):
     """``--xc0`` sets the observer's estimates (vehicle 4): the API's sweep with that ``xc0``, and not the one at rest."""
     from modelgen.thesis.vehicle_sweep import vehicle_case

@@ -571,3 +571,29 @@ def test_a_sweep_of_one_s_own_model_without_metrics_says_the_default_is_not_its(
     frame = modelgen.sweep(q, None, 0.1, dt=1e-3, params={"k_s": [1e4, 2e4]}, x0={"z_s": 0.02}, progress=False,
                            metrics={"peak": lambda r: float(np.max(np.abs(r["z_s"])))})
     assert frame["peak"].tolist() == [0.02, 0.02]
+
+
+def test_signal_metrics_of_any_model_against_the_closed_form(cache_dir):
+    """``peak:x``, ``rms:y`` and ``final:x`` of x' = -a x from x = 1 (y = 3 x): 1, the root mean square of 3 e^(-a t)
+    (the trapezoid rule on the recorded grid, and within its error of the integral's closed form) and e^(-a T)."""
+    pytest.importorskip("pandas")
+    import pickle
+
+    from modelgen.errors import ParameterError
+    from modelgen.simulation.sweep import SignalMetric
+    model, T = decay(1, name="toy_signals"), 1.0
+    frame = modelgen.sweep(model, None, T, dt=1e-3, params={"a": [1.0, 2.0]}, x0={"x": 1.0}, progress=False,
+                           metrics=["peak:x", "rms:y", "final:x"])
+    t = np.linspace(0.0, T, 1001)
+    for a, row in zip((1.0, 2.0), frame.to_dict(orient="records")):
+        assert row["peak:x"] == pytest.approx(1.0, rel=1e-15)
+        assert row["final:x"] == pytest.approx(np.exp(-a * T), rel=1e-10)
+        sampled = np.sqrt(np.trapezoid((3 * np.exp(-a * t)) ** 2, t) / T)
+        assert row["rms:y"] == pytest.approx(sampled, rel=1e-10)
+        exact = 3 * np.sqrt((1 - np.exp(-2 * a * T)) / (2 * a * T))
+        assert row["rms:y"] == pytest.approx(exact, rel=(2 * a) ** 2 * 1e-6 / 12 + 1e-12)   # the trapezoid's bound
+    assert pickle.loads(pickle.dumps(SignalMetric("rms", "y"))) == SignalMetric("rms", "y")
+    with pytest.raises(ParameterError, match=r"unknown metric 'max:x' \(known: .*peak:NAME, rms:NAME, final:NAME\)"):
+        modelgen.sweep(model, None, T, dt=1e-3, params={"a": [1.0]}, metrics=["max:x"], progress=False)
+    with pytest.raises(ParameterError, match=r"metrics \['peak:q'\] read \['q'\], which model 'toy_signals'"):
+        modelgen.sweep(model, None, T, dt=1e-3, params={"a": [1.0]}, metrics=["peak:q"], progress=False)

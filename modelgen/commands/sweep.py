@@ -169,7 +169,8 @@ def _params_arguments(p):
                    help="an initial state of the controller of every run, by its state names (vehicles 4 and 8: "
                         "the observer's estimates, e.g. z'_hat=0.02); the others 0; repeat for more")
     p.add_argument("--metric", action="append", default=None, metavar="NAME",
-                   help="a metric to measure (default: peak_force, J1, J2, J3, J4); repeat for more")
+                   help="a metric to measure (default: peak_force, J1, J2, J3, J4), or peak:NAME, rms:NAME or "
+                        "final:NAME of any state, control input or output (e.g. peak:z); repeat for more")
     p.add_argument("--chunk", type=int, metavar="N", help="runs per task (default: 16 tasks per thread, at most 1000 runs each)")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask scheduler at ADDRESS (tcp://host:8786)")

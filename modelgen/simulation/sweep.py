@@ -35,7 +35,7 @@ from .simulate import METHODS, _Prepared
 from .threads import run_tasks
 
 __all__ = ["Reduction", "METRICS", "DEFAULT_METRICS", "register_metrics", "sweep", "STATUS_OK", "MAX_CHUNK",
-           "CHUNKS_PER_THREAD"]
+           "CHUNKS_PER_THREAD", "SignalMetric", "SIGNAL_METRICS", "signal_metric"]
 
 #: The ``status`` of a run that finished and was measured; any other status is the name of the error that stopped it.
 STATUS_OK = "ok"
@@ -82,6 +82,51 @@ class Reduction:
         if len(self.names) != 1:
             raise TypeError(f"metrics {self.names} must be returned as a mapping (got {type(out).__name__})")
         return {self.names[0]: float(out)}
+
+
+class SignalMetric:
+    """One number of one recorded signal (a state, control input or output), for any model: what a metric named
+    ``"KIND:NAME"`` measures (``sweep(..., metrics=["peak:z", "rms:acceleration"])``, ``--metric peak:z``).
+
+    ``KIND`` is one of :data:`SIGNAL_METRICS`: ``peak`` the largest absolute value over the recorded samples,
+    ``rms`` the root mean square over the run by the trapezoid rule, ``final`` the last value. An instance at
+    module level of an importable module: it travels to a cluster's workers as it is.
+    """
+
+    def __init__(self, kind: str, name: str):
+        self.kind, self.name = kind, name
+
+    def __call__(self, result) -> float:
+        v = np.asarray(result[self.name], dtype=float)
+        if self.kind == "peak":
+            return float(np.max(np.abs(v)))
+        if self.kind == "final":
+            return float(v[-1])
+        t = np.asarray(result.t, dtype=float)
+        span = t[-1] - t[0]
+        return float(np.sqrt(np.trapezoid(v * v, t) / span)) if span > 0 else float(abs(v[-1]))
+
+    def __eq__(self, other):
+        return isinstance(other, SignalMetric) and (self.kind, self.name) == (other.kind, other.name)
+
+    def __hash__(self):
+        return hash((self.kind, self.name))
+
+    def __repr__(self):
+        return f"SignalMetric({self.kind!r}, {self.name!r})"
+
+
+#: The kinds of :class:`SignalMetric`, by the word a metric's name starts with.
+SIGNAL_METRICS = {"peak": "largest absolute value", "rms": "root mean square over the run", "final": "last value"}
+
+
+def signal_metric(name: str):
+    """The :class:`Reduction` of a metric named ``"KIND:NAME"`` (:class:`SignalMetric`), or ``None`` for any other
+    name. It reads the signal ``NAME``, which the sweep checks against the model before any run."""
+    kind, sep, signal = name.partition(":")
+    if not sep or kind not in SIGNAL_METRICS or not signal:
+        return None
+    return Reduction((name,), SignalMetric(kind, signal), outputs=(signal,), description=f"{SIGNAL_METRICS[kind]} of {signal}")
 
 
 #: Metrics known by name: ``{name: Reduction}``, filled by :func:`register_metrics` (the later stages).
@@ -134,10 +179,13 @@ def _reductions(metrics) -> list:
     else:
         names, items = list(metrics), []
         for name in names:
-            if name not in METRICS:
+            red = METRICS.get(name) if isinstance(name, str) else None
+            red = red or (signal_metric(name) if isinstance(name, str) else None)
+            if red is None:
                 known = ", ".join(METRICS) or "none registered; import modelgen.thesis.sweep_metrics"
-                raise ParameterError(f"unknown metric {name!r} (known: {known})")
-            items.append(METRICS[name])
+                raise ParameterError(f"unknown metric {name!r} (known: {known}; and for any recorded signal, "
+                                     f"{', '.join(f'{k}:NAME' for k in SIGNAL_METRICS)})")
+            items.append(red)
     if not names:
         raise ParameterError("`metrics` is empty: name at least one")
     if len(set(names)) != len(names):
@@ -385,8 +433,9 @@ def sweep(model, roads, t_end, *, dt=None, params, base=None, controller=None, m
         As for :func:`~modelgen.simulation.simulate`: the model's and the controller's initial
         states (arrays, or dicts by state name), the same for every run (default: at rest, zero).
     metrics : dict of name to callable, list of names, or None
-        ``{name: fn(result) -> float}``, names of :data:`METRICS`, or (None)
-        :data:`DEFAULT_METRICS`.
+        ``{name: fn(result) -> float}``, names of :data:`METRICS` or of a signal's
+        :class:`SignalMetric` (``"peak:z"``, ``"rms:acceleration"``, ``"final:z"``: any
+        model's state, input or output), or (None) :data:`DEFAULT_METRICS`.
     client : distributed.Client, optional
         Run the chunks as tasks on its cluster; without it the runs are
         embedded: chunk after chunk on a thread pool over all cores (the
