@@ -209,7 +209,8 @@ def _outputs(groups, model, method, default=False):
         if missing:
             shown = missing if len(missing) <= 6 else missing[:6] + [f"... ({len(missing)} in all)"]
             hint = (f"; no `metrics` was given and these are the registered default: give this model's own, "
-                    f"metrics={{name: fn(result) -> float}}" if default else "")
+                    f"metrics={{name: fn(result) -> float}} or names such as 'peak:{model.state_names[0]}'"
+                    if default else "")
             raise ParameterError(f"metrics {names} read {shown}, which model {model.name!r} does not have{hint}")
         wanted += [o for o in red.outputs if o not in always and o not in wanted]
     return tuple(wanted)
