@@ -27,7 +27,7 @@ __all__ = [
     "MAX_MAGNITUDE",
     "MIN_POSITIVE",
     "MAX_FILE_BYTES",
-    "accepted", "accepted_rows",
+    "accepted", "accepted_rows", "RULE_INTERVALS",
     "catalogue_from_names",
     "values_key",
     "C_LOW",
@@ -425,7 +425,7 @@ def accepted(spec, values) -> np.ndarray:
 def accepted_rows(catalogue, names, table) -> np.ndarray:
     """Where every value of a row of ``table`` (float, ``(n, len(names))``, column ``j`` the parameter ``names[j]``
     of ``catalogue``) meets its parameter's rule and the bounds (a sweep's table, a batch's vectors): each column's
-    interval of :data:`_INTERVALS` (what :func:`accepted` accepts), compared with the whole table at once."""
+    interval of :data:`RULE_INTERVALS` (what :func:`accepted` accepts), compared with the whole table at once."""
     table = np.asarray(table, dtype=float)
     bounds = _column_bounds(catalogue, tuple(names))
     if bounds is None:                                   # a rule without an interval: each rule's columns apart
@@ -443,21 +443,21 @@ def accepted_rows(catalogue, names, table) -> np.ndarray:
 
 #: Each rule's values with the bounds, as ``lo <= value <= hi`` (NaN fails both): what :func:`_checked_value`
 #: accepts of a float (:func:`accepted`).
-_INTERVALS = {"positive": (MIN_POSITIVE, MAX_MAGNITUDE), "nonnegative": (0.0, MAX_MAGNITUDE),
+RULE_INTERVALS = {"positive": (MIN_POSITIVE, MAX_MAGNITUDE), "nonnegative": (0.0, MAX_MAGNITUDE),
               "finite": (-MAX_MAGNITUDE, MAX_MAGNITUDE)}
 
 
 def _column_bounds(catalogue, names: tuple):
-    """``(lo, hi)``, float arrays (len(names),) of the names' intervals (:data:`_INTERVALS`), kept on the catalogue
+    """``(lo, hi)``, float arrays (len(names),) of the names' intervals (:data:`RULE_INTERVALS`), kept on the catalogue
     (read-only once made) by the names; ``None`` where a name's rule has none."""
     own = getattr(catalogue, "__dict__", None)          # (a plain mapping of specs: nowhere to keep them)
     kept = own.setdefault("_column_bounds", {}) if own is not None else {}
     bounds = kept.get(names)
     if bounds is None:
         rules = [catalogue[name].rule for name in names]
-        if not all(rule in _INTERVALS for rule in rules):
+        if not all(rule in RULE_INTERVALS for rule in rules):
             return None
-        lo, hi = (np.array([_INTERVALS[rule][i] for rule in rules], dtype=float) for i in (0, 1))
+        lo, hi = (np.array([RULE_INTERVALS[rule][i] for rule in rules], dtype=float) for i in (0, 1))
         lo.setflags(write=False)
         hi.setflags(write=False)
         bounds = (lo, hi)

@@ -530,16 +530,23 @@ def test_check_of_a_folder_of_one_s_own_compares_the_registered_models_and_leave
     assert checked.returncode == 0, checked.stdout + checked.stderr
 
 
-def test_generate_takes_models_as_any_iterable_and_a_registered_model_object_into_generated(tmp_path):
+def test_generate_takes_models_as_any_iterable_and_a_registered_model_object_into_generated(tmp_path, monkeypatch):
     """A generator of models is rendered (it was used up by the check before); a Model that is a registered one by
-    name may go to generated/ (what it writes there, `build --check` compares)."""
+    name may go to generated/ (what it writes there, `build --check` compares). generated/ is a copy here: a test
+    that wrote into the repository's own would mend a stale folder that the regeneration test must catch."""
+    import shutil
+
     from modelgen.codegen import build as B
-    written = B.generate((m for m in [decay(1, name="toy_gen")]), tmp_path)
+    written = B.generate((m for m in [decay(1, name="toy_gen")]), tmp_path / "own")
     assert len(written) == 5
+    folder = tmp_path / "generated"
+    shutil.copytree(B.GENERATED, folder)
+    monkeypatch.setattr(B, "GENERATED", folder)
     from modelgen.errors import BuildError
     with pytest.raises(BuildError, match="'toy_gen': not a registered model"):
         B.generate([decay(1, name="toy_gen")])
-    assert B.generate([modelgen.vehicle7dof()]) and B.check(["vehicle7dof"]) == ""
+    assert B.generate([modelgen.vehicle7dof()]) and B.check(["vehicle7dof"], folder) == ""
+    assert not (folder / "toy_gen").exists()
 
 
 def test_metadata_with_a_rule_or_unit_that_is_not_text_is_refused_by_name():

@@ -427,11 +427,11 @@ def _current_sources(name: str, source_dir, cache_dir, verbose) -> dict:
     on_disk = _read_sources(name, source_dir)
     if name not in MODELS:
         if on_disk is None and not (source_dir / name).exists():      # a typo, most likely: no model, no folder
-            import difflib
-            close = difflib.get_close_matches(name, list(MODELS), n=1)
-            hint = f"; did you mean {close[0]!r}?" if close else ""
-            raise BuildError(f"unknown model {name!r}{hint} (known: {', '.join(MODELS)}; or a modelgen.Model, or a "
-                             f"folder of generated sources: none is at {source_dir / name})")
+            try:
+                model_factory(name)
+            except BuildError as exc:
+                raise BuildError(f"{exc}; nor is there a folder of its generated sources at {source_dir / name}") \
+                    from None
         return on_disk if on_disk is not None else _sources(name, source_dir)
     fresh = {fname: text.encode("utf-8") for fname, text in rendered(name, cache_dir=cache_dir).items()}
     if on_disk is None:

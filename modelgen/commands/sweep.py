@@ -241,6 +241,7 @@ def _design(args, case):
 
 def _run_params(args) -> int:
     from ..simulation.backends import as_backend
+    from ..simulation.problem import initial_state
     from ..simulation.simulate import METHODS
     from ..simulation.cluster import connect, kept_environment, local_cluster
     from ..thesis.vehicle_sweep import vehicle_case
@@ -251,14 +252,14 @@ def _run_params(args) -> int:
     if args.x0:       # by the state names of the backend the sweep runs (the numpy model for the linear method)
         states = as_backend(case.model, None, METHODS[case.method].default_backend).state_names
         given = parse_state(args.x0, states)
-        x0 = np.array([given.get(name, 0.0) for name in states])
+        x0 = initial_state("x0", given, states)
     xc0 = cstates = cgiven = None
     if args.xc0:
         cstates = tuple(getattr(case.controller, "state_names", ()))
         if not cstates:
             raise ParameterError(f"--xc0: vehicle {case.number} ({case.description}) has no controller states to set")
         cgiven = parse_state(args.xc0, cstates, "--xc0", "the controller")
-        xc0 = np.array([cgiven.get(name, 0.0) for name in cstates])
+        xc0 = initial_state("xc0", cgiven, cstates)
     cluster = client = None
     local = args.local_cluster is not None and not args.scheduler
     # a local cluster's nanny that restarts a worker sets its variables in this process again

@@ -13,7 +13,7 @@ import sympy as sp
 from ..codegen.blocks import cse_block
 from ..codegen.render import check_emittable
 from ..errors import BuildError
-from ..parameters import MAX_MAGNITUDE, MIN_POSITIVE
+from ..parameters import RULE_INTERVALS
 from ..symbolic.model import TIME, Model
 
 __all__ = ["Variable", "Unit", "ModelNames", "FMUVariables", "SOLVER_STEP", "SOLVER_METHOD", "SOLVER_METHODS",
@@ -255,10 +255,9 @@ def fmu_variables(model: Model) -> FMUVariables:
     for name in cm.parameters:
         spec = cat[name]
         rules.append({"finite": 0, "nonnegative": 1, "positive": 2}[spec.rule])
-        # the values modelgen accepts (modelgen.parameters: the rule, and the bounds), which the unit checks too
-        low = {"positive": MIN_POSITIVE, "nonnegative": 0.0, "finite": -MAX_MAGNITUDE}[spec.rule]
+        low, high = RULE_INTERVALS[spec.rule]         # what modelgen accepts, which the unit checks too
         params.append(add(name, "Real", "parameter", "tunable", "exact", float(spec.value), spec.unit,
-                          spec.description, minimum=low, maximum=MAX_MAGNITUDE))
+                          spec.description, minimum=low, maximum=high))
     states = [add(n, "Real", "local", "continuous", "exact", 0.0, description=f"state {n}") for n in cm.states]
     derivs = [add(f"der({n})", "Real", "local", "continuous", None, None, description=f"time derivative of {n}",
                   derivative=s.index) for n, s in zip(cm.states, states)]

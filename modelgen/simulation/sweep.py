@@ -84,17 +84,18 @@ class Reduction:
         return {self.names[0]: float(out)}
 
 
+@dataclass(frozen=True)
 class SignalMetric:
     """One number of one recorded signal (a state, control input or output), for any model: what a metric named
     ``"KIND:NAME"`` measures (``sweep(..., metrics=["peak:z", "rms:acceleration"])``, ``--metric peak:z``).
 
-    ``KIND`` is one of :data:`SIGNAL_METRICS`: ``peak`` the largest absolute value over the recorded samples,
-    ``rms`` the root mean square over the run by the trapezoid rule, ``final`` the last value. An instance at
-    module level of an importable module: it travels to a cluster's workers as it is.
+    ``kind`` is one of :data:`SIGNAL_METRICS`: ``peak`` the largest absolute value over the recorded samples,
+    ``rms`` the root mean square over the run by the trapezoid rule, ``final`` the last value. An instance of a
+    class at module level of an importable module: it travels to a cluster's workers as it is.
     """
 
-    def __init__(self, kind: str, name: str):
-        self.kind, self.name = kind, name
+    kind: str
+    name: str
 
     def __call__(self, result) -> float:
         v = np.asarray(result[self.name], dtype=float)
@@ -105,15 +106,6 @@ class SignalMetric:
         t = np.asarray(result.t, dtype=float)
         span = t[-1] - t[0]
         return float(np.sqrt(np.trapezoid(v * v, t) / span)) if span > 0 else float(abs(v[-1]))
-
-    def __eq__(self, other):
-        return isinstance(other, SignalMetric) and (self.kind, self.name) == (other.kind, other.name)
-
-    def __hash__(self):
-        return hash((self.kind, self.name))
-
-    def __repr__(self):
-        return f"SignalMetric({self.kind!r}, {self.name!r})"
 
 
 #: The kinds of :class:`SignalMetric`, by the word a metric's name starts with.
@@ -179,8 +171,7 @@ def _reductions(metrics) -> list:
     else:
         names, items = list(metrics), []
         for name in names:
-            red = METRICS.get(name) if isinstance(name, str) else None
-            red = red or (signal_metric(name) if isinstance(name, str) else None)
+            red = (METRICS.get(name) or signal_metric(name)) if isinstance(name, str) else None
             if red is None:
                 known = ", ".join(METRICS) or "none registered; import modelgen.thesis.sweep_metrics"
                 raise ParameterError(f"unknown metric {name!r} (known: {known}; and for any recorded signal, "

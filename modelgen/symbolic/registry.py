@@ -72,8 +72,11 @@ MODELS = {
 
 
 def model_factory(name: str):
-    """The function that builds model ``name``, or a :class:`BuildError` listing the known ones."""
+    """The function that builds model ``name``, or a :class:`BuildError` listing the known ones (and the closest)."""
     try:
         return MODELS[name]
     except KeyError:
-        raise BuildError(f"unknown model {name!r} (known: {', '.join(MODELS)})") from None
+        import difflib
+        close = difflib.get_close_matches(name, list(MODELS), n=1) if isinstance(name, str) else []
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise BuildError(f"unknown model {name!r}{hint} (known: {', '.join(MODELS)})") from None
