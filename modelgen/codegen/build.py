@@ -17,7 +17,7 @@ import sysconfig
 import tempfile
 import warnings
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 
@@ -250,13 +250,16 @@ def _cdef(header: str) -> str:
 
 @dataclass(frozen=True)
 class Extension:
-    """A compiled model: the cffi module, its metadata, and whether this call compiled it."""
+    """A compiled model: the cffi module, its metadata, whether this call compiled it, and the generated sources
+    (``{file name: bytes}``) it was compiled from, which a cluster's workers compile again
+    (:func:`~modelgen.simulation.cluster.model_ref`)."""
 
     name: str
     module: object
     meta: dict
     path: Path
     compiled: bool
+    sources: dict = field(default=None, repr=False, compare=False)
 
     @property
     def ffi(self):
@@ -537,7 +540,7 @@ def build(model, out: Path | str | None = None, *, check_only: bool = False,
 
 
 def load_extension(name, source_dir: Path | str | None = None, cache_dir: Path | str | None = None,
-                   cflags=CFLAGS, verbose=True) -> Extension:
+                   cflags=CFLAGS, verbose=True, verbatim=False) -> Extension:
     """Import the compiled model ``name`` (a registered name or a Model), generating and compiling it first when needed.
 
     A :class:`~modelgen.symbolic.model.Model` is rendered in memory
@@ -552,13 +555,24 @@ def load_extension(name, source_dir: Path | str | None = None, cache_dir: Path |
     when no verified cached build matches, saying so on stderr when
     ``verbose``; the library is hashed again as it is loaded.
 
+    ``verbatim``: compile the files of ``source_dir/name`` as they are, a registered name's too, not compared
+    with this process's rendering of it (a cluster's worker compiles the sources its client ran, whose hash it
+    has checked; a model of the user's own may share a registered model's name).
+
     Raises
     ------
     BuildError
         See :func:`compile_model`; also when the cached library changes
         between its verification and its loading.
     """
-    if isinstance(name, str):
+    if isinstance(name, str) and verbatim:
+        if source_dir is None:
+            raise BuildError("load_extension(verbatim=True) needs the `source_dir` of the files to compile")
+        sources = _read_sources(name, Path(source_dir))
+        if sources is None:
+            raise BuildError(f"no generated sources of {name!r} in {Path(source_dir) / name} (expected "
+                             f"{', '.join(_wanted(name))})")
+    elif isinstance(name, str):
         sources = _current_sources(name, source_dir, cache_dir, verbose)
     else:
         sources = model_sources(name)
@@ -577,6 +591,6 @@ def load_extension(name, source_dir: Path | str | None = None, cache_dir: Path |
             raise BuildError(f"the cached library {path} changed between its verification and its loading "
                              f"({exc}); load it again to rebuild it") from None
         sys.modules[module_name] = module
-    extension = Extension(name, module, json.loads(sources[f"{name}.json"]), path, compiled)
+    extension = Extension(name, module, json.loads(sources[f"{name}.json"]), path, compiled, sources)
     _LOADED[name, folder.name.rpartition("-")[2]] = extension
     return extension

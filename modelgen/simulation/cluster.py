@@ -166,7 +166,7 @@ class ModelRef:
         cache = os.environ.get("MODELGEN_CACHE")
         root = Path(cache) if cache else Path(tempfile.gettempdir()) / f"modelgen-{os.getuid()}"
         source_dir = _materialise(root / "sources", self.name, self.sources, self.digest)
-        return load(self.name, verbose=False, source_dir=source_dir, cache_dir=cache or None)
+        return load(self.name, verbose=False, source_dir=source_dir, cache_dir=cache or None, verbatim=True)
 
 
 _LOCK = threading.Lock()
@@ -210,12 +210,16 @@ def _materialise(root: Path, name: str, files: dict, digest: str) -> Path:
 
 
 def model_ref(model: Backend) -> ModelRef:
-    """The :class:`ModelRef` of a loaded backend: registered name and generated sources where it has them."""
+    """The :class:`ModelRef` of a loaded backend: a compiled one's name and the generated sources it was compiled
+    from (a model of the user's own as well as a registered one: the workers compile exactly what runs here);
+    a numpy one's registered name, or the model itself."""
     if model.backend == "c":
-        from ..codegen.build import GENERATED
-        folder = Path(GENERATED) / model.name
-        sources = _read_sources(folder) if folder.is_dir() else None
-        return ModelRef("c", model.name, sources)
+        sources = getattr(getattr(model, "extension", None), "sources", None)
+        if sources is None:                  # a backend not made by load(): the registered model's folder
+            from ..codegen.build import GENERATED
+            folder = Path(GENERATED) / model.name
+            sources = _read_sources(folder) if folder.is_dir() else None
+        return ModelRef("c", model.name, dict(sources) if sources else None)
     source = getattr(model, "model", None)
     if source is not None and model.name in MODELS and source is MODELS[model.name]():
         return ModelRef("numpy", model.name)
@@ -245,6 +249,9 @@ def run_chunks(client, task, job, chunks, on_done) -> None:
     try:
         for future, result in distributed.as_completed(futures, loop=client.loop, with_results=True,
                                                              raise_errors=False):
+            if future.status == "error":     # (type, exception, traceback): the task's exception is handed over
+                exc = result[1] if isinstance(result, tuple) and len(result) == 3 else result
+                result = exc if isinstance(exc, BaseException) else RuntimeError(f"the task failed: {result!r}")
             on_done(futures.pop(future), result)
             future.release()
     finally:
