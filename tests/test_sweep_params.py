@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import socket
@@ -446,6 +447,124 @@ def test_the_command_refuses_bad_input_in_one_line(capsys, args, match):
     assert code == 2 and len(out.err.strip().splitlines()) == 1 and match in out.err
 
 
+#: A user's file of models for ``--model FILE.py:FACTORY``: a quarter car on the road (its road height a state), a
+#: seat without road inputs, and the quarter car again under a registered model's name.
+OWN_MODELS = '''
+import sympy as sp
+from modelgen import Catalogue, Model, ParameterSpec
+
+
+def quarter(name="own_quarter"):
+    cat = Catalogue("quarter", [ParameterSpec("m_s", 300.0, "kg", "positive", "body"),
+                                ParameterSpec("m_u", 40.0, "kg", "positive", "wheel"),
+                                ParameterSpec("k_s", 2e4, "N/m", "positive", "spring"),
+                                ParameterSpec("c_s", 1500.0, "N s/m", "positive", "damper"),
+                                ParameterSpec("k_t", 2e5, "N/m", "positive", "tyre")])
+    m_s, m_u, k_s, c_s, k_t = cat.symbols
+    z_s, v_s, z_u, v_u, z_r, w = sp.symbols("z_s v_s z_u v_u z_r w", real=True)
+    f = k_s * (z_u - z_s) + c_s * (v_u - v_s)
+    return Model(name, (z_s, v_s, z_u, v_u, z_r), (), (w,), [v_s, f / m_s, v_u, (k_t * (z_r - z_u) - f) / m_u, w],
+                 cat, outputs={"travel": z_u - z_s})
+
+
+def seat():
+    cat = Catalogue("seat", [ParameterSpec("m", 80.0, "kg", "positive", "occupant"),
+                             ParameterSpec("k", 25000.0, "N/m", "positive", "spring"),
+                             ParameterSpec("c", 900.0, "N s/m", "positive", "damper")])
+    m, k, c = cat.symbols
+    z, v = sp.symbols("z v", real=True)
+    return Model("own_seat", (z, v), (), (), [v, (-k * z - c * v) / m], cat)
+
+
+def impostor():
+    return quarter("vehicle7dof")
+'''
+
+
+@pytest.fixture(scope="module")
+def own_models(tmp_path_factory):
+    path = tmp_path_factory.mktemp("own") / "own_models.py"
+    path.write_text(OWN_MODELS)
+    return path
+
+
+@needs_compiler
+def test_the_command_sweeps_a_model_of_one_s_own_as_the_api_does_on_the_thesis_s_bump(capsys, own_models):
+    from modelgen.symbolic.factories import model_from_spec
+
+    code, out = _main(capsys, "--model", f"{own_models}:quarter", "--grid", "c_s=800,1500,3000", "--metric",
+                      "peak:z_s", "--metric", "rms:travel", "--format", "json", "--no-progress")
+    assert code == 0, out.err
+    data = json.loads(out.out)
+    bump = road_case("bump")                     # the default road, and its length; the step 1 ms
+    frame = sw.sweep(model_from_spec(f"{own_models}:quarter"), bump.road, bump.t_end, dt=1e-3,
+                     params={"c_s": [800.0, 1500.0, 3000.0]}, metrics=["peak:z_s", "rms:travel"], progress=False)
+    assert data["vehicle"] is None and data["model"] == "own_quarter" and data["road"] == "bump"
+    assert (data["method"], data["dt"], data["t_end"]) == ("rk4", 1e-3, bump.t_end)
+    for metric in ("peak:z_s", "rms:travel"):
+        assert [r[metric] for r in data["records"]] == frame[metric].tolist()
+    assert frame["peak:z_s"].is_monotonic_decreasing and min(frame["peak:z_s"]) > 0.04   # the body rides the bump
+    code, out = _main(capsys, "--model", f"{own_models}:quarter", "--samples", "3", "--vary", "k_s=10%",
+                      "--metric", "final:z_s", "--road", "step", "--no-progress")
+    assert code == 0, out.err
+    assert "Parameter sweep: model own_quarter (from " in out.out and "on the step" in out.out
+    assert "LatinHypercube(k_s 18000..22000; n=3, seed=0)" in out.out and "0 failed" in out.out
+
+
+@needs_compiler
+def test_the_command_sweeps_a_model_without_road_inputs_from_a_state_against_the_closed_form(capsys, own_models):
+    """The seat has no road inputs: it runs with none, from ``--x0``, for ``--t-end``; its state at the end is the
+    damped oscillator's closed form."""
+    t_end, z0 = 0.3, 0.05
+    code, out = _main(capsys, "--model", f"{own_models}:seat", "--grid", "c=300,900", "--metric", "final:z",
+                      "--metric", "final:v", "--x0", f"z={z0}", "--t-end", str(t_end), "--format", "json",
+                      "--no-progress")
+    assert code == 0, out.err
+    data = json.loads(out.out)
+    assert data["road"] == "none" and data["t_end"] == t_end and data["x0"] == {"z": z0, "v": 0.0}
+    m, k = 80.0, 25000.0
+    for record in data["records"]:
+        zeta_wn, wn = record["c"] / (2 * m), np.sqrt(k / m)
+        wd = np.sqrt(wn ** 2 - zeta_wn ** 2)
+        z = z0 * np.exp(-zeta_wn * t_end) * (np.cos(wd * t_end) + zeta_wn / wd * np.sin(wd * t_end))
+        v = -z0 * wn ** 2 / wd * np.exp(-zeta_wn * t_end) * np.sin(wd * t_end)
+        # RK4 at 1 ms: (wn dt)^5 / 120 a step, 300 steps, about 1e-9 of z0
+        assert abs(record["final:z"] - z) < 1e-7 * z0 and abs(record["final:v"] - v) < 1e-7 * z0 * wn
+        assert abs(z) > 1e-3 * z0                 # not a state that has decayed to nothing
+
+
+@pytest.mark.parametrize("args, match", [
+    (("--grid", "c=1,2", "--metric", "peak:z"), "--t-end: model 'own_seat' has no road inputs"),
+    (("--grid", "c=1,2", "--metric", "peak:z", "--road", "none"), "--road none needs --t-end S"),
+    (("--grid", "c=1,2", "--metric", "peak:z", "--road", "bump"), "model 'own_seat' has no road inputs; use --road none"),
+    (("--grid", "c=1,2"), "--model: name the metrics to measure, --metric peak:NAME"),
+    (("--grid", "c=1,2", "--metric", "peak:z", "--t-end", "1", "--gains", "thesis"), "--gains applies to the thesis's"),
+    (("--grid", "c=1,2", "--metric", "peak:z", "--t-end", "1", "--xc0", "z=1"), "--xc0 applies to the thesis's"),
+    (("--grid", "c=1,2", "--metric", "peak:z", "--t-end", "-1"), "--t-end must be a positive number of seconds"),
+    (("--grid", "c=1,2", "--metric", "peak:z", "--t-end", "1", "--dt", "nan"), "--dt must be a positive number"),
+    (("--grid", "c=1,2", "--metric", "peak:zz", "--t-end", "1"), "read ['zz'], which model 'own_seat' does not have"),
+    (("--grid", "k_s=1,2", "--metric", "peak:z", "--t-end", "1"), "unknown parameter 'k_s'"),
+    (("--grid", "c=1,2", "--metric", "peak:z", "--t-end", "1", "--method", "rk5"), "unknown `method` 'rk5'"),
+])
+def test_the_command_refuses_bad_input_for_a_model_of_one_s_own_in_one_line(capsys, own_models, args, match):
+    code, out = _main(capsys, "--model", f"{own_models}:seat", *args)
+    lines = [line for line in out.err.splitlines() if not line.startswith("modelgen: compiling")]   # (first use)
+    assert code == 2 and len(lines) == 1 and match in lines[0], out.err
+
+
+@pytest.mark.parametrize("args, match", [
+    (("--vehicle", "1", "--grid", "k_f=1e4", "--dt", "0.001"), "--dt: vehicle 1 runs as its tables do"),
+    (("--vehicle", "1", "--grid", "k_f=1e4", "--t-end", "2"), "--t-end: vehicle 1 runs as its tables do"),
+    (("--vehicle", "1", "--grid", "k_f=1e4", "--method", "rk4"), "--method: vehicle 1 runs as its tables do"),
+    (("--vehicle", "1", "--grid", "k_f=1e4", "--road", "none"), "the thesis's vehicles run on its bump or its step"),
+    (("--grid", "k_f=1e4",), "one of the arguments --vehicle --model is required"),
+    (("--vehicle", "1", "--model", "vehicle7dof", "--grid", "k_f=1e4",), "not allowed with argument --vehicle"),
+])
+def test_the_command_keeps_a_vehicle_s_settings_and_takes_one_of_vehicle_or_model(capsys, args, match):
+    code, out = _main(capsys, *args)
+    assert code == 2 and match in out.err.strip().splitlines()[-1], out.err
+
+
 def test_the_command_says_when_no_scheduler_answers(capsys):
     pytest.importorskip("distributed", reason="needs modelgen[distributed]")
     address = f"tcp://127.0.0.1:{_free_port()}"
@@ -636,6 +755,56 @@ def test_the_command_runs_on_a_scheduler(cluster, capsys):
     assert code == 0, out.err
     data = json.loads(out.out)
     assert data["where"] == client.scheduler.address and data["runs"] == 4 and data["failed"] == 0
+
+
+@needs_compiler
+@pytest.mark.slow
+def test_a_cluster_runs_a_compiled_model_of_one_s_own_from_the_sources_that_ran_here(cluster, own_models):
+    """The workers compile the sources the client's model was compiled from: a model of one's own has no folder in
+    generated/, and one that shares a registered model's name must not run as the registered model."""
+    from modelgen.symbolic.factories import model_from_spec
+
+    client, root = cluster
+    bump = road_case("bump", t_end=1.0)
+    grid = {"c_s": [800.0, 1500.0, 3000.0], "k_s": [1.5e4, 2.5e4]}
+    for factory in ("quarter", "impostor"):
+        model = model_from_spec(f"{own_models}:{factory}")
+        kw = dict(dt=1e-3, params=grid, metrics=["peak:z_s", "rms:travel"], chunk=2, progress=False)
+        embedded = sw.sweep(model, bump.road, bump.t_end, **kw)
+        remote = sw.sweep(model, bump.road, bump.t_end, client=client, **kw)
+        assert (remote["status"] == "ok").all(), remote["message"].tolist()
+        assert remote[["peak:z_s", "rms:travel"]].to_numpy().tolist() == \
+            embedded[["peak:z_s", "rms:travel"]].to_numpy().tolist()
+    assert list(root.glob("*/sources/own_quarter-*/own_quarter/own_quarter_model.c"))
+
+
+@pytest.mark.slow
+def test_a_task_that_fails_for_good_on_a_cluster_is_handed_over_as_its_exception(cluster, monkeypatch):
+    """distributed hands a failed future's result over as (type, exception, traceback); the sweep gets the
+    exception and makes its runs rows with that error, not a TypeError that loses the table. A worker refuses
+    sources whose hash is not the one the task carries."""
+    import operator
+
+    client, _ = cluster
+    seen = []
+    cl.run_chunks(client, operator.getitem, {}, ["a", "b"], lambda chunk, result: seen.append((chunk, result)))
+    assert sorted(chunk for chunk, _ in seen) == ["a", "b"]
+    assert all(isinstance(result, KeyError) and result.args == (chunk,) for chunk, result in seen), seen
+
+    real = cl.model_ref
+
+    def tampered(model):                      # sources that do not hash to the digest they travel with
+        ref = real(model)
+        name = f"{model.name}_model.c"
+        ref.sources = {**ref.sources, name: ref.sources[name] + b"/* changed */"}
+        ref.digest = hashlib.sha256(b"other sources").hexdigest()      # (a digest no worker has built yet)
+        ref.key = f"c:{ref.name}:{ref.digest}"
+        return ref
+
+    monkeypatch.setattr(cl, "model_ref", tampered)
+    frame = _sweep({"k_f": [1e4, 2e4, 3e4]}, metrics=["peak:z"], client=client, chunk=1)
+    assert frame["status"].tolist() == ["BuildError"] * 3 and frame["peak:z"].isna().all()
+    assert all(m.startswith("the chunk's task failed: ") and "do not match their hash" in m for m in frame["message"])
 
 
 def test_the_tables_check_accepts_exactly_what_the_parameter_check_accepts():

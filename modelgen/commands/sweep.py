@@ -1,9 +1,11 @@
-"""``python -m modelgen sweep tau|omega|params``: the actuator sweeps of section 5.2, and parameter sweeps of any vehicle."""
+"""``python -m modelgen sweep tau|omega|params``: the actuator sweeps of section 5.2, and parameter sweeps of any vehicle
+or model of one's own."""
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+from dataclasses import dataclass
 import difflib
 import math
 import sys
@@ -19,10 +21,15 @@ __all__ = ["NAME", "HELP", "add_arguments", "run", "parse_grid", "parse_vary", "
 NAME = "sweep"
 HELP = ("sweep vehicle 4's actuator over the slanted bump: first-order tau_h 0.01-1 s ('tau') or second-order "
         "omega_n 0.5-20 Hz, zeta = 1 ('omega'), percent of the ideal actuator's improvement (Figures 5.5-5.11); "
-        "or any vehicle's parameters over a grid or random samples ('params'), embedded or on a Dask cluster")
+        "or any vehicle's or own model's parameters over a grid or random samples ('params'), embedded or on a Dask "
+        "cluster")
 
 #: The designs of ``--samples``: Latin hypercube (default), independent uniform, independent normal.
 DESIGNS = ("lhs", "uniform", "normal")
+#: The roads of ``sweep params``: the thesis's two road cases, and none (``--model`` only).
+ROADS = ("bump", "step", "none")
+#: ``sweep params --model``'s step when ``--dt`` is not given, s.
+MODEL_DT = 1e-3
 
 
 def _points(text):
@@ -148,8 +155,20 @@ def _actuator_arguments(p):
 def _params_arguments(p):
     from ..simulation.cluster import CONNECT_TIMEOUT
 
-    p.add_argument("--vehicle", type=int, required=True, metavar="N", help="the vehicle, 1-8")
-    p.add_argument("--road", choices=("bump", "step"), default="bump", help="the road case (default: bump)")
+    which = p.add_mutually_exclusive_group(required=True)
+    which.add_argument("--vehicle", type=int, metavar="N", help="the thesis's vehicle, 1-8")
+    which.add_argument("--model", metavar="FILE.py:FACTORY",
+                       help="your own model instead: FILE.py:FACTORY or package.module:FACTORY (FACTORY() returns a "
+                            "modelgen.Model), or a registered model's name; needs --metric")
+    p.add_argument("--road", choices=ROADS, default=None,
+                   help="the thesis's road case, or none (no disturbance: every road input zero; --model only); "
+                        "default: bump, or none for a model without road inputs")
+    p.add_argument("--t-end", type=float, default=None, metavar="S",
+                   help="--model: seconds simulated (default: the road case's, 3 s for the bump; needed with --road none)")
+    p.add_argument("--dt", type=float, default=None, metavar="S",
+                   help=f"--model: the fixed step, or the adaptive methods' output interval (default {MODEL_DT:g} s)")
+    p.add_argument("--method", default=None, metavar="NAME",
+                   help="--model: the integration method, a name modelgen.simulate takes (default rk4)")
     p.add_argument("--gains", choices=("thesis", "computed"),
                    help="the controller's gains (default: computed for 2-4, the thesis's for 8); the controller is "
                         "designed once at the base parameters and held fixed over the sweep")
@@ -180,7 +199,8 @@ def _params_arguments(p):
                    help=f"seconds to wait for --scheduler to answer (default {CONNECT_TIMEOUT:g})")
     p.add_argument("--out", metavar="PATH", help="also write the table to this Parquet file")
     p.add_argument("--figure", metavar="PNG", help="also draw the table (heat map of a grid, pair plot of samples)")
-    p.add_argument("--figure-metric", default="peak_force", metavar="NAME", help="the figure's metric (peak_force)")
+    p.add_argument("--figure-metric", default=None, metavar="NAME",
+                   help="the figure's metric (default: the first measured, peak_force for a vehicle)")
     p.add_argument("--format", choices=("text", "json"), default="text", help="output format (default: text)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar (shown on a terminal otherwise)")
 
@@ -190,7 +210,8 @@ def add_arguments(parser):
     kinds.required = True
     for kind, spec in SWEEPS.items():
         _actuator_arguments(kinds.add_parser(kind, help=spec["description"], description=spec["description"]))
-    text = "sweep a vehicle's parameters: a full-factorial --grid, or --samples over --vary ranges"
+    text = ("sweep a vehicle's parameters, or those of a model of your own (--model): a full-factorial --grid, or "
+            "--samples over --vary ranges")
     _params_arguments(kinds.add_parser("params", help=text, description=text))
 
 
@@ -239,14 +260,94 @@ def _design(args, case):
     return kind(bounds, n=args.samples, seed=args.seed)
 
 
+@dataclass(frozen=True, eq=False)
+class _OwnCase:
+    """``sweep params --model``: a model of the user's own, run as :class:`~modelgen.thesis.vehicle_sweep.VehicleCase`
+    runs a vehicle (the same ``value`` and ``sweep``), with no controller and the command's road, method and step."""
+
+    spec: str
+    road: str
+    model: object
+    base: object
+    method: str
+    dt: float
+    t_end: float
+    disturbance: object
+    number = gains = controller = None
+
+    @property
+    def description(self) -> str:
+        return f"{self.model.name} (from {self.spec})"
+
+    def value(self, name: str) -> float:
+        """The catalogue's default of parameter ``name``."""
+        if name not in self.base:
+            raise ParameterError(f"unknown parameter {name!r} of model {self.model.name!r} "
+                                 f"(known: {', '.join(self.base)})")
+        return float(self.base[name])
+
+    def sweep(self, params, **options):
+        from ..simulation.sweep import sweep
+
+        frame = sweep(self.model, self.disturbance, self.t_end, dt=self.dt, params=params, method=self.method,
+                      **options)
+        frame.attrs.update({"road_case": self.road, "gains": None, "controller": None})
+        return frame
+
+
+def _own_case(args) -> _OwnCase:
+    """The ``--model`` of ``sweep params`` as a case to sweep; its settings checked before the model is built."""
+    for option, value in (("--gains", args.gains), ("--xc0", args.xc0)):
+        if value:
+            raise ParameterError(f"{option} applies to the thesis's vehicles; a model of your own runs without a "
+                                 f"controller here")
+    if not args.metric:
+        raise ParameterError("--model: name the metrics to measure, --metric peak:NAME, rms:NAME or final:NAME of "
+                             "any of its states, control inputs or outputs (the thesis's five are the vehicle's)")
+    for option, value in (("--t-end", args.t_end), ("--dt", args.dt)):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            raise ParameterError(f"{option} must be a positive number of seconds (got {value!r})")
+    from ..symbolic.factories import model_from_spec
+    from ..thesis.roadfit import road_case
+
+    model = model_from_spec(args.model)
+    road = args.road or ("bump" if model.road_input_names else "none")
+    dt = MODEL_DT if args.dt is None else args.dt
+    if road == "none":
+        if args.t_end is None:
+            if args.road:
+                raise ParameterError("--road none needs --t-end S: there is no road case to take the run's length from")
+            raise ParameterError(f"--t-end: model {model.name!r} has no road inputs, so there is no road case to take "
+                                 f"the run's length from; give --t-end S")
+        disturbance, t_end = None, args.t_end
+    else:
+        if not model.road_input_names:
+            raise ParameterError(f"--road {road}: model {model.name!r} has no road inputs; use --road none")
+        case = road_case(road)
+        disturbance, t_end = case.road, case.t_end if args.t_end is None else args.t_end
+    return _OwnCase(args.model, road, model, model.catalogue.defaults(), args.method or "rk4", dt, t_end,
+                    disturbance)
+
+
 def _run_params(args) -> int:
     from ..simulation.backends import as_backend
     from ..simulation.problem import initial_state
     from ..simulation.simulate import METHODS
     from ..simulation.cluster import connect, kept_environment, local_cluster
-    from ..thesis.vehicle_sweep import vehicle_case
 
-    case = vehicle_case(args.vehicle, args.road, args.gains)
+    if args.vehicle is not None:
+        for option, value in (("--t-end", args.t_end), ("--dt", args.dt), ("--method", args.method)):
+            if value is not None:
+                raise ParameterError(f"{option}: vehicle {args.vehicle} runs as its tables do (its method, step and "
+                                     f"road case); to choose them, sweep a model with --model (a registered one, such as "
+                                     f"vehicle7dof, or your own)")
+        if args.road == "none":
+            raise ParameterError("--road none: the thesis's vehicles run on its bump or its step")
+        from ..thesis.vehicle_sweep import vehicle_case
+
+        case = vehicle_case(args.vehicle, args.road or "bump", args.gains)
+    else:
+        case = _own_case(args)
     design = _design(args, case)
     x0 = states = given = None
     if args.x0:       # by the state names of the backend the sweep runs (the numpy model for the linear method)
@@ -278,13 +379,13 @@ def _run_params(args) -> int:
                 cluster.close()
     if args.figure:
         from ..report.sweep_figures import sweep_figure
-        sweep_figure(frame, args.figure_metric, args.figure)
+        sweep_figure(frame, args.figure_metric or frame.attrs["metrics"][0], args.figure)
     a = frame.attrs
     failed = int((frame["status"] != "ok").sum())
     if args.format == "json":
         records = [{k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in rec.items()}
                    for rec in frame.reset_index().to_dict(orient="records")]
-        emit_json({"vehicle": case.number, "description": case.description, "road": case.road, "gains": case.gains,
+        emit_json({"vehicle": case.number, "model": a["model"], "description": case.description, "road": case.road, "gains": case.gains,
                    "controller": a["controller"], "method": a["method"], "dt": a["dt"], "t_end": a["t_end"],
                    "design": a["description"], "parameters": a["parameters"], "metrics": a["metrics"],
                    "x0": None if x0 is None else dict(zip(states, x0.tolist())),
@@ -293,7 +394,9 @@ def _run_params(args) -> int:
                    "out": args.out, "records": records})
         return 0
     controller = f"; controller ({case.gains} gains) {a['controller']}" if a["controller"] else ""
-    print(f"Parameter sweep: vehicle {case.number} ({case.description}) on the {case.road}{controller}")
+    road = "with every road input zero" if case.road == "none" else f"on the {case.road}"
+    whose = f"vehicle {case.number} ({case.description})" if case.number is not None else f"model {case.description}"
+    print(f"Parameter sweep: {whose} {road}{controller}")
     print(f"method {a['method']}, dt = {1e3 * a['dt']:g} ms, t_end = {a['t_end']:g} s; {a['description']}")
     if given:                          # the states given, in their order; the others at rest
         print("initial state: " + ", ".join(f"{n} = {v!r}" for n, v in given.items()) + "; the others 0")
