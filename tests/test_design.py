@@ -128,3 +128,40 @@ def test_reachability_does_not_depend_on_the_inputs_units_and_bad_systems_are_na
     est = modelgen.kalman_bucy(double_integrator(), ["x"], {"v": 1.0}, {"x": 1e-4})
     with pytest.raises(modelgen.ShapeError, match="`K`"):
         est.controller(np.ones((1, 3)))
+
+
+def held_mass():
+    """A mass an actuator holds up against gravity: at rest at x = 0 with F = m g, its operating point."""
+    cat = Catalogue("held mass", [ParameterSpec("m", 10.0, "kg", "positive", "mass"),
+                                  ParameterSpec("g", 9.81, "m/s^2", "positive", "gravity")])
+    m, g = cat.symbols
+    x, v, F, w = sp.symbols("x v F w", real=True)
+    return Model("held_mass", (x, v), (F,), (w,), [v, F / m - g + w], cat, equilibrium={"F": m * g})
+
+
+def test_a_design_about_an_operating_point_that_is_not_zero_gives_no_controller_that_would_hold_it_elsewhere():
+    """u = -K x on the absolute state does not hold the mass at the design point: it settles at x = -m g / K_x
+    (measured here, by RK4, with the controller made by hand); the design's own controller() refuses, as does the
+    observer's, and the linear method refuses the model, whose states would be deviations under their names."""
+    model = held_mass()
+    d = modelgen.lqr(model, {"x": 100.0, "v": 1.0}, {"F": 1e-2})
+    assert d.offsets == {"F": pytest.approx(98.1)}
+    with pytest.raises(ParameterError, match=r"designed about the operating point F = 98\.1, not about zero"):
+        d.controller()
+    kalman = modelgen.kalman_bucy(model, [[1.0, 0.0]], np.eye(2), [[1e-4]])
+    with pytest.raises(ParameterError, match="operating point F = 98.1"):
+        kalman.controller(d)
+    by_hand = modelgen.linear.controllers.LinearController.state_feedback(d.K)
+    run = modelgen.simulate(model, None, 20.0, dt=1e-3, controller=by_hand, backend="numpy")
+    np.testing.assert_allclose(run.states["x"][-1], -10.0 * 9.81 / d.K[0, 0], rtol=1e-9)
+    with pytest.raises(ParameterError, match=r"method 'linear' integrates the deviations from 'held_mass''s "
+                                             r"operating point \(F = 98\.1\)"):
+        modelgen.simulate(model, None, 1.0, dt=1e-3, method="linear")
+    # about zero: the controller, and the linear method, as before (the double integrator, without gravity)
+    zero = modelgen.lqr(double_integrator(), {"x": 100.0, "v": 1.0}, 1e-2)
+    assert zero.offsets is None
+    lin = modelgen.simulate(double_integrator(), None, 1.0, dt=1e-3, method="linear", x0={"x": 0.1},
+                            controller=zero.controller())
+    rk4 = modelgen.simulate(double_integrator(), None, 1.0, dt=1e-3, x0={"x": 0.1}, controller=zero.controller(),
+                            backend="numpy")
+    np.testing.assert_allclose(lin.states["x"], rk4.states["x"], atol=1e-12)

@@ -24,6 +24,7 @@ class _Plant:
     B: np.ndarray
     state_names: tuple
     input_names: tuple
+    offsets: dict = None        # a linearisation's operating point where it is not zero: {name: value}
 
 
 def _plant(system, params) -> _Plant:
@@ -33,7 +34,9 @@ def _plant(system, params) -> _Plant:
     if hasattr(system, "B1") and hasattr(system, "A") and hasattr(system.A, "numeric"):   # a Linearisation
         A, B = system.A.numeric(params), system.B1.numeric(params)
         _check_plant(A, B)
-        return _Plant(A, B, tuple(system.A.rows), tuple(system.B1.cols))
+        names = set(system.A.rows) | set(system.B1.cols)
+        offsets = {k: v for k, v in system.point(params).items() if k in names and v != 0}
+        return _Plant(A, B, tuple(system.A.rows), tuple(system.B1.cols), offsets or None)
     if params is not None:
         raise ParameterError("`params` applies to a Model or a Linearisation only; a numeric system has "
                              "its values already")
@@ -168,6 +171,20 @@ def _report(title, rows):
     return "\n".join([title] + [f"  {k:<{width}}  {v}" for k, v in rows]) + "\n"
 
 
+def _check_about_zero(offsets, what):
+    """Refuse a controller of a design about an operating point that is not zero: a :class:`LinearController` applies
+    its law to the model's absolute state and gives the absolute inputs, which holds the plant elsewhere."""
+    if offsets:
+        shown = ", ".join(f"{k} = {v:.6g}" for k, v in offsets.items())
+        raise ParameterError(
+            f"this {what} is designed about the operating point {shown}, not about zero: a LinearController applies "
+            f"u = -K x to the model's absolute state and gives the absolute inputs, so the loop would not hold the "
+            f"plant at that point (it settles where -K x balances the load) and the linear method, which works in "
+            f"deviations, would not agree with the others. Write the model in deviations from that point (its "
+            f"states and inputs measured from it, its equilibrium zero, as the thesis's vehicle is), or, to apply "
+            f"u = -K x to the absolute state all the same, LinearController.state_feedback(design.K)")
+
+
 # --------------------------------------------------------------------------- LQR
 @dataclass(frozen=True)
 class LQRDesign:
@@ -187,6 +204,9 @@ class LQRDesign:
         Relative residual of the Riccati equation (the thesis's gains reach about 1e-13).
     A, B, Q, R : ndarray
     state_names, input_names : tuple of str
+    offsets : dict or None
+        The states and inputs of the operating point the model was linearised about that are not zero, by name
+        (``None`` for a point at zero, or a numeric system): :meth:`controller` refuses such a design.
     """
 
     K: np.ndarray
@@ -200,12 +220,21 @@ class LQRDesign:
     R: np.ndarray
     state_names: tuple
     input_names: tuple
+    offsets: dict = None
 
     def __iter__(self):
         return iter((self.K, self.P, self.poles))
 
     def controller(self) -> LinearController:
-        """The state feedback as a controller that :func:`modelgen.simulate` runs."""
+        """The state feedback as a controller that :func:`modelgen.simulate` runs.
+
+        Raises
+        ------
+        ParameterError
+            For a design about an operating point that is not zero (``offsets``): the controller would apply
+            ``u = -K x`` to the absolute state.
+        """
+        _check_about_zero(self.offsets, "LQR")
         return LinearController.state_feedback(self.K)
 
     def gains(self) -> dict:
@@ -269,7 +298,8 @@ def lqr(system, Q, R, *, params=None) -> LQRDesign:
     residual = riccati_residual(A, B, Q, R, P)
     _check_solution("control", residual, P, poles)
     return LQRDesign(K=K, P=P, poles=poles, open_loop_poles=np.linalg.eigvals(A), residual=residual,
-                     A=A, B=B, Q=Q, R=R, state_names=plant.state_names, input_names=plant.input_names)
+                     A=A, B=B, Q=Q, R=R, state_names=plant.state_names, input_names=plant.input_names,
+                     offsets=plant.offsets)
 
 
 def _root(W):
@@ -312,6 +342,8 @@ class KalmanDesign:
         Relative residual of the filter Riccati equation.
     A, B, C, V11, V22 : ndarray
     state_names, input_names, measurement_names : tuple of str
+    offsets : dict or None
+        As :class:`LQRDesign`'s.
     """
 
     K_e: np.ndarray
@@ -326,6 +358,7 @@ class KalmanDesign:
     state_names: tuple
     input_names: tuple
     measurement_names: tuple
+    offsets: dict = None
 
     def __iter__(self):
         return iter((self.K_e, self.P, self.poles))
@@ -335,6 +368,8 @@ class KalmanDesign:
 
         ``regulator`` is an :class:`LQRDesign` on the same states and inputs, or a gain ``K``.
         """
+        _check_about_zero(self.offsets or (regulator.offsets if isinstance(regulator, LQRDesign) else None),
+                          "observer-based controller")
         K = check_shape("K", regulator.K if isinstance(regulator, LQRDesign) else regulator,
                         (self.B.shape[1], self.A.shape[0]))
         return LinearController.observer(self.A, self.B, self.C, self.K_e, K, M=self.C,
@@ -401,4 +436,5 @@ def kalman_bucy(system, C, V11, V22, *, params=None) -> KalmanDesign:
     residual = riccati_residual(A.T, C.T, V11, V22, P)
     _check_solution("filter", residual, P, poles)
     return KalmanDesign(K_e=K_e, P=P, poles=poles, residual=residual, A=A, B=B, C=C, V11=V11, V22=V22,
-                        state_names=names, input_names=plant.input_names, measurement_names=measured)
+                        state_names=names, input_names=plant.input_names, measurement_names=measured,
+                        offsets=plant.offsets)

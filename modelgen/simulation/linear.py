@@ -148,6 +148,16 @@ class Linear(Method):
         if not hasattr(b, "model"):
             raise ParameterError("method 'linear' needs the model's sympy form: the numpy backend")
         params = ParameterSet(b.catalogue, dict(zip(b.parameter_names, problem.p)))
+        if getattr(b.model, "_equilibrium", None):      # a point the model names: zero or not at these parameters
+            offsets = {k: v for k, v in b.model.operating_values(params).items() if v != 0}
+            if offsets:
+                shown = ", ".join(f"{k} = {v:.6g}" for k, v in offsets.items())
+                raise ParameterError(
+                    f"method 'linear' integrates the deviations from {b.name!r}'s operating point ({shown}), which "
+                    f"is not zero: its states, inputs and outputs would be deviations under the absolute names, its "
+                    f"initial state and controller read as deviations, and the other methods (which apply no input "
+                    f"without a controller) would not agree. Use a nonlinear method ('rk4'), or write the model in "
+                    f"deviations from that point (its equilibrium zero, as the thesis's vehicle is)")
         return linear_plant(b.model, params)
 
     def run(self, problem, stop=None):

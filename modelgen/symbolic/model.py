@@ -89,6 +89,17 @@ class Linearisation:
     B2: LabelledMatrix
     about: dict
 
+    def point(self, params: ParameterSet | None = None) -> dict:
+        """The operating point's values at ``params`` (the defaults when omitted), by name."""
+        return _point_values(self.about, self.A.catalogue, self.A._params(params))
+
+
+def _point_values(point: dict, catalogue, params) -> dict:
+    """``{name: value}`` of an operating point ``{symbol: expression of the parameters}`` at ``params``."""
+    params = params if params is not None else catalogue.defaults()
+    subs = dict(zip(catalogue.symbols, params.vector(catalogue.symbols)))
+    return {str(s): float(sp.sympify(v).xreplace(subs)) for s, v in point.items()}
+
 
 class Model:
     """A model ``x' = f(t, x, u, w, p)`` written in sympy.
@@ -218,6 +229,11 @@ class Model:
         point.update(self._equilibrium)
         point.update(self._by_symbol(about, "about"))
         return point
+
+    def operating_values(self, params: ParameterSet | None = None, about=None) -> dict:
+        """The operating point's values at ``params`` (the defaults when omitted), by name: every state, input and
+        road input, zero where the point does not set it."""
+        return _point_values(self.operating_point(about), self.catalogue, params)
 
     def linearise(self, about=None, names=("A", "B1", "B2")) -> Linearisation:
         """Jacobians of :attr:`rhs` with respect to states, inputs and road inputs.
