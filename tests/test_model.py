@@ -1,5 +1,7 @@
 """The generic model machinery: coverage checks, equilibrium, labelled matrices, shapes."""
 
+import re
+
 import numpy as np
 import pytest
 import sympy as sp
@@ -71,6 +73,18 @@ def test_an_operating_point_is_given_by_symbol_or_by_name_and_an_unknown_key_is_
         model.linearise(about={sp.Symbol("z"): 1.0})
     with pytest.raises(ValueError, match="`equilibrium` of 'again' sets 'zz'"):
         Model("again", (z, v), (F,), (), [v, -z], cat, equilibrium={"zz": 0.0})
+
+
+def test_an_output_named_like_a_state_or_an_input_is_refused():
+    """A result reads every signal by name: an output ``F`` would hide the control input ``F`` (recorded under
+    its name), an output ``x`` the state."""
+    cat = Catalogue("c", [ParameterSpec("k", 1.0, "N/m", "positive", "stiffness")])
+    x, v, F, w = sp.symbols("x v F w", real=True)
+    rhs = [v, -cat.symbol("k") * x + F + w]
+    for outputs, clash in (({"F": 10 * x}, "['F']"), ({"x": 3 * x, "w": x}, "['x', 'w']")):
+        with pytest.raises(ValueError, match=re.escape(f"outputs of 'clash' named like its states or inputs: {clash}")):
+            Model("clash", (x, v), (F,), (w,), rhs, cat, outputs=outputs)
+    assert Model("clash", (x, v), (F,), (w,), rhs, cat, outputs={"k": x}).outputs.keys() == {"k"}
 
 
 def test_unknown_symbols_named_like_the_model_s_own_or_time_get_a_hint():

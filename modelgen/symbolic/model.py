@@ -158,6 +158,11 @@ class Model:
         repeated = sorted({n for n in names if names.count(n) > 1})
         if repeated:
             raise ValueError(f"names used twice among states, inputs and parameters: {repeated}")
+        signals = set(names[:len(names) - len(catalogue)])
+        clash = [str(k) for k in self._outputs if str(k) in signals]
+        if clash:       # a result is read by name: a state or input under an output's name would be hidden by it
+            raise ValueError(f"outputs of {self.name!r} named like its states or inputs: {clash}; a result reads "
+                             f"every signal by its name (the state or input itself is recorded under it already)")
         self._check_coverage("rhs", list(self._rhs))
         for key, expr in self._outputs.items():
             self._check_coverage(f"output {key!r}", [expr])
