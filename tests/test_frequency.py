@@ -85,6 +85,28 @@ def test_batched_response_equals_one_solve_per_frequency(loops):
     np.testing.assert_allclose(L.height_response(f), H * (2j * np.pi * f), rtol=1e-14)
 
 
+def test_the_height_response_of_a_system_whose_inputs_are_no_road_rates_is_refused():
+    """A quarter car whose input is the road height itself (no road-height state): jw H would be 6-60 times the
+    response to that height (a newcomer's trial). response() is its response; height_response() refuses."""
+    import sympy as sp
+    from modelgen import Catalogue, Model, ParameterSpec
+
+    cat = Catalogue("height input", [ParameterSpec("m", 300.0, "kg", "positive", "mass"),
+                                     ParameterSpec("k", 2e4, "N/m", "positive", "spring"),
+                                     ParameterSpec("c", 1500.0, "N s/m", "positive", "damper")])
+    m, k, c = cat.symbols
+    z, v, w = sp.symbols("z v w", real=True)
+    loop = closed_loop(Model("on_heights", (z, v), (), (w,), [v, (k * (w - z) - c * v) / m], cat), None,
+                       outputs=["z"])
+    f = np.array([1.0, 10.0])
+    s = 2j * np.pi * f
+    np.testing.assert_allclose(loop.response(f)[0, 0], 2e4 / (300.0 * s ** 2 + 1500.0 * s + 2e4),
+                               rtol=1e-12)
+    with pytest.raises(ParameterError, match=r"height_response: the disturbance inputs of 'on_heights' \(w\) are "
+                                             r"not road rates"):
+        loop.height_response(f)
+
+
 def test_full_state_feedback_is_eq_3_52():
     """``F = A_tilde - B1_tilde K_r D`` for ``u = -K_r D x_tilde``, and the Model path equals the Vehicle path."""
     v = vehicle(2)

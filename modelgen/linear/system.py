@@ -104,8 +104,19 @@ class LinearSystem:
         Eq 3.51 defines the magnitude, ``|H'| = w |H|``; the factor ``j`` is the
         quarter-period lead of the rate over the height (eq 3.48), kept so
         that ``H'`` is the complex response to the road height itself.
+
+        Raises
+        ------
+        ParameterError
+            If the system's disturbance inputs are not road rates (a road-height state integrating each): its
+            inputs are then what they are, heights or forces, and :meth:`response` is their response.
         """
         f = check_frequencies(frequencies)
+        if not self.disturbance_inputs or len(self.road_states) != len(self.disturbance_inputs):
+            raise ParameterError(f"height_response: the disturbance inputs of {self.name or 'the system'!r} "
+                                 f"({', '.join(self.disturbance_inputs) or 'none'}) are not road rates that a "
+                                 f"road-height state integrates, so jw H is no response to a height; response() "
+                                 f"is the response to the inputs as they are")
         return self.response(f) * (2j * np.pi * f)
 
     def height_input_form(self) -> "LinearSystem":
