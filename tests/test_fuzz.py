@@ -227,8 +227,8 @@ def api_case(draw):
     if method in ("radau", "bdf") and draw(st.booleans()):
         del kw["dt"]
     kw["params"] = draw(_good_params)
-    if draw(st.booleans()):
-        kw["x0"] = draw(st.lists(st.floats(-0.01, 0.01), min_size=18, max_size=18).map(np.array))
+    if draw(st.booleans()):            # the body and wheels anywhere near rest; the road heights are the road's
+        kw["x0"] = draw(st.lists(st.floats(-0.01, 0.01), min_size=14, max_size=14).map(lambda v: np.array(v + [0.0] * 4)))
     if draw(st.booleans()):
         kw["outputs"] = draw(_outputs.filter(lambda o: o is None or o == () or isinstance(o, tuple) and o[:1] == ("__marker__",)))
     if method != "linear" and draw(st.integers(0, 3)) == 0:

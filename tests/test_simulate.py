@@ -603,3 +603,19 @@ def test_initial_states_by_name_are_the_vectors_in_order_everywhere():
         simulate_batch(m, bump, 0.3, dt=1e-3, x0=[by_name, {"z": float("nan")}])
     with pytest.raises(ParameterError, match="`xc0` sets 'z_hat', which is not a state"):
         simulate(m, bump, 0.3, xc0={"z_hat": 0.02}, **kw)
+
+
+@needs_compiler
+@pytest.mark.parametrize("backend", ["c", "numpy"])
+def test_an_initial_value_of_a_road_height_state_is_refused_not_discarded(backend):
+    """The road sets a road-height state at every step, t = 0 included: x0 = {"z_lf": 0.02} came out as 0 (on
+    both backends, in a batch and in a sweep) and moved nothing. It is refused, naming the state; a zero there, and
+    the other states, are taken as before."""
+    road = SlantedBump(height=0.05, lr_delay=0.02)
+    for call in (lambda x0: simulate("vehicle7dof", road, 0.2, dt=1e-3, x0=x0, backend=backend),
+                 lambda x0: simulate("vehicle7dof", None, 0.2, dt=1e-3, x0=x0, backend=backend),
+                 lambda x0: simulate_batch("vehicle7dof", road, 0.2, dt=1e-3, x0=[{"z": 0.01}, x0], backend=backend)):
+        with pytest.raises(ParameterError, match=r"`x0` sets 'z_lf' of 'vehicle7dof', a road-height state"):
+            call({"z_lf": 0.02, "z": 0.01})
+    run = simulate("vehicle7dof", road, 0.2, dt=1e-3, x0={"z_lf": 0.0, "z": 0.01}, backend=backend)
+    assert run.states["z"][0] == 0.01 and run.states["z_lf"][0] == 0.0

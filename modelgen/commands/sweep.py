@@ -182,8 +182,8 @@ def _params_arguments(p):
                    help="how --samples draws: Latin hypercube (default), uniform, or normal (P%% is the std)")
     p.add_argument("--x0", action="append", default=[], metavar="STATE=VALUE",
                    help="an initial state of every run, e.g. z=0.02 (the body 2 cm up), by the model's state names "
-                        "(the 7-DOF car's: phid thd phi theta z zd z1 z1d ... z4d, and the road heights z_lf z_lr "
-                        "z_rf z_rr); the others at rest; repeat for more")
+                        "(the 7-DOF car's: phid thd phi theta z zd z1 z1d ... z4d; the road heights z_lf ... z_rr "
+                        "are the road's); the others at rest; repeat for more")
     p.add_argument("--xc0", action="append", default=[], metavar="STATE=VALUE",
                    help="an initial state of the controller of every run, by its state names (vehicles 4 and 8: "
                         "the observer's estimates, e.g. z'_hat=0.02); the others 0; repeat for more")

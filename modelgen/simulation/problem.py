@@ -336,6 +336,13 @@ def prepare(model, method, road, t_end, *, dt=None, controller=None, params=None
     p = _frozen(model.parameter_vector(params))
     x0 = np.zeros(model.n_x) if x0 is None else finite_array("x0", initial_state("x0", x0, model.state_names),
                                                                (model.n_x,))
+    heights = [model.state_names[i] for i in model.road_states if i >= 0 and x0[i] != 0]
+    if heights:         # the road sets them at every step, the first included: the value would be discarded
+        raise ParameterError(
+            f"`x0` sets {', '.join(map(repr, heights))} of {model.name!r}, a road-height state (its derivative is "
+            f"exactly a disturbance input): the road sets it to the height under its tyre, at t = 0 too (0 without a "
+            f"road), so its initial value would be discarded. Start the road where you want it (a SampledRoad), or, "
+            f"for a state that only integrates an input, write its derivative otherwise than the input alone")
     try:
         xc0 = (np.zeros(len(cnames)) if xc0 is None
                else finite_array("xc0", initial_state("xc0", xc0, cnames), (len(cnames),)))
