@@ -173,7 +173,58 @@ def switching():
     return Model("switching", (x, v), (), (w,), [v, f], cat, outputs={"a": f, "s": sp.sign(x) * sp.Abs(v)})
 
 
-@pytest.mark.parametrize("factory", [switching, modelgen.quarter_car])
+def constructs():
+    """What C prints otherwise than sympy means it, each once (an audit's findings): a floored Mod (C's fmod takes
+    the dividend's sign), an integer of 2**64 or more (a C integer literal wraps), E (C99 has no M_E), the Abs of
+    an integer-valued expression (C's int abs()), a condition that reads another Piecewise (sympy's ITE, printed
+    true/false), and an exponent that is a parameter."""
+    cat = Catalogue("constructs", [ParameterSpec("P", 1.0, "s", "positive", "period"),
+                                   ParameterSpec("eps", 1e-10, "-", "positive", "small"),
+                                   ParameterSpec("n", 1.5, "-", "positive", "damping exponent"),
+                                   ParameterSpec("c", 2.0, "N s/m", "positive", "damping")])
+    P, eps, n, c = cat.symbols
+    x, v, y, phase_state = sp.symbols("x v y phase_state", real=True)
+    phase = sp.Mod(modelgen.TIME - 0.75, P)
+    rate = sp.Integer(10) ** 20 * eps ** 2                     # = 1 at the defaults
+    stop = sp.Piecewise((x - 0.005, x > 0.005), (0, True))
+    damper = sp.Piecewise((4 * c * v, sp.And(stop > 0, v > 0)), (c * v, True))
+    dv = -100 * x - c * sp.Abs(v) ** n * sp.sign(v) - damper + sp.E * sp.Abs(sp.sign(x - 0.005)) / 100
+    return Model("constructs", (x, v, y, phase_state), (), (), [v, dv, -rate * y, phase], cat,
+                 outputs={"phase": phase, "rate": rate, "e": sp.E + 0 * x, "engaged": sp.Abs(sp.sign(stop))})
+
+
+def test_c_prints_modulo_large_integers_e_integer_abs_nested_conditions_and_parameter_exponents_as_sympy_means(
+        cache_dir):
+    model = constructs()
+    c = modelgen.simulate(model, None, 1.0, dt=1e-3, x0={"x": 0.02, "y": 1.0})
+    t = c.t
+    np.testing.assert_allclose(c["phase"], np.mod(t - 0.75, 1.0), rtol=0, atol=1e-15)      # [0.25, 0.251, ...]
+    assert (c["rate"] == 1.0).all() and (c["e"] == np.e).all()
+    np.testing.assert_allclose(c["y"], np.exp(-t), rtol=1e-12)
+    assert set(np.unique(c["engaged"])) == {0.0, 1.0}                 # the stop engaged and not, in the run
+    ref = modelgen.simulate(model, None, 1.0, dt=1e-3, x0={"x": 0.02, "y": 1.0}, backend="numpy")
+    for name in ("x", "v", "phase_state"):
+        np.testing.assert_allclose(c[name], ref[name], rtol=1e-12, atol=1e-15)
+
+
+def test_a_parameter_named_like_numpy_s_own_names_shadows_nothing_in_the_numpy_backend(cache_dir):
+    """A parameter ``pi`` replaced the constant pi in the lambdified functions (and ``evaluate_rhs``, the README's
+    reference); one named ``sin``, ``exp`` or ``sqrt`` was called as the function."""
+    x = sp.Symbol("x", real=True)
+    for name in ("pi", "sin", "exp", "sqrt"):
+        cat = Catalogue(f"named {name}", [ParameterSpec(name, 0.5, "-", "positive", "a gain")])
+        p = cat.symbol(name)
+        model = Model(f"named_{name}", (x,), (), (), [-sp.pi * x + p * sp.sin(x) + sp.exp(-x) * sp.sqrt(1 + x ** 2)],
+                      cat, outputs={"o": sp.pi * x + p})
+        exact = -np.pi + 0.5 * np.sin(1.0) + np.exp(-1.0) * np.sqrt(2.0)
+        assert model.evaluate_rhs(0.0, [1.0], [], [])[0] == pytest.approx(exact, rel=1e-15)
+        from modelgen.simulation.backends import numpy_model
+        ref = numpy_model(model)
+        assert ref.rhs(0.0, [1.0])[0] == pytest.approx(exact, rel=1e-15)
+        assert ref.outputs(0.0, [1.0])["o"] == pytest.approx(np.pi + 0.5, rel=1e-15)
+
+
+@pytest.mark.parametrize("factory", [switching, modelgen.quarter_car, constructs])
 def test_generated_c_compiles_warning_free_with_wall_wextra(tmp_path, factory):
     import subprocess
     from modelgen.codegen.build import find_compiler

@@ -51,7 +51,38 @@ class CPrinter(C99CodePrinter):
             return f"sqrt({self._print(base)})"
         if exp == -sp.Rational(1, 2):
             return f"(1.0/sqrt({self._print(base)}))"
-        return f"pow({self._print(base)}, {self._print(sp.Float(exp))})"
+        if exp.is_Number:
+            return f"pow({self._print(base)}, {self._print(sp.Float(exp))})"
+        return f"pow({self._print(base)}, {self._print(exp)})"       # an exponent that varies (c |v|^n)
+
+    def _print_Integer(self, expr):
+        """A C integer literal while a double holds it exactly; beyond 2**53 (where one of 2**64 or more would wrap
+        as a C integer) the double it rounds to, as numpy's arithmetic has it."""
+        if abs(expr.p) < 2 ** 53:
+            return super()._print_Integer(expr)
+        value = float(expr.p)
+        if value in (float("inf"), float("-inf")):
+            raise ValueError(f"the integer {expr.p} is beyond the range of a double")
+        return f"({value!r})"
+
+    def _print_Exp1(self, expr):
+        return repr(float(sp.E))       # (C99 has no M_E)
+
+    def _print_Abs(self, expr):
+        return f"fabs({self._print(expr.args[0])})"     # an integer-valued argument too: never C's int abs()
+
+    def _print_BooleanTrue(self, expr):
+        return "1"
+
+    def _print_BooleanFalse(self, expr):
+        return "0"
+
+    def _print_Mod(self, expr):
+        """sympy's and numpy's modulo (the sign of the divisor: ``Mod(-0.75, 1) = 0.25``), not C's ``fmod`` (the
+        sign of the dividend): numpy's ``fmod`` then ``+ b`` where the two signs differ."""
+        a, b = (self._print(arg) for arg in expr.args)
+        r = f"fmod({a}, {b})"
+        return f"({r} + ((({r}) != 0 && ((({r}) < 0) != (({b}) < 0))) ? ({b}) : 0.0))"
 
     def _print_Mul(self, expr):
         """A quotient of a varying numerator by parameters alone (the masses and inertias of ``dx = F/m``) as a
