@@ -405,13 +405,12 @@ class NumpyModel(Backend):
         import sympy as sp
 
         from ..codegen.render import state_jacobian
-        from ..symbolic.model import TIME
+        from ..symbolic.model import TIME, lambdified
 
         m = self.model
         args = [TIME, list(m.states), list(m.inputs), list(m.road_inputs), list(m.parameters)]
-        return (sp.lambdify(args, list(m.rhs), modules="numpy", cse=True),
-                sp.lambdify(args, state_jacobian(m), modules="numpy", cse=True),
-                sp.lambdify(args, list(m.outputs.values()), modules="numpy", cse=True))
+        return (lambdified(args, list(m.rhs)), lambdified(args, state_jacobian(m)),
+                lambdified(args, list(m.outputs.values())))
 
     def _call(self, k, t, x, u, w, p):
         u = np.zeros(self.n_u) if u is None else u

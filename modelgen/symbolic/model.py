@@ -12,10 +12,22 @@ from ..errors import ParameterError, ShapeError
 from ..parameters import Catalogue, ParameterSet
 from ..validation import check_shape
 
-__all__ = ["LabelledMatrix", "Model", "Linearisation", "TIME"]
+__all__ = ["LabelledMatrix", "Model", "Linearisation", "TIME", "lambdified"]
 
 #: The independent variable; a right-hand side may depend on it explicitly.
 TIME = sp.Symbol("t", real=True)
+
+
+def lambdified(args, exprs):
+    """``sympy.lambdify(args, exprs)`` for numpy, every argument symbol first replaced by a Dummy: a model's symbol
+    named like one of numpy's names (a parameter ``pi``, ``sin`` or ``exp``) would otherwise shadow it in the
+    generated function (``pi * x`` computed with the parameter's value) or be called as a function. ``args`` are
+    symbols and lists of symbols; ``exprs`` a list of expressions or a matrix."""
+    flat = [s for a in args for s in (a if isinstance(a, (list, tuple)) else [a])]
+    subs = {s: sp.Dummy() for s in flat}
+    dummies = [[subs[s] for s in a] if isinstance(a, (list, tuple)) else subs[a] for a in args]
+    exprs = exprs.xreplace(subs) if hasattr(exprs, "xreplace") else [sp.sympify(e).xreplace(subs) for e in exprs]
+    return sp.lambdify(dummies, exprs, modules="numpy", cse=True)
 
 
 class LabelledMatrix:
@@ -271,7 +283,7 @@ class Model:
     @cached_property
     def _numeric_rhs(self):
         args = [TIME, list(self.states), list(self.inputs), list(self.road_inputs), list(self.parameters)]
-        return sp.lambdify(args, list(self.rhs), modules="numpy")
+        return lambdified(args, list(self.rhs))           # (a symbol named pi or sin shadows nothing)
 
     def evaluate_rhs(self, t, x, u, w, params: ParameterSet | None = None) -> np.ndarray:
         """``f(t, x, u, w, p)`` evaluated numerically (a reference, not a fast path)."""
