@@ -80,7 +80,7 @@ class ParameterSpec:
 
     def __post_init__(self):
         if self.rule not in RULES:
-            raise ValueError(f"unknown rule {self.rule!r} for parameter {self.name!r}")
+            raise ParameterError(f"unknown rule {self.rule!r} for parameter {self.name!r} (known: {', '.join(RULES)})")
         _checked_value(self, self.value, "default of ")
 
     @property

@@ -339,6 +339,27 @@ def test_crosscheck_of_a_user_linearisation_against_a_hand_derivation_in_json_an
         crosscheck(lin, {"B2": [[0], [0], [0], [0], ["m_x"]]})
 
 
+def test_a_matrix_printed_as_numbers_is_compared_at_the_defaults_to_the_digits_printed(tmp_path):
+    """Numbers pasted from a paper mean the entries at the defaults, rounded: they agree when within half a unit of
+    their last digit (before, every number was also compared at random parameter sets and found to differ), and
+    an entry off by more is a difference whose evidence is the defaults alone."""
+    import json
+    lin = modelgen.quarter_car().linearise()
+    A = lin.A.numeric()
+    rounded = [[float(f"{e:.5g}") for e in row] for row in A]           # five digits, as a table prints them
+    assert any(r != e for r, e in zip(np.ravel(rounded), A.ravel()))    # (some entries really rounded)
+    assert modelgen.crosscheck(lin, {"A": rounded}).agrees
+    (tmp_path / "numbers.json").write_text(json.dumps({"A": [[f"{e:.5g}" for e in row] for row in A]}))
+    assert modelgen.crosscheck(lin, tmp_path / "numbers.json").agrees   # strings of numbers too
+    off = [row[:] for row in rounded]
+    i, j = next((i, j) for i in range(5) for j in range(5) if A[i, j] != 0)
+    off[i][j] = float(f"{A[i, j] * 1.001:.5g}")                         # beyond the printed digits
+    [d] = modelgen.crosscheck(lin, {"A": off}).differences
+    assert (d.row, d.col) == (i + 1, j + 1) and "unequal at 1 of 1 parameter sets" in d.evidence[0]
+    with pytest.raises(modelgen.ParameterError, match=r"printed A\[1,1\] = True is a truth value, not a number"):
+        modelgen.crosscheck(lin, {"A": [[True] + row[1:] for row in rounded[:1]] + rounded[1:]})
+
+
 def test_stated_frequencies_decide_an_entry_the_structure_does_not():
     """A stiffness off by a factor: the measured natural frequencies say which side is right."""
     from modelgen.linear.crosscheck import MISPRINT, MODEL_DIFFERENCE, UNDECIDED, undamped_frequencies

@@ -224,6 +224,10 @@ def _matrix(name, value, symbols):
         value = value.tolist()
     if not isinstance(value, (list, tuple)) or not all(isinstance(row, (list, tuple)) for row in value):
         raise ParameterError(f"printed matrix {name!r} must be a list of rows (got {type(value).__name__})")
+    for i, row in enumerate(value):
+        for j, e in enumerate(row):
+            if isinstance(e, (bool, np.bool_)) or isinstance(e, sp.logic.boolalg.Boolean):
+                raise ParameterError(f"printed {name}[{i + 1},{j + 1}] = {e!r} is a truth value, not a number")
     try:
         rows = [[_entry(name, i, j, e, symbols) if isinstance(e, str) else sp.sympify(e, strict=True)
                  for j, e in enumerate(row)] for i, row in enumerate(value)]
@@ -293,14 +297,43 @@ def crosscheck(linearisation, printed, *, stated_frequencies=None, seed: int = 0
         if stray:
             raise ParameterError(f"printed {name} uses symbols that are not parameters: {sorted(map(str, stray))}")
         compared[name] = P.rows * P.cols
+        halves = _printed_precision(value)
         for i in range(P.rows):
             for j in range(P.cols):
                 if sp.simplify(d.expr[i, j] - P[i, j]) == 0:
                     continue
-                found.append(_judge(name, d, P, i, j, samples, A0 if name == linearisation.A.name else None,
-                                    stated, set(catalogue.symbols)))
+                # a number can only mean the entry at the defaults, to the digits printed: compared there alone
+                number = P[i, j].is_number and (i, j) in halves
+                if number and abs(float(d.expr[i, j].xreplace(samples[0].symbol_values())) - float(P[i, j])) \
+                        <= halves[i, j] * (1 + 1e-9):
+                    continue
+                found.append(_judge(name, d, P, i, j, samples[:1] if number else samples,
+                                    A0 if name == linearisation.A.name else None, stated, set(catalogue.symbols)))
     freqs = tuple(float(f) for f in undamped_frequencies(A0))
     return MatrixCheck(compared, tuple(found), freqs)
+
+
+def _printed_precision(value) -> dict:
+    """``{(i, j): half a unit of the last digit}`` of each entry of a printed matrix given as a number (or a string
+    that is one): ``0.0033333`` is 1/300 to within 5e-8, ``-60`` is -60 to within 0.5."""
+    from decimal import Decimal, InvalidOperation
+
+    if isinstance(value, (sp.MatrixBase, np.ndarray)):
+        value = value.tolist()
+    halves = {}
+    for i, row in enumerate(value):
+        for j, e in enumerate(row):
+            if isinstance(e, (bool, np.bool_)):
+                continue
+            text = repr(float(e)) if isinstance(e, (float, np.floating)) else str(e).strip() if isinstance(
+                e, (int, np.integer, str)) else None
+            try:
+                digits = Decimal(text) if text is not None else None
+            except InvalidOperation:
+                continue
+            if digits is not None and digits.is_finite():
+                halves[i, j] = 0.5 * 10.0 ** digits.as_tuple().exponent
+    return halves
 
 
 def _stated(value) -> np.ndarray:

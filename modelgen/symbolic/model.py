@@ -61,7 +61,9 @@ class LabelledMatrix:
             )
         stray = self.expr.free_symbols - set(catalogue.symbols)
         if stray:
-            raise ValueError(f"`{name}` has symbols that are not parameters: {sorted(map(str, stray))}")
+            hint = ("; time (modelgen.TIME) among them: a right-hand side that depends on time explicitly has no "
+                    "time-invariant linearisation" if TIME in stray else "")
+            raise ParameterError(f"`{name}` has symbols that are not parameters: {sorted(map(str, stray))}{hint}")
 
     @property
     def shape(self):
@@ -272,7 +274,8 @@ class Model:
         point = self.operating_point(about)
         residual = sp.simplify(self.rhs.subs(TIME, 0).xreplace(point))
         if any(e != 0 for e in residual):
-            raise ValueError(f"the operating point is not an equilibrium of {self.name!r}: f = {list(residual)}")
+            raise ParameterError(f"the operating point is not an equilibrium of {self.name!r}: f = {list(residual)}; "
+                                 f"name the point it rests at (Model(..., equilibrium={{...}}), or about=)")
         blocks = []
         for label, wrt in zip(names, (self.states, self.inputs, self.road_inputs)):
             jac = self.rhs.jacobian(list(wrt)).xreplace(point) if wrt else sp.zeros(len(self.states), 0)
