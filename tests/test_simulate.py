@@ -619,3 +619,25 @@ def test_an_initial_value_of_a_road_height_state_is_refused_not_discarded(backen
             call({"z_lf": 0.02, "z": 0.01})
     run = simulate("vehicle7dof", road, 0.2, dt=1e-3, x0={"z_lf": 0.0, "z": 0.01}, backend=backend)
     assert run.states["z"][0] == 0.01 and run.states["z_lf"][0] == 0.0
+
+
+@needs_compiler
+def test_a_blow_up_says_how_to_raise_the_limit_and_a_nan_says_the_right_hand_side_is_not_a_number():
+    """A chamber filling to 2e7 Pa from rest passes the default limit (1e6 times the largest initial value): the
+    message names `blowup=`, with which the run is the closed form; a right-hand side that is NaN from the start is
+    not called a step too large."""
+    import sympy as sp
+    from modelgen import Catalogue, Model, ParameterSpec
+
+    cat = Catalogue("chamber", [ParameterSpec("P_s", 2e7, "Pa", "positive", "supply"),
+                                ParameterSpec("tau", 0.05, "s", "positive", "filling time"),
+                                ParameterSpec("k", 4.0, "-", "positive", "a gain")])
+    P_s, tau, k = cat.symbols
+    p, x = sp.symbols("p x", real=True)
+    model = Model("chamber", (p, x), (), (), [(P_s - p) / tau, -x / (k - 4)], cat)
+    with pytest.raises(SimulationError, match=r"state 'x' = nan .*the right-hand side is not a number there"):
+        simulate(model, None, 0.5, dt=1e-3, x0=[0.0, 1.0])
+    with pytest.raises(SimulationError, match=r"state 'p' = .*raise the limit: `blowup=`"):
+        simulate(model, None, 0.5, dt=1e-3, params={"k": 5.0})
+    run = simulate(model, None, 0.5, dt=1e-3, params={"k": 5.0}, blowup=1e9)
+    np.testing.assert_allclose(run.states["p"], 2e7 * (1 - np.exp(-run.t / 0.05)), rtol=1e-8, atol=1e-3)

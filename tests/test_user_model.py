@@ -126,6 +126,17 @@ def test_cli_names_a_bad_model_and_writes_nothing(tmp_path, spec, message):
     assert not (tmp_path / "out").exists() and not (tmp_path / "cache").exists()
 
 
+def test_cli_build_of_two_models_of_one_name_is_refused_and_writes_nothing(tmp_path, capsys):
+    """Each model's sources go to a folder of its name: the second overwrote the first, silently."""
+    from modelgen.cli import main
+    (tmp_path / "two.py").write_text(FACTORY_FILE + "\n\ndef stiffer():\n    m = make()\n"
+                                     "    return type(m)(m.name, m.states, m.inputs, m.road_inputs, 2 * m.rhs, m.catalogue)\n")
+    code = main(["build", "--model", f"{tmp_path / 'two.py'}:make", "--model", f"{tmp_path / 'two.py'}:stiffer",
+                 "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2 and "'seat' named by more than one model" in err and not (tmp_path / "out").exists()
+
+
 def test_cli_build_of_one_s_own_model_without_out_writes_nothing_into_generated(tmp_path):
     """generated/ holds the registered models only: a folder of another there failed `reproduce` for good (its
     advice, `build`, did not remove it). The build is refused, naming --out, and nothing is written."""

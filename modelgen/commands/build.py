@@ -39,6 +39,10 @@ def add_arguments(parser):
 def run(args) -> int:
     models = [spec if spec in _build.MODELS else model_from_spec(spec) for spec in args.model or _build.MODELS]
     labels = [getattr(m, "name", m) for m in models]
+    twice = sorted({n for n in labels if labels.count(n) > 1})
+    if twice:           # one folder a name: the second would overwrite the first
+        raise BuildError(f"--model: {', '.join(map(repr, twice))} named by more than one model; each model's sources "
+                         f"go to a folder of its name, so give them different names")
     output = Path(args.output) if args.output else _build.GENERATED
     # --format json: what was written, checked and compiled, and how long each step took, printed at the end
     record = {"models": labels, "output": str(output.resolve()), "check": None, "written": [], "unchanged": [],
@@ -58,8 +62,9 @@ def run(args) -> int:
                 sys.stdout.write(diff)
             raise BuildError(f"{output} is out of date with the models and templates "
                              f"({'problems and diff above' if args.format == 'text' else 'the problems and diff are in the JSON'}); "
-                             f"`python -m modelgen build` writes the models' folders again; a stray entry, not a "
-                             f"registered model's, is to be removed by hand")
+                             f"`python -m modelgen build` writes the models' folders again"
+                             + ("; a stray entry, not a registered model's, is to be removed by hand"
+                                if "stray" in diff else ""))
         say(f"{output}: up to date ({', '.join(labels)})")
         return 0
     # generate() gets None for the default, so that an installed package refuses to write into itself

@@ -152,9 +152,13 @@ class Backend:
         what = names[index] if 0 <= index < len(names) else "?"
         o = problem.options
         if code == 2:
+            why = ("the right-hand side is not a number there (a 0/0, the root or log of a negative, a division by a "
+                   "zero parameter?), or an unstable controller or a step too large took it there" if value != value
+                   else "an unstable controller, or a step too large for the fastest dynamics? If the state really "
+                        "grows that large, raise the limit: `blowup=` (by default 1e6 times the largest initial "
+                        "|value|, at least 1e6)")
             raise SimulationError(f"{self.name}: the simulation blew up at t = {t:.6g} s: state {what!r} = "
-                                  f"{value!r} (limit +-{o['blowup']:g}); an unstable controller, or a step too "
-                                  f"large for the fastest dynamics?")
+                                  f"{value!r} (limit +-{o['blowup']:g}); {why}")
         if code == 3:
             raise SimulationError(f"{self.name}: the adaptive step fell below h_min = {h_min(problem):g} s at "
                                   f"t = {t:.6g} s (state {what!r} = {value!r})")
