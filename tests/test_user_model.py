@@ -218,6 +218,28 @@ def test_c_prints_modulo_large_integers_e_integer_abs_nested_conditions_and_para
         np.testing.assert_allclose(c[name], ref[name], rtol=1e-12, atol=1e-15)
 
 
+def test_floor_mod_and_frac_are_differentiated_where_they_are_smooth(cache_dir):
+    """sympy leaves d floor(x)/dx unevaluated, which neither C nor numpy prints (both backends failed to build the
+    Jacobian). Between the steps of floor, Mod and frac: C equals numpy, and the sensitivity to k, whose
+    equations hold the Jacobian, is the central difference of the runs."""
+    cat = Catalogue("quantised", [ParameterSpec("q", 0.01, "m", "positive", "quantum"),
+                                  ParameterSpec("k", 3.0, "1/s", "positive", "gain")])
+    q, k = cat.symbols
+    x, y = sp.symbols("x y", real=True)
+    model = Model("quantised", (x, y), (), (), [-k * q * sp.floor(x / q) + sp.frac(modelgen.TIME) - 0.5,
+                                                -y + sp.Mod(x, q)], cat)
+    kw = dict(dt=1e-3, x0=[0.1, 0.0])
+    c, ref = (modelgen.simulate(model, None, 1.0, backend=b, **kw) for b in ("c", "numpy"))
+    np.testing.assert_allclose(c["x"], ref["x"], rtol=1e-13)
+    np.testing.assert_allclose(c["y"], ref["y"], rtol=1e-12, atol=1e-16)
+    assert c.states["x"][-1] < 0.09 and modelgen.load(model, verbose=False).jacobian(0.0, [0.1, 0.0])[0, 0] == 0.0
+    sens = modelgen.simulate(model, None, 1.0, sensitivities=["k"], **kw).sensitivities["k"]["x"]
+    h = 1e-6
+    up, down = (modelgen.simulate(model, None, 1.0, params={"k": 3.0 + d}, **kw)["x"] for d in (h, -h))
+    roundoff = 10 * np.finfo(float).eps * np.abs(up).max() / h            # the difference quotient's own error
+    np.testing.assert_allclose(sens, (up - down) / (2 * h), rtol=1e-6, atol=roundoff)
+
+
 def test_a_parameter_named_like_numpy_s_own_names_shadows_nothing_in_the_numpy_backend(cache_dir):
     """A parameter ``pi`` replaced the constant pi in the lambdified functions (and ``evaluate_rhs``, the README's
     reference); one named ``sin``, ``exp`` or ``sqrt`` was called as the function."""

@@ -12,7 +12,7 @@ import jinja2
 import sympy as sp
 from sympy.core.function import AppliedUndef
 
-from ..symbolic.model import TIME, Model
+from ..symbolic.model import TIME, Model, jacobian
 from .blocks import CPrinter, CodeBlock, cse_block, shared_cse
 from .constants import LANES, MAX_BLOCKS, MAX_CONTROLLER, METHOD_CODES, ROAD_KINDS, STATUS, STOP_POLL_STEPS
 from .paths import TEMPLATES
@@ -137,8 +137,7 @@ def state_jacobian(model: Model) -> sp.Matrix:
     own = getattr(model, "generated_jacobian", None)
     if own is not None:                   # a model that supplies its own (modelgen.symbolic.sensitivity)
         return own()
-    jac = model.rhs.jacobian(list(model.states))
-    return jac.replace(sp.DiracDelta, lambda *args: sp.S.Zero)
+    return jacobian(model.rhs, model.states)
 
 
 def road_state_indices(model: Model) -> tuple:

@@ -12,7 +12,7 @@ from ..errors import ParameterError, ShapeError
 from ..parameters import Catalogue, ParameterSet
 from ..validation import check_shape
 
-__all__ = ["LabelledMatrix", "Model", "Linearisation", "TIME", "lambdified"]
+__all__ = ["LabelledMatrix", "Model", "Linearisation", "TIME", "lambdified", "jacobian"]
 
 #: The independent variable; a right-hand side may depend on it explicitly.
 TIME = sp.Symbol("t", real=True)
@@ -28,6 +28,27 @@ def lambdified(args, exprs):
     dummies = [[subs[s] for s in a] if isinstance(a, (list, tuple)) else subs[a] for a in args]
     exprs = exprs.xreplace(subs) if hasattr(exprs, "xreplace") else [sp.sympify(e).xreplace(subs) for e in exprs]
     return sp.lambdify(dummies, exprs, modules="numpy", cse=True)
+
+
+def jacobian(exprs, wrt) -> sp.Matrix:
+    """The Jacobian of ``exprs`` by the symbols ``wrt`` where it exists, as the integrators need it between switches:
+    the Dirac deltas of ``sign`` and ``Heaviside`` zero, ``floor`` and ``ceiling`` constant, ``Mod(a, b)`` and
+    ``frac(a)`` differentiated as ``a - b floor(a/b)`` and ``a - floor(a)`` (sympy leaves their derivatives
+    unevaluated, which neither C nor numpy can print)."""
+    m = sp.Matrix(exprs)
+    frozen = {}
+
+    def freeze(e):
+        d = sp.Dummy()
+        frozen[d] = e
+        return d
+
+    if m.has(sp.floor, sp.ceiling, sp.Mod, sp.frac):
+        m = m.replace(sp.Mod, lambda a, b: a - b * freeze(sp.floor(a / b)))
+        m = m.replace(sp.frac, lambda a: a - freeze(sp.floor(a)))
+        m = m.replace(lambda e: isinstance(e, (sp.floor, sp.ceiling)), freeze)
+    J = m.jacobian(list(wrt)) if len(wrt) else sp.zeros(m.rows, 0)
+    return J.xreplace(frozen).replace(sp.DiracDelta, lambda *args: sp.S.Zero)
 
 
 class LabelledMatrix:
@@ -278,7 +299,7 @@ class Model:
                                  f"name the point it rests at (Model(..., equilibrium={{...}}), or about=)")
         blocks = []
         for label, wrt in zip(names, (self.states, self.inputs, self.road_inputs)):
-            jac = self.rhs.jacobian(list(wrt)).xreplace(point) if wrt else sp.zeros(len(self.states), 0)
+            jac = jacobian(self.rhs, wrt).xreplace(point) if wrt else sp.zeros(len(self.states), 0)
             jac = jac.applyfunc(lambda e: sp.factor_terms(sp.cancel(e)))
             blocks.append(self.labelled(label, jac, self.state_names, map(str, wrt)))
         return Linearisation(*blocks, about=point)

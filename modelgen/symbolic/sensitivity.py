@@ -7,7 +7,7 @@ from functools import lru_cache
 import sympy as sp
 
 from ..errors import ParameterError
-from .model import Model
+from .model import Model, jacobian
 
 __all__ = ["SensitivityModel", "sensitivity_model", "sensitivity_name", "input_sensitivity_name",
            "output_sensitivity_name", "check_sensitivity_parameters"]
@@ -49,12 +49,6 @@ def check_sensitivity_parameters(names, known, model_name: str) -> tuple:
     return names
 
 
-def _no_delta(expr):
-    # d sign(x)/dx and d Heaviside(x)/dx: the flow is differentiated between switching surfaces,
-    # where these deltas are zero (the same convention as the generated state Jacobian).
-    return expr.replace(sp.DiracDelta, lambda *args: sp.S.Zero)
-
-
 class SensitivityModel(Model):
     """The model ``x' = f(t, x, u, w, p)`` together with its forward sensitivities for parameters ``p_k``.
 
@@ -94,15 +88,15 @@ class SensitivityModel(Model):
             raise ParameterError(f"unknown outputs {unknown} of model {base.name!r}")
         x, u, w = list(base.states), list(base.inputs), list(base.road_inputs)
         f = base.rhs
-        fx = _no_delta(f.jacobian(x))
-        fu = _no_delta(f.jacobian(u)) if u else sp.zeros(len(x), 0)
+        fx = jacobian(f, x)
+        fu = jacobian(f, u) if u else sp.zeros(len(x), 0)
         s_states, s_inputs, rhs = [], [], list(f)
         blocks = []
         for name in names:
             p = base.catalogue.symbol(name)
             S = [sp.Symbol(sensitivity_name(str(s), name), real=True) for s in x]
             v = [sp.Symbol(input_sensitivity_name(str(s), name), real=True) for s in u]
-            fp = _no_delta(f.diff(p))
+            fp = jacobian(f, [p])
             Sm = sp.Matrix(S)
             vm = sp.Matrix(v) if v else sp.zeros(0, 1)
             col = fx * Sm + (fu * vm if v else sp.zeros(len(x), 1)) + fp
@@ -113,10 +107,10 @@ class SensitivityModel(Model):
         outputs = dict(base.outputs)
         for key in wanted:
             g = sp.sympify(base.outputs[key])
-            gx = sp.Matrix([[_no_delta(g.diff(s)) for s in x]])
-            gu = sp.Matrix([[_no_delta(g.diff(s)) for s in u]]) if u else None
+            gx = jacobian([g], x)
+            gu = jacobian([g], u) if u else None
             for name, (p, Sm, vm) in zip(names, blocks):
-                dg = (gx * Sm)[0] + ((gu * vm)[0] if u else 0) + _no_delta(g.diff(p))
+                dg = (gx * Sm)[0] + ((gu * vm)[0] if u else 0) + jacobian([g], [p])[0]
                 outputs[output_sensitivity_name(key, name)] = dg
         super().__init__(f"{base.name}_sens_{'_'.join(names)}", x + s_states, u + s_inputs, w, rhs,
                          base.catalogue, outputs=outputs,
