@@ -641,3 +641,29 @@ def test_a_blow_up_says_how_to_raise_the_limit_and_a_nan_says_the_right_hand_sid
         simulate(model, None, 0.5, dt=1e-3, params={"k": 5.0})
     run = simulate(model, None, 0.5, dt=1e-3, params={"k": 5.0}, blowup=1e9)
     np.testing.assert_allclose(run.states["p"], 2e7 * (1 - np.exp(-run.t / 0.05)), rtol=1e-8, atol=1e-3)
+
+
+@needs_compiler
+def test_a_road_s_rear_tyres_follow_the_model_s_wheelbase_run_by_run():
+    """A road leaves its wheelbase to the model (``wheelbase=None``): the rear tyres meet the bump (a + b) / speed
+    after the front ones at each run's a and b (the thesis's 2.663 m whatever the model was used before, while the
+    frequency responses took a + b), in a batch lane by lane; the thesis's own car gets the same bits as before,
+    and a wheelbase given is kept."""
+    from modelgen.thesis.roadfit import road_case
+
+    road = road_case("bump").road
+    assert road.wheelbase is None
+    m = load("vehicle7dof")
+    b = m.parameter_vector()[m.parameter_names.index("b")]
+    batch = simulate_batch("vehicle7dof", road, 0.4, dt=1e-4, params=[{"a": a} for a in (0.9, 1.2, 1.5, 1.8)])
+    for a, run in zip((0.9, 1.2, 1.5, 1.8), batch):
+        met = run.t[np.argmax(run.states["z_lr"] > 0)]          # the first sample on the bump
+        assert 0 < met - (a + b) / road.speed <= 1e-4 + 1e-12
+        assert run.info["lanes"] == 4
+        assert np.array_equal(run.states["z"], simulate("vehicle7dof", road, 0.4, dt=1e-4, params={"a": a}).states["z"])
+    thesis = simulate("vehicle7dof", road, 0.4, dt=1e-4)
+    given = simulate("vehicle7dof", dataclasses.replace(road, wheelbase=float(sum(
+        m.parameter_vector()[[m.parameter_names.index("a"), m.parameter_names.index("b")]]))), 0.4, dt=1e-4)
+    assert np.array_equal(thesis.states["z"], given.states["z"])
+    kept = simulate("vehicle7dof", dataclasses.replace(road, wheelbase=4.0), 0.4, dt=1e-4, params={"a": 0.9})
+    assert 0 < kept.t[np.argmax(kept.states["z_lr"] > 0)] - 4.0 / road.speed <= 1e-4 + 1e-12

@@ -13,7 +13,7 @@ from ..codegen.constants import MAX_CONTROLLER, ROAD_KINDS
 from ..errors import ParameterError, ShapeError
 from ..linear.controllers import LinearController
 from ..validation import check_shape, finite_array, finite_float
-from .roads import SampledInput, SampledRoad
+from .roads import SampledInput, SampledRoad, on_wheelbase
 
 __all__ = ["Problem", "prepare", "check_rise", "MAX_RECORD_BYTES", "MAX_STEPS"]
 
@@ -72,6 +72,8 @@ class Problem:
     out_names: tuple
     out_index: np.ndarray
     options: dict
+    #: the road as given, where it leaves its wheelbase to the model (``road`` then has a + b of ``p``)
+    road_given: object = None
 
     @property
     def n_records(self) -> int:
@@ -119,6 +121,11 @@ class Problem:
         new = object.__new__(type(self))
         new.__dict__.update(self.__dict__)
         new.__dict__["p"] = _frozen(p) if copy else p
+        if self.road_given is not None:          # the road's rear tyres follow this vector's a + b
+            road = on_wheelbase(self.road_given, self.model.parameter_names, new.p)
+            if road.wheelbase != self.road.wheelbase:
+                new.__dict__["road"] = road
+                new.__dict__["road_params"] = _frozen(np.ascontiguousarray(road.c_parameters()[1], dtype=np.float64))
         return new
 
     def with_options(self, **changes) -> "Problem":
@@ -329,11 +336,12 @@ def prepare(model, method, road, t_end, *, dt=None, controller=None, params=None
     if method.fixed_steps and n_steps > opts["max_steps"]:
         raise ParameterError(f"`t_end` / `dt` = {n_steps} steps is more than `max_steps` = {opts['max_steps']}; "
                              f"raise `max_steps` or `dt`")
+    p = _frozen(model.parameter_vector(params))
+    given, road = road, on_wheelbase(road, model.parameter_names, p)
     road, kind, road_params = _disturbance(model, road, method,
                                            dt_value if dt is not None and method.dt_is_step else 0.0)
     c, M, Dc, Ac, Bc, Cc, cnames = _controller(model, controller)
     method.check_controller(c)
-    p = _frozen(model.parameter_vector(params))
     x0 = np.zeros(model.n_x) if x0 is None else finite_array("x0", initial_state("x0", x0, model.state_names),
                                                                (model.n_x,))
     heights = [model.state_names[i] for i in model.road_states if i >= 0 and x0[i] != 0]
@@ -377,7 +385,8 @@ def prepare(model, method, road, t_end, *, dt=None, controller=None, params=None
     problem = Problem(model=model, method=method, road=road, road_kind=kind, road_params=road_params, controller=c,
                       M=M, Dc=Dc, Ac=Ac, Bc=Bc, Cc=Cc, controller_states=cnames, p=p,
                       y0=_frozen(y0), t_end=t_end, dt=dt_value, n_steps=n_steps,
-                      out_names=names, out_index=index, options=opts)
+                      out_names=names, out_index=index, options=opts,
+                      road_given=given if getattr(given, "wheelbase", 0) is None else None)
     row = 8 * (1 + problem.y0.size + model.n_u + index.size)
     # a method without fixed steps that is given `dt` records at its multiples: the same estimate holds
     if (method.fixed_steps or dt is not None) and problem.record_bytes > MAX_RECORD_BYTES:

@@ -11,7 +11,8 @@ from ..codegen.constants import ROAD_KINDS
 from ..errors import ParameterError
 from ..parameters import APPENDIX_A, SPEED
 
-__all__ = ["Road", "SlantedBump", "Step", "SampledRoad", "SampledInput", "FunctionInput", "SPEED", "WHEEL_ORDER"]
+__all__ = ["Road", "SlantedBump", "Step", "SampledRoad", "SampledInput", "FunctionInput", "SPEED", "WHEEL_ORDER",
+           "on_wheelbase"]
 
 #: The order of the four road heights everywhere: under wheels 1-4.
 WHEEL_ORDER = ("lf", "lr", "rf", "rr")
@@ -38,26 +39,30 @@ class Road:
 
     The left front tyre meets it at ``start``, the right front ``lr_delay``
     later (a slanted feature reaches one side first), and each rear tyre
-    ``wheelbase / speed`` after the front tyre on its side.
+    ``wheelbase / speed`` after the front tyre on its side. ``wheelbase``
+    ``None`` (the default) is the simulated model's ``a + b`` at each run's
+    parameters where it has both, and the thesis's 2.663 m otherwise (and
+    for the road alone: :meth:`heights`, :meth:`rates`, :attr:`arrival`).
     """
 
     height: float
     lr_delay: float = 0.0
     start: float = 0.0
     speed: float = SPEED
-    wheelbase: float = _DEFAULT_WHEELBASE
+    wheelbase: float | None = None
 
     def __post_init__(self):
         _positive("height", self.height)
         _positive("lr_delay", self.lr_delay, allow_zero=True)
         _positive("start", self.start, allow_zero=True)
         _positive("speed", self.speed)
-        _positive("wheelbase", self.wheelbase)
+        if self.wheelbase is not None:
+            _positive("wheelbase", self.wheelbase)
 
     @property
     def arrival(self) -> np.ndarray:
         """Times at which tyres lf, lr, rf, rr meet the feature, in s."""
-        rear = self.wheelbase / self.speed
+        rear = (_DEFAULT_WHEELBASE if self.wheelbase is None else self.wheelbase) / self.speed
         s, d = self.start, self.lr_delay
         return np.array([s, s + rear, s + d, s + d + rear])
 
@@ -87,6 +92,19 @@ class Road:
         feature = self._feature_time()
         times = np.sort(np.concatenate([self.arrival, self.arrival + feature]))
         return sorted({float(a) for a in times if 0.0 < a < t_end})
+
+
+def on_wheelbase(road, parameter_names, p):
+    """``road`` with the wheelbase it leaves to the model (``wheelbase=None``): ``a + b`` of the parameter vector
+    ``p`` where the model has both (and they add up to a length), else the thesis's; any other road as it is."""
+    if not isinstance(road, Road) or road.wheelbase is not None:
+        return road
+    wheelbase = _DEFAULT_WHEELBASE
+    if "a" in parameter_names and "b" in parameter_names:
+        total = float(p[parameter_names.index("a")] + p[parameter_names.index("b")])
+        wheelbase = total if math.isfinite(total) and total > 0 else wheelbase
+    from dataclasses import replace
+    return replace(road, wheelbase=wheelbase)
 
 
 @dataclass(frozen=True)
