@@ -134,7 +134,7 @@ def test_implicit_run_that_overflows_is_a_simulation_error(cm, method):
     """A start so large that the Newton system overflows: scipy's ValueError becomes a SimulationError with the time."""
     from modelgen.errors import SimulationError
     with pytest.raises(SimulationError, match="failed at t = .* blew up"):
-        simulate(cm, BUMP, 0.02, dt=0.004, method=method, x0=np.full(18, 1e308), max_steps=200)
+        simulate(cm, BUMP, 0.02, dt=0.004, method=method, x0=np.r_[np.full(14, 1e308), np.zeros(4)], max_steps=200)
 
 
 @needs_compiler

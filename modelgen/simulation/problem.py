@@ -122,8 +122,9 @@ class Problem:
         new.__dict__.update(self.__dict__)
         new.__dict__["p"] = _frozen(p) if copy else p
         if self.road_given is not None:          # the road's rear tyres follow this vector's a + b
-            road = on_wheelbase(self.road_given, self.model.parameter_names, new.p)
-            if road.wheelbase != self.road.wheelbase:
+            at = _wheelbase_at(self.model.parameter_names)
+            if at is not None and float(new.p[at[0]] + new.p[at[1]]) != self.road.wheelbase:
+                road = on_wheelbase(self.road_given, self.model.parameter_names, new.p)
                 new.__dict__["road"] = road
                 new.__dict__["road_params"] = _frozen(np.ascontiguousarray(road.c_parameters()[1], dtype=np.float64))
         return new
@@ -132,6 +133,12 @@ class Problem:
         """The same problem with some validated options changed (the batch path uses it)."""
         from dataclasses import replace
         return replace(self, options={**self.options, **changes})
+
+
+@lru_cache(maxsize=64)
+def _wheelbase_at(names: tuple):
+    """The positions of ``a`` and ``b`` among a model's parameter names, or None without both."""
+    return (names.index("a"), names.index("b")) if "a" in names and "b" in names else None
 
 
 @lru_cache(maxsize=64)
