@@ -24,7 +24,9 @@ def lambdified(args, exprs):
     generated function (``pi * x`` computed with the parameter's value) or be called as a function. ``args`` are
     symbols and lists of symbols; ``exprs`` a list of expressions or a matrix."""
     flat = [s for a in args for s in (a if isinstance(a, (list, tuple)) else [a])]
-    subs = {s: sp.Dummy() for s in flat}
+    # named in argument order, so that the eliminated subexpressions (whose order sympy sorts by name) and with
+    # them the floating-point operations are the same whenever the function is made
+    subs = {s: sp.Dummy(f"arg{k:06d}") for k, s in enumerate(flat)}
     dummies = [[subs[s] for s in a] if isinstance(a, (list, tuple)) else subs[a] for a in args]
     exprs = exprs.xreplace(subs) if hasattr(exprs, "xreplace") else [sp.sympify(e).xreplace(subs) for e in exprs]
     return sp.lambdify(dummies, exprs, modules="numpy", cse=True)

@@ -11,7 +11,7 @@ from ..errors import ParameterError
 from ..parameters import ParameterSpec
 from ..results import SimulationResult
 from ..simulation.backends import NumpyModel
-from ..symbolic.model import TIME
+from ..symbolic.model import TIME, lambdified
 from ..symbolic.semiactive import C_LOW
 from ..symbolic.vehicle7dof import CORNERS, INPUTS, ROAD_HEIGHT_STATES, Vehicle7DOF
 from .roadfit import road_case
@@ -57,8 +57,7 @@ def _held_backend():
     model = held_switch_model()
     power = [-model.outputs[f"defl_rate_{c.label}"] * model.outputs[f"zd_{c.label}"] for c in CORNERS]
     args = [TIME, list(model.states), list(model.inputs), list(model.road_inputs), list(model.parameters)]
-    rhs = sp.lambdify(args, list(model.rhs), modules="numpy", cse=True)
-    outputs = sp.lambdify(args, list(model.outputs.values()), modules="numpy", cse=True)
+    rhs, outputs = lambdified(args, list(model.rhs)), lambdified(args, list(model.outputs.values()))
     return (NumpyModel(model), sp.lambdify([list(model.states), list(model.parameters)], power, modules="numpy"),
             rhs, outputs)
 
