@@ -165,3 +165,14 @@ def test_a_design_about_an_operating_point_that_is_not_zero_gives_no_controller_
     rk4 = modelgen.simulate(double_integrator(), None, 1.0, dt=1e-3, x0={"x": 0.1}, controller=zero.controller(),
                             backend="numpy")
     np.testing.assert_allclose(lin.states["x"], rk4.states["x"], atol=1e-12)
+
+
+def test_a_design_takes_parameter_changes_as_a_dict_as_simulate_does():
+    model = double_integrator()
+    by_dict = modelgen.lqr(model, {"x": 9.0, "v": 4.0}, 0.25, params={"m": 4.0})
+    by_set = modelgen.lqr(model, {"x": 9.0, "v": 4.0}, 0.25, params=model.catalogue.defaults().replace(m=4.0))
+    assert np.array_equal(by_dict.K, by_set.K) and not np.allclose(by_dict.K, modelgen.lqr(model, {"x": 9.0, "v": 4.0}, 0.25).K)
+    kalman = modelgen.kalman_bucy(model, [[1.0, 0.0]], np.eye(2), [[0.1]], params={"m": 4.0})
+    assert np.array_equal(kalman.A, by_dict.A)
+    with pytest.raises(ParameterError, match="must be positive"):
+        modelgen.lqr(model, 1.0, 1.0, params={"m": -1.0})

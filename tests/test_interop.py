@@ -40,3 +40,28 @@ def test_a_vehicle_converts_directly_and_bad_forms_are_refused():
     assert np.all(control.poles(sys).real < 0)
     with pytest.raises(ParameterError, match="unknown input form"):
         to_statespace(vehicle(1), inputs="force")
+
+
+def test_a_model_of_one_s_own_converts_with_its_own_outputs_and_a_height_input_is_named():
+    """The body outputs z, theta, phi were the default for any model ("unknown output 'z'" for a quarter car); a
+    model's own outputs are now, and the frequency response is ours. A model whose input is the height itself has
+    no road-height states to take out: inputs='height' says so and what to use."""
+    import sympy as sp
+    from modelgen import Catalogue, Model, ParameterSpec
+    from modelgen.symbolic.quarter_car import quarter_car
+
+    qc = quarter_car()
+    sys = to_statespace(qc)
+    loop = closed_loop(qc)
+    assert list(sys.output_labels) == list(loop.output_names) and "z" not in sys.output_labels
+    H = control.frequency_response(sys, 2 * np.pi * F_HZ).complex
+    np.testing.assert_allclose(H, loop.height_input_form().response(F_HZ), rtol=1e-10)
+    cat = Catalogue("on heights", [ParameterSpec("m", 300.0, "kg", "positive", "mass"),
+                                   ParameterSpec("k", 2e4, "N/m", "positive", "spring")])
+    m, k = cat.symbols
+    z, v, w = sp.symbols("z v w", real=True)
+    on_heights = Model("on_heights", (z, v), (), (w,), [v, k * (w - z) / m], cat, outputs={"acc": k * (w - z) / m})
+    with pytest.raises(ParameterError, match=r"'on_heights' has none such \(its disturbance inputs: w\): "
+                                             r"inputs='rate' gives the system with its inputs as they are"):
+        to_statespace(on_heights)
+    assert list(to_statespace(on_heights, inputs="rate").input_labels) == ["w"]

@@ -32,6 +32,8 @@ def _plant(system, params) -> _Plant:
     if hasattr(system, "linearise") and hasattr(system, "rhs"):          # a Model: about its equilibrium
         system = system.linearise()
     if hasattr(system, "B1") and hasattr(system, "A") and hasattr(system.A, "numeric"):   # a Linearisation
+        if params is not None and not hasattr(params, "catalogue"):      # a dict of changes, or a vector
+            params = system.A.catalogue.parameter_set(params)            # (checked, as simulate checks them)
         A, B = system.A.numeric(params), system.B1.numeric(params)
         _check_plant(A, B)
         names = set(system.A.rows) | set(system.B1.cols)
@@ -267,8 +269,9 @@ def lqr(system, Q, R, *, params=None) -> LQRDesign:
         ``{state name: weight}`` on the diagonal.
     R : array_like (n_u, n_u), float or dict
         Input weights, likewise by input name.
-    params : ParameterSet, optional
-        Values of a model's parameters (its defaults otherwise).
+    params : ParameterSet or dict, optional
+        Values of a model's parameters (its defaults otherwise; a dict of changes, checked as ``simulate`` checks
+        them).
 
     Returns
     -------
@@ -397,7 +400,7 @@ def kalman_bucy(system, C, V11, V22, *, params=None) -> KalmanDesign:
         Process-noise intensity (by state name on the diagonal, if a dict).
     V22 : array_like (n_y, n_y), float or dict
         Measurement-noise intensity (positive definite; by measured state name, if a dict).
-    params : ParameterSet, optional
+    params : ParameterSet or dict, optional
 
     Returns
     -------
