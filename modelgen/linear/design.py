@@ -401,6 +401,7 @@ def kalman_bucy(system, C, V11, V22, *, params=None) -> KalmanDesign:
     V22 : array_like (n_y, n_y), float or dict
         Measurement-noise intensity (positive definite; by measured state name, if a dict).
     params : ParameterSet or dict, optional
+        As for :func:`lqr`.
 
     Returns
     -------
