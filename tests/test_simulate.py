@@ -667,3 +667,15 @@ def test_a_road_s_rear_tyres_follow_the_model_s_wheelbase_run_by_run():
     assert np.array_equal(thesis.states["z"], given.states["z"])
     kept = simulate("vehicle7dof", dataclasses.replace(road, wheelbase=4.0), 0.4, dt=1e-4, params={"a": 0.9})
     assert 0 < kept.t[np.argmax(kept.states["z_lr"] > 0)] - 4.0 / road.speed <= 1e-4 + 1e-12
+
+
+@needs_compiler
+def test_an_adaptive_step_s_floor_above_the_output_interval_is_refused():
+    """Every step of the adaptive method lands on the output times, so an ``h_min`` at or above ``dt`` (or
+    ``t_end``) bounds nothing: it was taken and ignored."""
+    road = SlantedBump(height=0.05, lr_delay=0.02)
+    with pytest.raises(ParameterError, match=r"`h_min` = 0.1 s is not below the output interval \(dt = 0.001 s"):
+        simulate("vehicle7dof", road, 0.5, dt=1e-3, method="kutta-merson-adaptive", h_min=0.1)
+    with pytest.raises(ParameterError, match="t_end = 0.05 s"):
+        simulate("vehicle7dof", road, 0.05, dt=1.0, method="kutta-merson-adaptive", h_min=0.06)
+    assert simulate("vehicle7dof", road, 0.05, dt=1e-2, method="kutta-merson-adaptive", h_min=1e-6).t[-1] == 0.05

@@ -340,6 +340,9 @@ def prepare(model, method, road, t_end, *, dt=None, controller=None, params=None
     else:
         dt_value = finite_float("dt", dt, positive=True)
         n_steps = _n_steps(t_end, dt_value)
+    if opts.get("h_min") is not None and dt is not None and opts["h_min"] >= min(dt_value, t_end):
+        raise ParameterError(f"`h_min` = {opts['h_min']:g} s is not below the output interval (dt = {dt_value:g} s, "
+                             f"t_end = {t_end:g} s), which bounds every step: give a smaller one")
     if method.fixed_steps and n_steps > opts["max_steps"]:
         raise ParameterError(f"`t_end` / `dt` = {n_steps} steps is more than `max_steps` = {opts['max_steps']}; "
                              f"raise `max_steps` or `dt`")
