@@ -110,24 +110,34 @@ def _real(name, value) -> float:
     return float(value)
 
 
-def _modes_missed(A, B, names, *, what, stable_ok: bool):
-    """The eigenvalues of ``A`` that ``B`` cannot reach (PBH test), as ``(lambda, main states)``; stable ones kept out if allowed."""
+def _modes_missed(A, B, names, *, what, stable_ok: bool, shapes=None):
+    """The eigenvalues of ``A`` that ``B`` cannot reach (PBH test), as ``(lambda, main states)``; stable ones kept out
+    if allowed. An eigenvalue whose eigenvectors are one (a Jordan block) is one mode. The states named are where the mode's shape
+    (a right eigenvector of ``shapes``, by default ``A``: the plant's own ``A`` for the observability test, which
+    runs on its transpose) is large."""
     n = A.shape[0]
     scale = np.linalg.norm(A) + 1e-300
     B = _unit_columns(B)                         # the test must not depend on the inputs' units
-    values, vectors = np.linalg.eig(A)
-    missed = []
+    values, vectors = np.linalg.eig(A if shapes is None else shapes)
+    missed, seen = [], []
     for lam, v in zip(values, vectors.T):
         if stable_ok and lam.real < -1e-9 * scale:
             continue
+        unit = v / max(np.linalg.norm(v), 1e-300)
+        if any(abs(lam - other) <= 1e-9 * scale and abs(np.vdot(w, unit)) > 1 - 1e-6 for other, w in seen):
+            continue                             # the same eigenvector again: a Jordan block, one mode
+        seen.append((lam, unit))
         s = np.linalg.svd(np.hstack([A - lam * np.eye(n), B]), compute_uv=False)
         if s[-1] < 1e-9 * s[0]:
+            if shapes is not None:               # the shape of the mode C does not see: where C v = 0
+                _, _, vh = np.linalg.svd(np.vstack([shapes - lam * np.eye(n), B.conj().T]))
+                v = vh[-1].conj()
             weight = np.abs(v) / max(np.abs(v).max(), 1e-300)
             missed.append((lam, tuple(names[i] for i in np.flatnonzero(weight > 0.3))))
     if missed:
         parts = [f"{lam.real:.4g}{lam.imag:+.4g}j (in {', '.join(states)})" for lam, states in missed]
         hint = ""
-        if any(abs(lam) <= 1e-9 * scale for lam, _ in missed):
+        if shapes is None and any(abs(lam) <= 1e-9 * scale for lam, _ in missed):
             hint = ("; integrators that no input reaches (road heights a tracking controller follows) are "
                     "solved exactly by modelgen.linear.control.tracking_lqr")
         raise ParameterError(f"{len(missed)} mode(s) {what}: {'; '.join(parts)}; the Riccati equation has no "
@@ -432,7 +442,7 @@ def kalman_bucy(system, C, V11, V22, *, params=None) -> KalmanDesign:
         raise ParameterError("`C` measures nothing")
     V11 = _weights("V11", V11, names, definite=False)
     V22 = _weights("V22", V22, measured, definite=True)
-    _modes_missed(A.T, C.T, names, what="that are not stable are not observable from `C`", stable_ok=True)
+    _modes_missed(A.T, C.T, names, what="that are not stable are not observable from `C`", stable_ok=True, shapes=A)
     _imaginary_axis_unseen(A.T, _root(V11), names, "V11")
     P = solve_riccati(A.T, C.T, V11, V22, "filter")
     K_e = P @ C.T @ np.linalg.inv(V22)
