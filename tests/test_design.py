@@ -182,8 +182,8 @@ def test_an_unobservable_mode_is_named_by_the_states_it_lives_in_once():
     """The observability test runs on A's transpose: its eigenvectors are A's left ones, and named the states C
     does see. A double integrator measured by its velocity hides its position (x1): one mode (a Jordan block), in
     x1; A = [[1, 1], [0, -2]] measured in x2 hides the unstable mode that lives in x1 alone."""
-    cases = (([[0.0, 1.0], [0.0, 0.0]], "1 mode(s) .* 0\\+0j \\(in x1\\); the Riccati"),
-             ([[1.0, 1.0], [0.0, -2.0]], "1 mode(s) .* 1\\+0j \\(in x1\\); the Riccati"))
+    cases = (([[0.0, 1.0], [0.0, 0.0]], r"1 mode\(s\) .* 0\+0j \(in x1\); the Riccati"),
+             ([[1.0, 1.0], [0.0, -2.0]], r"1 mode\(s\) .* 1\+0j \(in x1\); the Riccati"))
     for A, message in cases:
         with pytest.raises(ParameterError, match=message) as info:
             modelgen.kalman_bucy((np.array(A), np.eye(2)), [[0.0, 1.0]], np.eye(2), [[1.0]])
