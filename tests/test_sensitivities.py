@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import modelgen
+from _codegen_support import needs_compiler
 from modelgen.errors import ParameterError
 from modelgen.parameters import APPENDIX_A
 from modelgen.simulation.objectives import QuadraticIntegral, trapezoid_weights
@@ -235,3 +236,24 @@ def test_a_design_is_differentiated_one_sided_at_a_rule_boundary_and_refused_whe
 
     with pytest.raises(ParameterError, match="its derivative is not defined"):
         modelgen.ControllerDesign(changing, cat).derivative(None, "c_s")
+
+
+@needs_compiler
+def test_sensitivities_to_the_wheelbase_need_a_road_whose_rear_tyres_stay():
+    """A road that leaves its wheelbase to the model moves its rear tyres with a + b, a timing the sensitivity
+    equations do not carry (the sensitivity to a was 34 % off its central difference): refused; with the road's
+    wheelbase given, the sensitivity to a is the central difference of the runs."""
+    import dataclasses
+    from modelgen.errors import ParameterError
+    from modelgen.simulation import simulate
+    from modelgen.thesis.roadfit import road_case
+
+    road = road_case("bump").road
+    with pytest.raises(ParameterError, match=r"`sensitivities` to 'a': the road's rear tyres follow"):
+        simulate("vehicle7dof", road, 0.5, dt=1e-3, sensitivities=["a", "k_f"])
+    fixed = dataclasses.replace(road, wheelbase=2.663)
+    s = simulate("vehicle7dof", fixed, 0.5, dt=1e-3, sensitivities=["a"]).sensitivities["a"]["theta"]
+    h = 1e-4
+    up, down = (simulate("vehicle7dof", fixed, 0.5, dt=1e-3, params={"a": 0.945 + d})["theta"] for d in (h, -h))
+    assert simulate("vehicle7dof", fixed, 0.5, dt=1e-3)["theta"].size == s.size
+    np.testing.assert_allclose(s, (up - down) / (2 * h), rtol=1e-4, atol=1e-6 * np.abs(s).max())

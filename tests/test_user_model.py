@@ -391,6 +391,18 @@ def test_a_matrix_printed_as_numbers_is_compared_at_the_defaults_to_the_digits_p
     assert (d.row, d.col) == (i + 1, j + 1) and "unequal at 1 of 1 parameter sets" in d.evidence[0]
     with pytest.raises(modelgen.ParameterError, match=r"printed A\[1,1\] = True is a truth value, not a number"):
         modelgen.crosscheck(lin, {"A": [[True] + row[1:] for row in rounded[:1]] + rounded[1:]})
+    # an integer as written is exact: a structural zero typed as 0 still shows a lost term; sympy entries (a bare
+    # parameter symbol among them) are expressions, not truth values
+    k, zero = next((k, (i, j)) for k in lin.A.catalogue.symbols for (i, j), e in np.ndenumerate(np.array(
+        lin.A.expr.tolist(), dtype=object)) if e == 0)
+    lost = lin.A.expr.tolist()
+    lost[zero[0]][zero[1]] = k                                     # the derived entry 0, printed as a parameter
+    [d] = modelgen.crosscheck(lin, {"A": sp.Matrix(lost)}).differences
+    assert (d.row, d.col) == (zero[0] + 1, zero[1] + 1)
+    exact = [[float(f"{e:.5g}") for e in row] for row in A]
+    i, j = next((i, j) for i in range(5) for j in range(5) if 0 < abs(A[i, j] - round(A[i, j])) < 0.5)
+    exact[i][j] = int(round(A[i, j]))                              # within 0.5, but an integer is exact
+    assert [(d.row, d.col) for d in modelgen.crosscheck(lin, {"A": exact}).differences] == [(i + 1, j + 1)]
 
 
 def test_stated_frequencies_decide_an_entry_the_structure_does_not():

@@ -226,7 +226,7 @@ def _matrix(name, value, symbols):
         raise ParameterError(f"printed matrix {name!r} must be a list of rows (got {type(value).__name__})")
     for i, row in enumerate(value):
         for j, e in enumerate(row):
-            if isinstance(e, (bool, np.bool_)) or isinstance(e, sp.logic.boolalg.Boolean):
+            if isinstance(e, (bool, np.bool_, sp.logic.boolalg.BooleanAtom, sp.core.relational.Relational)):
                 raise ParameterError(f"printed {name}[{i + 1},{j + 1}] = {e!r} is a truth value, not a number")
     try:
         rows = [[_entry(name, i, j, e, symbols) if isinstance(e, str) else sp.sympify(e, strict=True)
@@ -304,9 +304,10 @@ def crosscheck(linearisation, printed, *, stated_frequencies=None, seed: int = 0
                     continue
                 # a number can only mean the entry at the defaults, to the digits printed: compared there alone
                 number = P[i, j].is_number and (i, j) in halves
-                if number and abs(float(d.expr[i, j].xreplace(samples[0].symbol_values())) - float(P[i, j])) \
-                        <= halves[i, j] * (1 + 1e-9):
-                    continue
+                if number:
+                    derived = float(d.expr[i, j].xreplace(samples[0].symbol_values()))
+                    if abs(derived - float(P[i, j])) <= halves[i, j] * (1 + 1e-9) + 1e-12 * abs(derived):
+                        continue
                 found.append(_judge(name, d, P, i, j, samples[:1] if number else samples,
                                     A0 if name == linearisation.A.name else None, stated, set(catalogue.symbols)))
     freqs = tuple(float(f) for f in undamped_frequencies(A0))
@@ -314,8 +315,9 @@ def crosscheck(linearisation, printed, *, stated_frequencies=None, seed: int = 0
 
 
 def _printed_precision(value) -> dict:
-    """``{(i, j): half a unit of the last digit}`` of each entry of a printed matrix given as a number (or a string
-    that is one): ``0.0033333`` is 1/300 to within 5e-8, ``-60`` is -60 to within 0.5."""
+    """``{(i, j): half a unit of the last digit}`` of each entry of a printed matrix given as a decimal fraction (a
+    number, or a string that is one): ``0.0033333`` is 1/300 to within 5e-8. An integer as written (``0``, ``-60``,
+    ``60.0``, ``1e6``) is taken as exact: a structural zero must stay able to show a lost term."""
     from decimal import Decimal, InvalidOperation
 
     if isinstance(value, (sp.MatrixBase, np.ndarray)):
@@ -332,7 +334,8 @@ def _printed_precision(value) -> dict:
             except InvalidOperation:
                 continue
             if digits is not None and digits.is_finite():
-                halves[i, j] = 0.5 * 10.0 ** digits.as_tuple().exponent
+                exact = digits == digits.to_integral_value()
+                halves[i, j] = 0.0 if exact else 0.5 * 10.0 ** digits.as_tuple().exponent
     return halves
 
 

@@ -72,7 +72,8 @@ class Problem:
     out_names: tuple
     out_index: np.ndarray
     options: dict
-    #: the road as given, where it leaves its wheelbase to the model (``road`` then has a + b of ``p``)
+    #: ``(the road as given, the positions of a and b in p)``, where it leaves its wheelbase to the model's a + b
+    #: (``road`` then has that of ``p``)
     road_given: object = None
 
     @property
@@ -122,9 +123,9 @@ class Problem:
         new.__dict__.update(self.__dict__)
         new.__dict__["p"] = _frozen(p) if copy else p
         if self.road_given is not None:          # the road's rear tyres follow this vector's a + b
-            at = _wheelbase_at(self.model.parameter_names)
-            if at is not None and float(new.p[at[0]] + new.p[at[1]]) != self.road.wheelbase:
-                road = on_wheelbase(self.road_given, self.model.parameter_names, new.p)
+            road, ia, ib = self.road_given
+            if float(new.p[ia] + new.p[ib]) != self.road.wheelbase:
+                road = on_wheelbase(road, self.model.parameter_names, new.p)
                 new.__dict__["road"] = road
                 new.__dict__["road_params"] = _frozen(np.ascontiguousarray(road.c_parameters()[1], dtype=np.float64))
         return new
@@ -133,12 +134,6 @@ class Problem:
         """The same problem with some validated options changed (the batch path uses it)."""
         from dataclasses import replace
         return replace(self, options={**self.options, **changes})
-
-
-@lru_cache(maxsize=64)
-def _wheelbase_at(names: tuple):
-    """The positions of ``a`` and ``b`` among a model's parameter names, or None without both."""
-    return (names.index("a"), names.index("b")) if "a" in names and "b" in names else None
 
 
 @lru_cache(maxsize=64)
@@ -348,6 +343,7 @@ def prepare(model, method, road, t_end, *, dt=None, controller=None, params=None
                              f"raise `max_steps` or `dt`")
     p = _frozen(model.parameter_vector(params))
     given, road = road, on_wheelbase(road, model.parameter_names, p)
+    follows = road is not given                 # its rear tyres at the model's a + b, run by run
     road, kind, road_params = _disturbance(model, road, method,
                                            dt_value if dt is not None and method.dt_is_step else 0.0)
     c, M, Dc, Ac, Bc, Cc, cnames = _controller(model, controller)
@@ -396,7 +392,8 @@ def prepare(model, method, road, t_end, *, dt=None, controller=None, params=None
                       M=M, Dc=Dc, Ac=Ac, Bc=Bc, Cc=Cc, controller_states=cnames, p=p,
                       y0=_frozen(y0), t_end=t_end, dt=dt_value, n_steps=n_steps,
                       out_names=names, out_index=index, options=opts,
-                      road_given=given if getattr(given, "wheelbase", 0) is None else None)
+                      road_given=(given, model.parameter_names.index("a"), model.parameter_names.index("b"))
+                      if follows else None)
     row = 8 * (1 + problem.y0.size + model.n_u + index.size)
     # a method without fixed steps that is given `dt` records at its multiples: the same estimate holds
     if (method.fixed_steps or dt is not None) and problem.record_bytes > MAX_RECORD_BYTES:

@@ -96,15 +96,16 @@ class Road:
 
 def on_wheelbase(road, parameter_names, p):
     """``road`` with the wheelbase it leaves to the model (``wheelbase=None``): ``a + b`` of the parameter vector
-    ``p`` where the model has both (and they add up to a length), else the thesis's; any other road as it is."""
-    if not isinstance(road, Road) or road.wheelbase is not None:
-        return road
-    wheelbase = _DEFAULT_WHEELBASE
-    if "a" in parameter_names and "b" in parameter_names:
-        total = float(p[parameter_names.index("a")] + p[parameter_names.index("b")])
-        wheelbase = total if math.isfinite(total) and total > 0 else wheelbase
+    ``p`` where the model has both (refused where they add up to no length); any other road, or a model without
+    both, as it is (a road without a wheelbase uses the thesis's)."""
+    if not isinstance(road, Road) or road.wheelbase is not None or not {"a", "b"} <= set(parameter_names):
+        return road                          # (a model without a and b: the road's own, the thesis's wheelbase)
+    total = float(p[parameter_names.index("a")] + p[parameter_names.index("b")])
+    if not (math.isfinite(total) and total > 0):
+        raise ParameterError(f"the road leaves its wheelbase to the model, whose a + b = {total!r} is no length: "
+                             f"give the road a wheelbase")
     from dataclasses import replace
-    return replace(road, wheelbase=wheelbase)
+    return replace(road, wheelbase=total)
 
 
 @dataclass(frozen=True)

@@ -175,6 +175,11 @@ def simulate_sensitivities(method, model, road, t_end, parameters, *, dt=None, c
         controller = controller.at(at)
     plain = prepare(_backend(base, backend or "c"), method, road, t_end, dt=dt, controller=controller,
                     params=params, x0=x0, xc0=xc0, outputs=outs, options=options)
+    moving = [p for p in parameters if p in ("a", "b")]
+    if moving and plain.road_given is not None and plain.model.n_w >= 2:
+        raise ParameterError(f"`sensitivities` to {', '.join(map(repr, moving))}: the road's rear tyres follow the "
+                             f"model's wheelbase a + b, and the sensitivity equations do not carry the road's timing; "
+                             f"give the road a wheelbase (its rear tyres then stay where they are, and these are exact)")
     # the augmented loop linearised is block-triangular with the model's loop on its diagonal: the same
     # modes, so the model's stability check is the augmented one (whose generated Jacobian is NaN)
     method.check_step(plain)
