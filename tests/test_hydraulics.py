@@ -232,3 +232,13 @@ def test_small_valve_steps_agree_with_the_first_order_linearisation():
         errors.append(np.abs(dF - linear).max() / np.abs(linear).max())
     assert errors[1] < 0.003
     assert errors[0] / errors[1] == pytest.approx(10, rel=0.15)
+
+
+def test_the_valve_commanded_vehicle_builds_whose_openings_are_its_inputs_and_outputs():
+    """Its outputs x_v_a ... x_v_d are its inputs themselves: an output named like an input and equal to it is no
+    clash (the review of the rule that refuses an output hiding an input)."""
+    from modelgen.symbolic.hydraulics import hydraulic_vehicle
+    model = hydraulic_vehicle("valve", "none")
+    for corner in "abcd":
+        name = f"x_v_{corner}"
+        assert name in model.input_names and str(model.outputs[name]) == name

@@ -81,10 +81,14 @@ def test_an_output_named_like_a_state_or_an_input_is_refused():
     cat = Catalogue("c", [ParameterSpec("k", 1.0, "N/m", "positive", "stiffness")])
     x, v, F, w = sp.symbols("x v F w", real=True)
     rhs = [v, -cat.symbol("k") * x + F + w]
-    for outputs, clash in (({"F": 10 * x}, "['F']"), ({"x": 3 * x, "w": x}, "['x', 'w']")):
-        with pytest.raises(ValueError, match=re.escape(f"outputs of 'clash' named like its states or inputs: {clash}")):
+    for outputs, clash in (({"F": 10 * x}, "['F']"), ({"x": 3 * x, "v": x}, "['x', 'v']")):
+        with pytest.raises(ParameterError, match=re.escape(f"named like its states or control inputs but not equal to "
+                                                          f"them: {clash}")):
             Model("clash", (x, v), (F,), (w,), rhs, cat, outputs=outputs)
-    assert Model("clash", (x, v), (F,), (w,), rhs, cat, outputs={"k": x}).outputs.keys() == {"k"}
+    # a parameter's name, a road input's (road inputs are not recorded: the output is the way to read one by name),
+    # and an output that is the state or input itself (the hydraulic vehicle's valve openings, commanded as inputs)
+    assert Model("clash", (x, v), (F,), (w,), rhs, cat, outputs={"k": x, "w": w, "F": F}).outputs.keys() == \
+        {"k", "w", "F"}
 
 
 def test_unknown_symbols_named_like_the_model_s_own_or_time_get_a_hint():

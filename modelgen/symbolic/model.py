@@ -195,11 +195,13 @@ class Model:
         repeated = sorted({n for n in names if names.count(n) > 1})
         if repeated:
             raise ValueError(f"names used twice among states, inputs and parameters: {repeated}")
-        signals = set(names[:len(names) - len(catalogue)])
-        clash = [str(k) for k in self._outputs if str(k) in signals]
-        if clash:       # a result is read by name: a state or input under an output's name would be hidden by it
-            raise ValueError(f"outputs of {self.name!r} named like its states or inputs: {clash}; a result reads "
-                             f"every signal by its name (the state or input itself is recorded under it already)")
+        recorded = {str(sym): sym for sym in self.states + self.inputs}     # a result has these under their names
+        clash = [str(k) for k, e in self._outputs.items()
+                 if str(k) in recorded and sp.sympify(e) != recorded[str(k)]]  # (an output that is the signal: fine)
+        if clash:       # a result is read by name: the output would hide the state or input recorded under it
+            raise ParameterError(f"outputs of {self.name!r} named like its states or control inputs but not equal to "
+                                 f"them: {clash}; a result reads every signal by its name, and has the state or input "
+                                 f"under it already")
         self._check_coverage("rhs", list(self._rhs))
         for key, expr in self._outputs.items():
             self._check_coverage(f"output {key!r}", [expr])
