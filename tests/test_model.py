@@ -101,3 +101,21 @@ def test_unknown_symbols_named_like_the_model_s_own_or_time_get_a_hint():
         Model("a", (x, v), (), (), [v, -x * sp.Symbol("t")], cat)
     import modelgen
     assert Model("a", (x, v), (), (), [v, -x * modelgen.TIME], cat).rhs[1] == -x * sp.Symbol("t", real=True)
+
+
+def test_a_lambdified_function_is_the_same_arithmetic_whenever_it_is_made():
+    """Its arguments become Dummies named in argument order: the eliminated subexpressions, which sympy orders by
+    name, and so the bits, do not depend on how many Dummies were made before (unnamed ones sorted by a counter's
+    digits: 99 after 100)."""
+    import inspect
+    from modelgen.symbolic.model import lambdified
+    xs = sp.symbols("x0:12", real=True)
+    expr = [sum(a * b for a in xs for b in xs[:3]) + sp.sin(xs[0] + xs[1]) * sp.cos(xs[0] + xs[1]) + xs[11] / (1 + xs[10] ** 2)]
+    sources = []
+    for made_before in (0, 7, 95, 995):
+        for _ in range(made_before):
+            sp.Dummy()
+        src = inspect.getsource(lambdified([list(xs)], expr))
+        names = {}
+        sources.append(re.sub(r"_?Dummy_\d+", lambda m: names.setdefault(m.group(0), f"D{len(names)}"), src))
+    assert len(set(sources)) == 1 and "x0 = " in sources[0]          # one program, with its subexpressions

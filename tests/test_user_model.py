@@ -241,8 +241,8 @@ def test_floor_mod_and_frac_are_differentiated_where_they_are_smooth(cache_dir):
 
 
 def test_a_parameter_named_like_numpy_s_own_names_shadows_nothing_in_the_numpy_backend(cache_dir):
-    """A parameter ``pi`` replaced the constant pi in the lambdified functions (and ``evaluate_rhs``, the README's
-    reference); one named ``sin``, ``exp`` or ``sqrt`` was called as the function."""
+    """A parameter ``pi`` replaced the constant pi in the lambdified functions (``evaluate_rhs``, the README's
+    reference, and the linearisation's numbers); one named ``sin``, ``exp`` or ``sqrt`` was called as the function."""
     x = sp.Symbol("x", real=True)
     for name in ("pi", "sin", "exp", "sqrt"):
         cat = Catalogue(f"named {name}", [ParameterSpec(name, 0.5, "-", "positive", "a gain")])
@@ -255,6 +255,11 @@ def test_a_parameter_named_like_numpy_s_own_names_shadows_nothing_in_the_numpy_b
         ref = numpy_model(model)
         assert ref.rhs(0.0, [1.0])[0] == pytest.approx(exact, rel=1e-15)
         assert ref.outputs(0.0, [1.0])["o"] == pytest.approx(np.pi + 0.5, rel=1e-15)
+        # a labelled matrix's numbers too (the linearisation's, which lqr, the frequency responses and the linear
+        # method read)
+        from modelgen.symbolic.model import LabelledMatrix
+        matrix = LabelledMatrix("M", sp.Matrix([[sp.pi + p, sp.sqrt(p) * sp.exp(sp.pi)]]), ["r"], ["c1", "c2"], cat)
+        np.testing.assert_allclose(matrix.numeric(), [[np.pi + 0.5, np.sqrt(0.5) * np.exp(np.pi)]], rtol=1e-15)
 
 
 @pytest.mark.parametrize("factory", [switching, modelgen.quarter_car, constructs])

@@ -18,18 +18,18 @@ __all__ = ["LabelledMatrix", "Model", "Linearisation", "TIME", "lambdified", "ja
 TIME = sp.Symbol("t", real=True)
 
 
-def lambdified(args, exprs):
+def lambdified(args, exprs, cse=True):
     """``sympy.lambdify(args, exprs)`` for numpy, every argument symbol first replaced by a Dummy: a model's symbol
     named like one of numpy's names (a parameter ``pi``, ``sin`` or ``exp``) would otherwise shadow it in the
     generated function (``pi * x`` computed with the parameter's value) or be called as a function. ``args`` are
-    symbols and lists of symbols; ``exprs`` a list of expressions or a matrix."""
+    symbols and lists of symbols; ``exprs`` a list of expressions or a matrix; ``cse`` as sympy's."""
     flat = [s for a in args for s in (a if isinstance(a, (list, tuple)) else [a])]
     # named in argument order, so that the eliminated subexpressions (whose order sympy sorts by name) and with
     # them the floating-point operations are the same whenever the function is made
     subs = {s: sp.Dummy(f"arg{k:06d}") for k, s in enumerate(flat)}
     dummies = [[subs[s] for s in a] if isinstance(a, (list, tuple)) else subs[a] for a in args]
     exprs = exprs.xreplace(subs) if hasattr(exprs, "xreplace") else [sp.sympify(e).xreplace(subs) for e in exprs]
-    return sp.lambdify(dummies, exprs, modules="numpy", cse=True)
+    return sp.lambdify(dummies, exprs, modules="numpy", cse=cse)
 
 
 def jacobian(exprs, wrt) -> sp.Matrix:
@@ -94,7 +94,7 @@ class LabelledMatrix:
 
     @cached_property
     def _function(self):
-        return sp.lambdify([self.catalogue.symbols], self.expr, modules="numpy")
+        return lambdified([list(self.catalogue.symbols)], self.expr, cse=False)   # (a parameter named pi: no clash)
 
     def numeric(self, params: ParameterSet | None = None) -> np.ndarray:
         """The matrix evaluated at ``params`` (Appendix defaults when omitted)."""
@@ -311,7 +311,7 @@ class Model:
     @cached_property
     def _numeric_rhs(self):
         args = [TIME, list(self.states), list(self.inputs), list(self.road_inputs), list(self.parameters)]
-        return lambdified(args, list(self.rhs))           # (a symbol named pi or sin shadows nothing)
+        return lambdified(args, list(self.rhs), cse=False)   # (a symbol named pi or sin shadows nothing)
 
     def evaluate_rhs(self, t, x, u, w, params: ParameterSet | None = None) -> np.ndarray:
         """``f(t, x, u, w, p)`` evaluated numerically (a reference, not a fast path)."""
