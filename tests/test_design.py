@@ -188,3 +188,8 @@ def test_an_unobservable_mode_is_named_by_the_states_it_lives_in_once():
         with pytest.raises(ParameterError, match=message) as info:
             modelgen.kalman_bucy((np.array(A), np.eye(2)), [[0.0, 1.0]], np.eye(2), [[1.0]])
         assert "tracking_lqr" not in str(info.value)
+    # two independent modes at one eigenvalue are two, each where it lives; a seen one at that eigenvalue is not
+    for A, C, message in ((np.diag([-1.0, 0.0, 0.0]), [[1.0, 0.0, 0.0]], r"2 mode\(s\) .*\(in x3\); 0\+0j \(in x2\)"),
+                          (np.zeros((2, 2)), [[1.0, 0.0]], r"1 mode\(s\) .* 0\+0j \(in x2\); the Riccati")):
+        with pytest.raises(ParameterError, match=message):
+            modelgen.kalman_bucy((A, np.eye(A.shape[0])), C, np.eye(A.shape[0]), [[1.0]])

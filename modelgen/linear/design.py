@@ -127,11 +127,17 @@ def _modes_missed(A, B, names, *, what, stable_ok: bool, shapes=None):
         if any(abs(lam - other) <= 1e-9 * scale and abs(np.vdot(w, unit)) > 1 - 1e-6 for other, w in seen):
             continue                             # the same eigenvector again: a Jordan block, one mode
         seen.append((lam, unit))
+        if shapes is not None:                   # the modes C does not see at lam: the null space of [A - lam I; C]
+            _, sv, vh = np.linalg.svd(np.vstack([shapes - lam * np.eye(n), B.conj().T]))
+            sv = np.concatenate([sv, np.zeros(n - sv.size)])
+            if any(abs(lam - other) <= 1e-9 * scale for other, _ in seen[:-1]):
+                continue                         # (every one of them found at the first eigenvector of lam)
+            for v in vh[sv < 1e-9 * max(sv[0], 1e-300)].conj():
+                weight = np.abs(v) / max(np.abs(v).max(), 1e-300)
+                missed.append((lam, tuple(names[i] for i in np.flatnonzero(weight > 0.3))))
+            continue
         s = np.linalg.svd(np.hstack([A - lam * np.eye(n), B]), compute_uv=False)
         if s[-1] < 1e-9 * s[0]:
-            if shapes is not None:               # the shape of the mode C does not see: where C v = 0
-                _, _, vh = np.linalg.svd(np.vstack([shapes - lam * np.eye(n), B.conj().T]))
-                v = vh[-1].conj()
             weight = np.abs(v) / max(np.abs(v).max(), 1e-300)
             missed.append((lam, tuple(names[i] for i in np.flatnonzero(weight > 0.3))))
     if missed:
