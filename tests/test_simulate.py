@@ -619,6 +619,14 @@ def test_an_initial_value_of_a_road_height_state_is_refused_not_discarded(backen
             call({"z_lf": 0.02, "z": 0.01})
     run = simulate("vehicle7dof", road, 0.2, dt=1e-3, x0={"z_lf": 0.0, "z": 0.01}, backend=backend)
     assert run.states["z"][0] == 0.01 and run.states["z_lf"][0] == 0.0
+    # the road's own height at t = 0 is no value of x0's own: a road that starts 2 cm up takes it, and x0 not naming
+    # the road heights leaves them to the road
+    t = np.linspace(0.0, 1.0, 101)
+    raised = SampledRoad(t=t, heights_table=np.tile(0.02 + 0.01 * t, (4, 1)))
+    for x0 in ({"z_lf": 0.02, "z": 0.01}, {"z": 0.01}, None):
+        assert simulate("vehicle7dof", raised, 0.2, dt=1e-3, x0=x0, backend=backend).states["z_lf"][0] == 0.02
+    with pytest.raises(ParameterError, match="`x0` sets 'z_lf' of 'vehicle7dof', a road-height state"):
+        simulate("vehicle7dof", raised, 0.2, dt=1e-3, x0={"z_lf": 0.0}, backend=backend)
 
 
 @needs_compiler

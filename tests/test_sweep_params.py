@@ -478,6 +478,14 @@ def seat():
 
 def impostor():
     return quarter("vehicle7dof")
+
+
+def on_floor():
+    cat = Catalogue("floor", [ParameterSpec("m", 80.0, "kg", "positive", "occupant"),
+                              ParameterSpec("k", 25000.0, "N/m", "positive", "spring")])
+    m, k = cat.symbols
+    z, v, w = sp.symbols("z v w", real=True)
+    return Model("own_floor", (z, v), (), (w,), [v, k * (w - z) / m], cat)
 '''
 
 
@@ -534,7 +542,9 @@ def test_the_command_sweeps_a_model_without_road_inputs_from_a_state_against_the
 
 
 @pytest.mark.parametrize("args, match", [
-    (("--grid", "c=1,2", "--metric", "peak:z"), "--t-end: model 'own_seat' has no road inputs"),
+    (("--grid", "c=1,2", "--metric", "peak:z"), "--t-end: model 'own_seat' runs with no road"),
+    (("--grid", "c=1,2", "--metric", "peak:z", "--x0", "z=0.05", "--t-end", "1", "--method", "rk5"),
+     "--method: unknown method 'rk5'"),
     (("--grid", "c=1,2", "--metric", "peak:z", "--road", "none"), "--road none needs --t-end S"),
     (("--grid", "c=1,2", "--metric", "peak:z", "--road", "bump"), "model 'own_seat' has no road inputs; use --road none"),
     (("--grid", "c=1,2"), "--model: name the metrics to measure, --metric peak:NAME"),
@@ -544,12 +554,29 @@ def test_the_command_sweeps_a_model_without_road_inputs_from_a_state_against_the
     (("--grid", "c=1,2", "--metric", "peak:z", "--t-end", "1", "--dt", "nan"), "--dt must be a positive number"),
     (("--grid", "c=1,2", "--metric", "peak:zz", "--t-end", "1"), "read ['zz'], which model 'own_seat' does not have"),
     (("--grid", "k_s=1,2", "--metric", "peak:z", "--t-end", "1"), "unknown parameter 'k_s'"),
-    (("--grid", "c=1,2", "--metric", "peak:z", "--t-end", "1", "--method", "rk5"), "unknown `method` 'rk5'"),
+    (("--grid", "c=1,2", "--metric", "peak:z", "--t-end", "1", "--method", "rk5"), "--method: unknown method 'rk5'"),
 ])
 def test_the_command_refuses_bad_input_for_a_model_of_one_s_own_in_one_line(capsys, own_models, args, match):
     code, out = _main(capsys, "--model", f"{own_models}:seat", *args)
     lines = [line for line in out.err.splitlines() if not line.startswith("modelgen: compiling")]   # (first use)
     assert code == 2 and len(lines) == 1 and match in lines[0], out.err
+
+
+def test_the_command_runs_a_model_whose_road_input_is_a_height_with_no_road_and_refuses_a_road_for_it(capsys,
+                                                                                                   own_models):
+    """A road gives the rates of the heights: a model whose input is the floor's height itself runs with no road by
+    default, and a road is refused saying to use --road none (the API's advice, a SampledInput, is no command)."""
+    code, out = _main(capsys, "--model", f"{own_models}:on_floor", "--grid", "k=2e4,3e4", "--metric", "final:z",
+                      "--x0", "z=0.01", "--t-end", "0.1", "--format", "json", "--no-progress")
+    assert code == 0, out.err
+    data = json.loads(out.out)
+    assert data["road"] == "none" and data["failed"] == 0
+    for record in data["records"]:                    # z'' = -k z / m from z = 0.01 at rest
+        assert record["final:z"] == pytest.approx(0.01 * np.cos(np.sqrt(record["k"] / 80.0) * 0.1), rel=1e-6)
+    code, out = _main(capsys, "--model", f"{own_models}:on_floor", "--grid", "k=2e4", "--metric", "final:z",
+                      "--road", "bump")
+    assert code == 2 and "are not the rates of road-height states that integrate them" in out.err
+    assert "use --road none" in out.err
 
 
 @pytest.mark.parametrize("args, match", [

@@ -135,6 +135,9 @@ def test_cli_build_of_two_models_of_one_name_is_refused_and_writes_nothing(tmp_p
                  "--out", str(tmp_path / "out")])
     err = capsys.readouterr().err
     assert code == 2 and "'seat' named by more than one model" in err and not (tmp_path / "out").exists()
+    code = main(["build", "--model", f"{tmp_path / 'two.py'}:make", "--model", f"{tmp_path / 'two.py'}:make",
+                 "--out", str(tmp_path / "out")])
+    assert code == 2 and "given twice" in capsys.readouterr().err and not (tmp_path / "out").exists()
 
 
 def test_cli_build_of_one_s_own_model_without_out_writes_nothing_into_generated(tmp_path):

@@ -37,6 +37,9 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
+    again = sorted({spec for spec in args.model or () if list(args.model).count(spec) > 1})
+    if again:
+        raise BuildError(f"--model {', '.join(map(repr, again))} given twice")
     models = [spec if spec in _build.MODELS else model_from_spec(spec) for spec in args.model or _build.MODELS]
     labels = [getattr(m, "name", m) for m in models]
     twice = sorted({n for n in labels if labels.count(n) > 1})

@@ -164,7 +164,7 @@ def _params_arguments(p):
                    help="the thesis's road case, or none (no disturbance: every road input zero; --model only); "
                         "default: bump, or none for a model without road inputs")
     p.add_argument("--t-end", type=float, default=None, metavar="S",
-                   help="--model: seconds simulated (default: the road case's, 3 s for the bump; needed with --road none)")
+                   help="--model: seconds simulated (default: the road case's length; needed with --road none)")
     p.add_argument("--dt", type=float, default=None, metavar="S",
                    help=f"--model: the fixed step, or the adaptive methods' output interval (default {MODEL_DT:g} s)")
     p.add_argument("--method", default=None, metavar="NAME",
@@ -310,23 +310,34 @@ def _own_case(args) -> _OwnCase:
     from ..symbolic.factories import model_from_spec
     from ..thesis.roadfit import road_case
 
+    from ..codegen.render import road_state_indices
+    from ..simulation.simulate import METHODS
+
+    method = args.method or "rk4"
+    if method not in METHODS:
+        raise ParameterError(f"--method: unknown method {method!r} (known: {', '.join(METHODS)})")
     model = model_from_spec(args.model)
-    road = args.road or ("bump" if model.road_input_names else "none")
+    # a road gives the rates of the heights under the tyres: for road inputs that road-height states integrate
+    on_roads = bool(model.road_input_names) and all(i >= 0 for i in road_state_indices(model))
+    road = args.road or ("bump" if on_roads else "none")
     dt = MODEL_DT if args.dt is None else args.dt
+    if road != "none" and not on_roads and model.road_input_names:
+        raise ParameterError(f"--road {road}: the road inputs of {model.name!r} ({', '.join(model.road_input_names)}) "
+                             f"are not the rates of road-height states that integrate them, which is what a road "
+                             f"gives; use --road none (a sampled input is for the Python API: modelgen.SampledInput)")
     if road == "none":
         if args.t_end is None:
             if args.road:
                 raise ParameterError("--road none needs --t-end S: there is no road case to take the run's length from")
-            raise ParameterError(f"--t-end: model {model.name!r} has no road inputs, so there is no road case to take "
-                                 f"the run's length from; give --t-end S")
+            raise ParameterError(f"--t-end: model {model.name!r} runs with no road (it has no road inputs that a road "
+                                 f"moves), so there is no road case to take the run's length from; give --t-end S")
         disturbance, t_end = None, args.t_end
     else:
         if not model.road_input_names:
             raise ParameterError(f"--road {road}: model {model.name!r} has no road inputs; use --road none")
         case = road_case(road)
         disturbance, t_end = case.road, case.t_end if args.t_end is None else args.t_end
-    return _OwnCase(args.model, road, model, model.catalogue.defaults(), args.method or "rk4", dt, t_end,
-                    disturbance)
+    return _OwnCase(args.model, road, model, model.catalogue.defaults(), method, dt, t_end, disturbance)
 
 
 def _run_params(args) -> int:

@@ -348,14 +348,18 @@ def prepare(model, method, road, t_end, *, dt=None, controller=None, params=None
                                            dt_value if dt is not None and method.dt_is_step else 0.0)
     c, M, Dc, Ac, Bc, Cc, cnames = _controller(model, controller)
     method.check_controller(c)
+    named = (set() if x0 is None else set(x0) if isinstance(x0, Mapping) else set(model.state_names))   # (given)
     x0 = np.zeros(model.n_x) if x0 is None else finite_array("x0", initial_state("x0", x0, model.state_names),
                                                                (model.n_x,))
-    heights = [model.state_names[i] for i in model.road_states if i >= 0 and x0[i] != 0]
-    if heights:         # the road sets them at every step, the first included: the value would be discarded
+    at_rest = (np.asarray(road.heights(0.0), dtype=float).reshape(-1)[:model.n_w] if hasattr(road, "heights")
+               else np.zeros(model.n_w))
+    heights = [model.state_names[i] for k, i in enumerate(model.road_states)
+               if i >= 0 and model.state_names[i] in named and x0[i] != at_rest[k]]
+    if heights:         # the road sets them at every step, the first included: a value of its own would be lost
         raise ParameterError(
             f"`x0` sets {', '.join(map(repr, heights))} of {model.name!r}, a road-height state (its derivative is "
-            f"exactly a disturbance input): the road sets it to the height under its tyre, at t = 0 too (0 without a "
-            f"road), so its initial value would be discarded. Start the road where you want it (a SampledRoad), or, "
+            f"exactly a disturbance input), otherwise than the road: the road sets it to the height under its tyre, at "
+            f"t = 0 too (0 without a road), so its initial value would be discarded. Start the road where you want it (a SampledRoad), or, "
             f"for a state that only integrates an input, write its derivative otherwise than the input alone")
     try:
         xc0 = (np.zeros(len(cnames)) if xc0 is None
