@@ -627,6 +627,12 @@ def test_an_initial_value_of_a_road_height_state_is_refused_not_discarded(backen
         assert simulate("vehicle7dof", raised, 0.2, dt=1e-3, x0=x0, backend=backend).states["z_lf"][0] == 0.02
     with pytest.raises(ParameterError, match="`x0` sets 'z_lf' of 'vehicle7dof', a road-height state"):
         simulate("vehicle7dof", raised, 0.2, dt=1e-3, x0={"z_lf": 0.0}, backend=backend)
+    full = np.zeros(18)                  # an array's zeros in the road heights' slots are its placeholders
+    full[4] = 0.01
+    assert simulate("vehicle7dof", raised, 0.2, dt=1e-3, x0=full, backend=backend).states["z_lf"][0] == 0.02
+    full[14] = 0.03
+    with pytest.raises(ParameterError, match="`x0` sets 'z_lf' of 'vehicle7dof', a road-height state"):
+        simulate("vehicle7dof", raised, 0.2, dt=1e-3, x0=full, backend=backend)
 
 
 @needs_compiler

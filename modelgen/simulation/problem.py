@@ -348,13 +348,15 @@ def prepare(model, method, road, t_end, *, dt=None, controller=None, params=None
                                            dt_value if dt is not None and method.dt_is_step else 0.0)
     c, M, Dc, Ac, Bc, Cc, cnames = _controller(model, controller)
     method.check_controller(c)
-    named = (set() if x0 is None else set(x0) if isinstance(x0, Mapping) else set(model.state_names))   # (given)
+    # the road heights x0 gives a value of its own: those a mapping names, and an array's that are not 0 (an array has
+    # a slot for every state: a zero there is its placeholder)
+    named = set() if x0 is None else set(x0) if isinstance(x0, Mapping) else None
     x0 = np.zeros(model.n_x) if x0 is None else finite_array("x0", initial_state("x0", x0, model.state_names),
                                                                (model.n_x,))
     at_rest = (np.asarray(road.heights(0.0), dtype=float).reshape(-1)[:model.n_w] if hasattr(road, "heights")
                else np.zeros(model.n_w))
-    heights = [model.state_names[i] for k, i in enumerate(model.road_states)
-               if i >= 0 and model.state_names[i] in named and x0[i] != at_rest[k]]
+    heights = [model.state_names[i] for k, i in enumerate(model.road_states) if i >= 0 and x0[i] != at_rest[k]
+               and (model.state_names[i] in named if named is not None else x0[i] != 0)]
     if heights:         # the road sets them at every step, the first included: a value of its own would be lost
         raise ParameterError(
             f"`x0` sets {', '.join(map(repr, heights))} of {model.name!r}, a road-height state (its derivative is "
