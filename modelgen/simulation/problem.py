@@ -360,9 +360,10 @@ def prepare(model, method, road, t_end, *, dt=None, controller=None, params=None
     if heights:         # the road sets them at every step, the first included: a value of its own would be lost
         raise ParameterError(
             f"`x0` sets {', '.join(map(repr, heights))} of {model.name!r}, a road-height state (its derivative is "
-            f"exactly a disturbance input), otherwise than the road: the road sets it to the height under its tyre, at "
-            f"t = 0 too (0 without a road), so its initial value would be discarded. Start the road where you want it (a SampledRoad), or, "
-            f"for a state that only integrates an input, write its derivative otherwise than the input alone")
+            f"exactly a disturbance input), otherwise than the road: the road sets it to the height under its tyre, "
+            f"at t = 0 too (0 without a road), so its initial value would be discarded. Start the road where you want "
+            f"it (a SampledRoad), or, for a state that only integrates an input, write its derivative otherwise than "
+            f"the input alone")
     try:
         xc0 = (np.zeros(len(cnames)) if xc0 is None
                else finite_array("xc0", initial_state("xc0", xc0, cnames), (len(cnames),)))

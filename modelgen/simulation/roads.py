@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -104,7 +104,6 @@ def on_wheelbase(road, parameter_names, p):
     if not (math.isfinite(total) and total > 0):
         raise ParameterError(f"the road leaves its wheelbase to the model, whose a + b = {total!r} is no length: "
                              f"give the road a wheelbase")
-    from dataclasses import replace
     return replace(road, wheelbase=total)
 
 
