@@ -307,11 +307,10 @@ def _own_case(args) -> _OwnCase:
     for option, value in (("--t-end", args.t_end), ("--dt", args.dt)):
         if value is not None and not (math.isfinite(value) and value > 0):
             raise ParameterError(f"{option} must be a positive number of seconds (got {value!r})")
-    from ..symbolic.factories import model_from_spec
-    from ..thesis.roadfit import road_case
-
     from ..codegen.render import road_state_indices
     from ..simulation.simulate import METHODS
+    from ..symbolic.factories import model_from_spec
+    from ..thesis.roadfit import road_case
 
     method = args.method or "rk4"
     if method not in METHODS:
@@ -321,10 +320,13 @@ def _own_case(args) -> _OwnCase:
     on_roads = bool(model.road_input_names) and all(i >= 0 for i in road_state_indices(model))
     road = args.road or ("bump" if on_roads else "none")
     dt = MODEL_DT if args.dt is None else args.dt
-    if road != "none" and not on_roads and model.road_input_names:
-        raise ParameterError(f"--road {road}: the road inputs of {model.name!r} ({', '.join(model.road_input_names)}) "
-                             f"are not the rates of road-height states that integrate them, which is what a road "
-                             f"gives; use --road none (a sampled input is for the Python API: modelgen.SampledInput)")
+    if road != "none" and not on_roads:
+        why = (f"the road inputs of {model.name!r} ({', '.join(model.road_input_names)}) are not the rates of "
+               f"road-height states that integrate them, which is what a road gives" if model.road_input_names
+               else f"model {model.name!r} has no road inputs")
+        raise ParameterError(f"--road {road}: {why}; use --road none"
+                             + (" (a sampled input is for the Python API: modelgen.SampledInput)"
+                                if model.road_input_names else ""))
     if road == "none":
         if args.t_end is None:
             if args.road:
@@ -333,8 +335,6 @@ def _own_case(args) -> _OwnCase:
                                  f"moves), so there is no road case to take the run's length from; give --t-end S")
         disturbance, t_end = None, args.t_end
     else:
-        if not model.road_input_names:
-            raise ParameterError(f"--road {road}: model {model.name!r} has no road inputs; use --road none")
         case = road_case(road)
         disturbance, t_end = case.road, case.t_end if args.t_end is None else args.t_end
     return _OwnCase(args.model, road, model, model.catalogue.defaults(), method, dt, t_end, disturbance)
@@ -396,8 +396,9 @@ def _run_params(args) -> int:
     if args.format == "json":
         records = [{k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in rec.items()}
                    for rec in frame.reset_index().to_dict(orient="records")]
-        emit_json({"vehicle": case.number, "model": a["model"], "description": case.description, "road": case.road, "gains": case.gains,
-                   "controller": a["controller"], "method": a["method"], "dt": a["dt"], "t_end": a["t_end"],
+        emit_json({"vehicle": case.number, "model": a["model"], "description": case.description, "road": case.road,
+                   "gains": case.gains, "controller": a["controller"], "method": a["method"], "dt": a["dt"],
+                   "t_end": a["t_end"],
                    "design": a["description"], "parameters": a["parameters"], "metrics": a["metrics"],
                    "x0": None if x0 is None else dict(zip(states, x0.tolist())),
                    "xc0": None if xc0 is None else dict(zip(cstates, xc0.tolist())),

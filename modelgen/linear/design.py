@@ -112,34 +112,33 @@ def _real(name, value) -> float:
 
 def _modes_missed(A, B, names, *, what, stable_ok: bool, shapes=None):
     """The eigenvalues of ``A`` that ``B`` cannot reach (PBH test), as ``(lambda, main states)``; stable ones kept out
-    if allowed. An eigenvalue whose eigenvectors are one (a Jordan block) is one mode. The states named are where the mode's shape
-    (a right eigenvector of ``shapes``, by default ``A``: the plant's own ``A`` for the observability test, which
-    runs on its transpose) is large."""
+    if allowed. An eigenvalue whose eigenvectors are one (a Jordan block) is one mode; a mode's states are where its
+    shape (an eigenvector of ``A``) is large. ``shapes``: the observability test, which runs on the transpose of the
+    plant's ``A``, given here: the modes ``C`` (``B.T``) does not see at an eigenvalue are the null space of
+    ``[A - lam I; C]``, each one a mode."""
     n = A.shape[0]
     scale = np.linalg.norm(A) + 1e-300
     B = _unit_columns(B)                         # the test must not depend on the inputs' units
     values, vectors = np.linalg.eig(A if shapes is None else shapes)
+    where = lambda v: tuple(names[i] for i in np.flatnonzero(np.abs(v) > 0.3 * max(np.abs(v).max(), 1e-300)))
     missed, seen = [], []
     for lam, v in zip(values, vectors.T):
         if stable_ok and lam.real < -1e-9 * scale:
             continue
         unit = v / max(np.linalg.norm(v), 1e-300)
-        if any(abs(lam - other) <= 1e-9 * scale and abs(np.vdot(w, unit)) > 1 - 1e-6 for other, w in seen):
-            continue                             # the same eigenvector again: a Jordan block, one mode
+        same = [w for other, w in seen if abs(lam - other) <= 1e-9 * scale]
         seen.append((lam, unit))
-        if shapes is not None:                   # the modes C does not see at lam: the null space of [A - lam I; C]
-            _, sv, vh = np.linalg.svd(np.vstack([shapes - lam * np.eye(n), B.conj().T]))
-            sv = np.concatenate([sv, np.zeros(n - sv.size)])
-            if any(abs(lam - other) <= 1e-9 * scale for other, _ in seen[:-1]):
-                continue                         # (every one of them found at the first eigenvector of lam)
-            for v in vh[sv < 1e-9 * max(sv[0], 1e-300)].conj():
-                weight = np.abs(v) / max(np.abs(v).max(), 1e-300)
-                missed.append((lam, tuple(names[i] for i in np.flatnonzero(weight > 0.3))))
+        if shapes is not None:
+            if not same:                         # every mode at lam, found at its first eigenvector
+                _, sv, vh = np.linalg.svd(np.vstack([shapes - lam * np.eye(n), B.conj().T]))
+                sv = np.concatenate([sv, np.zeros(n - sv.size)])
+                missed += [(lam, where(u)) for u in vh[sv < 1e-9 * max(sv[0], 1e-300)].conj()]
             continue
+        if any(abs(np.vdot(w, unit)) > 1 - 1e-6 for w in same):
+            continue                             # the same eigenvector again: a Jordan block, one mode
         s = np.linalg.svd(np.hstack([A - lam * np.eye(n), B]), compute_uv=False)
         if s[-1] < 1e-9 * s[0]:
-            weight = np.abs(v) / max(np.abs(v).max(), 1e-300)
-            missed.append((lam, tuple(names[i] for i in np.flatnonzero(weight > 0.3))))
+            missed.append((lam, where(v)))
     if missed:
         parts = [f"{lam.real:.4g}{lam.imag:+.4g}j (in {', '.join(states)})" for lam, states in missed]
         hint = ""

@@ -62,7 +62,7 @@ def to_statespace(loop_or_vehicle, outputs=None, inputs: str = "height", name: s
     if inputs == "rate":
         return control.ss(loop.A, loop.B, loop.C, loop.D, inputs=list(loop.input_names),
                           outputs=list(loop.output_names), states=list(loop.state_names), name=sysname)
-    if len(loop.road_states) != len(loop.disturbance_inputs) or not loop.disturbance_inputs:
+    if not loop.rates_integrated:
         raise ParameterError(f"inputs='height' takes the road heights as inputs in place of road-height states that "
                              f"integrate the road rates; {loop.name or 'this system'!r} has none such (its "
                              f"disturbance inputs: {', '.join(loop.disturbance_inputs) or 'none'}): inputs='rate' "

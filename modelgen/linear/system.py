@@ -112,12 +112,18 @@ class LinearSystem:
             inputs are then what they are, heights or forces, and :meth:`response` is their response.
         """
         f = check_frequencies(frequencies)
-        if not self.disturbance_inputs or len(self.road_states) != len(self.disturbance_inputs):
+        if not self.rates_integrated:
             raise ParameterError(f"height_response: the disturbance inputs of {self.name or 'the system'!r} "
                                  f"({', '.join(self.disturbance_inputs) or 'none'}) are not road rates that a "
                                  f"road-height state integrates, so jw H is no response to a height; response() "
                                  f"is the response to the inputs as they are")
         return self.response(f) * (2j * np.pi * f)
+
+    @property
+    def rates_integrated(self) -> bool:
+        """Whether every disturbance input is a road rate that a road-height state integrates (what a road gives, and
+        what :meth:`height_response` and :meth:`height_input_form` take)."""
+        return bool(self.disturbance_inputs) and bool(self.road_states) and all(i >= 0 for i in self.road_states)
 
     def height_input_form(self) -> "LinearSystem":
         """The same system with the road heights as inputs: the road-height states removed, their columns the input matrix.
@@ -131,7 +137,7 @@ class LinearSystem:
             If the road-height states are not pure integrators of the road rates.
         """
         road = list(self.road_states)
-        if len(road) != len(self.disturbance_inputs) or self.control_inputs:
+        if not self.rates_integrated or self.control_inputs:
             raise ParameterError("the height-input form needs a closed loop whose every input is a road rate")
         if np.any(self.A[road]) or np.any(self.D):
             raise ParameterError("the road-height states must be pure integrators of the road rates")

@@ -215,10 +215,6 @@ def model_ref(model: Backend) -> ModelRef:
     a numpy one's registered name, or the model itself."""
     if model.backend == "c":
         sources = getattr(getattr(model, "extension", None), "sources", None)
-        if sources is None:                  # a backend not made by load(): the registered model's folder
-            from ..codegen.build import GENERATED
-            folder = Path(GENERATED) / model.name
-            sources = _read_sources(folder) if folder.is_dir() else None
         return ModelRef("c", model.name, dict(sources) if sources else None)
     source = getattr(model, "model", None)
     if source is not None and model.name in MODELS and source is MODELS[model.name]():

@@ -353,10 +353,12 @@ def prepare(model, method, road, t_end, *, dt=None, controller=None, params=None
     named = set() if x0 is None else set(x0) if isinstance(x0, Mapping) else None
     x0 = np.zeros(model.n_x) if x0 is None else finite_array("x0", initial_state("x0", x0, model.state_names),
                                                                (model.n_x,))
-    at_rest = (np.asarray(road.heights(0.0), dtype=float).reshape(-1)[:model.n_w] if hasattr(road, "heights")
-               else np.zeros(model.n_w))
-    heights = [model.state_names[i] for k, i in enumerate(model.road_states) if i >= 0 and x0[i] != at_rest[k]
-               and (model.state_names[i] in named if named is not None else x0[i] != 0)]
+    heights = []
+    if named != set() and any(i >= 0 for i in model.road_states):      # (nothing to look at without an x0)
+        at_rest = (np.asarray(road.heights(0.0), dtype=float).reshape(-1)[:model.n_w] if hasattr(road, "heights")
+                   else np.zeros(model.n_w))
+        heights = [model.state_names[i] for k, i in enumerate(model.road_states) if i >= 0 and x0[i] != at_rest[k]
+                   and (model.state_names[i] in named if named is not None else x0[i] != 0)]
     if heights:         # the road sets them at every step, the first included: a value of its own would be lost
         raise ParameterError(
             f"`x0` sets {', '.join(map(repr, heights))} of {model.name!r}, a road-height state (its derivative is "
